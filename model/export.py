@@ -1,0 +1,168 @@
+"""Export a training checkpoint to the ONNX model the service loads, and write its card.
+
+    python -m model.export runs/paper/checkpoint.pt --out model/bundled
+
+The ONNX graph takes ``input`` (N × 3 × S × S float32, normalised as the model config says)
+and returns ``probabilities`` (N × 8, softmax included), with a dynamic batch axis. Its
+metadata carries the model config (``facing.config``), the val metrics (``facing.metrics``)
+and a description of the data (``facing.data``). The card's numbers are measured on the
+exported file itself with ONNX Runtime, not copied from training.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import onnx
+import torch
+
+from model.config import METADATA_KEY, ModelConfig
+from model.crop import to_network_input
+from model.dataset import build_crop_set
+from model.metrics import confusion_matrix, orientation_metrics
+from model.net import WithSoftmax, build_net
+from model.pets import VAL_PERSONS, load_labels, split_labels
+
+OPSET = 17
+INPUT_NAME = "input"
+OUTPUT_NAME = "probabilities"
+
+
+def load_checkpoint(path: Path) -> tuple[torch.nn.Module, ModelConfig, dict[str, Any]]:
+    checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+    config = ModelConfig.from_json(checkpoint["model_config"])
+    net = build_net(config)
+    net.load_state_dict(checkpoint["state_dict"])
+    net.eval()
+    return net, config, checkpoint.get("summary", {})
+
+
+def export_onnx(net: torch.nn.Module, config: ModelConfig, path: Path, metadata: dict[str, str]) -> None:
+    """Write ``net`` (logits) as an ONNX graph of probabilities with the given metadata."""
+    wrapped = WithSoftmax(net).eval()
+    dummy = torch.zeros(1, 3, config.input_size, config.input_size)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.onnx.export(
+        wrapped,
+        (dummy,),
+        str(path),
+        input_names=[INPUT_NAME],
+        output_names=[OUTPUT_NAME],
+        dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},
+        opset_version=OPSET,
+        dynamo=False,
+    )
+    model = onnx.load(str(path))
+    entries = {METADATA_KEY: config.to_json(), **metadata}
+    del model.metadata_props[:]
+    for key, value in entries.items():
+        prop = model.metadata_props.add()
+        prop.key, prop.value = key, value
+    model.producer_name = "facing"
+    onnx.checker.check_model(model)
+    onnx.save(model, str(path))
+
+
+def onnx_probabilities(path: Path, inputs: np.ndarray) -> np.ndarray:
+    import onnxruntime as ort
+
+    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    return np.asarray(session.run([OUTPUT_NAME], {INPUT_NAME: inputs})[0])
+
+
+def render_card(config: ModelConfig, summary: dict[str, Any], val: dict[str, Any], matrix: np.ndarray, file_name: str) -> str:
+    names = [f"{int(c)}°" for c in config.class_centres_deg]
+    recall = matrix.diagonal() / np.maximum(matrix.sum(axis=1), 1)
+    table = ["| label \\ predicted | " + " | ".join(names) + " | recall |", "|---" * (len(names) + 2) + "|"]
+    for k, row in enumerate(matrix):
+        table.append(f"| **{names[k]}** | " + " | ".join(str(int(v)) for v in row) + f" | {recall[k]:.2f} |")
+    train = summary.get("train", {})
+    data = summary.get("data", {})
+    return f"""# Model card: `{file_name}`
+
+The paper's network (Choi, Lee, Zhang): input 3×{config.input_size}×{config.input_size}, two 5×5×64
+stride-2 convolutions with ReLU and local response normalisation, FC 384, FC 192, softmax over
+8 classes of 45° (θ as in `shared/docs/orientation.md`). 1,756,040 parameters.
+
+## Data and split
+- **Data**: PETS09-S2L1 view 1 (`vtest.avi` from Debian's `opencv-doc`, MOTChallenge ground truth).
+  Labels come from walking direction (the person faces where they walk): velocity over ±3 track
+  samples, speed over 0.5 m/s; boxes of standing people are not used.
+- **Split by person**: train persons 2 4 5 6 7 8 10 12 14 15 16 17 18 ({data.get('train_boxes', '?')} boxes,
+  {data.get('train_crops', '?')} crops with jittered boxes); val persons {' '.join(map(str, VAL_PERSONS))}
+  ({data.get('val_boxes', '?')} boxes). Persons 1, 9 and 13 are reserved and never used.
+- **Crops**: `{config.crop_mode}` of the box scaled by {config.crop_context}, resized to {config.input_size}×{config.input_size} RGB,
+  normalised with mean {list(config.mean)} and std {list(config.std)} (after scaling to [0, 1]).
+- **Training**: {train.get('steps', '?')} steps of batch {train.get('batch_size', '?')}, AdamW lr {train.get('lr', '?')},
+  weight decay {train.get('weight_decay', '?')}, mirror augmentation (class k ↔ (8 − k) mod 8), brightness and
+  contrast jitter, seed {train.get('seed', '?')}; the checkpoint kept is the step with the best val top-1
+  (step {summary.get('best_step', '?')}), so val is a selection set, not an independent test.
+
+## Val metrics (measured on this ONNX file with ONNX Runtime, {val['count']} crops)
+| measure | value |
+| --- | --- |
+| top-1 | {100 * val['top1']:.1f} % |
+| within one class (≤ 45°) | {100 * val['within_one_class']:.1f} % |
+| mean absolute error, class centre | {val['mae_class_deg']:.1f}° |
+| mean absolute error, continuous angle (circular mean of probabilities) | {val['mae_continuous_deg']:.1f}° |
+
+Confusion matrix on the val persons (rows labels, columns predictions, as the paper's Table II):
+
+{chr(10).join(table)}
+
+## Limits
+13 training persons from one elevated outdoor camera: expect much lower accuracy on people seen
+at eye level, indoors, sitting or standing still. Most errors swap front and back: at 32×32 a face
+is a few pixels. The walking-direction labels themselves carry a few degrees of noise.
+
+Made by: `python -m model.train --out runs/paper && python -m model.export runs/paper/checkpoint.pt --out model/bundled`
+"""
+
+
+def export(checkpoint: Path, out_dir: Path, name: str = "orientation.onnx") -> dict[str, Any]:
+    net, config, summary = load_checkpoint(checkpoint)
+    val_set = build_crop_set(split_labels(load_labels(), "val"), config)
+    val_inputs = to_network_input(val_set.images, config)
+    onnx_path = out_dir / name
+
+    # Metrics are measured on the exported graph, so first export without them, then again with.
+    export_onnx(net, config, onnx_path, {})
+    probabilities = onnx_probabilities(onnx_path, val_inputs)
+    val = orientation_metrics(probabilities, val_set.labels, val_set.theta_deg).as_dict()
+    matrix = confusion_matrix(np.argmax(probabilities, axis=1), val_set.labels)
+    data = {
+        "dataset": "PETS09-S2L1 view 1, walking-direction labels",
+        "train_persons": [2, 4, 5, 6, 7, 8, 10, 12, 14, 15, 16, 17, 18],
+        "val_persons": list(VAL_PERSONS),
+        **summary.get("data", {}),
+    }
+    export_onnx(
+        net,
+        config,
+        onnx_path,
+        {
+            "facing.metrics": json.dumps({"val": val, "val_confusion": matrix.tolist()}),
+            "facing.data": json.dumps(data),
+            "facing.version": time.strftime("%Y-%m-%d") + f"-{config.architecture}",
+        },
+    )
+    (out_dir / "MODEL_CARD.md").write_text(render_card(config, summary, val, matrix, name))
+    return {"path": str(onnx_path), "val": val}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("checkpoint", type=Path)
+    parser.add_argument("--out", type=Path, default=Path("model/bundled"))
+    parser.add_argument("--name", default="orientation.onnx")
+    args = parser.parse_args(argv)
+    print(json.dumps(export(args.checkpoint, args.out, args.name), indent=1))
+
+
+if __name__ == "__main__":
+    main()

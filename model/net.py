@@ -1,0 +1,71 @@
+"""The paper's orientation network (Choi, Lee, Zhang), exactly as described.
+
+Input 3×32×32; conv 5×5×64 stride 2 + ReLU + LRN; the same again; FC 384 + ReLU;
+FC 192 + ReLU; 8 logits. No pooling: the paper keeps spatial detail (where the head and
+hands are). "SAME" padding gives 32 → 16 → 8, so the first FC sees 8·8·64 = 4,096
+features and the whole net has 1,756,040 parameters (the paper's ≈ 1.76 M).
+The LRN constants are those of the TensorFlow CIFAR-10 net that this design follows
+(depth radius 4, bias 1, α = 0.001/9 per element, β = 0.75).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from model.config import ModelConfig
+
+
+def _lrn() -> nn.LocalResponseNorm:
+    # torch divides alpha by the window size; TensorFlow does not: 0.001/9 · 9 = 0.001.
+    return nn.LocalResponseNorm(size=9, alpha=0.001, beta=0.75, k=1.0)
+
+
+class PaperNet(nn.Module):
+    def __init__(self, config: ModelConfig | None = None) -> None:
+        super().__init__()
+        cfg = config or ModelConfig()
+        if cfg.input_size % 4:
+            raise ValueError(f"input_size must be a multiple of 4, got {cfg.input_size}")
+        side = cfg.input_size // 4
+        self.features = nn.Sequential(
+            nn.Conv2d(3, 64, kernel_size=5, stride=2, padding=2),
+            nn.ReLU(inplace=True),
+            _lrn(),
+            nn.Conv2d(64, 64, kernel_size=5, stride=2, padding=2),
+            nn.ReLU(inplace=True),
+            _lrn(),
+        )
+        self.classifier = nn.Sequential(
+            nn.Flatten(),
+            nn.Linear(64 * side * side, 384),
+            nn.ReLU(inplace=True),
+            nn.Linear(384, 192),
+            nn.ReLU(inplace=True),
+            nn.Linear(192, cfg.num_classes),
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Logits; softmax is applied by the loss in training and inside the exported graph."""
+        return self.classifier(self.features(x))
+
+
+class WithSoftmax(nn.Module):
+    """What is exported: class probabilities, so every ONNX consumer gets the same numbers."""
+
+    def __init__(self, net: nn.Module) -> None:
+        super().__init__()
+        self.net = net
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.softmax(self.net(x), dim=1)
+
+
+def build_net(config: ModelConfig) -> nn.Module:
+    if config.architecture != "paper":
+        raise ValueError(f"unknown architecture {config.architecture!r}")
+    return PaperNet(config)
+
+
+def count_parameters(net: nn.Module) -> int:
+    return sum(p.numel() for p in net.parameters())

@@ -1,0 +1,185 @@
+"""Train the orientation net on PETS09-S2L1's train persons, select on its val persons.
+
+Reads top to bottom: settings, data, model, loop, outputs. A run writes to ``--out``:
+``checkpoint.pt`` (the best step on val top-1), ``history.json``, ``learning_curve.png``
+and ``metrics.json``. ``python -m model.export`` turns the checkpoint into the ONNX model.
+
+    python -m model.train --out runs/paper            # the bundled model's run
+    python -m model.train --out /tmp/t --steps 20     # a smoke run in seconds
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from model.config import ModelConfig
+from model.crop import to_network_input
+from model.dataset import CropSet, build_crop_set
+from model.metrics import orientation_metrics
+from model.net import build_net
+from model.orientation import mirror_class
+from model.pets import load_labels, split_labels
+
+
+@dataclass
+class TrainConfig:
+    out: Path = Path("runs/paper")  # where checkpoint, curves and metrics go
+    steps: int = 1500  # optimiser steps (the paper: 3,000 of 100; ours overfits long before)
+    batch_size: int = 100  # the paper's minibatch
+    lr: float = 1e-3  # Adam learning rate
+    weight_decay: float = 1e-4  # decoupled (AdamW); the net has no dropout, as in the paper
+    jitter_copies: int = 4  # extra jittered-box crops per train box (detector boxes are loose)
+    eval_every: int = 50  # steps between val evaluations; the best one is kept
+    seed: int = 0  # fixes init, batches, jitter and augmentation
+    threads: int = 2  # torch intra-op threads (these machines have two cores)
+    crop_mode: str = "stretch"  # model config: "stretch" or "square" crops (see model/config.py)
+    crop_context: float = 1.1  # model config: box sides scaled by this before cutting
+
+
+def parse_args(argv: list[str] | None = None) -> TrainConfig:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    defaults = TrainConfig()
+    for f in fields(TrainConfig):
+        parser.add_argument(f"--{f.name.replace('_', '-')}", type=type(getattr(defaults, f.name)), default=getattr(defaults, f.name))
+    return TrainConfig(**vars(parser.parse_args(argv)))
+
+
+def augment(images: torch.Tensor, labels: torch.Tensor, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """Mirror half the batch (class k ↔ (8 − k) mod 8) and jitter brightness and contrast."""
+    n = images.shape[0]
+    flip = torch.rand(n, generator=generator) < 0.5
+    images = torch.where(flip[:, None, None, None], images.flip(3), images)
+    labels = torch.where(flip, (8 - labels) % 8, labels)
+    gain = 1.0 + 0.3 * (torch.rand(n, 1, 1, 1, generator=generator) - 0.5)
+    bias = 0.3 * (torch.rand(n, 1, 1, 1, generator=generator) - 0.5)
+    return images * gain + bias, labels
+
+
+@torch.no_grad()
+def predict_probabilities(net: nn.Module, inputs: np.ndarray, batch_size: int = 512) -> np.ndarray:
+    net.eval()
+    out = [torch.softmax(net(torch.from_numpy(inputs[i : i + batch_size])), dim=1).numpy() for i in range(0, len(inputs), batch_size)]
+    return np.concatenate(out) if out else np.zeros((0, 8), dtype=np.float32)
+
+
+def save_learning_curve(history: list[dict[str, float]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = [h["step"] for h in history]
+    fig, (ax_loss, ax_acc) = plt.subplots(1, 2, figsize=(10, 4))
+    ax_loss.plot(steps, [h["train_loss"] for h in history], label="train")
+    ax_loss.plot(steps, [h["val_loss"] for h in history], label="val")
+    ax_loss.set(xlabel="step (batch of 100)", ylabel="cross-entropy", title="Loss")
+    ax_acc.plot(steps, [h["train_top1"] for h in history], label="train (recent batches)")
+    ax_acc.plot(steps, [h["val_top1"] for h in history], label="val top-1")
+    ax_acc.plot(steps, [h["val_within_one"] for h in history], label="val within one class")
+    ax_acc.set(xlabel="step (batch of 100)", ylabel="accuracy", ylim=(0, 1), title="Accuracy (PETS09-S2L1)")
+    for ax in (ax_loss, ax_acc):
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def train(cfg: TrainConfig) -> dict[str, Any]:
+    if cfg.crop_mode not in ("stretch", "square"):
+        raise SystemExit(f"--crop-mode must be 'stretch' or 'square', not {cfg.crop_mode!r}")
+    model_config = ModelConfig(crop_mode=cfg.crop_mode, crop_context=cfg.crop_context)  # type: ignore[arg-type]
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    generator = torch.Generator().manual_seed(cfg.seed)
+    cfg.out.mkdir(parents=True, exist_ok=True)
+
+    # Data: crops of the train persons (with jittered boxes) and of the val persons (exact boxes).
+    labels = load_labels()
+    train_set: CropSet = build_crop_set(split_labels(labels, "train"), model_config, cfg.jitter_copies, cfg.seed)
+    val_set: CropSet = build_crop_set(split_labels(labels, "val"), model_config)
+    train_x = torch.from_numpy(to_network_input(train_set.images, model_config))
+    train_y = torch.from_numpy(train_set.labels)
+    val_x = to_network_input(val_set.images, model_config)
+    val_y_t = torch.from_numpy(val_set.labels)
+
+    net = build_net(model_config)
+    optimiser = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    loss_fn = nn.CrossEntropyLoss()
+
+    history: list[dict[str, float]] = []
+    best: dict[str, Any] = {"val_top1": -1.0}
+    recent_loss: list[float] = []
+    recent_correct: list[float] = []
+    started = time.perf_counter()
+    progress = tqdm(range(1, cfg.steps + 1), desc="training", unit="step")
+    for step in progress:
+        net.train()
+        index = torch.randint(0, len(train_y), (cfg.batch_size,), generator=generator)
+        x, y = augment(train_x[index], train_y[index], generator)
+        logits = net(x)
+        loss = loss_fn(logits, y)
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+        recent_loss.append(loss.item())
+        recent_correct.append(float((logits.argmax(1) == y).float().mean()))
+
+        if step % cfg.eval_every == 0 or step == cfg.steps:
+            probabilities = predict_probabilities(net, val_x)
+            log_p = torch.log(torch.from_numpy(probabilities).clamp_min(1e-12))
+            val_loss = float(nn.functional.nll_loss(log_p, val_y_t))
+            m = orientation_metrics(probabilities, val_set.labels, val_set.theta_deg)
+            record = {
+                "step": step,
+                "train_loss": float(np.mean(recent_loss)),
+                "train_top1": float(np.mean(recent_correct)),
+                "val_loss": val_loss,
+                "val_top1": m.top1,
+                "val_within_one": m.within_one_class,
+                "val_mae_continuous_deg": m.mae_continuous_deg,
+            }
+            history.append(record)
+            recent_loss.clear()
+            recent_correct.clear()
+            progress.set_postfix(loss=f"{record['train_loss']:.3f}", val_top1=f"{m.top1:.3f}")
+            if m.top1 > best["val_top1"]:
+                best = {"val_top1": m.top1, "step": step, "metrics": m.as_dict(), "state": {k: v.clone() for k, v in net.state_dict().items()}}
+
+    summary = {
+        "train": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(cfg).items()},
+        "model_config": json.loads(model_config.to_json()),
+        "data": {
+            "dataset": "PETS09-S2L1 view 1, walking-direction labels",
+            "train_boxes": int(len(train_set) // (1 + cfg.jitter_copies)),
+            "train_crops": int(len(train_set)),
+            "val_boxes": int(len(val_set)),
+        },
+        "best_step": best["step"],
+        "val": best["metrics"],
+        "seconds": round(time.perf_counter() - started, 1),
+    }
+    torch.save({"state_dict": best["state"], "model_config": model_config.to_json(), "summary": summary}, cfg.out / "checkpoint.pt")
+    (cfg.out / "history.json").write_text(json.dumps(history, indent=1))
+    (cfg.out / "metrics.json").write_text(json.dumps(summary, indent=1))
+    save_learning_curve(history, cfg.out / "learning_curve.png")
+    return summary
+
+
+def main(argv: list[str] | None = None) -> None:
+    summary = train(parse_args(argv))
+    print(json.dumps({"best_step": summary["best_step"], "val": summary["val"]}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,36 @@
+"""``python -m service``: check the settings and the model, then serve on uvicorn."""
+
+from __future__ import annotations
+
+import logging
+import sys
+
+import uvicorn
+from pydantic import ValidationError
+
+from service.app import create_app
+from service.classifier import OrientationClassifier
+from service.errors import ModelLoadError
+from service.settings import Settings, load_settings
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        settings: Settings = load_settings(argv)
+    except ValidationError as exc:
+        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors())
+        print(f"facing: bad settings: {problems}", file=sys.stderr)
+        return 2
+    logging.basicConfig(level=settings.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    try:
+        # Opened here, before the port is bound, so a broken model fails the start loudly.
+        classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
+    except ModelLoadError as exc:
+        print(f"facing: {exc}", file=sys.stderr)
+        return 2
+    uvicorn.run(create_app(settings, classifier), host=settings.host, port=settings.port, log_level=settings.log_level, ws_per_message_deflate=False)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,230 @@
+"""The HTTP layer: FastAPI routes over the pipeline. Errors become status codes only here."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from dataclasses import dataclass
+from typing import Annotated, Any
+
+import numpy as np
+from fastapi import FastAPI, Query, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.concurrency import run_in_threadpool
+from starlette.datastructures import UploadFile
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.types import Message
+
+from service import errors
+from service.boxes import parse_boxes
+from service.classifier import OrientationClassifier
+from service.detector import Detector, HogDetector
+from service.imaging import IMAGE_TYPES, decode_image
+from service.pipeline import analyse_frame
+from service.schemas import ErrorOut, FrameOut, ModelOut, StatusOut
+from service.settings import Settings
+
+log = logging.getLogger("facing")
+
+STATUS_OF: dict[type[errors.FacingError], int] = {
+    errors.EmptyBody: 400,
+    errors.InvalidImage: 400,
+    errors.InvalidRequest: 400,
+    errors.UnsupportedMediaType: 415,
+    errors.PayloadTooLarge: 413,
+    errors.ImageTooLarge: 413,
+    errors.InvalidBoxes: 422,
+}
+ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {code: {"model": ErrorOut} for code in (400, 413, 415, 422)}
+
+
+@dataclass
+class Runtime:
+    """What the routes need, built once in the lifespan and injected through app.state."""
+
+    settings: Settings
+    classifier: OrientationClassifier
+    detector: Detector
+    ready: bool = False
+
+
+def build_detector(settings: Settings) -> Detector:
+    return HogDetector(upscale=settings.hog_upscale, hit_threshold=settings.hog_hit_threshold, nms_iou=settings.nms_iou)
+
+
+def warm_up(runtime: Runtime) -> None:
+    """One real pass through detector and net, so the first client does not pay for it."""
+    blank = np.full((256, 128, 3), 127, dtype=np.uint8)
+    analyse_frame(blank, runtime.classifier, runtime.detector)
+    analyse_frame(blank, runtime.classifier, runtime.detector, boxes=np.array([[32.0, 32.0, 64.0, 160.0]]))
+
+
+def error_response(status: int, code: str, message: str) -> JSONResponse:
+    return JSONResponse({"error": {"code": code, "message": message}}, status_code=status)
+
+
+async def read_body(request: Request, limit: int) -> bytes:
+    """The body, refused with 413 as soon as it passes ``limit`` bytes (declared or streamed)."""
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > limit:
+        raise errors.PayloadTooLarge(f"the body is {declared} bytes; the limit is {limit}")
+    chunks: list[bytes] = []
+    size = 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > limit:
+            raise errors.PayloadTooLarge(f"the body is over the limit of {limit} bytes")
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+async def parse_multipart(request: Request, body: bytes) -> tuple[bytes, str | None]:
+    """The ``image`` file and the optional ``boxes`` field of a multipart/form-data body."""
+
+    async def replay() -> Message:
+        return {"type": "http.request", "body": body, "more_body": False}
+
+    try:
+        form = await Request(request.scope, replay).form(max_files=4, max_fields=16)
+    except Exception as exc:  # python-multipart's parse errors are several unrelated classes
+        raise errors.InvalidRequest(f"the multipart body cannot be parsed: {exc}") from exc
+    try:
+        image = form.get("image")
+        if image is None:
+            raise errors.InvalidRequest("the multipart body has no 'image' field")
+        image_bytes = await image.read() if isinstance(image, UploadFile) else image.encode()
+        boxes = form.get("boxes")
+        if isinstance(boxes, UploadFile):
+            boxes_text: str | None = (await boxes.read()).decode("utf-8", errors="replace")
+        else:
+            boxes_text = boxes
+        return image_bytes, boxes_text
+    finally:
+        await form.close()
+
+
+def create_app(settings: Settings, classifier: OrientationClassifier | None = None) -> FastAPI:
+    """The app; the ONNX session is opened in the lifespan unless one is injected."""
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        model = classifier or OrientationClassifier.load(settings.model_path, settings.onnx_threads)
+        runtime = Runtime(settings=settings, classifier=model, detector=build_detector(settings))
+        app.state.runtime = runtime
+        await run_in_threadpool(warm_up, runtime)
+        runtime.ready = True
+        log.info("model %s loaded and warmed up; ready", settings.model_path)
+        yield
+        runtime.ready = False
+
+    app = FastAPI(
+        title="Facing",
+        summary="Which way each person in a camera frame faces (8 classes of 45°, and a continuous angle).",
+        version="0.1.0",
+        lifespan=lifespan,
+    )
+
+    @app.exception_handler(errors.FacingError)
+    async def facing_error(_: Request, exc: errors.FacingError) -> JSONResponse:
+        return error_response(STATUS_OF.get(type(exc), 400), exc.code, str(exc))
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
+        details = "; ".join(f"{'.'.join(str(p) for p in e.get('loc', ()))}: {e.get('msg')}" for e in exc.errors())
+        return error_response(422, "invalid_request", details or "the request is invalid")
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+        return error_response(exc.status_code, "http_error", str(exc.detail))
+
+    @app.exception_handler(Exception)
+    async def unexpected_error(request: Request, exc: Exception) -> JSONResponse:
+        log.exception("unexpected error on %s %s", request.method, request.url.path)
+        return error_response(500, "internal_error", "the server failed to process the request; it has been logged")
+
+    @app.get("/healthz", response_model=StatusOut, tags=["health"])
+    async def healthz() -> StatusOut:
+        """The process is alive."""
+        return StatusOut(status="ok")
+
+    @app.get("/readyz", response_model=StatusOut, responses={503: {"model": ErrorOut}}, tags=["health"])
+    async def readyz(request: Request) -> Any:
+        """200 once the model is loaded and warmed up."""
+        runtime: Runtime | None = getattr(request.app.state, "runtime", None)
+        if runtime is None or not runtime.ready:
+            return error_response(503, "not_ready", "the model is still loading")
+        return StatusOut(status="ready")
+
+    @app.get("/v1/model", response_model=ModelOut, tags=["model"])
+    async def model_info(request: Request) -> ModelOut:
+        """The served model's configuration, data and val metrics, from its ONNX metadata."""
+        runtime: Runtime = request.app.state.runtime
+        return ModelOut(path=str(runtime.settings.model_path), **runtime.classifier.describe())
+
+    @app.post(
+        "/v1/frames",
+        response_model=FrameOut,
+        responses=ERROR_RESPONSES,
+        tags=["orientation"],
+        openapi_extra={
+            "requestBody": {
+                "required": True,
+                "content": {
+                    "image/jpeg": {"schema": {"type": "string", "format": "binary"}},
+                    "image/png": {"schema": {"type": "string", "format": "binary"}},
+                    "multipart/form-data": {
+                        "schema": {
+                            "type": "object",
+                            "required": ["image"],
+                            "properties": {
+                                "image": {"type": "string", "format": "binary"},
+                                "boxes": {"type": "string", "description": "JSON list of [x, y, w, h] pixel boxes"},
+                            },
+                        }
+                    },
+                },
+            }
+        },
+    )
+    async def post_frame(
+        request: Request,
+        boxes: Annotated[str | None, Query(description="JSON list of [x, y, w, h] pixel boxes; skips detection")] = None,
+    ) -> FrameOut:
+        """One JPEG or PNG in (raw body or multipart field ``image``), every person out.
+
+        With ``boxes`` (query parameter or multipart field) detection is skipped and exactly
+        those boxes are classified, in that order.
+        """
+        runtime: Runtime = request.app.state.runtime
+        started = time.perf_counter()
+        content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
+        if content_type not in IMAGE_TYPES and content_type not in ("multipart/form-data", "application/octet-stream"):
+            raise errors.UnsupportedMediaType(
+                f"Content-Type {content_type or '(none)'} is not accepted: send image/jpeg, image/png or multipart/form-data with an 'image' field"
+            )
+        body = await read_body(request, runtime.settings.max_request_bytes)
+        boxes_text = boxes
+        if content_type == "multipart/form-data":
+            image_bytes, form_boxes = await parse_multipart(request, body)
+            if form_boxes is not None and boxes is not None:
+                raise errors.InvalidRequest("boxes given twice, as a query parameter and as a form field; give them once")
+            boxes_text = form_boxes if form_boxes is not None else boxes
+        else:
+            image_bytes = body
+
+        def run() -> FrameOut:
+            t_decode = time.perf_counter()
+            image = decode_image(image_bytes, runtime.settings.max_pixels)
+            decode_ms = (time.perf_counter() - t_decode) * 1000
+            height, width = image.shape[:2]
+            given = None if boxes_text is None else parse_boxes(boxes_text, width, height, runtime.settings.max_boxes)
+            analysis = analyse_frame(image, runtime.classifier, runtime.detector, given)
+            analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
+            return FrameOut.from_analysis(analysis)
+
+        return await run_in_threadpool(run)
+
+    return app

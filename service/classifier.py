@@ -1,0 +1,73 @@
+"""The ONNX orientation classifier: crops in, class probabilities out (no torch).
+
+The session is created once at start (``OrientationClassifier.load``) and injected into the
+app; the preprocessing comes from the model's own metadata (``model.config.ModelConfig``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import onnxruntime as ort
+from numpy.typing import NDArray
+
+from model.config import METADATA_KEY, ModelConfig
+from model.crop import to_network_input
+from service.errors import ModelLoadError
+
+
+class OrientationClassifier:
+    def __init__(self, session: ort.InferenceSession, config: ModelConfig, metadata: dict[str, str]) -> None:
+        self.session = session
+        self.config = config
+        self.metadata = metadata
+        self._input_name = session.get_inputs()[0].name
+        self._output_name = session.get_outputs()[0].name
+
+    @classmethod
+    def load(cls, path: Path, threads: int = 1) -> OrientationClassifier:
+        """Open ``path`` and check that it is a Facing orientation model; ModelLoadError if not."""
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = threads
+        options.inter_op_num_threads = 1
+        try:
+            session = ort.InferenceSession(str(path), sess_options=options, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # ORT raises its own untyped errors for missing or corrupt files
+            raise ModelLoadError(f"cannot load ONNX model {path}: {exc}") from exc
+        metadata = dict(session.get_modelmeta().custom_metadata_map)
+        if METADATA_KEY not in metadata:
+            raise ModelLoadError(f"{path} has no '{METADATA_KEY}' metadata: export it with python -m model.export")
+        try:
+            config = ModelConfig.from_json(metadata[METADATA_KEY])
+        except (ValueError, TypeError) as exc:
+            raise ModelLoadError(f"{path}: bad '{METADATA_KEY}' metadata: {exc}") from exc
+        inputs, outputs = session.get_inputs(), session.get_outputs()
+        expected = [3, config.input_size, config.input_size]
+        if len(inputs) != 1 or list(inputs[0].shape[1:]) != expected:
+            raise ModelLoadError(f"{path}: expected one input of shape [N, {', '.join(map(str, expected))}], got {[i.shape for i in inputs]}")
+        if len(outputs) != 1 or outputs[0].shape[-1] != config.num_classes:
+            raise ModelLoadError(f"{path}: expected one output of {config.num_classes} probabilities, got {[o.shape for o in outputs]}")
+        return cls(session, config, metadata)
+
+    def classify(self, crops: NDArray[np.uint8]) -> NDArray[np.float32]:
+        """N × S × S × 3 RGB crops → N × 8 probabilities."""
+        if len(crops) == 0:
+            return np.zeros((0, self.config.num_classes), dtype=np.float32)
+        inputs = to_network_input(crops, self.config)
+        return np.asarray(self.session.run([self._output_name], {self._input_name: inputs})[0], dtype=np.float32)
+
+    def describe(self) -> dict[str, Any]:
+        """The model card's metadata, as ``GET /v1/model`` returns it."""
+        described: dict[str, Any] = {"config": json.loads(self.config.to_json())}
+        for key, value in self.metadata.items():
+            if key == METADATA_KEY:
+                continue
+            name = key.removeprefix("facing.")
+            try:
+                described[name] = json.loads(value)
+            except json.JSONDecodeError:
+                described[name] = value
+        return described

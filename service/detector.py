@@ -1,0 +1,85 @@
+"""Person detectors: an image in, boxes [x, y, w, h] and scores out.
+
+OpenCV's HOG people detector has a 64×128 window, so people under 128 px tall are invisible
+to it; PETS-like views hold people of 60–125 px. The frame is therefore upscaled before
+detection and the boxes scaled back.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from typing import Protocol
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class Detections:
+    boxes: NDArray[np.float64]  # N × 4, [x, y, w, h] in pixels of the input frame
+    scores: NDArray[np.float64]  # N, higher is more confident; scale depends on the detector
+
+    def __len__(self) -> int:
+        return int(self.boxes.shape[0])
+
+
+class Detector(Protocol):
+    name: str
+
+    def detect(self, image: NDArray[np.uint8]) -> Detections: ...
+
+
+def non_maximum_suppression(boxes: NDArray[np.float64], scores: NDArray[np.float64], iou: float) -> NDArray[np.int64]:
+    """Indices of the boxes kept, best first."""
+    if len(boxes) == 0:
+        return np.zeros(0, dtype=np.int64)
+    # NMSBoxes insists on a non-negative score threshold; shifting the scores keeps their order.
+    shifted = scores - min(0.0, float(scores.min()))
+    kept = cv2.dnn.NMSBoxes(boxes.tolist(), shifted.tolist(), score_threshold=0.0, nms_threshold=iou)
+    return np.asarray(kept, dtype=np.int64).reshape(-1)
+
+
+class HogDetector:
+    """OpenCV's default HOG + linear SVM people detector on an upscaled frame, plus NMS."""
+
+    name = "hog"
+
+    def __init__(self, upscale: float = 2.0, hit_threshold: float = 0.0, nms_iou: float = 0.4) -> None:
+        self.upscale = upscale
+        self.hit_threshold = hit_threshold
+        self.nms_iou = nms_iou
+        # A HOGDescriptor holds scratch buffers; one per worker thread keeps calls independent.
+        self._local = threading.local()
+
+    def _hog(self) -> cv2.HOGDescriptor:
+        hog = getattr(self._local, "hog", None)
+        if hog is None:
+            hog = cv2.HOGDescriptor()
+            hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+            self._local.hog = hog
+        return hog
+
+    def detect(self, image: NDArray[np.uint8]) -> Detections:
+        height, width = image.shape[:2]
+        scaled = cv2.resize(image, None, fx=self.upscale, fy=self.upscale, interpolation=cv2.INTER_LINEAR) if self.upscale != 1.0 else image
+        if scaled.shape[0] < 128 or scaled.shape[1] < 64:
+            return Detections(np.zeros((0, 4)), np.zeros(0))
+        rects, weights = self._hog().detectMultiScale(
+            scaled, hitThreshold=self.hit_threshold, winStride=(8, 8), padding=(8, 8), scale=1.05
+        )
+        if len(rects) == 0:
+            return Detections(np.zeros((0, 4)), np.zeros(0))
+        boxes = np.asarray(rects, dtype=np.float64).reshape(-1, 4) / self.upscale
+        scores = np.asarray(weights, dtype=np.float64).reshape(-1)
+        keep = non_maximum_suppression(boxes, scores, self.nms_iou)
+        boxes, scores = boxes[keep], scores[keep]
+        # Clip to the frame: HOG's padding lets windows hang over the edge.
+        x0 = np.clip(boxes[:, 0], 0, width)
+        y0 = np.clip(boxes[:, 1], 0, height)
+        x1 = np.clip(boxes[:, 0] + boxes[:, 2], 0, width)
+        y1 = np.clip(boxes[:, 1] + boxes[:, 3], 0, height)
+        clipped = np.stack([x0, y0, x1 - x0, y1 - y0], axis=1)
+        visible = (clipped[:, 2] >= 1) & (clipped[:, 3] >= 1)
+        return Detections(clipped[visible], scores[visible])

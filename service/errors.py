@@ -1,0 +1,45 @@
+"""What can be wrong with a request, as plain exceptions the core raises.
+
+The HTTP layer (``service/app.py``) turns each into a status code and the JSON body
+``{"error": {"code": ..., "message": ...}}``; nothing below it knows about HTTP.
+"""
+
+from __future__ import annotations
+
+
+class FacingError(Exception):
+    """Base class: ``code`` is a stable machine-readable name, the message is for people."""
+
+    code = "bad_request"
+
+
+class EmptyBody(FacingError):
+    code = "empty_body"
+
+
+class UnsupportedMediaType(FacingError):
+    code = "unsupported_media_type"
+
+
+class InvalidImage(FacingError):
+    code = "invalid_image"
+
+
+class PayloadTooLarge(FacingError):
+    code = "payload_too_large"
+
+
+class ImageTooLarge(FacingError):
+    code = "image_too_large"
+
+
+class InvalidBoxes(FacingError):
+    code = "invalid_boxes"
+
+
+class InvalidRequest(FacingError):
+    code = "invalid_request"
+
+
+class ModelLoadError(Exception):
+    """The model file cannot serve: raised at start, never per request."""

@@ -1,0 +1,75 @@
+"""The JSON shapes the HTTP API returns (they are also its OpenAPI schema)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from service.pipeline import FrameAnalysis
+
+
+class OrientationOut(BaseModel):
+    model_config = ConfigDict(populate_by_name=True)
+
+    class_: int = Field(alias="class", ge=0, le=7, description="orientation class k: θ in [45k − 22.5°, 45k + 22.5°)")
+    angle_deg: float = Field(description="the class centre, 45k degrees")
+    continuous_deg: float = Field(description="circular mean of the class centres weighted by the probabilities, [0, 360)")
+    probabilities: list[float] = Field(min_length=8, max_length=8, description="softmax over the 8 classes")
+
+
+class PersonOut(BaseModel):
+    box: list[float] = Field(min_length=4, max_length=4, description="[x, y, w, h] in pixels")
+    score: float | None = Field(description="detector confidence (HOG SVM margin); null for boxes the client gave")
+    orientation: OrientationOut
+
+
+class ImageOut(BaseModel):
+    width: int
+    height: int
+
+
+class FrameOut(BaseModel):
+    persons: list[PersonOut]
+    image: ImageOut
+    timings_ms: dict[str, float] = Field(description="decode, detect, classify and total, in milliseconds")
+
+    @classmethod
+    def from_analysis(cls, analysis: FrameAnalysis) -> FrameOut:
+        return cls(
+            persons=[
+                PersonOut(
+                    box=list(p.box),
+                    score=p.score,
+                    orientation=OrientationOut(
+                        class_=p.orientation.class_index,
+                        angle_deg=p.orientation.angle_deg,
+                        continuous_deg=p.orientation.continuous_deg,
+                        probabilities=list(p.orientation.probabilities),
+                    ),
+                )
+                for p in analysis.persons
+            ],
+            image=ImageOut(width=analysis.width, height=analysis.height),
+            timings_ms={k: round(v, 3) for k, v in analysis.timings_ms.items()},
+        )
+
+
+class ErrorBody(BaseModel):
+    code: str
+    message: str
+
+
+class ErrorOut(BaseModel):
+    error: ErrorBody
+
+
+class StatusOut(BaseModel):
+    status: str
+
+
+class ModelOut(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    path: str
+    config: dict[str, Any]

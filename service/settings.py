@@ -1,0 +1,46 @@
+"""The service's one settings object: flags, ``FACING_*`` environment variables, defaults.
+
+Flags win over environment variables, which win over defaults. Everything is checked when
+the object is built, so a bad value stops the server at start with a message, not mid-request.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+BUNDLED_MODEL = Path(__file__).resolve().parents[1] / "model" / "bundled" / "orientation.onnx"
+
+
+class Settings(BaseSettings):
+    """Facing: which way each person in a frame faces."""
+
+    model_config = SettingsConfigDict(env_prefix="FACING_", cli_kebab_case=True, cli_prog_name="python -m service", extra="ignore")
+
+    host: str = Field("127.0.0.1", description="address to listen on (0.0.0.0 in a container)")
+    port: int = Field(8000, ge=0, le=65535, description="TCP port (0 picks a free one)")
+    model_path: Path = Field(BUNDLED_MODEL, description="exported ONNX orientation model")
+    detector: Literal["hog"] = Field("hog", description="person detector used when a request gives no boxes")
+    hog_upscale: float = Field(2.0, gt=0.5, le=4.0, description="frame scale before HOG (its smallest person is 128 px tall)")
+    hog_hit_threshold: float = Field(0.0, description="HOG SVM margin a window needs to count as a person")
+    nms_iou: float = Field(0.4, gt=0.0, le=1.0, description="non-maximum suppression overlap for detections")
+    max_request_bytes: int = Field(10 * 1024 * 1024, gt=0, description="largest request body accepted")
+    max_pixels: int = Field(4096 * 4096, gt=0, description="largest decoded image (width × height); stops decompression bombs")
+    max_boxes: int = Field(256, gt=0, description="most boxes one request may give")
+    onnx_threads: int = Field(1, ge=0, description="ONNX Runtime intra-op threads per call (0: one per core)")
+    log_level: Literal["critical", "error", "warning", "info", "debug"] = Field("info", description="log level")
+
+    @field_validator("model_path")
+    @classmethod
+    def _model_file_exists(cls, path: Path) -> Path:
+        if not path.is_file():
+            raise ValueError(f"model file {path} does not exist")
+        return path
+
+
+def load_settings(argv: list[str] | None = None) -> Settings:
+    """Settings from ``argv`` flags (``--model-path``, …) over ``FACING_*`` variables."""
+    return Settings(_cli_parse_args=argv if argv is not None else True)  # type: ignore[call-arg]

@@ -1,0 +1,26 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from model.pets import default_data_dir, default_video_path
+
+REPO = Path(__file__).resolve().parents[1]
+BUNDLED_MODEL = REPO / "model" / "bundled" / "orientation.onnx"
+
+
+@pytest.fixture(scope="session")
+def pets_dir() -> Path:
+    directory = default_data_dir()
+    if not (directory / "gt.txt").is_file():
+        pytest.fail(f"PETS09-S2L1 ground truth not found in {directory}: the tests need ../shared beside the clone (or FACING_PETS_DIR)")
+    return directory
+
+
+@pytest.fixture(scope="session")
+def video_path() -> Path:
+    path = default_video_path()
+    if not path.is_file():
+        pytest.fail(f"{path} not found: apt-get install -y opencv-doc (the README's test command does it)")
+    return path

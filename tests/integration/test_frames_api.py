@@ -1,0 +1,137 @@
+"""POST /v1/frames against a real uvicorn server on loopback, with real vtest.avi frames."""
+
+from __future__ import annotations
+
+import json
+
+import httpx
+import numpy as np
+import pytest
+
+from tests.frames import encode, frame_rgb, gt_boxes, iou
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def jpeg(video_path: object) -> bytes:
+    return encode(frame_rgb())
+
+
+def check_person(person: dict[str, object]) -> None:
+    orientation = person["orientation"]
+    assert isinstance(orientation, dict)
+    assert orientation["class"] in range(8)
+    assert orientation["angle_deg"] == 45 * orientation["class"]
+    assert 0 <= orientation["continuous_deg"] < 360
+    probabilities = orientation["probabilities"]
+    assert len(probabilities) == 8 and abs(sum(probabilities) - 1) < 1e-3
+    assert orientation["class"] == int(np.argmax(probabilities))
+
+
+def test_health_and_readiness(http: httpx.Client) -> None:
+    assert http.get("/healthz").json() == {"status": "ok"}
+    assert http.get("/readyz").json() == {"status": "ready"}
+
+
+def test_a_frame_returns_the_walking_people(http: httpx.Client, jpeg: bytes) -> None:
+    response = http.post("/v1/frames", content=jpeg, headers={"Content-Type": "image/jpeg"})
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert body["image"] == {"width": 768, "height": 576}
+    assert set(body["timings_ms"]) == {"decode", "detect", "classify", "total"}
+    persons = body["persons"]
+    truth = gt_boxes()
+    assert len(persons) >= len(truth) // 2
+    for person in persons:
+        check_person(person)
+        assert isinstance(person["score"], float)
+    # Most detections are real people: they overlap a ground-truth box.
+    overlaps = iou(np.array([p["box"] for p in persons]), truth).max(axis=1)
+    assert np.mean(overlaps > 0.25) >= 0.6
+
+
+def test_given_boxes_are_classified_in_order(http: httpx.Client, jpeg: bytes) -> None:
+    truth = gt_boxes()[::-1]  # any order is kept
+    response = http.post("/v1/frames", params={"boxes": json.dumps(truth.tolist())}, content=jpeg, headers={"Content-Type": "image/jpeg"})
+    assert response.status_code == 200, response.text
+    persons = response.json()["persons"]
+    assert len(persons) == len(truth)
+    for person, box in zip(persons, truth):
+        np.testing.assert_allclose(person["box"], box, atol=0.01)
+        assert person["score"] is None
+        check_person(person)
+    assert response.json()["timings_ms"]["detect"] == 0.0
+
+
+def test_multipart_with_boxes_field_matches_the_raw_body(http: httpx.Client, jpeg: bytes) -> None:
+    truth = gt_boxes()[:3]
+    raw = http.post("/v1/frames", params={"boxes": json.dumps(truth.tolist())}, content=jpeg, headers={"Content-Type": "image/jpeg"}).json()
+    multipart = http.post("/v1/frames", files={"image": ("frame.jpg", jpeg, "image/jpeg")}, data={"boxes": json.dumps(truth.tolist())})
+    assert multipart.status_code == 200, multipart.text
+    assert [p["orientation"] for p in multipart.json()["persons"]] == [p["orientation"] for p in raw["persons"]]
+
+
+def test_multipart_without_boxes_detects(http: httpx.Client, jpeg: bytes) -> None:
+    response = http.post("/v1/frames", files={"image": ("frame.jpg", jpeg, "image/jpeg")})
+    assert response.status_code == 200 and len(response.json()["persons"]) > 0
+
+
+def test_png_frames_work_too(http: httpx.Client) -> None:
+    png = encode(frame_rgb(), "PNG")
+    response = http.post("/v1/frames", params={"boxes": "[[377, 180, 26, 79]]"}, content=png, headers={"Content-Type": "image/png"})
+    assert response.status_code == 200 and len(response.json()["persons"]) == 1
+
+
+def test_an_empty_box_list_returns_no_persons(http: httpx.Client, jpeg: bytes) -> None:
+    response = http.post("/v1/frames", params={"boxes": "[]"}, content=jpeg, headers={"Content-Type": "image/jpeg"})
+    assert response.status_code == 200 and response.json()["persons"] == []
+
+
+def bad_requests(jpeg: bytes) -> list[tuple[str, dict[str, object], int, str]]:
+    big_png = encode(np.zeros((5000, 5000), dtype=np.uint8), "PNG")  # 25 Mpx in ~25 kB
+    return [
+        ("not an image", {"content": b"hello", "headers": {"Content-Type": "image/jpeg"}}, 415, "unsupported_media_type"),
+        ("empty", {"content": b"", "headers": {"Content-Type": "image/jpeg"}}, 400, "empty_body"),
+        ("truncated", {"content": jpeg[: len(jpeg) // 3], "headers": {"Content-Type": "image/jpeg"}}, 400, "invalid_image"),
+        ("wrong type", {"content": jpeg, "headers": {"Content-Type": "text/plain"}}, 415, "unsupported_media_type"),
+        ("too many bytes", {"content": jpeg * 200, "headers": {"Content-Type": "image/jpeg"}}, 413, "payload_too_large"),
+        ("bomb", {"content": big_png, "headers": {"Content-Type": "image/png"}}, 413, "image_too_large"),
+        ("boxes not json", {"content": jpeg, "params": {"boxes": "[[1,2"}, "headers": {"Content-Type": "image/jpeg"}}, 422, "invalid_boxes"),
+        ("box outside", {"content": jpeg, "params": {"boxes": "[[900, 10, 20, 40]]"}, "headers": {"Content-Type": "image/jpeg"}}, 422, "invalid_boxes"),
+        ("box of three", {"content": jpeg, "params": {"boxes": "[[1, 2, 3]]"}, "headers": {"Content-Type": "image/jpeg"}}, 422, "invalid_boxes"),
+        ("no image field", {"files": {"picture": ("f.jpg", jpeg, "image/jpeg")}}, 400, "invalid_request"),
+        ("broken multipart", {"content": b"--xx\r\ngarbage", "headers": {"Content-Type": "multipart/form-data; boundary=xx"}}, 400, "invalid_request"),
+    ]
+
+
+def test_bad_input_gets_a_clear_4xx_and_the_server_keeps_serving(http: httpx.Client, jpeg: bytes) -> None:
+    for name, kwargs, status, code in bad_requests(jpeg):
+        response = http.post("/v1/frames", **kwargs)  # type: ignore[arg-type]
+        assert response.status_code == status, (name, response.status_code, response.text)
+        error = response.json()["error"]
+        assert error["code"] == code, name
+        assert len(error["message"]) > 10, name
+        # The next good request still works.
+        good = http.post("/v1/frames", params={"boxes": "[[377, 180, 26, 79]]"}, content=jpeg, headers={"Content-Type": "image/jpeg"})
+        assert good.status_code == 200, name
+
+
+def test_unknown_routes_and_methods_get_json_errors(http: httpx.Client) -> None:
+    missing = http.get("/v1/nothing")
+    assert missing.status_code == 404 and missing.json()["error"]["code"] == "http_error"
+    wrong = http.get("/v1/frames")
+    assert wrong.status_code == 405 and "error" in wrong.json()
+
+
+def test_model_endpoint_describes_the_bundled_model(http: httpx.Client) -> None:
+    body = http.get("/v1/model").json()
+    assert body["config"]["input_size"] == 32
+    assert 0 < body["metrics"]["val"]["top1"] <= 1
+    assert body["data"]["val_persons"] == [3, 11, 19]
+
+
+def test_openapi_schema_is_served(http: httpx.Client) -> None:
+    schema = http.get("/openapi.json").json()
+    assert "/v1/frames" in schema["paths"]
+    assert "image/jpeg" in schema["paths"]["/v1/frames"]["post"]["requestBody"]["content"]

@@ -1,0 +1,37 @@
+"""ONNX Runtime against torch: the exported graph computes what the net computes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import onnxruntime as ort
+import torch
+
+from model.config import METADATA_KEY, ModelConfig
+from model.export import INPUT_NAME, OUTPUT_NAME, export_onnx
+from model.net import PaperNet
+
+
+def test_onnx_runtime_matches_torch_on_fresh_random_inputs(tmp_path: Path) -> None:
+    torch.manual_seed(1)
+    config = ModelConfig()
+    net = PaperNet(config).eval()
+    path = tmp_path / "net.onnx"
+    export_onnx(net, config, path, {"facing.metrics": json.dumps({"val": {"top1": 0.5}})})
+
+    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    rng = np.random.default_rng(7)
+    for batch in (1, 3, 64):  # the batch axis is dynamic
+        x = rng.normal(0.0, 1.5, size=(batch, 3, 32, 32)).astype(np.float32)
+        got = session.run([OUTPUT_NAME], {INPUT_NAME: x})[0]
+        with torch.no_grad():
+            want = torch.softmax(net(torch.from_numpy(x)), dim=1).numpy()
+        assert got.shape == (batch, 8)
+        assert np.max(np.abs(got - want)) <= 1e-5
+        np.testing.assert_array_equal(got.argmax(1), want.argmax(1))
+
+    meta = session.get_modelmeta().custom_metadata_map
+    assert ModelConfig.from_json(meta[METADATA_KEY]) == config
+    assert json.loads(meta["facing.metrics"])["val"]["top1"] == 0.5
