@@ -13,6 +13,7 @@ from typing import Literal
 from model.orientation import class_centres_deg
 
 CropMode = Literal["square", "stretch"]
+Normalisation = Literal["fixed", "per_image"]
 METADATA_KEY = "facing.config"
 
 
@@ -23,6 +24,10 @@ class ModelConfig:
     channels: Literal["RGB"] = "RGB"
     mean: tuple[float, float, float] = (0.5, 0.5, 0.5)  # per channel, after scaling to [0, 1]
     std: tuple[float, float, float] = (0.25, 0.25, 0.25)
+    # "fixed": (x − mean) / std with the values above; "per_image": each crop to zero mean and
+    # unit variance over all its pixels (TensorFlow's per_image_standardization), which
+    # discounts lighting and clothing brightness.
+    normalisation: Normalisation = "fixed"
     # "square": a square of side max(w, h)·context centred on the box, padded by edge
     # replication where it leaves the frame; "stretch": the box itself, context-scaled,
     # resized without keeping its aspect (as the paper resized YOLO boxes).

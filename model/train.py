@@ -44,6 +44,7 @@ class TrainConfig:
     threads: int = 2  # torch intra-op threads (these machines have two cores)
     crop_mode: str = "stretch"  # model config: "stretch" or "square" crops (see model/config.py)
     crop_context: float = 1.1  # model config: box sides scaled by this before cutting
+    normalisation: str = "fixed"  # model config: "fixed" mean/std or "per_image" standardisation
 
 
 def parse_args(argv: list[str] | None = None) -> TrainConfig:
@@ -98,7 +99,9 @@ def save_learning_curve(history: list[dict[str, float]], path: Path) -> None:
 def train(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.crop_mode not in ("stretch", "square"):
         raise SystemExit(f"--crop-mode must be 'stretch' or 'square', not {cfg.crop_mode!r}")
-    model_config = ModelConfig(crop_mode=cfg.crop_mode, crop_context=cfg.crop_context)  # type: ignore[arg-type]
+    if cfg.normalisation not in ("fixed", "per_image"):
+        raise SystemExit(f"--normalisation must be 'fixed' or 'per_image', not {cfg.normalisation!r}")
+    model_config = ModelConfig(crop_mode=cfg.crop_mode, crop_context=cfg.crop_context, normalisation=cfg.normalisation)  # type: ignore[arg-type]
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     generator = torch.Generator().manual_seed(cfg.seed)

@@ -19,6 +19,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import Message
 
 from service import errors
+from service.box_calibration import BoxCalibration
 from service.boxes import parse_boxes
 from service.classifier import OrientationClassifier
 from service.detector import Detector, HogDetector
@@ -52,7 +53,13 @@ class Runtime:
 
 
 def build_detector(settings: Settings) -> Detector:
-    return HogDetector(upscale=settings.hog_upscale, hit_threshold=settings.hog_hit_threshold, nms_iou=settings.nms_iou)
+    dx, dy, sw, sh = settings.hog_box_calibration
+    return HogDetector(
+        upscale=settings.hog_upscale,
+        hit_threshold=settings.hog_hit_threshold,
+        nms_iou=settings.nms_iou,
+        calibration=BoxCalibration(dx=dx, dy=dy, sw=sw, sh=sh),
+    )
 
 
 def warm_up(runtime: Runtime) -> None:

@@ -15,6 +15,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from service.box_calibration import BoxCalibration
+
 
 @dataclass(frozen=True)
 class Detections:
@@ -46,8 +48,9 @@ class HogDetector:
 
     name = "hog"
 
-    def __init__(self, upscale: float = 2.0, hit_threshold: float = 0.0, nms_iou: float = 0.4) -> None:
+    def __init__(self, upscale: float = 2.0, hit_threshold: float = 0.0, nms_iou: float = 0.4, calibration: BoxCalibration | None = None) -> None:
         self.upscale = upscale
+        self.calibration = calibration or BoxCalibration()
         self.hit_threshold = hit_threshold
         self.nms_iou = nms_iou
         # A HOGDescriptor holds scratch buffers; one per worker thread keeps calls independent.
@@ -74,7 +77,7 @@ class HogDetector:
         boxes = np.asarray(rects, dtype=np.float64).reshape(-1, 4) / self.upscale
         scores = np.asarray(weights, dtype=np.float64).reshape(-1)
         keep = non_maximum_suppression(boxes, scores, self.nms_iou)
-        boxes, scores = boxes[keep], scores[keep]
+        boxes, scores = self.calibration.apply(boxes[keep]), scores[keep]
         # Clip to the frame: HOG's padding lets windows hang over the edge.
         x0 = np.clip(boxes[:, 0], 0, width)
         y0 = np.clip(boxes[:, 1], 0, height)

@@ -26,6 +26,11 @@ class Settings(BaseSettings):
     detector: Literal["hog"] = Field("hog", description="person detector used when a request gives no boxes")
     hog_upscale: float = Field(2.0, gt=0.5, le=4.0, description="frame scale before HOG (its smallest person is 128 px tall)")
     hog_hit_threshold: float = Field(0.0, description="HOG SVM margin a window needs to count as a person")
+    # Fitted on PETS09-S2L1's train persons by `python -m service.box_calibration`: HOG's boxes
+    # shrunk to tight person boxes lift its F1 at IoU 0.5 from 0.11 to 0.81 on that sequence.
+    hog_box_calibration: tuple[float, float, float, float] = Field(
+        (-0.0019, -0.0171, 0.5476, 0.7687), description="HOG box → person box: centre shift dx, dy and scale w, h (fractions of the box)"
+    )
     nms_iou: float = Field(0.4, gt=0.0, le=1.0, description="non-maximum suppression overlap for detections")
     max_request_bytes: int = Field(10 * 1024 * 1024, gt=0, description="largest request body accepted")
     max_pixels: int = Field(4096 * 4096, gt=0, description="largest decoded image (width × height); stops decompression bombs")

@@ -46,9 +46,9 @@ def test_a_frame_returns_the_walking_people(http: httpx.Client, jpeg: bytes) -> 
     for person in persons:
         check_person(person)
         assert isinstance(person["score"], float)
-    # Most detections are real people: they overlap a ground-truth box.
+    # Most detections are real people: they match a ground-truth box at IoU ≥ 0.5.
     overlaps = iou(np.array([p["box"] for p in persons]), truth).max(axis=1)
-    assert np.mean(overlaps > 0.25) >= 0.6
+    assert np.mean(overlaps >= 0.5) >= 0.6
 
 
 def test_given_boxes_are_classified_in_order(http: httpx.Client, jpeg: bytes) -> None:
@@ -135,3 +135,17 @@ def test_openapi_schema_is_served(http: httpx.Client) -> None:
     schema = http.get("/openapi.json").json()
     assert "/v1/frames" in schema["paths"]
     assert "image/jpeg" in schema["paths"]["/v1/frames"]["post"]["requestBody"]["content"]
+
+
+def test_the_container_healthcheck_reports_readiness(server_url: str) -> None:
+    import os
+    import subprocess
+    import sys
+
+    port = server_url.rsplit(":", 1)[1]
+    ready = subprocess.run([sys.executable, "-m", "service.healthcheck"], env={**os.environ, "FACING_PORT": port}, timeout=30)
+    assert ready.returncode == 0
+    from tests.integration.conftest import free_port
+
+    down = subprocess.run([sys.executable, "-m", "service.healthcheck"], env={**os.environ, "FACING_PORT": str(free_port())}, timeout=30)
+    assert down.returncode == 1

@@ -59,3 +59,14 @@ def test_model_config_round_trips_through_json() -> None:
     assert ModelConfig.from_json(config.to_json()) == config
     with pytest.raises(ValueError, match="unknown"):
         ModelConfig.from_json('{"nonsense": 1}')
+
+
+def test_per_image_normalisation_gives_each_crop_zero_mean_and_unit_variance() -> None:
+    rng = np.random.default_rng(3)
+    crops = rng.integers(0, 255, size=(3, 32, 32, 3), dtype=np.uint8)
+    crops[1] //= 4  # a dark crop comes out like a bright one
+    x = to_network_input(crops, ModelConfig(normalisation="per_image"))
+    np.testing.assert_allclose(x.mean(axis=(1, 2, 3)), 0.0, atol=1e-5)
+    np.testing.assert_allclose(x.std(axis=(1, 2, 3)), 1.0, atol=1e-4)
+    flat = to_network_input(np.full((1, 32, 32, 3), 7, dtype=np.uint8), ModelConfig(normalisation="per_image"))
+    assert np.all(np.isfinite(flat)) and np.all(flat == 0)

@@ -1,0 +1,29 @@
+# Facing service image: runtime dependencies only (no torch), the bundled model inside.
+#   docker build -f docker/Dockerfile -t facing .
+#   docker run --rm -p 8000:8000 facing
+# BASE_IMAGE lets an offline builder use a locally made Debian + Python base.
+ARG BASE_IMAGE=python:3.11-slim
+FROM ${BASE_IMAGE}
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    FACING_HOST=0.0.0.0 \
+    FACING_PORT=8000
+
+WORKDIR /opt/facing
+COPY pyproject.toml README.md ./
+COPY model ./model
+COPY service ./service
+COPY client ./client
+RUN pip install --no-cache-dir . \
+    && useradd --system --uid 10001 --no-create-home facing
+
+# Run from an empty directory so the installed package, not the copied source, is imported.
+WORKDIR /srv
+USER facing
+EXPOSE 8000
+HEALTHCHECK --interval=10s --timeout=3s --start-period=30s --retries=3 \
+    CMD ["python", "-m", "service.healthcheck"]
+CMD ["python", "-m", "service"]

@@ -1,0 +1,116 @@
+"""Fitting a detector's boxes to tight person boxes.
+
+HOG's 64×128 window holds a person with a margin all round, so its boxes are much looser
+than ground-truth boxes (and than the crops the net was trained on). A calibration maps
+each detected box to the box a person really fills: a centre shift and a width and height
+scale, as fractions of the detected box, fitted as medians over matched pairs.
+
+    python -m service.box_calibration    # fits HOG on PETS09-S2L1's train persons
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+
+@dataclass(frozen=True)
+class BoxCalibration:
+    dx: float = 0.0  # centre shift, fraction of the detected width
+    dy: float = 0.0  # centre shift, fraction of the detected height
+    sw: float = 1.0  # width scale
+    sh: float = 1.0  # height scale
+
+    def apply(self, boxes: NDArray[np.float64]) -> NDArray[np.float64]:
+        x, y, w, h = boxes.T
+        cx, cy = x + w * (0.5 + self.dx), y + h * (0.5 + self.dy)
+        w2, h2 = w * self.sw, h * self.sh
+        return np.stack([cx - w2 / 2, cy - h2 / 2, w2, h2], axis=1)
+
+
+def iou_matrix(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """IoU between N and M [x, y, w, h] boxes."""
+    ax1, ay1 = a[:, 0:1] + a[:, 2:3], a[:, 1:2] + a[:, 3:4]
+    bx1, by1 = b[:, 0] + b[:, 2], b[:, 1] + b[:, 3]
+    iw = np.clip(np.minimum(ax1, bx1) - np.maximum(a[:, 0:1], b[:, 0]), 0, None)
+    ih = np.clip(np.minimum(ay1, by1) - np.maximum(a[:, 1:2], b[:, 1]), 0, None)
+    inter = iw * ih
+    union = a[:, 2:3] * a[:, 3:4] + b[:, 2] * b[:, 3] - inter
+    return np.asarray(inter / np.maximum(union, 1e-9), dtype=np.float64)
+
+
+def match_boxes(detected: NDArray[np.float64], truth: NDArray[np.float64], min_iou: float) -> list[tuple[int, int]]:
+    """One-to-one pairs (detected index, truth index) maximising IoU, each pair ≥ ``min_iou``."""
+    if len(detected) == 0 or len(truth) == 0:
+        return []
+    overlap = iou_matrix(detected, truth)
+    rows, cols = linear_sum_assignment(-overlap)
+    return [(int(r), int(c)) for r, c in zip(rows, cols) if overlap[r, c] >= min_iou]
+
+
+def fit_box_calibration(pairs: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> BoxCalibration:
+    """Medians over (detected box, true box) pairs: robust to the odd bad match."""
+    if not pairs:
+        raise ValueError("no matched boxes to fit a calibration on")
+    d = np.array([p[0] for p in pairs])
+    t = np.array([p[1] for p in pairs])
+    dx = ((t[:, 0] + t[:, 2] / 2) - (d[:, 0] + d[:, 2] / 2)) / d[:, 2]
+    dy = ((t[:, 1] + t[:, 3] / 2) - (d[:, 1] + d[:, 3] / 2)) / d[:, 3]
+    return BoxCalibration(
+        dx=round(float(np.median(dx)), 4),
+        dy=round(float(np.median(dy)), 4),
+        sw=round(float(np.median(t[:, 2] / d[:, 2])), 4),
+        sh=round(float(np.median(t[:, 3] / d[:, 3])), 4),
+    )
+
+
+def detection_f1(detected: list[NDArray[np.float64]], truth: list[NDArray[np.float64]], min_iou: float = 0.5) -> dict[str, float]:
+    """Precision, recall and F1 over frames, one-to-one matches at IoU ≥ ``min_iou``."""
+    tp = sum(len(match_boxes(d, t, min_iou)) for d, t in zip(detected, truth))
+    n_det, n_true = sum(len(d) for d in detected), sum(len(t) for t in truth)
+    precision, recall = tp / max(n_det, 1), tp / max(n_true, 1)
+    return {"precision": round(precision, 4), "recall": round(recall, 4), "f1": round(2 * precision * recall / max(precision + recall, 1e-9), 4)}
+
+
+def main(argv: list[str] | None = None) -> None:
+    from model import pets
+    from service.detector import HogDetector
+
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--every", type=int, default=4, help="use every N-th frame")
+    parser.add_argument("--upscale", type=float, default=2.0)
+    args = parser.parse_args(argv)
+
+    gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
+    numbers = set(range(1, int(gt.frame.max()) + 1, args.every))
+    frames = pets.read_frames(pets.default_video_path(), numbers)
+    detector = HogDetector(upscale=args.upscale)  # uncalibrated
+    pairs: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
+    raw: list[NDArray[np.float64]] = []
+    truth: list[NDArray[np.float64]] = []
+    train = np.isin(gt.person, pets.TRAIN_PERSONS)
+    for number in sorted(numbers):
+        boxes = detector.detect(frames[number]).boxes
+        raw.append(boxes)
+        truth.append(gt.box[gt.frame == number])
+        # Fit only on the train persons: val and reserved people must not tune the detector.
+        train_truth = gt.box[(gt.frame == number) & train]
+        pairs += [(boxes[i], train_truth[j]) for i, j in match_boxes(boxes, train_truth, min_iou=0.3)]
+    calibration = fit_box_calibration(pairs)
+    report = {
+        "frames": len(numbers),
+        "pairs": len(pairs),
+        "calibration": asdict(calibration),
+        "all_persons_before": detection_f1(raw, truth),
+        "all_persons_after": detection_f1([calibration.apply(b) for b in raw], truth),
+    }
+    print(json.dumps(report, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,80 @@
+"""The pipeline on the bundled model: serving cuts and classifies exactly as training did."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from model import pets
+from model.metrics import orientation_metrics
+from service.classifier import OrientationClassifier
+from service.detector import HogDetector
+from service.errors import ModelLoadError
+from service.pipeline import analyse_frame
+from service.app import build_detector
+from service.settings import BUNDLED_MODEL, load_settings
+from tests.frames import frame_rgb, gt_boxes, iou
+
+
+@pytest.fixture(scope="module")
+def classifier() -> OrientationClassifier:
+    return OrientationClassifier.load(BUNDLED_MODEL)
+
+
+def test_given_boxes_skip_detection_and_keep_their_order(classifier: OrientationClassifier, video_path: Path) -> None:
+    boxes = gt_boxes()
+    analysis = analyse_frame(frame_rgb(), classifier, HogDetector(), boxes=boxes[::-1])
+    assert [p.box for p in analysis.persons] == [tuple(round(float(v), 2) for v in b) for b in boxes[::-1]]
+    assert all(p.score is None for p in analysis.persons)
+    assert analysis.timings_ms["detect"] == 0.0
+
+
+@pytest.mark.slow
+def test_the_default_detector_finds_people_in_a_real_frame(video_path: Path) -> None:
+    detections = build_detector(load_settings([])).detect(frame_rgb())
+    truth = gt_boxes()
+    overlap = iou(detections.boxes, truth)
+    # With the calibrated boxes most people are found at the benchmark's IoU ≥ 0.5.
+    assert np.sum(overlap.max(axis=0) >= 0.5) >= len(truth) // 2
+    assert np.mean(overlap.max(axis=1) >= 0.5) >= 0.6
+
+
+def test_a_blank_frame_has_nobody(classifier: OrientationClassifier) -> None:
+    blank = np.full((480, 640, 3), 90, dtype=np.uint8)
+    assert analyse_frame(blank, classifier, HogDetector()).persons == []
+
+
+@pytest.mark.slow
+def test_the_pipeline_reproduces_the_model_cards_val_metrics(classifier: OrientationClassifier, pets_dir: Path, video_path: Path) -> None:
+    """Every val box through the service's own path gives the numbers the card states."""
+    val = pets.split_labels(pets.load_labels(pets_dir), "val")
+    frames = pets.read_frames(video_path, set(int(f) for f in np.unique(val.frame)))
+    probabilities = np.zeros((len(val), 8))
+    for frame in np.unique(val.frame):
+        rows = np.flatnonzero(val.frame == frame)
+        analysis = analyse_frame(frames[int(frame)], classifier, HogDetector(), boxes=val.box[rows])
+        probabilities[rows] = [p.orientation.probabilities for p in analysis.persons]
+    measured = orientation_metrics(probabilities, val.label, val.theta_deg)
+    card = json.loads(classifier.metadata["facing.metrics"])["val"]
+    assert measured.count == card["count"]
+    assert measured.top1 == pytest.approx(card["top1"], abs=0.005)
+    assert measured.mae_continuous_deg == pytest.approx(card["mae_continuous_deg"], abs=0.5)
+
+
+def test_a_model_without_facing_metadata_is_refused(tmp_path: Path) -> None:
+    import onnx
+
+    model = onnx.load(str(BUNDLED_MODEL))
+    del model.metadata_props[:]
+    stripped = tmp_path / "stripped.onnx"
+    onnx.save(model, str(stripped))
+    with pytest.raises(ModelLoadError, match="metadata"):
+        OrientationClassifier.load(stripped)
+
+
+def test_classifier_describes_its_model(classifier: OrientationClassifier) -> None:
+    described = classifier.describe()
+    assert described["config"]["input_size"] == 32 and "val" in described["metrics"]

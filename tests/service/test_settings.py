@@ -1,0 +1,37 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from pydantic import ValidationError
+
+from service.settings import BUNDLED_MODEL, Settings, load_settings
+
+
+def test_defaults_serve_the_bundled_model() -> None:
+    settings = load_settings([])
+    assert settings.model_path == BUNDLED_MODEL and settings.detector == "hog"
+
+
+def test_environment_variables_set_values(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("FACING_PORT", "9123")
+    monkeypatch.setenv("FACING_MAX_PIXELS", "1000")
+    settings = load_settings([])
+    assert settings.port == 9123 and settings.max_pixels == 1000
+
+
+def test_flags_win_over_environment_variables(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("FACING_PORT", "9123")
+    assert load_settings(["--port", "9200", "--hog-upscale", "1.5"]).port == 9200
+
+
+def test_a_missing_model_file_is_refused_at_start(tmp_path: Path) -> None:
+    with pytest.raises(ValidationError, match="does not exist"):
+        Settings(model_path=tmp_path / "nothing.onnx")
+
+
+def test_out_of_range_values_are_refused() -> None:
+    with pytest.raises(ValidationError):
+        Settings(port=70000)
+    with pytest.raises(ValidationError):
+        Settings(detector="yolo")  # type: ignore[arg-type]

@@ -1,0 +1,49 @@
+"""How ``python -m service`` starts and refuses to start."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def run_service(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "service", *args], cwd=REPO, capture_output=True, text=True, timeout=60)
+
+
+def test_a_missing_model_stops_the_start_with_a_clear_message(tmp_path: Path) -> None:
+    result = run_service("--model-path", str(tmp_path / "absent.onnx"))
+    assert result.returncode == 2
+    assert "does not exist" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_corrupt_model_stops_the_start_with_a_clear_message(tmp_path: Path) -> None:
+    corrupt = tmp_path / "corrupt.onnx"
+    corrupt.write_bytes(b"this is not an onnx file")
+    result = run_service("--model-path", str(corrupt))
+    assert result.returncode == 2
+    assert "cannot load ONNX model" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_bad_settings_stop_the_start(tmp_path: Path) -> None:
+    result = run_service("--port", "not-a-port")
+    assert result.returncode != 0 and "port" in result.stderr.lower()
+
+
+def test_the_service_and_the_client_never_import_torch() -> None:
+    code = (
+        "import sys, service.__main__, service.app, client\n"
+        "bad = [m for m in ('torch', 'model.net', 'model.train') if m in sys.modules]\n"
+        "assert not bad, bad\n"
+        "assert not any(m == 'service' or m.startswith('service.') for m in sys.modules if m.startswith('client')), 'client imports service'\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+
+
+def test_the_client_imports_without_the_server_side() -> None:
+    code = "import sys, client\nbad = [m for m in ('service', 'model', 'onnxruntime', 'torch', 'cv2') if m in sys.modules]\nassert not bad, bad\n"
+    result = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
