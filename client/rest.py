@@ -46,7 +46,7 @@ class FrameResult:
     def from_json(cls, data: dict[str, Any]) -> FrameResult:
         persons = tuple(
             Person(
-                box=tuple(p["box"]),  # type: ignore[arg-type]
+                box=(float(p["box"][0]), float(p["box"][1]), float(p["box"][2]), float(p["box"][3])),
                 score=p["score"],
                 orientation=Orientation(
                     class_index=p["orientation"]["class"],

@@ -27,7 +27,7 @@ class ModelConfig:
     # "fixed": (x − mean) / std with the values above; "per_image": each crop to zero mean and
     # unit variance over all its pixels (TensorFlow's per_image_standardization), which
     # discounts lighting and clothing brightness.
-    normalisation: Normalisation = "fixed"
+    normalisation: Normalisation = "per_image"
     # "square": a square of side max(w, h)·context centred on the box, padded by edge
     # replication where it leaves the frame; "stretch": the box itself, context-scaled,
     # resized without keeping its aspect (as the paper resized YOLO boxes).

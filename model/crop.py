@@ -56,11 +56,14 @@ def cut_crops(image: Image, boxes: NDArray[np.float64], config: ModelConfig) -> 
 
 def to_network_input(crops: NDArray[np.uint8], config: ModelConfig) -> NDArray[np.float32]:
     """N × S × S × 3 uint8 RGB crops → N × 3 × S × S float32, normalised as the config says."""
-    x = crops.astype(np.float32) / 255.0
+    x: NDArray[np.float32] = crops.astype(np.float32) / np.float32(255.0)
     if config.normalisation == "per_image":
         mean = x.mean(axis=(1, 2, 3), keepdims=True)
-        floor = 1.0 / np.sqrt(np.float32(x[0].size)) if len(x) else np.float32(1.0)
-        x = (x - mean) / np.maximum(x.std(axis=(1, 2, 3), keepdims=True), floor)
+        # TensorFlow's floor on the deviation keeps a flat crop finite (it maps to all zeros).
+        floor = np.float32(1.0 / np.sqrt(max(1, x[0].size)))
+        x = np.asarray((x - mean) / np.maximum(x.std(axis=(1, 2, 3), keepdims=True), floor), dtype=np.float32)
     else:
-        x = (x - np.asarray(config.mean, dtype=np.float32)) / np.asarray(config.std, dtype=np.float32)
+        mean_rgb = np.asarray(config.mean, dtype=np.float32)
+        std_rgb = np.asarray(config.std, dtype=np.float32)
+        x = np.asarray((x - mean_rgb) / std_rgb, dtype=np.float32)
     return np.ascontiguousarray(x.transpose(0, 3, 1, 2))

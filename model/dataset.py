@@ -32,7 +32,9 @@ class CropSet:
         return int(self.labels.shape[0])
 
 
-def jitter_boxes(boxes: NDArray[np.float64], copies: int, rng: np.random.Generator, shift: float = 0.08, scale: float = 0.12) -> NDArray[np.float64]:
+def jitter_boxes(
+    boxes: NDArray[np.float64], copies: int, rng: np.random.Generator, shift: float = 0.08, scale: float = 0.12
+) -> NDArray[np.float64]:
     """``copies`` jittered versions of each box: centre moved by up to ``shift`` of its size, sides scaled by up to ±``scale``."""
     repeated = np.repeat(boxes, copies, axis=0)
     x, y, w, h = repeated.T
@@ -68,7 +70,10 @@ def build_crop_set(labels: Labels, config: ModelConfig, jitter_copies: int = 0, 
     frames_of_rows = np.repeat(labels.frame, copies)
     frames = read_frames(video, set(int(f) for f in np.unique(labels.frame)))
     images = np.stack(
-        [cut_crop(frames[int(f)], box, config) for f, box in tqdm(zip(frames_of_rows, boxes), total=len(boxes), desc="cutting crops", leave=False)]
+        [
+            cut_crop(frames[int(f)], box, config)
+            for f, box in tqdm(zip(frames_of_rows, boxes), total=len(boxes), desc="cutting crops", leave=False)
+        ]
     )
     crop_set = CropSet(images, np.repeat(labels.label, copies), np.repeat(labels.theta_deg, copies))
     cached.parent.mkdir(parents=True, exist_ok=True)

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +27,7 @@ from model.config import METADATA_KEY, ModelConfig
 from model.crop import to_network_input
 from model.dataset import build_crop_set
 from model.metrics import confusion_matrix, orientation_metrics
-from model.net import WithSoftmax, build_net
+from model.net import WithSoftmax, build_net, count_parameters
 from model.pets import VAL_PERSONS, load_labels, split_labels
 
 OPSET = 17
@@ -42,11 +44,7 @@ def load_checkpoint(path: Path) -> tuple[torch.nn.Module, ModelConfig, dict[str,
     return net, config, checkpoint.get("summary", {})
 
 
-def export_onnx(net: torch.nn.Module, config: ModelConfig, path: Path, metadata: dict[str, str]) -> None:
-    """Write ``net`` (logits) as an ONNX graph of probabilities with the given metadata."""
-    wrapped = WithSoftmax(net).eval()
-    dummy = torch.zeros(1, 3, config.input_size, config.input_size)
-    path.parent.mkdir(parents=True, exist_ok=True)
+def _export_graph(wrapped: torch.nn.Module, dummy: torch.Tensor, path: Path) -> None:
     torch.onnx.export(
         wrapped,
         (dummy,),
@@ -57,6 +55,20 @@ def export_onnx(net: torch.nn.Module, config: ModelConfig, path: Path, metadata:
         opset_version=OPSET,
         dynamo=False,
     )
+
+
+def export_onnx(net: torch.nn.Module, config: ModelConfig, path: Path, metadata: dict[str, str]) -> None:
+    """Write ``net`` (logits) as an ONNX graph of probabilities with the given metadata."""
+    wrapped = WithSoftmax(net).eval()
+    dummy = torch.zeros(1, 3, config.input_size, config.input_size)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with warnings.catch_warnings():
+        # The TorchScript exporter is deprecated in favour of dynamo (which needs onnxscript) and
+        # warns about the traced LRN's shape arithmetic; the parity test is what guards the graph.
+        warnings.simplefilter("ignore", DeprecationWarning)
+        warnings.simplefilter("ignore", UserWarning)
+        warnings.simplefilter("ignore", torch.jit.TracerWarning)
+        _export_graph(wrapped, dummy, path)
     model = onnx.load(str(path))
     entries = {METADATA_KEY: config.to_json(), **metadata}
     del model.metadata_props[:]
@@ -75,50 +87,59 @@ def onnx_probabilities(path: Path, inputs: np.ndarray) -> np.ndarray:
     return np.asarray(session.run([OUTPUT_NAME], {INPUT_NAME: inputs})[0])
 
 
-def render_card(config: ModelConfig, summary: dict[str, Any], val: dict[str, Any], matrix: np.ndarray, file_name: str) -> str:
+def render_card(
+    config: ModelConfig, summary: dict[str, Any], val: dict[str, Any], matrix: np.ndarray, file_name: str, parameters: int
+) -> str:
     names = [f"{int(c)}°" for c in config.class_centres_deg]
     recall = matrix.diagonal() / np.maximum(matrix.sum(axis=1), 1)
     table = ["| label \\ predicted | " + " | ".join(names) + " | recall |", "|---" * (len(names) + 2) + "|"]
     for k, row in enumerate(matrix):
         table.append(f"| **{names[k]}** | " + " | ".join(str(int(v)) for v in row) + f" | {recall[k]:.2f} |")
+    errors = matrix.sum() - np.trace(matrix)
+    distance = np.minimum(np.abs(np.subtract.outer(range(8), range(8))), 8 - np.abs(np.subtract.outer(range(8), range(8))))
+    neighbour = matrix[distance == 1].sum() / max(errors, 1)
+    far = matrix[distance >= 3].sum() / max(errors, 1)
     train = summary.get("train", {})
     data = summary.get("data", {})
     return f"""# Model card: `{file_name}`
 
 The paper's network (Choi, Lee, Zhang): input 3×{config.input_size}×{config.input_size}, two 5×5×64
 stride-2 convolutions with ReLU and local response normalisation, FC 384, FC 192, softmax over
-8 classes of 45° (θ as in `shared/docs/orientation.md`). 1,756,040 parameters.
+8 classes of 45° (θ as in `docs/orientation.md`). {parameters:,} parameters.
 
 ## Data and split
 - **Data**: PETS09-S2L1 view 1 (`vtest.avi` from Debian's `opencv-doc`, MOTChallenge ground truth).
   Labels come from walking direction (the person faces where they walk): velocity over ±3 track
   samples, speed over 0.5 m/s; boxes of standing people are not used.
-- **Split by person**: train persons 2 4 5 6 7 8 10 12 14 15 16 17 18 ({data.get('train_boxes', '?')} boxes,
-  {data.get('train_crops', '?')} crops with jittered boxes); val persons {' '.join(map(str, VAL_PERSONS))}
-  ({data.get('val_boxes', '?')} boxes). Persons 1, 9 and 13 are reserved and never used.
+- **Split by person**: train persons 2 4 5 6 7 8 10 12 14 15 16 17 18 ({data.get("train_boxes", "?")} boxes,
+  {data.get("train_crops", "?")} crops with jittered boxes); val persons {" ".join(map(str, VAL_PERSONS))}
+  ({data.get("val_boxes", "?")} boxes). Persons 1, 9 and 13 are reserved and never used.
 - **Crops**: `{config.crop_mode}` of the box scaled by {config.crop_context}, resized to {config.input_size}×{config.input_size} RGB,
-  normalised with mean {list(config.mean)} and std {list(config.std)} (after scaling to [0, 1]).
-- **Training**: {train.get('steps', '?')} steps of batch {train.get('batch_size', '?')}, AdamW lr {train.get('lr', '?')},
-  weight decay {train.get('weight_decay', '?')}, mirror augmentation (class k ↔ (8 − k) mod 8), brightness and
-  contrast jitter, seed {train.get('seed', '?')}; the checkpoint kept is the step with the best val top-1
-  (step {summary.get('best_step', '?')}), so val is a selection set, not an independent test.
+  normalised `{config.normalisation}` ({"each crop to zero mean and unit variance" if config.normalisation == "per_image" else f"mean {list(config.mean)}, std {list(config.std)} after scaling to [0, 1]"}).
+- **Training**: {train.get("steps", "?")} steps of batch {train.get("batch_size", "?")}, AdamW lr {train.get("lr", "?")},
+  weight decay {train.get("weight_decay", "?")}, mirror augmentation (class k ↔ (8 − k) mod 8), brightness and
+  contrast jitter, seed {train.get("seed", "?")}; the checkpoint kept is the step with the best val top-1
+  (step {summary.get("best_step", "?")}), so val is a selection set, not an independent test.
 
-## Val metrics (measured on this ONNX file with ONNX Runtime, {val['count']} crops)
+## Val metrics (measured on this ONNX file with ONNX Runtime, {val["count"]} crops)
 | measure | value |
 | --- | --- |
-| top-1 | {100 * val['top1']:.1f} % |
-| within one class (≤ 45°) | {100 * val['within_one_class']:.1f} % |
-| mean absolute error, class centre | {val['mae_class_deg']:.1f}° |
-| mean absolute error, continuous angle (circular mean of probabilities) | {val['mae_continuous_deg']:.1f}° |
+| top-1 | {100 * val["top1"]:.1f} % |
+| within one class (≤ 45°) | {100 * val["within_one_class"]:.1f} % |
+| mean absolute error, class centre | {val["mae_class_deg"]:.1f}° |
+| mean absolute error, continuous angle (circular mean of probabilities) | {val["mae_continuous_deg"]:.1f}° |
 
 Confusion matrix on the val persons (rows labels, columns predictions, as the paper's Table II):
 
 {chr(10).join(table)}
 
+Learning curves of the run (the paper's Figure 4): `learning_curve.png` beside this card.
+
 ## Limits
 13 training persons from one elevated outdoor camera: expect much lower accuracy on people seen
-at eye level, indoors, sitting or standing still. Most errors swap front and back: at 32×32 a face
-is a few pixels. The walking-direction labels themselves carry a few degrees of noise.
+at eye level, indoors, sitting or standing still. Of the val errors, {100 * neighbour:.0f} % are to a
+neighbouring class and {100 * far:.0f} % are three or four classes off (front and back confused: at
+32×32 a face is a few pixels). The walking-direction labels themselves carry a few degrees of noise.
 
 Made by: `python -m model.train --out runs/paper && python -m model.export runs/paper/checkpoint.pt --out model/bundled`
 """
@@ -151,7 +172,10 @@ def export(checkpoint: Path, out_dir: Path, name: str = "orientation.onnx") -> d
             "facing.version": time.strftime("%Y-%m-%d") + f"-{config.architecture}",
         },
     )
-    (out_dir / "MODEL_CARD.md").write_text(render_card(config, summary, val, matrix, name))
+    curve = checkpoint.parent / "learning_curve.png"
+    if curve.is_file():
+        shutil.copyfile(curve, out_dir / "learning_curve.png")
+    (out_dir / "MODEL_CARD.md").write_text(render_card(config, summary, val, matrix, name, count_parameters(net)))
     return {"path": str(onnx_path), "val": val}
 
 

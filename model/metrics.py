@@ -25,10 +25,12 @@ class OrientationMetrics:
 def class_distance(a: NDArray[np.int64], b: NDArray[np.int64]) -> NDArray[np.int64]:
     """How many classes apart two labels are, going the short way round (0…4)."""
     d = np.abs(np.asarray(a) - np.asarray(b)) % NUM_CLASSES
-    return np.minimum(d, NUM_CLASSES - d)
+    return np.asarray(np.minimum(d, NUM_CLASSES - d), dtype=np.int64)
 
 
-def orientation_metrics(probabilities: NDArray[np.floating], labels: NDArray[np.int64], theta_deg: NDArray[np.float64]) -> OrientationMetrics:
+def orientation_metrics(
+    probabilities: NDArray[np.floating], labels: NDArray[np.int64], theta_deg: NDArray[np.float64]
+) -> OrientationMetrics:
     predicted = np.argmax(probabilities, axis=1)
     continuous = angle_from_probabilities(probabilities)
     return OrientationMetrics(

@@ -47,7 +47,8 @@ class PaperNet(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Logits; softmax is applied by the loss in training and inside the exported graph."""
-        return self.classifier(self.features(x))
+        logits: torch.Tensor = self.classifier(self.features(x))
+        return logits
 
 
 class WithSoftmax(nn.Module):
@@ -58,7 +59,8 @@ class WithSoftmax(nn.Module):
         self.net = net
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.softmax(self.net(x), dim=1)
+        logits: torch.Tensor = self.net(x)
+        return torch.softmax(logits, dim=1)
 
 
 def build_net(config: ModelConfig) -> nn.Module:

@@ -107,9 +107,7 @@ def torso_facing_vector(neck: ArrayLike, right_hip: ArrayLike, left_hip: ArrayLi
     return np.cross(np.asarray(right_hip, dtype=np.float64) - n, np.asarray(left_hip, dtype=np.float64) - n)
 
 
-def theta_from_joints(
-    neck: ArrayLike, right_hip: ArrayLike, left_hip: ArrayLike, camera: ArrayLike
-) -> FloatArray:
+def theta_from_joints(neck: ArrayLike, right_hip: ArrayLike, left_hip: ArrayLike, camera: ArrayLike) -> FloatArray:
     """The paper's label rule: θ from 3D joints and the camera centre, all in one z-up frame.
 
     Both the torso normal and person → camera are projected onto the ground plane (drop z);

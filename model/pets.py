@@ -74,9 +74,7 @@ class Labels:
         return int(self.frame.shape[0])
 
     def select(self, mask: NDArray[np.bool_]) -> Labels:
-        return Labels(
-            self.frame[mask], self.person[mask], self.box[mask], self.theta_deg[mask], self.label[mask], self.speed_mps[mask]
-        )
+        return Labels(self.frame[mask], self.person[mask], self.box[mask], self.theta_deg[mask], self.label[mask], self.speed_mps[mask])
 
     def class_counts(self) -> NDArray[np.int64]:
         return np.bincount(self.label, minlength=8).astype(np.int64)
@@ -98,7 +96,7 @@ def rotation_zyx(rx: float, ry: float, rz: float) -> NDArray[np.float64]:
     rot_x = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
     rot_y = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
     rot_z = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    return rot_z @ rot_y @ rot_x
+    return np.asarray(rot_z @ rot_y @ rot_x, dtype=np.float64)
 
 
 def load_camera_centre(path: Path) -> NDArray[np.float64]:
@@ -166,8 +164,7 @@ def verify_video(path: Path) -> None:
     """Fail early, with a way out, when vtest.avi is missing."""
     if not path.is_file():
         raise FileNotFoundError(
-            f"{path} not found: install Debian's opencv-doc (apt-get install -y opencv-doc) "
-            "or point FACING_PETS_VIDEO at vtest.avi"
+            f"{path} not found: install Debian's opencv-doc (apt-get install -y opencv-doc) or point FACING_PETS_VIDEO at vtest.avi"
         )
 
 
@@ -187,7 +184,7 @@ def read_frames(video_path: Path, frame_numbers: set[int]) -> dict[int, NDArray[
                 break
             index += 1
             if index in frame_numbers:
-                frames[index] = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+                frames[index] = np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8)
     finally:
         capture.release()
     missing = frame_numbers - frames.keys()

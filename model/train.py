@@ -27,7 +27,6 @@ from model.crop import to_network_input
 from model.dataset import CropSet, build_crop_set
 from model.metrics import orientation_metrics
 from model.net import build_net
-from model.orientation import mirror_class
 from model.pets import load_labels, split_labels
 
 
@@ -44,7 +43,7 @@ class TrainConfig:
     threads: int = 2  # torch intra-op threads (these machines have two cores)
     crop_mode: str = "stretch"  # model config: "stretch" or "square" crops (see model/config.py)
     crop_context: float = 1.1  # model config: box sides scaled by this before cutting
-    normalisation: str = "fixed"  # model config: "fixed" mean/std or "per_image" standardisation
+    normalisation: str = "per_image"  # model config: "fixed" mean/std or "per_image" standardisation
 
 
 def parse_args(argv: list[str] | None = None) -> TrainConfig:
@@ -157,7 +156,12 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             recent_correct.clear()
             progress.set_postfix(loss=f"{record['train_loss']:.3f}", val_top1=f"{m.top1:.3f}")
             if m.top1 > best["val_top1"]:
-                best = {"val_top1": m.top1, "step": step, "metrics": m.as_dict(), "state": {k: v.clone() for k, v in net.state_dict().items()}}
+                best = {
+                    "val_top1": m.top1,
+                    "step": step,
+                    "metrics": m.as_dict(),
+                    "state": {k: v.clone() for k, v in net.state_dict().items()},
+                }
 
     summary = {
         "train": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(cfg).items()},

@@ -28,7 +28,9 @@ def main(argv: list[str] | None = None) -> int:
     except ModelLoadError as exc:
         print(f"facing: {exc}", file=sys.stderr)
         return 2
-    uvicorn.run(create_app(settings, classifier), host=settings.host, port=settings.port, log_level=settings.log_level, ws_per_message_deflate=False)
+    uvicorn.run(
+        create_app(settings, classifier), host=settings.host, port=settings.port, log_level=settings.log_level, ws_per_message_deflate=False
+    )
     return 0
 
 

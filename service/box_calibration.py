@@ -74,7 +74,11 @@ def detection_f1(detected: list[NDArray[np.float64]], truth: list[NDArray[np.flo
     tp = sum(len(match_boxes(d, t, min_iou)) for d, t in zip(detected, truth))
     n_det, n_true = sum(len(d) for d in detected), sum(len(t) for t in truth)
     precision, recall = tp / max(n_det, 1), tp / max(n_true, 1)
-    return {"precision": round(precision, 4), "recall": round(recall, 4), "f1": round(2 * precision * recall / max(precision + recall, 1e-9), 4)}
+    return {
+        "precision": round(precision, 4),
+        "recall": round(recall, 4),
+        "f1": round(2 * precision * recall / max(precision + recall, 1e-9), 4),
+    }
 
 
 def main(argv: list[str] | None = None) -> None:

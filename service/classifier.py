@@ -47,7 +47,9 @@ class OrientationClassifier:
         inputs, outputs = session.get_inputs(), session.get_outputs()
         expected = [3, config.input_size, config.input_size]
         if len(inputs) != 1 or list(inputs[0].shape[1:]) != expected:
-            raise ModelLoadError(f"{path}: expected one input of shape [N, {', '.join(map(str, expected))}], got {[i.shape for i in inputs]}")
+            raise ModelLoadError(
+                f"{path}: expected one input of shape [N, {', '.join(map(str, expected))}], got {[i.shape for i in inputs]}"
+            )
         if len(outputs) != 1 or outputs[0].shape[-1] != config.num_classes:
             raise ModelLoadError(f"{path}: expected one output of {config.num_classes} probabilities, got {[o.shape for o in outputs]}")
         return cls(session, config, metadata)

@@ -48,7 +48,9 @@ class HogDetector:
 
     name = "hog"
 
-    def __init__(self, upscale: float = 2.0, hit_threshold: float = 0.0, nms_iou: float = 0.4, calibration: BoxCalibration | None = None) -> None:
+    def __init__(
+        self, upscale: float = 2.0, hit_threshold: float = 0.0, nms_iou: float = 0.4, calibration: BoxCalibration | None = None
+    ) -> None:
         self.upscale = upscale
         self.calibration = calibration or BoxCalibration()
         self.hit_threshold = hit_threshold
@@ -60,7 +62,7 @@ class HogDetector:
         hog = getattr(self._local, "hog", None)
         if hog is None:
             hog = cv2.HOGDescriptor()
-            hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+            hog.setSVMDetector(np.asarray(cv2.HOGDescriptor.getDefaultPeopleDetector(), dtype=np.float32))
             self._local.hog = hog
         return hog
 
@@ -69,9 +71,7 @@ class HogDetector:
         scaled = cv2.resize(image, None, fx=self.upscale, fy=self.upscale, interpolation=cv2.INTER_LINEAR) if self.upscale != 1.0 else image
         if scaled.shape[0] < 128 or scaled.shape[1] < 64:
             return Detections(np.zeros((0, 4)), np.zeros(0))
-        rects, weights = self._hog().detectMultiScale(
-            scaled, hitThreshold=self.hit_threshold, winStride=(8, 8), padding=(8, 8), scale=1.05
-        )
+        rects, weights = self._hog().detectMultiScale(scaled, hitThreshold=self.hit_threshold, winStride=(8, 8), padding=(8, 8), scale=1.05)
         if len(rects) == 0:
             return Detections(np.zeros((0, 4)), np.zeros(0))
         boxes = np.asarray(rects, dtype=np.float64).reshape(-1, 4) / self.upscale

@@ -48,4 +48,4 @@ class Settings(BaseSettings):
 
 def load_settings(argv: list[str] | None = None) -> Settings:
     """Settings from ``argv`` flags (``--model-path``, …) over ``FACING_*`` variables."""
-    return Settings(_cli_parse_args=argv if argv is not None else True)  # type: ignore[call-arg]
+    return Settings(_cli_parse_args=argv if argv is not None else True)

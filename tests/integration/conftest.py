@@ -22,7 +22,9 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def start_server(extra_args: list[str], env: dict[str, str] | None = None, log_path: Path | None = None) -> tuple[subprocess.Popen[bytes], str]:
+def start_server(
+    extra_args: list[str], env: dict[str, str] | None = None, log_path: Path | None = None
+) -> tuple[subprocess.Popen[bytes], str]:
     port = free_port()
     log = open(log_path, "wb") if log_path else subprocess.DEVNULL  # noqa: SIM115 - closed with the process
     process = subprocess.Popen(

@@ -97,11 +97,31 @@ def bad_requests(jpeg: bytes) -> list[tuple[str, dict[str, object], int, str]]:
         ("wrong type", {"content": jpeg, "headers": {"Content-Type": "text/plain"}}, 415, "unsupported_media_type"),
         ("too many bytes", {"content": jpeg * 200, "headers": {"Content-Type": "image/jpeg"}}, 413, "payload_too_large"),
         ("bomb", {"content": big_png, "headers": {"Content-Type": "image/png"}}, 413, "image_too_large"),
-        ("boxes not json", {"content": jpeg, "params": {"boxes": "[[1,2"}, "headers": {"Content-Type": "image/jpeg"}}, 422, "invalid_boxes"),
-        ("box outside", {"content": jpeg, "params": {"boxes": "[[900, 10, 20, 40]]"}, "headers": {"Content-Type": "image/jpeg"}}, 422, "invalid_boxes"),
-        ("box of three", {"content": jpeg, "params": {"boxes": "[[1, 2, 3]]"}, "headers": {"Content-Type": "image/jpeg"}}, 422, "invalid_boxes"),
+        (
+            "boxes not json",
+            {"content": jpeg, "params": {"boxes": "[[1,2"}, "headers": {"Content-Type": "image/jpeg"}},
+            422,
+            "invalid_boxes",
+        ),
+        (
+            "box outside",
+            {"content": jpeg, "params": {"boxes": "[[900, 10, 20, 40]]"}, "headers": {"Content-Type": "image/jpeg"}},
+            422,
+            "invalid_boxes",
+        ),
+        (
+            "box of three",
+            {"content": jpeg, "params": {"boxes": "[[1, 2, 3]]"}, "headers": {"Content-Type": "image/jpeg"}},
+            422,
+            "invalid_boxes",
+        ),
         ("no image field", {"files": {"picture": ("f.jpg", jpeg, "image/jpeg")}}, 400, "invalid_request"),
-        ("broken multipart", {"content": b"--xx\r\ngarbage", "headers": {"Content-Type": "multipart/form-data; boundary=xx"}}, 400, "invalid_request"),
+        (
+            "broken multipart",
+            {"content": b"--xx\r\ngarbage", "headers": {"Content-Type": "multipart/form-data; boundary=xx"}},
+            400,
+            "invalid_request",
+        ),
     ]
 
 

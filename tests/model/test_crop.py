@@ -46,8 +46,8 @@ def test_no_boxes_gives_an_empty_batch() -> None:
     assert cut_crops(gradient_image(), np.zeros((0, 4)), ModelConfig()).shape == (0, 32, 32, 3)
 
 
-def test_network_input_is_normalised_channels_first() -> None:
-    config = ModelConfig()
+def test_fixed_normalisation_gives_channels_first_input() -> None:
+    config = ModelConfig(normalisation="fixed")
     crops = np.full((2, 32, 32, 3), 255, dtype=np.uint8)
     x = to_network_input(crops, config)
     assert x.shape == (2, 3, 32, 32) and x.dtype == np.float32

@@ -15,7 +15,9 @@ from service.classifier import OrientationClassifier
 pytestmark = pytest.mark.slow
 
 
-def test_a_tiny_training_run_exports_a_servable_model(tmp_path: Path, pets_dir: Path, video_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_tiny_training_run_exports_a_servable_model(
+    tmp_path: Path, pets_dir: Path, video_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.setenv("FACING_CACHE_DIR", str(tmp_path / "cache"))
     cfg = parse_args(["--out", str(tmp_path / "run"), "--steps", "30", "--eval-every", "10", "--jitter-copies", "1"])
     summary = train(cfg)

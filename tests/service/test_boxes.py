@@ -34,7 +34,7 @@ def test_boxes_may_reach_over_the_edge() -> None:
         ("[[200, 20, 10, 10]]", "outside"),
         ("[[-50, 20, 10, 10]]", "outside"),
         ("[" + "[" * 5000 + "]" * 5000 + "]", "JSON list"),
-        ("[[1, 2, 3, 4]]" .replace("[[1, 2, 3, 4]]", "[" + ",".join(["[1, 2, 3, 4]"] * 9) + "]"), "at most 8"),
+        ("[[1, 2, 3, 4]]".replace("[[1, 2, 3, 4]]", "[" + ",".join(["[1, 2, 3, 4]"] * 9) + "]"), "at most 8"),
     ],
 )
 def test_malformed_boxes_are_refused_with_the_reason(text: str, reason: str) -> None:

@@ -10,11 +10,11 @@ import pytest
 
 from model import pets
 from model.metrics import orientation_metrics
+from service.app import build_detector
 from service.classifier import OrientationClassifier
 from service.detector import HogDetector
 from service.errors import ModelLoadError
 from service.pipeline import analyse_frame
-from service.app import build_detector
 from service.settings import BUNDLED_MODEL, load_settings
 from tests.frames import frame_rgb, gt_boxes, iou
 
