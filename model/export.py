@@ -67,6 +67,7 @@ def export_onnx(net: torch.nn.Module, config: ModelConfig, path: Path, metadata:
         # warns about the traced LRN's shape arithmetic; the parity test is what guards the graph.
         warnings.simplefilter("ignore", DeprecationWarning)
         warnings.simplefilter("ignore", UserWarning)
+        warnings.filterwarnings("ignore", message="Converting a tensor to a Python boolean")  # torch's TracerWarning
         _export_graph(wrapped, dummy, path)
     model = onnx.load(str(path))
     entries = {METADATA_KEY: config.to_json(), **metadata}
