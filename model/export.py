@@ -26,7 +26,8 @@ import torch
 from model.config import METADATA_KEY, ModelConfig
 from model.crop import to_network_input
 from model.dataset import build_crop_set
-from model.metrics import confusion_matrix, orientation_metrics
+from model.evaluate import Evaluation, confusion_markdown, evaluate_probabilities
+from model.metrics import class_distance
 from model.net import WithSoftmax, build_net, count_parameters
 from model.pets import VAL_PERSONS, load_labels, split_labels
 
@@ -88,19 +89,20 @@ def onnx_probabilities(path: Path, inputs: np.ndarray) -> np.ndarray:
 
 
 def render_card(
-    config: ModelConfig, summary: dict[str, Any], val: dict[str, Any], matrix: np.ndarray, file_name: str, parameters: int
+    config: ModelConfig, summary: dict[str, Any], evaluation: Evaluation, file_name: str, parameters: int, comparison: str
 ) -> str:
-    names = [f"{int(c)}°" for c in config.class_centres_deg]
-    recall = matrix.diagonal() / np.maximum(matrix.sum(axis=1), 1)
-    table = ["| label \\ predicted | " + " | ".join(names) + " | recall |", "|---" * (len(names) + 2) + "|"]
-    for k, row in enumerate(matrix):
-        table.append(f"| **{names[k]}** | " + " | ".join(str(int(v)) for v in row) + f" | {recall[k]:.2f} |")
+    val = evaluation.metrics
+    matrix = evaluation.confusion
     errors = matrix.sum() - np.trace(matrix)
-    distance = np.minimum(np.abs(np.subtract.outer(range(8), range(8))), 8 - np.abs(np.subtract.outer(range(8), range(8))))
+    distance = class_distance(*np.indices((8, 8)))
     neighbour = matrix[distance == 1].sum() / max(errors, 1)
     far = matrix[distance >= 3].sum() / max(errors, 1)
     train = summary.get("train", {})
     data = summary.get("data", {})
+    pretraining = (
+        f"- **Pre-training**: {data['pretrained_on']}, then fine-tuned on the real train persons.\n" if data.get("pretrained_on") else ""
+    )
+    compared = f"\n## Compared on the same val persons\n\n{comparison.strip()}\n" if comparison else ""
     return f"""# Model card: `{file_name}`
 
 The paper's network (Choi, Lee, Zhang): input 3×{config.input_size}×{config.input_size}, two 5×5×64
@@ -116,7 +118,7 @@ stride-2 convolutions with ReLU and local response normalisation, FC 384, FC 192
   ({data.get("val_boxes", "?")} boxes). Persons 1, 9 and 13 are reserved and never used.
 - **Crops**: `{config.crop_mode}` of the box scaled by {config.crop_context}, resized to {config.input_size}×{config.input_size} RGB,
   normalised `{config.normalisation}` ({"each crop to zero mean and unit variance" if config.normalisation == "per_image" else f"mean {list(config.mean)}, std {list(config.std)} after scaling to [0, 1]"}).
-- **Training**: {train.get("steps", "?")} steps of batch {train.get("batch_size", "?")}, AdamW lr {train.get("lr", "?")},
+{pretraining}- **Training**: {train.get("steps", "?")} steps of batch {train.get("batch_size", "?")}, AdamW lr {train.get("lr", "?")},
   weight decay {train.get("weight_decay", "?")}, mirror augmentation (class k ↔ (8 − k) mod 8), brightness and
   contrast jitter, seed {train.get("seed", "?")}; the checkpoint kept is the step with the best val top-1
   (step {summary.get("best_step", "?")}), so val is a selection set, not an independent test.
@@ -131,7 +133,8 @@ stride-2 convolutions with ReLU and local response normalisation, FC 384, FC 192
 
 Confusion matrix on the val persons (rows labels, columns predictions, as the paper's Table II):
 
-{chr(10).join(table)}
+{confusion_markdown(evaluation)}
+{compared}
 
 Learning curves of the run (the paper's Figure 4): `learning_curve.png` beside this card.
 
@@ -145,7 +148,7 @@ Made by: `python -m model.train --out runs/paper && python -m model.export runs/
 """
 
 
-def export(checkpoint: Path, out_dir: Path, name: str = "orientation.onnx") -> dict[str, Any]:
+def export(checkpoint: Path, out_dir: Path, name: str = "orientation.onnx", comparison: str = "") -> dict[str, Any]:
     net, config, summary = load_checkpoint(checkpoint)
     val_set = build_crop_set(split_labels(load_labels(), "val"), config)
     val_inputs = to_network_input(val_set.images, config)
@@ -154,8 +157,9 @@ def export(checkpoint: Path, out_dir: Path, name: str = "orientation.onnx") -> d
     # Metrics are measured on the exported graph, so first export without them, then again with.
     export_onnx(net, config, onnx_path, {})
     probabilities = onnx_probabilities(onnx_path, val_inputs)
-    val = orientation_metrics(probabilities, val_set.labels, val_set.theta_deg).as_dict()
-    matrix = confusion_matrix(np.argmax(probabilities, axis=1), val_set.labels)
+    evaluation = evaluate_probabilities(name.removesuffix(".onnx"), probabilities, val_set)
+    val = evaluation.metrics
+    matrix = evaluation.confusion
     data = {
         "dataset": "PETS09-S2L1 view 1, walking-direction labels",
         "train_persons": [2, 4, 5, 6, 7, 8, 10, 12, 14, 15, 16, 17, 18],
@@ -175,7 +179,7 @@ def export(checkpoint: Path, out_dir: Path, name: str = "orientation.onnx") -> d
     curve = checkpoint.parent / "learning_curve.png"
     if curve.is_file():
         shutil.copyfile(curve, out_dir / "learning_curve.png")
-    (out_dir / "MODEL_CARD.md").write_text(render_card(config, summary, val, matrix, name, count_parameters(net)))
+    (out_dir / "MODEL_CARD.md").write_text(render_card(config, summary, evaluation, name, count_parameters(net), comparison))
     return {"path": str(onnx_path), "val": val}
 
 
@@ -184,8 +188,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("checkpoint", type=Path)
     parser.add_argument("--out", type=Path, default=Path("model/bundled"))
     parser.add_argument("--name", default="orientation.onnx")
+    parser.add_argument("--comparison", type=Path, help="a comparison.md of `facing eval` to put in the card")
     args = parser.parse_args(argv)
-    print(json.dumps(export(args.checkpoint, args.out, args.name), indent=1))
+    comparison = args.comparison.read_text() if args.comparison else ""
+    print(json.dumps(export(args.checkpoint, args.out, args.name, comparison), indent=1))
 
 
 if __name__ == "__main__":

@@ -1,11 +1,18 @@
-"""Train the orientation net on PETS09-S2L1's train persons, select on its val persons.
+"""Train the orientation net; select on PETS09-S2L1's val persons.
 
-Reads top to bottom: settings, data, model, loop, outputs. A run writes to ``--out``:
-``checkpoint.pt`` (the best step on val top-1), ``history.json``, ``learning_curve.png``
-and ``metrics.json``. ``python -m model.export`` turns the checkpoint into the ONNX model.
+Reads top to bottom: settings, data, model, loop, outputs. Training data are the PETS train
+persons (default) or a synthetic set (``--synth DIR`` from ``facing synth``); ``--init`` starts
+from another run's weights, which is how the paper's two steps go (pre-train on many
+synthetic people, fine-tune on real ones). A run writes to ``--out``: ``checkpoint.pt`` (the
+best step on val top-1), ``last.pt`` (for ``--resume``), ``history.json``,
+``learning_curve.png`` and ``metrics.json``. ``python -m model.export`` turns the checkpoint
+into the ONNX model.
 
-    python -m model.train --out runs/paper            # the bundled model's run
-    python -m model.train --out /tmp/t --steps 20     # a smoke run in seconds
+    facing train --out runs/real                                   # real people only
+    facing train --out runs/synth --synth data/synth               # synthetic only
+    facing train --out runs/synth-real --init runs/synth/checkpoint.pt --lr 3e-4
+    facing train --config train.toml                               # settings from a file; flags win
+    facing train --out /tmp/t --steps 20                           # a smoke run in seconds
 """
 
 from __future__ import annotations
@@ -13,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+import tomllib
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -33,11 +41,14 @@ from model.pets import load_labels, split_labels
 @dataclass
 class TrainConfig:
     out: Path = Path("runs/paper")  # where checkpoint, curves and metrics go
-    steps: int = 1500  # optimiser steps (the paper: 3,000 of 100; ours overfits long before)
+    synth: str = ""  # a `facing synth` directory to train on instead of the PETS train persons
+    init: str = ""  # a checkpoint whose weights (and model config) this run starts from
+    resume: bool = False  # continue from out/last.pt where a run stopped
+    steps: int = 1500  # optimiser steps (the paper: 3,000 of 100; real-only overfits long before)
     batch_size: int = 100  # the paper's minibatch
-    lr: float = 1e-3  # Adam learning rate
+    lr: float = 1e-3  # AdamW learning rate
     weight_decay: float = 1e-4  # decoupled (AdamW); the net has no dropout, as in the paper
-    jitter_copies: int = 4  # extra jittered-box crops per train box (detector boxes are loose)
+    jitter_copies: int = 4  # extra jittered-box crops per PETS train box (detector boxes are loose)
     eval_every: int = 50  # steps between val evaluations; the best one is kept
     seed: int = 0  # fixes init, batches, jitter and augmentation
     threads: int = 2  # torch intra-op threads (these machines have two cores)
@@ -47,11 +58,28 @@ class TrainConfig:
 
 
 def parse_args(argv: list[str] | None = None) -> TrainConfig:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(prog="facing train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", type=Path, help="TOML file of the settings below; flags given on the command line win")
     defaults = TrainConfig()
     for f in fields(TrainConfig):
-        parser.add_argument(f"--{f.name.replace('_', '-')}", type=type(getattr(defaults, f.name)), default=getattr(defaults, f.name))
-    return TrainConfig(**vars(parser.parse_args(argv)))
+        flag = f"--{f.name.replace('_', '-')}"
+        if f.type in ("bool", bool):
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=None)
+        else:
+            parser.add_argument(flag, type=type(getattr(defaults, f.name)), default=None)
+    args = vars(parser.parse_args(argv))
+    values: dict[str, Any] = {}
+    config_path = args.pop("config")
+    if config_path is not None:
+        loaded = tomllib.loads(config_path.read_text())
+        unknown = set(loaded) - {f.name for f in fields(TrainConfig)}
+        if unknown:
+            parser.error(f"{config_path}: unknown settings {sorted(unknown)}")
+        values.update(loaded)
+    values.update({k: v for k, v in args.items() if v is not None})
+    if "out" in values:
+        values["out"] = Path(values["out"])
+    return TrainConfig(**values)
 
 
 def augment(images: torch.Tensor, labels: torch.Tensor, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
@@ -72,7 +100,7 @@ def predict_probabilities(net: nn.Module, inputs: np.ndarray, batch_size: int = 
     return np.concatenate(out) if out else np.zeros((0, 8), dtype=np.float32)
 
 
-def save_learning_curve(history: list[dict[str, float]], path: Path) -> None:
+def save_learning_curve(history: list[dict[str, float]], path: Path, title: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -86,7 +114,7 @@ def save_learning_curve(history: list[dict[str, float]], path: Path) -> None:
     ax_acc.plot(steps, [h["train_top1"] for h in history], label="train (recent batches)")
     ax_acc.plot(steps, [h["val_top1"] for h in history], label="val top-1")
     ax_acc.plot(steps, [h["val_within_one"] for h in history], label="val within one class")
-    ax_acc.set(xlabel="step (batch of 100)", ylabel="accuracy", ylim=(0, 1), title="Accuracy (PETS09-S2L1)")
+    ax_acc.set(xlabel="step (batch of 100)", ylabel="accuracy", ylim=(0, 1), title=title)
     for ax in (ax_loss, ax_acc):
         ax.grid(alpha=0.3)
         ax.legend()
@@ -95,36 +123,78 @@ def save_learning_curve(history: list[dict[str, float]], path: Path) -> None:
     plt.close(fig)
 
 
-def train(cfg: TrainConfig) -> dict[str, Any]:
+def model_config_for(cfg: TrainConfig) -> ModelConfig:
+    """The model config of a run: the initial checkpoint's, or built from the flags."""
+    if cfg.init:
+        return ModelConfig.from_json(torch.load(cfg.init, map_location="cpu", weights_only=False)["model_config"])
     if cfg.crop_mode not in ("stretch", "square"):
         raise SystemExit(f"--crop-mode must be 'stretch' or 'square', not {cfg.crop_mode!r}")
     if cfg.normalisation not in ("fixed", "per_image"):
         raise SystemExit(f"--normalisation must be 'fixed' or 'per_image', not {cfg.normalisation!r}")
-    model_config = ModelConfig(crop_mode=cfg.crop_mode, crop_context=cfg.crop_context, normalisation=cfg.normalisation)  # type: ignore[arg-type]
+    return ModelConfig(crop_mode=cfg.crop_mode, crop_context=cfg.crop_context, normalisation=cfg.normalisation)  # type: ignore[arg-type]
+
+
+def training_set(cfg: TrainConfig, model_config: ModelConfig) -> tuple[CropSet, dict[str, Any]]:
+    if cfg.synth:
+        from model.synth.generate import load_synthetic
+
+        directory = Path(cfg.synth)
+        made_with = ModelConfig.from_json(json.dumps(json.loads((directory / "config.json").read_text())["model_config"]))
+        if (made_with.crop_mode, made_with.crop_context, made_with.input_size) != (
+            model_config.crop_mode,
+            model_config.crop_context,
+            model_config.input_size,
+        ):
+            raise SystemExit(f"{directory} was cut with another crop policy than this run's model config")
+        crops = load_synthetic(directory)
+        return crops, {"dataset": f"synthetic people ({directory.name})", "train_crops": len(crops)}
+    crops = build_crop_set(split_labels(load_labels(), "train"), model_config, cfg.jitter_copies, cfg.seed)
+    return crops, {
+        "dataset": "PETS09-S2L1 view 1, walking-direction labels",
+        "train_boxes": len(crops) // (1 + cfg.jitter_copies),
+        "train_crops": len(crops),
+    }
+
+
+def train(cfg: TrainConfig) -> dict[str, Any]:
+    model_config = model_config_for(cfg)
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     generator = torch.Generator().manual_seed(cfg.seed)
     cfg.out.mkdir(parents=True, exist_ok=True)
 
-    # Data: crops of the train persons (with jittered boxes) and of the val persons (exact boxes).
-    labels = load_labels()
-    train_set: CropSet = build_crop_set(split_labels(labels, "train"), model_config, cfg.jitter_copies, cfg.seed)
-    val_set: CropSet = build_crop_set(split_labels(labels, "val"), model_config)
+    # Data: training crops, and the val persons' crops from their exact boxes.
+    train_set, data = training_set(cfg, model_config)
+    val_set = build_crop_set(split_labels(load_labels(), "val"), model_config)
+    data["val_boxes"] = len(val_set)
     train_x = torch.from_numpy(to_network_input(train_set.images, model_config))
     train_y = torch.from_numpy(train_set.labels)
     val_x = to_network_input(val_set.images, model_config)
-    val_y_t = torch.from_numpy(val_set.labels)
+    val_y = torch.from_numpy(val_set.labels)
 
     net = build_net(model_config)
+    if cfg.init:
+        initial = torch.load(cfg.init, map_location="cpu", weights_only=False)
+        net.load_state_dict(initial["state_dict"])
+        data["pretrained_on"] = initial.get("summary", {}).get("data", {}).get("dataset", cfg.init)
     optimiser = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     loss_fn = nn.CrossEntropyLoss()
 
     history: list[dict[str, float]] = []
     best: dict[str, Any] = {"val_top1": -1.0}
+    first_step = 1
+    last_path = cfg.out / "last.pt"
+    if cfg.resume and last_path.is_file():
+        last = torch.load(last_path, map_location="cpu", weights_only=False)
+        net.load_state_dict(last["state_dict"])
+        optimiser.load_state_dict(last["optimiser"])
+        generator.set_state(last["generator"])
+        history, best, first_step = last["history"], last["best"], last["step"] + 1
+
     recent_loss: list[float] = []
     recent_correct: list[float] = []
     started = time.perf_counter()
-    progress = tqdm(range(1, cfg.steps + 1), desc="training", unit="step")
+    progress = tqdm(range(first_step, cfg.steps + 1), desc="training", unit="step", initial=first_step - 1, total=cfg.steps)
     for step in progress:
         net.train()
         index = torch.randint(0, len(train_y), (cfg.batch_size,), generator=generator)
@@ -139,8 +209,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
 
         if step % cfg.eval_every == 0 or step == cfg.steps:
             probabilities = predict_probabilities(net, val_x)
-            log_p = torch.log(torch.from_numpy(probabilities).clamp_min(1e-12))
-            val_loss = float(nn.functional.nll_loss(log_p, val_y_t))
+            val_loss = float(nn.functional.nll_loss(torch.log(torch.from_numpy(probabilities).clamp_min(1e-12)), val_y))
             m = orientation_metrics(probabilities, val_set.labels, val_set.theta_deg)
             record = {
                 "step": step,
@@ -162,16 +231,22 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                     "metrics": m.as_dict(),
                     "state": {k: v.clone() for k, v in net.state_dict().items()},
                 }
+            torch.save(
+                {
+                    "state_dict": net.state_dict(),
+                    "optimiser": optimiser.state_dict(),
+                    "generator": generator.get_state(),
+                    "history": history,
+                    "best": best,
+                    "step": step,
+                },
+                last_path,
+            )
 
     summary = {
         "train": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(cfg).items()},
         "model_config": json.loads(model_config.to_json()),
-        "data": {
-            "dataset": "PETS09-S2L1 view 1, walking-direction labels",
-            "train_boxes": int(len(train_set) // (1 + cfg.jitter_copies)),
-            "train_crops": int(len(train_set)),
-            "val_boxes": int(len(val_set)),
-        },
+        "data": data,
         "best_step": best["step"],
         "val": best["metrics"],
         "seconds": round(time.perf_counter() - started, 1),
@@ -179,7 +254,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     torch.save({"state_dict": best["state"], "model_config": model_config.to_json(), "summary": summary}, cfg.out / "checkpoint.pt")
     (cfg.out / "history.json").write_text(json.dumps(history, indent=1))
     (cfg.out / "metrics.json").write_text(json.dumps(summary, indent=1))
-    save_learning_curve(history, cfg.out / "learning_curve.png")
+    save_learning_curve(history, cfg.out / "learning_curve.png", f"Accuracy on PETS val persons ({data['dataset']})")
     return summary
 
 

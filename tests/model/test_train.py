@@ -42,3 +42,24 @@ def test_training_is_deterministic_for_a_seed(tmp_path: Path, pets_dir: Path, vi
         summary = train(parse_args(["--out", str(tmp_path / name), "--steps", "10", "--eval-every", "10", "--jitter-copies", "1"]))
         runs.append(summary["val"])
     assert runs[0] == runs[1]
+
+
+def test_a_config_file_sets_values_and_flags_win(tmp_path: Path) -> None:
+    config = tmp_path / "train.toml"
+    config.write_text('steps = 42\nlr = 0.005\nout = "runs/x"\n')
+    cfg = parse_args(["--config", str(config), "--lr", "0.002"])
+    assert cfg.steps == 42 and cfg.lr == 0.002 and cfg.out == Path("runs/x")
+    config.write_text("stepz = 1\n")
+    with pytest.raises(SystemExit):
+        parse_args(["--config", str(config)])
+
+
+def test_a_stopped_run_resumes_where_it_stopped(tmp_path: Path, pets_dir: Path, video_path: Path) -> None:
+    whole = train(parse_args(["--out", str(tmp_path / "whole"), "--steps", "20", "--eval-every", "10", "--jitter-copies", "1"]))
+    train(parse_args(["--out", str(tmp_path / "split"), "--steps", "10", "--eval-every", "10", "--jitter-copies", "1"]))
+    resumed = train(
+        parse_args(["--out", str(tmp_path / "split"), "--steps", "20", "--eval-every", "10", "--jitter-copies", "1", "--resume"])
+    )
+    history = json.loads((tmp_path / "split" / "history.json").read_text())
+    assert [h["step"] for h in history] == [10, 20]
+    assert resumed["val"] == whole["val"]

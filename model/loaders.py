@@ -1,0 +1,96 @@
+"""Loaders for people crops the users bring: class folders and CSV manifests.
+
+Both give a ``CropSet`` cut by the model config's crop policy, so the net sees user data
+exactly as it sees the service's detector crops. (PETS09-S2L1 lives in ``model.pets``;
+synthetic sets in ``model.synth.generate``; the paper's 3D-joint rule in
+``model.orientation.theta_from_joints``.)
+
+- Class folders: ``ROOT/<k>/*.png|jpg`` with k in 0…7, or ``ROOT/<degrees>/…`` with the class
+  centre in degrees (``000``, ``045``, … ``315``). Each image is one person crop.
+- CSV manifest: columns ``path`` and ``angle_deg`` or ``class``; optional ``x, y, w, h`` cut a
+  person box out of a bigger image. Paths are relative to the manifest's folder.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from model.config import ModelConfig
+from model.crop import cut_crop
+from model.dataset import CropSet
+from model.orientation import angle_to_class, class_to_angle
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg"}
+
+
+def read_rgb(path: Path) -> NDArray[np.uint8]:
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise ValueError(f"{path}: not a readable image")
+    return np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8)
+
+
+def whole_image_box(image: NDArray[np.uint8]) -> tuple[float, float, float, float]:
+    return 0.0, 0.0, float(image.shape[1]), float(image.shape[0])
+
+
+def folder_class(name: str) -> int:
+    if not name.isdigit():
+        raise ValueError(f"class folder {name!r} must be a class 0…7 or a centre in degrees (000, 045, …)")
+    value = int(name)
+    if 0 <= value <= 7 and len(name) == 1:
+        return value
+    if value % 45 == 0 and value < 360:
+        return value // 45
+    raise ValueError(f"class folder {name!r} is neither a class 0…7 nor a multiple of 45 below 360")
+
+
+def load_class_folders(root: Path, config: ModelConfig) -> CropSet:
+    """Every image under ``root/<class>/``; θ is the class centre (the label has no finer angle)."""
+    # The crop policy's context applies to boxes, not to images that already are crops.
+    whole = ModelConfig(**{**config.__dict__, "crop_context": 1.0})
+    images, labels = [], []
+    for folder in sorted(p for p in root.iterdir() if p.is_dir()):
+        k = folder_class(folder.name)
+        for path in sorted(folder.iterdir()):
+            if path.suffix.lower() in IMAGE_SUFFIXES:
+                image = read_rgb(path)
+                images.append(cut_crop(image, whole_image_box(image), whole))
+                labels.append(k)
+    if not images:
+        raise ValueError(f"{root}: no images in class folders")
+    label_array = np.asarray(labels, dtype=np.int64)
+    return CropSet(np.stack(images), label_array, class_to_angle(label_array))
+
+
+def load_manifest(path: Path, config: ModelConfig) -> CropSet:
+    """Rows of a CSV manifest: an image, its angle or class, optionally a person box in it."""
+    images, thetas = [], []
+    with open(path, newline="") as handle:
+        reader = csv.DictReader(handle)
+        columns = set(reader.fieldnames or [])
+        if "path" not in columns or not columns & {"angle_deg", "class"}:
+            raise ValueError(f"{path}: needs a 'path' column and an 'angle_deg' or 'class' column, has {sorted(columns)}")
+        has_box = {"x", "y", "w", "h"} <= columns
+        for line, row in enumerate(reader, start=2):
+            image = read_rgb(path.parent / row["path"])
+            given = row.get("angle_deg", "")
+            theta = float(given) if given != "" else float(class_to_angle(int(row["class"])))
+            if has_box and row["w"] != "":
+                box = tuple(float(row[k]) for k in ("x", "y", "w", "h"))
+                crop = cut_crop(image, box, config)  # type: ignore[arg-type]
+            else:
+                crop = cut_crop(image, whole_image_box(image), ModelConfig(**{**config.__dict__, "crop_context": 1.0}))
+            if not np.isfinite(theta):
+                raise ValueError(f"{path}:{line}: angle {row.get('angle_deg')!r} is not a number")
+            images.append(crop)
+            thetas.append(theta)
+    if not images:
+        raise ValueError(f"{path}: no rows")
+    theta_array = np.mod(np.asarray(thetas, dtype=np.float64), 360.0)
+    return CropSet(np.stack(images), angle_to_class(theta_array), theta_array)

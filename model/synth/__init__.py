@@ -1,0 +1,1 @@
+"""Synthetic people: anny bodies, posed and dressed, rendered headless, cut as the service cuts."""

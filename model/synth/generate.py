@@ -1,0 +1,250 @@
+"""Making a synthetic data set: sample, pose, dress, render, composite, degrade, cut.
+
+    facing synth --n 20000 --out data/synth --seed 0
+
+Each sample is independent and seeded by (seed, index), so a data set is the same whatever
+the number of worker processes. The crop is cut from the rendered frame exactly as the
+service cuts it from a detector box (``model.crop.cut_crop`` with the model config), from the
+person's tight box jittered as detector boxes are (``model.dataset.jitter_boxes``).
+Output: ``crops.npz`` (images, labels, theta_deg), ``manifest.csv`` with one PNG per crop
+under ``images/``, ``config.json``, and a contact sheet per class under ``sheets/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import multiprocessing
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from model.config import ModelConfig
+from model.crop import cut_crop
+from model.dataset import CropSet, jitter_boxes
+from model.orientation import angle_to_class
+
+BACKGROUND_DIR = Path("/usr/share/doc/opencv-doc/examples/data")
+# Real photographs that Debian's opencv-doc ships (rooms, desks, buildings, streets, objects);
+# never PETS frames and never pictures with people in them.
+BACKGROUND_FILES = (
+    "home.jpg",
+    "box_in_scene.png",
+    "stuff.jpg",
+    "rubberwhale1.png",
+    "left01.jpg",
+    "right05.jpg",
+    "board.jpg",
+    "building.jpg",
+    "aero1.jpg",
+    "aero3.jpg",
+    "graf1.png",
+    "leuvenA.jpg",
+    "fruits.jpg",
+    "orange.jpg",
+    "apple.jpg",
+)
+FRAME_WIDTH, FRAME_HEIGHT = 128, 192
+CHUNK = 16  # bodies posed per anny call
+
+
+@dataclass(frozen=True)
+class Sample:
+    crop: NDArray[np.uint8]
+    theta_deg: float
+    pose: str
+
+
+def load_backgrounds() -> list[NDArray[np.uint8]]:
+    images = []
+    for name in BACKGROUND_FILES:
+        bgr = cv2.imread(str(BACKGROUND_DIR / name), cv2.IMREAD_COLOR)
+        if bgr is not None:
+            images.append(np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8))
+    if not images:
+        raise FileNotFoundError(f"no background photographs in {BACKGROUND_DIR}: apt-get install -y opencv-doc")
+    return images
+
+
+def background_patch(backgrounds: list[NDArray[np.uint8]], rng: np.random.Generator) -> NDArray[np.uint8]:
+    image = backgrounds[rng.integers(len(backgrounds))]
+    h, w = image.shape[:2]
+    scale = rng.uniform(0.3, 1.0)
+    ph = int(min(h, w * FRAME_HEIGHT / FRAME_WIDTH) * scale)
+    pw = int(ph * FRAME_WIDTH / FRAME_HEIGHT)
+    y0, x0 = rng.integers(0, h - ph + 1), rng.integers(0, w - pw + 1)
+    patch = cv2.resize(image[y0 : y0 + ph, x0 : x0 + pw], (FRAME_WIDTH, FRAME_HEIGHT), interpolation=cv2.INTER_AREA)
+    if rng.random() < 0.5:
+        patch = patch[:, ::-1]
+    gain = rng.uniform(0.6, 1.3)
+    return np.asarray(np.clip(patch.astype(np.float32) * gain, 0, 255), dtype=np.uint8)
+
+
+def degrade(frame: NDArray[np.uint8], rng: np.random.Generator) -> NDArray[np.uint8]:
+    """Blur, sensor noise and JPEG artefacts, as a robot's camera adds them."""
+    out: NDArray[np.uint8] = frame
+    sigma = rng.uniform(0.0, 1.2)
+    if sigma > 0.3:
+        out = np.asarray(cv2.GaussianBlur(out, (0, 0), sigma), dtype=np.uint8)
+    noise = rng.normal(0, rng.uniform(0, 6), out.shape)
+    out = np.clip(out.astype(np.float32) + noise, 0, 255).astype(np.uint8)
+    quality = int(rng.integers(35, 96))
+    ok, encoded = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return np.asarray(cv2.imdecode(encoded, cv2.IMREAD_UNCHANGED), dtype=np.uint8) if ok else out
+
+
+def sample_phenotypes(rng: np.random.Generator, labels: list[str]) -> NDArray[np.float64]:
+    ranges = {
+        "gender": (0, 1),
+        "age": (0.35, 1.0),
+        "muscle": (0.1, 0.9),
+        "weight": (0.1, 0.9),
+        "height": (0.1, 0.9),
+        "proportions": (0.25, 0.75),
+    }
+    return np.array([rng.uniform(*ranges.get(label, (0.3, 0.7))) for label in labels])
+
+
+class Generator:
+    """Per-process state: the body model and the EGL renderer."""
+
+    def __init__(self, config: ModelConfig) -> None:
+        from model.synth.body import body_model
+        from model.synth.render import Renderer
+
+        self.config = config
+        self.body = body_model()
+        self.renderer = Renderer(FRAME_WIDTH, FRAME_HEIGHT, self.body.faces, int(self.body.model.template_vertices.shape[0]))
+        self.backgrounds = load_backgrounds()
+
+    def make(self, seed: int, indices: list[int]) -> list[Sample]:
+        from model.synth.appearance import vertex_colours
+        from model.synth.camera import sample_camera
+        from model.synth.poses import sample_pose
+
+        rngs = [np.random.default_rng([seed, i]) for i in indices]
+        phenotypes = np.stack([sample_phenotypes(r, self.body.phenotype_labels) for r in rngs])
+        poses = [sample_pose(r) for r in rngs]
+        posed = self.body.pose(phenotypes, [p for _, p in poses])
+        samples = []
+        for k, rng in enumerate(rngs):
+            vertices = posed.vertices[k]
+            camera = sample_camera(rng, float(vertices[:, 2].max()), FRAME_WIDTH, FRAME_HEIGHT)
+            light = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(0.3, 1.5)])
+            tint = np.clip(1 + rng.normal(0, 0.08, 3), 0.75, 1.2)
+            rgba = self.renderer.render(vertices, vertex_colours(self.body, rng), camera, light, tint, float(rng.uniform(0.3, 0.6)))
+            alpha = rgba[..., 3:4].astype(np.float32) / 255.0
+            frame = (rgba[..., :3] * alpha + background_patch(self.backgrounds, rng) * (1 - alpha)).astype(np.uint8)
+            ys, xs = np.nonzero(rgba[..., 3])
+            if len(xs) == 0:  # the camera missed the person (should not happen); draw again
+                continue
+            tight = np.array([[xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1]], dtype=np.float64)
+            box = jitter_boxes(tight, 1, rng)[0] if rng.random() < 0.8 else tight[0]
+            crop = cut_crop(degrade(frame, rng), box, self.config)
+            samples.append(Sample(crop, camera.theta_deg, poses[k][0]))
+        return samples
+
+
+_worker: Generator | None = None
+
+
+def _init_worker(config_json: str) -> None:
+    global _worker
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import torch
+
+    torch.set_num_threads(1)
+    _worker = Generator(ModelConfig.from_json(config_json))
+
+
+def _make_chunk(args: tuple[int, list[int]]) -> list[Sample]:
+    assert _worker is not None, "worker not initialised"
+    return _worker.make(*args)
+
+
+def generate(n: int, seed: int, config: ModelConfig, workers: int = 1) -> tuple[CropSet, list[str]]:
+    chunks = [(seed, list(range(i, min(n, i + CHUNK)))) for i in range(0, n, CHUNK)]
+    results: list[Sample] = []
+    progress = tqdm(total=n, desc="rendering people", unit="img")
+    if workers <= 1:
+        _init_worker(config.to_json())
+        for chunk in chunks:
+            results += _make_chunk(chunk)
+            progress.update(len(chunk[1]))
+    else:
+        with multiprocessing.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(config.to_json(),)) as pool:
+            for samples in pool.imap(_make_chunk, chunks):
+                results += samples
+                progress.update(CHUNK)
+    progress.close()
+    theta = np.array([s.theta_deg for s in results])
+    crops = CropSet(np.stack([s.crop for s in results]), angle_to_class(theta), theta)
+    return crops, [s.pose for s in results]
+
+
+def contact_sheets(crops: CropSet, out: Path, per_class: int = 48, columns: int = 12, scale: int = 3) -> None:
+    """One PNG per class: the first crops of that class, enlarged, for a person to look at."""
+    out.mkdir(parents=True, exist_ok=True)
+    size = crops.images.shape[1] * scale
+    for k in range(8):
+        chosen = np.flatnonzero(crops.labels == k)[:per_class]
+        rows = (len(chosen) + columns - 1) // columns or 1
+        sheet = np.zeros((rows * size, columns * size, 3), dtype=np.uint8)
+        for i, index in enumerate(chosen):
+            r, c = divmod(i, columns)
+            sheet[r * size : (r + 1) * size, c * size : (c + 1) * size] = cv2.resize(
+                crops.images[index], (size, size), interpolation=cv2.INTER_NEAREST
+            )
+        cv2.imwrite(str(out / f"class{k}_{45 * k:03d}deg.png"), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+
+
+def save(crops: CropSet, poses: list[str], out: Path, config: ModelConfig, seed: int, seconds: float) -> None:
+    images = out / "images"
+    images.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out / "crops.npz", images=crops.images, labels=crops.labels, theta_deg=crops.theta_deg)
+    with open(out / "manifest.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["path", "angle_deg", "class", "pose"])
+        for i, (image, theta, label, pose) in enumerate(zip(crops.images, crops.theta_deg, crops.labels, poses)):
+            name = f"images/{i:06d}.png"
+            cv2.imwrite(str(out / name), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+            writer.writerow([name, f"{theta:.3f}", int(label), pose])
+    (out / "config.json").write_text(
+        json.dumps({"n": len(crops), "seed": seed, "seconds": round(seconds, 1), "model_config": json.loads(config.to_json())}, indent=1)
+    )
+    contact_sheets(crops, out / "sheets")
+
+
+def load_synthetic(directory: Path) -> CropSet:
+    with np.load(directory / "crops.npz") as data:
+        return CropSet(data["images"], data["labels"], data["theta_deg"])
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="facing synth", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--n", type=int, default=20000, help="how many crops")
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (one EGL context each)")
+    args = parser.parse_args(argv)
+    config = ModelConfig()
+    started = time.perf_counter()
+    crops, poses = generate(args.n, args.seed, config, args.workers)
+    seconds = time.perf_counter() - started
+    save(crops, poses, args.out, config, args.seed, seconds)
+    print(
+        json.dumps(
+            {"n": len(crops), "seconds": round(seconds, 1), "images_per_second": round(len(crops) / seconds, 1), "out": str(args.out)}
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
