@@ -63,3 +63,35 @@ def test_a_stopped_run_resumes_where_it_stopped(tmp_path: Path, pets_dir: Path, 
     history = json.loads((tmp_path / "split" / "history.json").read_text())
     assert [h["step"] for h in history] == [10, 20]
     assert resumed["val"] == whole["val"]
+
+
+def test_pretraining_on_synthetic_people_then_fine_tuning_on_real(tmp_path: Path, pets_dir: Path, video_path: Path) -> None:
+    from model.config import ModelConfig
+    from model.synth.generate import generate, save
+
+    config = ModelConfig()
+    crops, poses = generate(32, seed=1, config=config, workers=1)
+    save(crops, poses, tmp_path / "synth", config, seed=1, seconds=0.0)
+    assert (tmp_path / "synth" / "manifest.csv").read_text().count("\n") == 33
+    synthetic = train(parse_args(["--out", str(tmp_path / "s"), "--synth", str(tmp_path / "synth"), "--steps", "10", "--eval-every", "10"]))
+    assert synthetic["data"]["train_crops"] == 32
+    tuned = train(
+        parse_args(
+            [
+                "--out",
+                str(tmp_path / "t"),
+                "--init",
+                str(tmp_path / "s" / "checkpoint.pt"),
+                "--steps",
+                "10",
+                "--eval-every",
+                "10",
+                "--jitter-copies",
+                "1",
+            ]
+        )
+    )
+    assert tuned["data"]["pretrained_on"].startswith("synthetic people")
+    card = export(tmp_path / "t" / "checkpoint.pt", tmp_path / "bundle", comparison="| a | b |\n| --- | --- |\n")
+    text = (tmp_path / "bundle" / "MODEL_CARD.md").read_text()
+    assert "Pre-training" in text and "Compared on the same val persons" in text and card["val"]["count"] == 681
