@@ -33,6 +33,9 @@ class ModelConfig:
     # resized without keeping its aspect (as the paper resized YOLO boxes).
     crop_mode: CropMode = "stretch"
     crop_context: float = 1.1  # box sides are scaled by this before cutting
+    # Average the answers for the crop and its mirror image (class k ↔ (8 − k) mod 8); built
+    # into the exported graph, so the service needs to know nothing about it.
+    test_time_mirror: bool = False
     class_centres_deg: tuple[float, ...] = field(default_factory=lambda: tuple(float(c) for c in class_centres_deg()))
 
     @property

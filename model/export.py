@@ -12,6 +12,7 @@ exported file itself with ONNX Runtime, not copied from training.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import shutil
 import time
@@ -60,7 +61,7 @@ def _export_graph(wrapped: torch.nn.Module, dummy: torch.Tensor, path: Path) -> 
 
 def export_onnx(net: torch.nn.Module, config: ModelConfig, path: Path, metadata: dict[str, str]) -> None:
     """Write ``net`` (logits) as an ONNX graph of probabilities with the given metadata."""
-    wrapped = WithSoftmax(net).eval()
+    wrapped = WithSoftmax(net, mirror=config.test_time_mirror).eval()
     dummy = torch.zeros(1, 3, config.input_size, config.input_size)
     path.parent.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings():
@@ -118,7 +119,7 @@ stride-2 convolutions with ReLU and local response normalisation, FC 384, FC 192
   ({data.get("val_boxes", "?")} boxes). Persons 1, 9 and 13 are reserved and never used.
 - **Crops**: `{config.crop_mode}` of the box scaled by {config.crop_context}, resized to {config.input_size}×{config.input_size} RGB,
   normalised `{config.normalisation}` ({"each crop to zero mean and unit variance" if config.normalisation == "per_image" else f"mean {list(config.mean)}, std {list(config.std)} after scaling to [0, 1]"}).
-{pretraining}- **Training**: {train.get("steps", "?")} steps of batch {train.get("batch_size", "?")}, AdamW lr {train.get("lr", "?")},
+{"- **Test-time mirroring**: the graph averages each crop's probabilities with its mirror image's (class k ↔ (8 − k) mod 8)." + chr(10) if config.test_time_mirror else ""}{pretraining}- **Training**: {train.get("steps", "?")} steps of batch {train.get("batch_size", "?")}, AdamW lr {train.get("lr", "?")},
   weight decay {train.get("weight_decay", "?")}, mirror augmentation (class k ↔ (8 − k) mod 8), brightness and
   contrast jitter, seed {train.get("seed", "?")}; the checkpoint kept is the step with the best val top-1
   (step {summary.get("best_step", "?")}), so val is a selection set, not an independent test.
@@ -148,8 +149,11 @@ Made by the commands in the README's section "The model and the training side".
 """
 
 
-def export(checkpoint: Path, out_dir: Path, name: str = "orientation.onnx", comparison: str = "") -> dict[str, Any]:
+def export(
+    checkpoint: Path, out_dir: Path, name: str = "orientation.onnx", comparison: str = "", test_time_mirror: bool = False
+) -> dict[str, Any]:
     net, config, summary = load_checkpoint(checkpoint)
+    config = dataclasses.replace(config, test_time_mirror=test_time_mirror)
     val_set = build_crop_set(split_labels(load_labels(), "val"), config)
     val_inputs = to_network_input(val_set.images, config)
     onnx_path = out_dir / name
@@ -189,9 +193,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("model/bundled"))
     parser.add_argument("--name", default="orientation.onnx")
     parser.add_argument("--comparison", type=Path, help="a comparison.md of `facing eval` to put in the card")
+    parser.add_argument(
+        "--test-time-mirror", action="store_true", help="average each crop's answer with its mirror image's, inside the graph"
+    )
     args = parser.parse_args(argv)
     comparison = args.comparison.read_text() if args.comparison else ""
-    print(json.dumps(export(args.checkpoint, args.out, args.name, comparison), indent=1))
+    print(json.dumps(export(args.checkpoint, args.out, args.name, comparison, args.test_time_mirror), indent=1))
 
 
 if __name__ == "__main__":

@@ -9,6 +9,8 @@ synthetic sets in ``model.synth.generate``; the paper's 3D-joint rule in
   centre in degrees (``000``, ``045``, … ``315``). Each image is one person crop.
 - CSV manifest: columns ``path`` and ``angle_deg`` or ``class``; optional ``x, y, w, h`` cut a
   person box out of a bigger image. Paths are relative to the manifest's folder.
+- Joint manifest (Human3.6M style): images with neck and hip positions, labelled by the paper's rule.
+- MOTChallenge tracks with ground-plane positions: labels by walking direction.
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ from numpy.typing import NDArray
 from model.config import ModelConfig
 from model.crop import cut_crop
 from model.dataset import CropSet
-from model.orientation import angle_to_class, class_to_angle
+from model.orientation import angle_to_class, class_to_angle, optical_to_z_up, theta_from_joints
+from model.pets import Labels, load_camera_centre, load_ground_truth, walking_labels
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg"}
 
@@ -93,4 +96,54 @@ def load_manifest(path: Path, config: ModelConfig) -> CropSet:
     if not images:
         raise ValueError(f"{path}: no rows")
     theta_array = np.mod(np.asarray(thetas, dtype=np.float64), 360.0)
+    return CropSet(np.stack(images), angle_to_class(theta_array), theta_array)
+
+
+def load_mot_labels(
+    gt_path: Path,
+    camera_xy: tuple[float, float] | None = None,
+    calibration: Path | None = None,
+    fps: float = 7.0,
+    excluded: frozenset[int] = frozenset(),
+) -> Labels:
+    """Walking-direction labels from MOTChallenge-style tracks (``frame,id,x,y,w,h,conf,world_x,world_y,…``
+    with world positions in metres) and the camera's ground position: given directly, or as the
+    centre of a Tsai calibration XML (PETS's format). PETS09-S2L1 is ``model.pets.load_labels``."""
+    if (camera_xy is None) == (calibration is None):
+        raise ValueError("give the camera's ground position or a calibration file, not both or neither")
+    centre = np.asarray(camera_xy, dtype=np.float64) if camera_xy is not None else load_camera_centre(calibration)[:2]  # type: ignore[arg-type]
+    return walking_labels(load_ground_truth(gt_path), centre, fps=fps, excluded=excluded)
+
+
+JOINTS = ("neck", "right_hip", "left_hip")
+
+
+def load_joint_manifest(path: Path, config: ModelConfig) -> CropSet:
+    """Human3.6M-style labels by the paper's rule: a CSV of images (``path``, optional person box
+    ``x, y, w, h``) and 3D joints ``neck_x … left_hip_z`` in the camera's optical frame (x right,
+    y down, z forward), or in any z-up frame with the camera centre as ``camera_x, camera_y, camera_z``."""
+    images, thetas = [], []
+    with open(path, newline="") as handle:
+        reader = csv.DictReader(handle)
+        columns = set(reader.fieldnames or [])
+        needed = {f"{j}_{a}" for j in JOINTS for a in "xyz"} | {"path"}
+        if not needed <= columns:
+            raise ValueError(f"{path}: missing columns {sorted(needed - columns)}")
+        z_up = {"camera_x", "camera_y", "camera_z"} <= columns
+        has_box = {"x", "y", "w", "h"} <= columns
+        for row in reader:
+            joints = np.array([[float(row[f"{j}_{a}"]) for a in "xyz"] for j in JOINTS])
+            if z_up:
+                camera = np.array([float(row[f"camera_{a}"]) for a in "xyz"])
+            else:
+                joints, camera = optical_to_z_up(joints), np.zeros(3)
+            thetas.append(float(theta_from_joints(joints[0], joints[1], joints[2], camera)))
+            image = read_rgb(path.parent / row["path"])
+            if has_box and row["w"] != "":
+                images.append(cut_crop(image, tuple(float(row[k]) for k in ("x", "y", "w", "h")), config))  # type: ignore[arg-type]
+            else:
+                images.append(cut_crop(image, whole_image_box(image), ModelConfig(**{**config.__dict__, "crop_context": 1.0})))
+    if not images:
+        raise ValueError(f"{path}: no rows")
+    theta_array = np.asarray(thetas, dtype=np.float64)
     return CropSet(np.stack(images), angle_to_class(theta_array), theta_array)

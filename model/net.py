@@ -52,15 +52,27 @@ class PaperNet(nn.Module):
 
 
 class WithSoftmax(nn.Module):
-    """What is exported: class probabilities, so every ONNX consumer gets the same numbers."""
+    """What is exported: class probabilities, so every ONNX consumer gets the same numbers.
 
-    def __init__(self, net: nn.Module) -> None:
+    With ``mirror`` the net also sees each crop flipped left–right, and the two answers are
+    averaged after mapping the flipped one's class k back to (8 − k) mod 8 (test-time
+    mirroring: the same model, half the variance, twice the arithmetic).
+    """
+
+    def __init__(self, net: nn.Module, mirror: bool = False) -> None:
         super().__init__()
         self.net = net
+        self.mirror = mirror
+        self.mirrored_class: torch.Tensor
+        self.register_buffer("mirrored_class", (8 - torch.arange(8)) % 8, persistent=False)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         logits: torch.Tensor = self.net(x)
-        return torch.softmax(logits, dim=1)
+        probabilities = torch.softmax(logits, dim=1)
+        if not self.mirror:
+            return probabilities
+        flipped = torch.softmax(self.net(torch.flip(x, dims=[3])), dim=1)
+        return (probabilities + flipped[:, self.mirrored_class]) / 2
 
 
 def build_net(config: ModelConfig) -> nn.Module:

@@ -110,13 +110,17 @@ def load_camera_centre(path: Path) -> NDArray[np.float64]:
     return np.asarray(-rotation.T @ translation / 1000.0, dtype=np.float64)
 
 
-def walking_labels(gt: GroundTruth, camera_xy: NDArray[np.float64]) -> Labels:
-    """Label every box of a clearly walking, non-reserved person by walking direction."""
+def walking_labels(
+    gt: GroundTruth, camera_xy: NDArray[np.float64], fps: float = FPS, excluded: frozenset[int] = RESERVED_PERSONS
+) -> Labels:
+    """Label every box of a clearly walking person by walking direction (any MOTChallenge-style
+    ground truth with ground-plane positions; PETS09-S2L1 is one case). ``excluded`` persons
+    never get a label."""
     keep: list[int] = []
     theta: list[float] = []
     speed: list[float] = []
     for person_id in np.unique(gt.person):
-        if int(person_id) in RESERVED_PERSONS:
+        if int(person_id) in excluded:
             continue
         rows = np.flatnonzero(gt.person == person_id)
         rows = rows[np.argsort(gt.frame[rows], kind="stable")]
@@ -128,7 +132,7 @@ def walking_labels(gt: GroundTruth, camera_xy: NDArray[np.float64]) -> Labels:
             span_frames = int(frames[hi] - frames[lo])
             if span_frames < MIN_WINDOW_FRAMES:
                 continue
-            velocity = (xy[hi] - xy[lo]) / (span_frames / FPS)
+            velocity = (xy[hi] - xy[lo]) / (span_frames / fps)
             v = float(np.hypot(*velocity))
             if not np.isfinite(v) or v <= MIN_WALKING_SPEED_MPS:
                 continue

@@ -30,6 +30,7 @@ from model.config import ModelConfig
 from model.crop import cut_crop
 from model.dataset import CropSet, jitter_boxes
 from model.orientation import angle_to_class
+from model.synth.render import Prop
 
 BACKGROUND_DIR = Path("/usr/share/doc/opencv-doc/examples/data")
 # Real photographs that Debian's opencv-doc ships (rooms, desks, buildings, streets, objects);
@@ -100,6 +101,36 @@ def degrade(frame: NDArray[np.uint8], rng: np.random.Generator) -> NDArray[np.ui
     return np.asarray(cv2.imdecode(encoded, cv2.IMREAD_UNCHANGED), dtype=np.uint8) if ok else out
 
 
+def prop_colour(rng: np.random.Generator, scale: float = 1.0) -> tuple[float, float, float]:
+    from model.synth.appearance import clothing_colour
+
+    r, g, b = (float(c) * scale for c in clothing_colour(rng))
+    return r, g, b
+
+
+def sample_props(
+    rng: np.random.Generator, pose: str, heads: NDArray[np.float32], bone: dict[str, int], eye: NDArray[np.float64]
+) -> list[Prop]:
+    """Chairs under sitting people, bags in some hands, and now and then a desk between the
+    camera and the person that hides the legs."""
+    props: list[Prop] = []
+    if pose == "sitting":
+        seat = float(heads[bone["pelvis.L"], 2]) - 0.1
+        colour = prop_colour(rng, 0.8)
+        props.append(Prop((0.0, 0.05, seat / 2), (0.5, 0.5, seat), colour))
+        props.append(Prop((0.0, 0.3, seat + 0.3), (0.5, 0.06, 0.6), colour))
+    elif pose in ("standing", "walking") and rng.random() < 0.3:
+        x, y, z = (float(v) for v in heads[bone["wrist.L" if rng.random() < 0.5 else "wrist.R"]])
+        width, depth, height = rng.uniform(0.25, 0.4), rng.uniform(0.1, 0.16), rng.uniform(0.25, 0.4)
+        props.append(Prop((x, y, z - height / 2 - 0.05), (width, depth, height), prop_colour(rng)))
+    if rng.random() < 0.1:
+        towards = eye[:2] / np.linalg.norm(eye[:2])
+        cx, cy = (float(v) for v in towards * rng.uniform(0.5, 0.9))
+        yaw = float(np.rad2deg(np.arctan2(towards[1], towards[0]))) + 90
+        props.append(Prop((cx, cy, 0.37), (1.2, 0.6, 0.75), prop_colour(rng), yaw))
+    return props
+
+
 def sample_phenotypes(rng: np.random.Generator, labels: list[str]) -> NDArray[np.float64]:
     ranges = {
         "gender": (0, 1),
@@ -139,7 +170,8 @@ class Generator:
             camera = sample_camera(rng, float(vertices[:, 2].max()), FRAME_WIDTH, FRAME_HEIGHT)
             light = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(0.3, 1.5)])
             tint = np.clip(1 + rng.normal(0, 0.08, 3), 0.75, 1.2)
-            rgba = self.renderer.render(vertices, vertex_colours(self.body, rng), camera, light, tint, float(rng.uniform(0.3, 0.6)))
+            props = sample_props(rng, poses[k][0], posed.bone_heads[k], self.body.bone_index, camera.eye)
+            rgba = self.renderer.render(vertices, vertex_colours(self.body, rng), camera, light, tint, float(rng.uniform(0.3, 0.6)), props)
             alpha = rgba[..., 3:4].astype(np.float32) / 255.0
             frame = (rgba[..., :3] * alpha + background_patch(self.backgrounds, rng) * (1 - alpha)).astype(np.uint8)
             ys, xs = np.nonzero(rgba[..., 3])

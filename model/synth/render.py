@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -42,6 +43,39 @@ void main() {
 """
 
 
+@dataclass(frozen=True)
+class Prop:
+    """A box in the scene: a bag, a chair's seat or back, a table that hides the legs."""
+
+    centre: tuple[float, float, float]
+    size: tuple[float, float, float]
+    colour: tuple[float, float, float]
+    yaw_deg: float = 0.0
+
+
+CUBE_CORNERS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)], dtype=np.float64)
+CUBE_FACES = np.array(
+    [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]],
+    dtype=np.int32,
+)
+
+
+def prop_mesh(props: list[Prop]) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.int32]]:
+    """Vertices, colours and triangles of boxes, in one mesh."""
+    vertices, colours, faces = [], [], []
+    for i, prop in enumerate(props):
+        yaw = np.deg2rad(prop.yaw_deg)
+        rotation = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+        vertices.append((CUBE_CORNERS * np.asarray(prop.size)) @ rotation.T + np.asarray(prop.centre))
+        colours.append(np.tile(prop.colour, (8, 1)))
+        faces.append(CUBE_FACES + 8 * i)
+    return (
+        np.concatenate(vertices).astype(np.float32),
+        np.concatenate(colours).astype(np.float32),
+        np.concatenate(faces).astype(np.int32),
+    )
+
+
 class Renderer:
     """One EGL context and framebuffer, reused for every body of a process."""
 
@@ -73,6 +107,7 @@ class Renderer:
         light_direction: NDArray[np.float64],
         light_colour: NDArray[np.float64],
         ambient: float,
+        props: list[Prop] | None = None,
     ) -> NDArray[np.uint8]:
         """H × W × 4 RGBA, alpha 0 where there is no body; row 0 is the top of the image."""
         self.positions.write(np.ascontiguousarray(vertices, dtype=np.float32).tobytes())
@@ -88,5 +123,18 @@ class Renderer:
         self.ctx.enable(self.ctx.DEPTH_TEST)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         self.vao.render()
+        if props:
+            vertices_p, colours_p, faces_p = prop_mesh(props)
+            buffers = [self.ctx.buffer(vertices_p.tobytes()), self.ctx.buffer(colours_p.tobytes()), self.ctx.buffer(faces_p.tobytes())]
+            vao = self.ctx.vertex_array(
+                self.program,
+                [(buffers[0], "3f", "in_position"), (buffers[1], "3f", "in_colour")],
+                index_buffer=buffers[2],
+                index_element_size=4,
+            )
+            vao.render()
+            vao.release()
+            for buffer in buffers:
+                buffer.release()
         pixels = np.frombuffer(self.fbo.read(components=4), dtype=np.uint8).reshape(self.height, self.width, 4)
         return np.ascontiguousarray(pixels[::-1])  # OpenGL's first row is the bottom one

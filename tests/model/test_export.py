@@ -35,3 +35,21 @@ def test_onnx_runtime_matches_torch_on_fresh_random_inputs(tmp_path: Path) -> No
     meta = session.get_modelmeta().custom_metadata_map
     assert ModelConfig.from_json(meta[METADATA_KEY]) == config
     assert json.loads(meta["facing.metrics"])["val"]["top1"] == 0.5
+
+
+def test_test_time_mirroring_is_inside_the_graph_and_mirror_symmetric(tmp_path: Path) -> None:
+    torch.manual_seed(2)
+    config = ModelConfig(test_time_mirror=True)
+    net = PaperNet(config).eval()
+    path = tmp_path / "mirrored.onnx"
+    export_onnx(net, config, path, {})
+    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    x = np.random.default_rng(3).normal(size=(4, 3, 32, 32)).astype(np.float32)
+    got = session.run([OUTPUT_NAME], {INPUT_NAME: x})[0]
+    flipped = session.run([OUTPUT_NAME], {INPUT_NAME: np.ascontiguousarray(x[:, :, :, ::-1])})[0]
+    # A mirrored crop's answer is the mirror of the crop's answer.
+    np.testing.assert_allclose(flipped, got[:, (8 - np.arange(8)) % 8], atol=1e-6)
+    with torch.no_grad():
+        plain = torch.softmax(net(torch.from_numpy(x)), dim=1).numpy()
+    assert np.max(np.abs(got - plain)) > 1e-4  # it is not the plain net
+    np.testing.assert_allclose(got.sum(axis=1), 1.0, atol=1e-5)

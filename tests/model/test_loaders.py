@@ -47,3 +47,41 @@ def test_manifests_without_labels_are_refused(tmp_path: Path) -> None:
     (tmp_path / "m.csv").write_text("path,weight\na.png,3\n")
     with pytest.raises(ValueError, match="angle_deg"):
         load_manifest(tmp_path / "m.csv", ModelConfig())
+
+
+def test_mot_tracks_with_a_camera_position_give_walking_labels(tmp_path: Path) -> None:
+    from model.loaders import load_mot_labels
+
+    # One person walking along −y at 1 m/s, 10 m in front of a camera at the origin looking
+    # along +x: across the view to the image-right, so θ = 90°.
+    rows = [f"{f},5,{100 + f},50,20,60,1,10.0,{-f / 7.0:.4f},0" for f in range(1, 15)]
+    (tmp_path / "gt.txt").write_text("\n".join(rows) + "\n")
+    labels = load_mot_labels(tmp_path / "gt.txt", camera_xy=(0.0, 0.0), fps=7.0)
+    # The first and last samples have no window spanning 4 frames, so they stay unlabelled.
+    assert labels.frame.tolist() == list(range(2, 14)) and set(labels.label.tolist()) == {2}
+    assert len(load_mot_labels(tmp_path / "gt.txt", camera_xy=(0.0, 0.0), excluded=frozenset({5}))) == 0
+    with pytest.raises(ValueError, match="not both"):
+        load_mot_labels(tmp_path / "gt.txt")
+
+
+def test_pets_is_one_case_of_the_mot_loader(pets_dir: Path) -> None:
+    from model import pets
+    from model.loaders import load_mot_labels
+
+    generic = load_mot_labels(pets_dir / "gt.txt", calibration=pets_dir / "calibration_View_001.xml", excluded=pets.RESERVED_PERSONS)
+    np.testing.assert_array_equal(generic.label, pets.load_labels(pets_dir).label)
+
+
+def test_joint_manifests_follow_the_papers_rule(tmp_path: Path) -> None:
+    from model.loaders import load_joint_manifest
+
+    write_image(tmp_path / "p.png")
+    header = "path,neck_x,neck_y,neck_z,right_hip_x,right_hip_y,right_hip_z,left_hip_x,left_hip_y,left_hip_z"
+    # Optical frame: a person 4 m ahead facing the camera (−z); their right hip is at image-left (−x).
+    facing_camera = "p.png,0,-0.5,4,-0.15,0.05,4,0.15,0.05,4"
+    # Facing image-right (+x): the right hip is nearer the camera (−z).
+    facing_right = "p.png,0,-0.5,4,0,0.05,3.85,0,0.05,4.15"
+    (tmp_path / "joints.csv").write_text(f"{header}\n{facing_camera}\n{facing_right}\n")
+    crops = load_joint_manifest(tmp_path / "joints.csv", ModelConfig())
+    np.testing.assert_allclose(crops.theta_deg, [0.0, 90.0], atol=1e-6)
+    assert crops.labels.tolist() == [0, 2]
