@@ -29,7 +29,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"facing: {exc}", file=sys.stderr)
         return 2
     uvicorn.run(
-        create_app(settings, classifier), host=settings.host, port=settings.port, log_level=settings.log_level, ws_per_message_deflate=False
+        create_app(settings, classifier),
+        host=settings.host,
+        port=settings.port,
+        log_level=settings.log_level,
+        ws_per_message_deflate=False,  # per-message compression off: frames are JPEG or PNG already
+        ws_max_size=settings.max_request_bytes,  # a bigger message closes the stream with 1009
     )
     return 0
 

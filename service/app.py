@@ -2,31 +2,39 @@
 
 from __future__ import annotations
 
+import dataclasses
+import hmac
 import logging
 import time
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Mapping
 from contextlib import asynccontextmanager
 from dataclasses import dataclass
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import FastAPI, Query, Request
+from fastapi import FastAPI, Query, Request, WebSocket
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse, Response
+from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import Message
 
+from model.config import ModelConfig
+from model.crop import cut_crop
 from service import errors
 from service.box_calibration import BoxCalibration
 from service.boxes import parse_boxes
 from service.classifier import OrientationClassifier
 from service.detector import Detector, HogDetector
 from service.imaging import IMAGE_TYPES, decode_image
-from service.pipeline import analyse_frame
-from service.schemas import ErrorOut, FrameOut, ModelOut, StatusOut
+from service.metrics import Metrics
+from service.pipeline import analyse_frame, orientations_from_probabilities
+from service.schemas import CropsOut, ErrorOut, FrameOut, ModelOut, StatusOut, orientation_out
 from service.settings import Settings
+from service.stream import StreamSession
 
 log = logging.getLogger("facing")
 
@@ -50,6 +58,21 @@ class Runtime:
     classifier: OrientationClassifier
     detector: Detector
     ready: bool = False
+    active_streams: int = 0
+
+
+OPEN_PATHS = frozenset({"/healthz", "/readyz"})
+
+
+def authorised(settings: Settings, headers: Mapping[str, str], query: Mapping[str, str]) -> bool:
+    """The API key, when one is set, as 'Authorization: Bearer KEY' (or ?access_token=KEY for
+    WebSockets, which browsers cannot give headers)."""
+    if settings.api_key is None:
+        return True
+    expected = settings.api_key.get_secret_value()
+    given = headers.get("authorization", "")
+    token = given[7:] if given.lower().startswith("bearer ") else query.get("access_token", "")
+    return hmac.compare_digest(token.encode(), expected.encode())
 
 
 def build_detector(settings: Settings) -> Detector:
@@ -67,6 +90,12 @@ def warm_up(runtime: Runtime) -> None:
     blank = np.full((256, 128, 3), 127, dtype=np.uint8)
     analyse_frame(blank, runtime.classifier, runtime.detector)
     analyse_frame(blank, runtime.classifier, runtime.detector, boxes=np.array([[32.0, 32.0, 64.0, 160.0]]))
+
+
+def cut_whole_crops(images: list[np.ndarray], config: ModelConfig) -> np.ndarray:
+    """Pre-cut crops are used whole: the crop policy's context applies to detector boxes."""
+    whole = dataclasses.replace(config, crop_context=1.0)
+    return np.stack([cut_crop(image, (0.0, 0.0, float(image.shape[1]), float(image.shape[0])), whole) for image in images])
 
 
 def error_response(status: int, code: str, message: str) -> JSONResponse:
@@ -113,6 +142,27 @@ async def parse_multipart(request: Request, body: bytes) -> tuple[bytes, str | N
         await form.close()
 
 
+async def parse_crops(request: Request, body: bytes, limit: int) -> list[bytes]:
+    """The ``images`` files of a multipart body."""
+
+    async def replay() -> Message:
+        return {"type": "http.request", "body": body, "more_body": False}
+
+    try:
+        form = await Request(request.scope, replay).form(max_files=limit + 1, max_fields=limit + 1)
+    except Exception as exc:  # python-multipart's parse errors are several unrelated classes
+        raise errors.InvalidRequest(f"the multipart body cannot be parsed: {exc}") from exc
+    try:
+        files = form.getlist("images")
+        if not files:
+            raise errors.InvalidRequest("the multipart body has no 'images' field")
+        if len(files) > limit:
+            raise errors.InvalidRequest(f"{len(files)} crops given; at most {limit} per request")
+        return [await f.read() if isinstance(f, UploadFile) else f.encode() for f in files]
+    finally:
+        await form.close()
+
+
 def create_app(settings: Settings, classifier: OrientationClassifier | None = None) -> FastAPI:
     """The app; the ONNX session is opened in the lifespan unless one is injected."""
 
@@ -122,10 +172,13 @@ def create_app(settings: Settings, classifier: OrientationClassifier | None = No
         runtime = Runtime(settings=settings, classifier=model, detector=build_detector(settings))
         app.state.runtime = runtime
         await run_in_threadpool(warm_up, runtime)
+        metrics.model.info({"path": str(settings.model_path), "version": model.metadata.get("facing.version", "unknown")})
         runtime.ready = True
         log.info("model %s loaded and warmed up; ready", settings.model_path)
         yield
         runtime.ready = False
+
+    metrics = Metrics()
 
     app = FastAPI(
         title="Facing",
@@ -133,6 +186,21 @@ def create_app(settings: Settings, classifier: OrientationClassifier | None = No
         version="0.1.0",
         lifespan=lifespan,
     )
+
+    app.state.metrics = metrics
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"], allow_headers=["*"])
+
+    @app.middleware("http")
+    async def guard_and_count(request: Request, call_next: Any) -> Any:
+        if request.url.path not in OPEN_PATHS and not authorised(settings, request.headers, request.query_params):
+            response = error_response(401, "unauthorized", "this server needs an API key: send 'Authorization: Bearer KEY'")
+            response.headers["WWW-Authenticate"] = "Bearer"
+        else:
+            response = await call_next(request)
+        route = request.scope.get("route")
+        metrics.requests.labels(route=getattr(route, "path", "unmatched"), status=str(response.status_code)).inc()
+        return response
 
     @app.exception_handler(errors.FacingError)
     async def facing_error(_: Request, exc: errors.FacingError) -> JSONResponse:
@@ -230,8 +298,55 @@ def create_app(settings: Settings, classifier: OrientationClassifier | None = No
             given = None if boxes_text is None else parse_boxes(boxes_text, width, height, runtime.settings.max_boxes)
             analysis = analyse_frame(image, runtime.classifier, runtime.detector, given)
             analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
+            metrics.observe_timings(analysis.timings_ms)
+            metrics.persons.inc(len(analysis.persons))
             return FrameOut.from_analysis(analysis)
 
         return await run_in_threadpool(run)
+
+    @app.post("/v1/crops", response_model=CropsOut, responses=ERROR_RESPONSES, tags=["orientation"])
+    async def post_crops(request: Request) -> CropsOut:
+        """Many pre-cut person crops (multipart fields ``images``), one orientation each, in order."""
+        runtime: Runtime = request.app.state.runtime
+        started = time.perf_counter()
+        content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
+        if content_type != "multipart/form-data":
+            raise errors.UnsupportedMediaType("send multipart/form-data with one 'images' field per crop")
+        body = await read_body(request, runtime.settings.max_request_bytes)
+        crops = await parse_crops(request, body, runtime.settings.max_boxes)
+
+        def run() -> CropsOut:
+            images = [decode_image(data, runtime.settings.max_pixels) for data in crops]
+            probabilities = runtime.classifier.classify(cut_whole_crops(images, runtime.classifier.config))
+            orientations = orientations_from_probabilities(probabilities)
+            metrics.persons.inc(len(orientations))
+            return CropsOut(
+                crops=[orientation_out(o) for o in orientations], timings_ms={"total": round((time.perf_counter() - started) * 1000, 3)}
+            )
+
+        return await run_in_threadpool(run)
+
+    @app.get("/metrics", tags=["observability"], response_class=Response)
+    async def prometheus_metrics() -> Response:
+        """Prometheus text format: requests, stage latencies, frames, streams, the model."""
+        return Response(generate_latest(metrics.registry), media_type=CONTENT_TYPE_LATEST)
+
+    @app.websocket("/v1/stream")
+    async def stream(websocket: WebSocket) -> None:
+        runtime: Runtime = websocket.app.state.runtime
+        await websocket.accept()
+        if not authorised(settings, websocket.headers, websocket.query_params):
+            await websocket.close(code=1008, reason="this server needs an API key")
+            return
+        if runtime.active_streams >= settings.max_streams:
+            await websocket.close(code=1013, reason=f"too many streams: at most {settings.max_streams} at once; try again later")
+            return
+        runtime.active_streams += 1
+        metrics.active_streams.inc()
+        try:
+            await StreamSession(websocket, runtime, metrics).run()
+        finally:
+            runtime.active_streams -= 1
+            metrics.active_streams.dec()
 
     return app

@@ -6,7 +6,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from service.pipeline import FrameAnalysis
+from service.pipeline import FrameAnalysis, Orientation
 
 
 class OrientationOut(BaseModel):
@@ -22,6 +22,15 @@ class PersonOut(BaseModel):
     box: list[float] = Field(min_length=4, max_length=4, description="[x, y, w, h] in pixels")
     score: float | None = Field(description="detector confidence (HOG SVM margin); null for boxes the client gave")
     orientation: OrientationOut
+
+
+def orientation_out(o: Orientation) -> OrientationOut:
+    return OrientationOut(class_=o.class_index, angle_deg=o.angle_deg, continuous_deg=o.continuous_deg, probabilities=list(o.probabilities))
+
+
+class CropsOut(BaseModel):
+    crops: list[OrientationOut]
+    timings_ms: dict[str, float]
 
 
 class ImageOut(BaseModel):
@@ -41,12 +50,7 @@ class FrameOut(BaseModel):
                 PersonOut(
                     box=list(p.box),
                     score=p.score,
-                    orientation=OrientationOut(
-                        class_=p.orientation.class_index,
-                        angle_deg=p.orientation.angle_deg,
-                        continuous_deg=p.orientation.continuous_deg,
-                        probabilities=list(p.orientation.probabilities),
-                    ),
+                    orientation=orientation_out(p.orientation),
                 )
                 for p in analysis.persons
             ],

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 BUNDLED_MODEL = Path(__file__).resolve().parents[1] / "model" / "bundled" / "orientation.onnx"
@@ -35,6 +35,13 @@ class Settings(BaseSettings):
     max_request_bytes: int = Field(10 * 1024 * 1024, gt=0, description="largest request body accepted")
     max_pixels: int = Field(4096 * 4096, gt=0, description="largest decoded image (width × height); stops decompression bombs")
     max_boxes: int = Field(256, gt=0, description="most boxes one request may give")
+    max_streams: int = Field(4, gt=0, description="most WebSocket streams served at once; more are refused")
+    max_stream_fps: float = Field(30.0, gt=0, description="frames per second a stream may send; faster frames are dropped and counted")
+    stream_budget_ms: float = Field(
+        150.0, gt=0, description="default latency budget of a stream: frames older than this when their turn comes are dropped"
+    )
+    api_key: SecretStr | None = Field(None, description="if set, every route but /healthz and /readyz needs 'Authorization: Bearer KEY'")
+    cors_origins: list[str] = Field(default_factory=list, description="origins allowed to call the API from a browser (JSON list)")
     onnx_threads: int = Field(1, ge=0, description="ONNX Runtime intra-op threads per call (0: one per core)")
     log_level: Literal["critical", "error", "warning", "info", "debug"] = Field("info", description="log level")
 

@@ -1,0 +1,30 @@
+"""Prometheus metrics of one app: requests, stage latencies, frames, streams, the model."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, Info
+
+LATENCY_BUCKETS_S = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.075, 0.1, 0.15, 0.25, 0.5, 1.0, 2.5)
+
+
+@dataclass
+class Metrics:
+    """A registry per app, so that apps made in one process (tests) never share counters."""
+
+    registry: CollectorRegistry = field(default_factory=CollectorRegistry)
+
+    def __post_init__(self) -> None:
+        self.requests = Counter("facing_requests_total", "HTTP requests by route and status", ["route", "status"], registry=self.registry)
+        self.stage_seconds = Histogram(
+            "facing_stage_seconds", "time spent per pipeline stage", ["stage"], buckets=LATENCY_BUCKETS_S, registry=self.registry
+        )
+        self.frames = Counter("facing_frames_total", "frames by what became of them", ["outcome"], registry=self.registry)
+        self.persons = Counter("facing_persons_total", "persons classified", registry=self.registry)
+        self.active_streams = Gauge("facing_active_streams", "WebSocket streams open now", registry=self.registry)
+        self.model = Info("facing_model", "the served model", registry=self.registry)
+
+    def observe_timings(self, timings_ms: dict[str, float]) -> None:
+        for stage, ms in timings_ms.items():
+            self.stage_seconds.labels(stage=stage).observe(ms / 1000.0)

@@ -1,0 +1,199 @@
+"""One WebSocket video stream: frames in, one JSON answer per processed frame out.
+
+Latest frame wins: the stream holds at most one frame waiting to be processed, so when frames
+come faster than the pipeline runs, the older waiting frame is dropped and counted; nothing
+queues without bound, and a client that never reads only blocks its own answers.
+
+Messages from the client: a binary message is a frame (JPEG or PNG), numbered from 0 in arrival
+order unless a text header ``{"type": "frame", "frame_id": N, "timestamp": T}`` just before it
+gave its id and capture time (seconds); ``{"type": "config", "budget_ms": B}`` sets the latency
+budget that answers are judged against. Every answer is a JSON text message with at least
+``frame_id``, ``persons`` (as in ``/v1/frames``, plus ``track_id``), ``age_ms`` (receipt to
+answer) and ``dropped``; errors are ``{"type": "error", "error": {"code", "message"}, ...}``,
+among them a ``rate_limited`` refusal for each frame above the stream's frame-rate limit.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import anyio
+import numpy as np
+from starlette.concurrency import run_in_threadpool
+from starlette.websockets import WebSocket, WebSocketDisconnect
+
+from model.orientation import angle_to_class
+from service.errors import FacingError
+from service.imaging import decode_image
+from service.metrics import Metrics
+from service.pipeline import analyse_frame
+from service.schemas import FrameOut
+from service.tracking import Tracker
+
+
+@dataclass
+class PendingFrame:
+    data: bytes
+    frame_id: int
+    received_s: float  # monotonic clock
+    capture_timestamp: float | None
+
+
+class StreamSession:
+    def __init__(self, websocket: WebSocket, runtime: Any, metrics: Metrics) -> None:
+        self.websocket = websocket
+        self.runtime = runtime
+        self.metrics = metrics
+        self.settings = runtime.settings
+        self.budget_ms: float = self.settings.stream_budget_ms
+        self.tracker = Tracker()
+        self.pending: PendingFrame | None = None
+        self.wake = asyncio.Event()
+        self.send_lock = asyncio.Lock()
+        self.header: dict[str, Any] | None = None
+        self.binary_count = 0
+        self.received = self.processed = self.dropped = self.rate_limited = 0
+        self.last_accepted_s = -np.inf
+
+    async def run(self) -> None:
+        """Serve until the client goes; a client that vanishes mid-send ends the stream quietly."""
+        try:
+            async with anyio.create_task_group() as tasks:
+                tasks.start_soon(self.process_frames)
+                try:
+                    await self.receive_messages()
+                finally:
+                    tasks.cancel_scope.cancel()
+        except* (WebSocketDisconnect, ConnectionError, RuntimeError) as gone:
+            # Starlette raises RuntimeError for a send after the close; nothing is left to tell.
+            for exc in gone.exceptions:
+                if isinstance(exc, RuntimeError) and "close" not in str(exc).lower() and "disconnect" not in str(exc).lower():
+                    raise
+
+    async def send(self, message: dict[str, Any]) -> None:
+        async with self.send_lock:
+            await self.websocket.send_text(json.dumps(message))
+
+    async def send_error(self, code: str, message: str, frame_id: int | None = None) -> None:
+        await self.send({"type": "error", "frame_id": frame_id, "error": {"code": code, "message": message}})
+
+    async def receive_messages(self) -> None:
+        while True:
+            try:
+                message = await self.websocket.receive()
+            except WebSocketDisconnect:
+                return
+            if message["type"] == "websocket.disconnect":
+                return
+            if message.get("bytes") is not None:
+                refused = self.accept_frame(message["bytes"])
+                if refused is not None:
+                    await self.send_error(
+                        "rate_limited", f"frames come faster than {self.settings.max_stream_fps:g} per second; this one is dropped", refused
+                    )
+            elif message.get("text") is not None:
+                await self.handle_control(message["text"])
+
+    def accept_frame(self, data: bytes) -> int | None:
+        """Take a frame into the waiting slot; the id of a frame refused for the rate limit, else None."""
+        now = time.monotonic()
+        header, self.header = self.header, None
+        frame_id = int(header["frame_id"]) if header and "frame_id" in header else self.binary_count
+        self.binary_count += 1
+        self.received += 1
+        self.metrics.frames.labels(outcome="received").inc()
+        if now - self.last_accepted_s < 1.0 / self.settings.max_stream_fps:
+            self.rate_limited += 1
+            self.dropped += 1
+            self.metrics.frames.labels(outcome="dropped").inc()
+            return frame_id
+        self.last_accepted_s = now
+        if self.pending is not None:  # latest frame wins
+            self.dropped += 1
+            self.metrics.frames.labels(outcome="dropped").inc()
+        timestamp = header.get("timestamp") if header else None
+        self.pending = PendingFrame(data, frame_id, now, float(timestamp) if isinstance(timestamp, (int, float)) else None)
+        self.wake.set()
+        return None
+
+    async def handle_control(self, text: str) -> None:
+        try:
+            control = json.loads(text)
+        except json.JSONDecodeError as exc:
+            await self.send_error("invalid_control", f"a text message must be a JSON object: {exc}")
+            return
+        if not isinstance(control, dict):
+            await self.send_error("invalid_control", "a text message must be a JSON object")
+            return
+        kind = control.get("type")
+        if kind == "frame":
+            frame_id, timestamp = control.get("frame_id"), control.get("timestamp")
+            if frame_id is not None and (not isinstance(frame_id, int) or isinstance(frame_id, bool)):
+                await self.send_error("invalid_control", "frame_id must be an integer")
+                return
+            if timestamp is not None and (
+                not isinstance(timestamp, (int, float)) or isinstance(timestamp, bool) or not np.isfinite(timestamp)
+            ):
+                await self.send_error("invalid_control", "timestamp must be a finite number of seconds")
+                return
+            self.header = control
+        elif kind == "config":
+            budget = control.get("budget_ms")
+            if budget is not None:
+                if not isinstance(budget, (int, float)) or isinstance(budget, bool) or not 0 < budget <= 60_000:
+                    await self.send_error("invalid_control", "budget_ms must be a number of milliseconds in (0, 60000]")
+                    return
+                self.budget_ms = float(budget)
+            await self.send({"type": "config", "budget_ms": self.budget_ms})
+        else:
+            await self.send_error("invalid_control", f"unknown message type {kind!r}: use 'frame' or 'config'")
+
+    async def process_frames(self) -> None:
+        while True:
+            await self.wake.wait()
+            self.wake.clear()
+            frame, self.pending = self.pending, None
+            if frame is None:
+                continue
+            try:
+                answer = await run_in_threadpool(self.process, frame)
+            except FacingError as exc:
+                await self.send_error(exc.code, str(exc), frame.frame_id)
+                continue
+            self.processed += 1
+            self.metrics.frames.labels(outcome="processed").inc()
+            answer.update(self.counters(frame))
+            await self.send(answer)
+
+    def counters(self, frame: PendingFrame) -> dict[str, Any]:
+        age_ms = (time.monotonic() - frame.received_s) * 1000
+        return {
+            "age_ms": round(age_ms, 2),
+            "late": age_ms > self.budget_ms,
+            "budget_ms": self.budget_ms,
+            "received": self.received,
+            "processed": self.processed,
+            "dropped": self.dropped,
+            "rate_limited": self.rate_limited,
+        }
+
+    def process(self, frame: PendingFrame) -> dict[str, Any]:
+        started = time.perf_counter()
+        image = decode_image(frame.data, self.settings.max_pixels)
+        decode_ms = (time.perf_counter() - started) * 1000
+        analysis = analyse_frame(image, self.runtime.classifier, self.runtime.detector)
+        analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
+        self.metrics.observe_timings(analysis.timings_ms)
+        body = FrameOut.from_analysis(analysis).model_dump(by_alias=True)
+        boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
+        angles = np.array([p.orientation.continuous_deg for p in analysis.persons], dtype=np.float64)
+        when = frame.capture_timestamp if frame.capture_timestamp is not None else frame.received_s
+        for person, tracked in zip(body["persons"], self.tracker.update(boxes, angles, when)):
+            person["track_id"] = tracked.track_id
+            person["smoothed"] = {"continuous_deg": tracked.smoothed_deg, "class": int(angle_to_class(tracked.smoothed_deg))}
+            person["still_s"] = tracked.still_s
+        return {"type": "result", "frame_id": frame.frame_id, "capture_timestamp": frame.capture_timestamp, **body}

@@ -1,0 +1,175 @@
+"""WS /v1/stream, POST /v1/crops, /metrics and the API key against real servers on loopback."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import time
+from collections.abc import Iterator
+
+import httpx
+import numpy as np
+import pytest
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import connect
+
+from tests.frames import encode, frame_rgb, gt_boxes
+from tests.integration.conftest import start_server, stop, wait_ready
+
+pytestmark = pytest.mark.slow
+
+
+def ws_url(http_url: str) -> str:
+    return http_url.replace("http://", "ws://") + "/v1/stream"
+
+
+def frames(video_path: object, count: int) -> list[bytes]:
+    return [encode(frame_rgb(100 + i)) for i in range(count)]
+
+
+def receive_json(ws: object, timeout: float = 30.0) -> dict[str, object]:
+    return dict(json.loads(ws.recv(timeout=timeout)))  # type: ignore[attr-defined]
+
+
+def test_a_stream_answers_frames_in_order_with_tracks(server_url: str, video_path: object) -> None:
+    with connect(ws_url(server_url), max_size=None) as ws:
+        answers = []
+        for i, jpeg in enumerate(frames(video_path, 4)):
+            ws.send(json.dumps({"type": "frame", "frame_id": 1000 + i, "timestamp": i / 7}))
+            ws.send(jpeg)
+            answers.append(receive_json(ws))  # one at a time: nothing is dropped
+    assert [a["frame_id"] for a in answers] == [1000, 1001, 1002, 1003]
+    assert answers[-1]["dropped"] == 0 and answers[-1]["processed"] == 4 and answers[-1]["received"] == 4
+    for answer in answers:
+        assert answer["type"] == "result" and isinstance(answer["age_ms"], float)
+        for person in answer["persons"]:  # type: ignore[attr-defined]
+            assert isinstance(person["track_id"], int) and 0 <= person["smoothed"]["continuous_deg"] < 360
+            assert person["orientation"]["class"] in range(8)
+    # A walking person keeps a track id over consecutive frames.
+    ids = [{p["track_id"] for p in a["persons"]} for a in answers]  # type: ignore[attr-defined]
+    assert ids[0] & ids[-1]
+
+
+def test_frames_sent_faster_than_processed_are_dropped_latest_wins(server_url: str, video_path: object) -> None:
+    burst = frames(video_path, 2) * 6  # 12 frames at 20 per second, faster than HOG runs
+    with connect(ws_url(server_url), max_size=None) as ws:
+        for jpeg in burst:
+            ws.send(jpeg)
+            time.sleep(0.05)
+        answers = []
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            answers.append(receive_json(ws))
+            if answers[-1]["processed"] + answers[-1]["dropped"] == 12:  # type: ignore[operator]
+                break
+    last = answers[-1]
+    assert last["received"] == 12 and last["dropped"] > 0 and last["rate_limited"] == 0
+    assert answers[-1]["frame_id"] == 11  # the newest frame is always processed
+    assert [a["frame_id"] for a in answers] == sorted(a["frame_id"] for a in answers)  # type: ignore[type-var]
+
+
+def test_frames_over_the_rate_limit_are_dropped_and_counted(server_url: str, video_path: object) -> None:
+    jpeg = frames(video_path, 1)[0]
+    with connect(ws_url(server_url), max_size=None) as ws:
+        for _ in range(5):  # at once: far above the default 30 frames per second
+            ws.send(jpeg)
+        messages = [receive_json(ws)]
+        while messages[-1]["type"] != "result":
+            messages.append(receive_json(ws))
+    refusals = [m for m in messages if m["type"] == "error"]
+    assert len(refusals) >= 3 and all(m["error"]["code"] == "rate_limited" for m in refusals)  # type: ignore[index]
+    assert messages[-1]["rate_limited"] == len(refusals) and messages[-1]["frame_id"] == 0
+
+
+def test_bad_messages_get_errors_and_the_stream_goes_on(server_url: str, video_path: object) -> None:
+    with connect(ws_url(server_url), max_size=None) as ws:
+        for text in ("not json", "[1, 2]", json.dumps({"type": "dance"}), json.dumps({"type": "frame", "frame_id": "x"})):
+            ws.send(text)
+            answer = receive_json(ws)
+            assert answer["type"] == "error" and answer["error"]["code"] == "invalid_control"  # type: ignore[index]
+        ws.send(b"garbage, not an image")
+        answer = receive_json(ws)
+        assert answer["type"] == "error" and answer["error"]["code"] == "unsupported_media_type"  # type: ignore[index]
+        ws.send(json.dumps({"type": "config", "budget_ms": 80}))
+        assert receive_json(ws) == {"type": "config", "budget_ms": 80.0}
+        time.sleep(0.05)  # keep under the frame-rate limit
+        ws.send(frames(video_path, 1)[0])
+        answer = receive_json(ws)
+        assert answer["type"] == "result" and answer["budget_ms"] == 80.0
+
+
+def test_crops_are_classified_in_order(http: httpx.Client, video_path: object) -> None:
+    image = frame_rgb()
+    crops = []
+    for x, y, w, h in gt_boxes()[:3].astype(int):
+        crops.append(("images", (f"{x}.png", encode(image[y : y + h, x : x + w], "PNG"), "image/png")))
+    response = http.post("/v1/crops", files=crops)
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert len(body["crops"]) == 3 and all(c["class"] in range(8) for c in body["crops"])
+    flipped = http.post(
+        "/v1/crops", files=[("images", ("f.png", encode(np.ascontiguousarray(image[180:259, 377:403][:, ::-1]), "PNG"), "image/png"))]
+    )
+    original = http.post("/v1/crops", files=[("images", ("o.png", encode(image[180:259, 377:403], "PNG"), "image/png"))])
+    # The bundled graph mirrors at test time, so a mirrored crop gets the mirrored class.
+    assert flipped.json()["crops"][0]["class"] == (8 - original.json()["crops"][0]["class"]) % 8
+    refused = http.post("/v1/crops", files=[("pictures", ("a.png", b"x", "image/png"))])
+    assert refused.status_code == 400 and refused.json()["error"]["code"] == "invalid_request"
+    bad = http.post("/v1/crops", files=[("images", ("a.png", b"not a png", "image/png"))])
+    assert bad.status_code == 415
+
+
+def test_metrics_count_requests_and_frames(http: httpx.Client) -> None:
+    text = http.get("/metrics").text
+    assert "facing_requests_total" in text and "facing_stage_seconds_bucket" in text
+    assert 'facing_frames_total{outcome="received"}' in text and "facing_model_info" in text
+
+
+@pytest.fixture(scope="module")
+def guarded_server() -> Iterator[str]:
+    process, url = start_server([], env={"FACING_API_KEY": "s3cret", "FACING_MAX_STREAMS": "1"})
+    try:
+        wait_ready(process, url)
+        yield url
+    finally:
+        stop(process)
+
+
+def test_an_api_key_guards_everything_but_health(guarded_server: str) -> None:
+    assert httpx.get(f"{guarded_server}/healthz").status_code == 200
+    assert httpx.get(f"{guarded_server}/readyz").status_code == 200
+    refused = httpx.get(f"{guarded_server}/v1/model")
+    assert refused.status_code == 401 and refused.json()["error"]["code"] == "unauthorized"
+    assert httpx.get(f"{guarded_server}/v1/model", headers={"Authorization": "Bearer wrong"}).status_code == 401
+    assert httpx.get(f"{guarded_server}/v1/model", headers={"Authorization": "Bearer s3cret"}).status_code == 200
+    with connect(ws_url(guarded_server)) as ws, pytest.raises(ConnectionClosed) as info:
+        ws.recv(timeout=10)
+    assert info.value.rcvd is not None and info.value.rcvd.code == 1008
+
+
+def test_streams_beyond_the_limit_are_refused_cleanly(guarded_server: str) -> None:
+    url = ws_url(guarded_server) + "?access_token=s3cret"
+    with connect(url) as first:
+        first.send(json.dumps({"type": "config"}))
+        assert receive_json(first)["type"] == "config"
+        with connect(url) as second, pytest.raises(ConnectionClosed) as info:
+            second.recv(timeout=10)
+        assert info.value.rcvd is not None and info.value.rcvd.code == 1013
+    # Once the first stream is gone, a new one is served.
+    with connect(url) as third:
+        third.send(json.dumps({"type": "config"}))
+        assert receive_json(third)["type"] == "config"
+
+
+def test_abrupt_disconnects_leave_the_server_serving(server_url: str, video_path: object) -> None:
+    jpeg = frames(video_path, 1)[0]
+    for _ in range(3):
+        with contextlib.suppress(OSError, ConnectionClosed), connect(ws_url(server_url), max_size=None) as ws:
+            ws.send(jpeg)
+            ws.socket.close()  # no closing handshake, mid-processing
+    time.sleep(1.0)
+    with connect(ws_url(server_url), max_size=None) as ws:
+        ws.send(jpeg)
+        assert receive_json(ws)["type"] == "result"
+    metrics = httpx.get(f"{server_url}/metrics").text
+    assert "facing_active_streams 0.0" in metrics
