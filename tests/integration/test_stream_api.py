@@ -171,5 +171,8 @@ def test_abrupt_disconnects_leave_the_server_serving(server_url: str, video_path
     with connect(ws_url(server_url), max_size=None) as ws:
         ws.send(jpeg)
         assert receive_json(ws)["type"] == "result"
-    metrics = httpx.get(f"{server_url}/metrics").text
+    # Every stream is gone once the server has seen the closes (it notices each within moments).
+    deadline = time.monotonic() + 10
+    while "facing_active_streams 0.0" not in (metrics := httpx.get(f"{server_url}/metrics").text) and time.monotonic() < deadline:
+        time.sleep(0.1)
     assert "facing_active_streams 0.0" in metrics
