@@ -17,6 +17,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse, Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
+from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -28,7 +29,8 @@ from service import errors
 from service.box_calibration import BoxCalibration
 from service.boxes import parse_boxes
 from service.classifier import OrientationClassifier
-from service.detector import Detector, HogDetector
+from service.detector import Detector, HaarDetector, HogDetector
+from service.geometry import CameraModel
 from service.imaging import IMAGE_TYPES, decode_image
 from service.metrics import Metrics
 from service.pipeline import analyse_frame, orientations_from_probabilities
@@ -56,7 +58,8 @@ class Runtime:
 
     settings: Settings
     classifier: OrientationClassifier
-    detector: Detector
+    detector: Detector  # the default one
+    detectors: dict[str, Detector]
     ready: bool = False
     active_streams: int = 0
 
@@ -75,14 +78,20 @@ def authorised(settings: Settings, headers: Mapping[str, str], query: Mapping[st
     return hmac.compare_digest(token.encode(), expected.encode())
 
 
+def build_detectors(settings: Settings) -> dict[str, Detector]:
+    """Every detector, by name; streams may switch between them."""
+    hog = BoxCalibration(*settings.hog_box_calibration)
+    haar = BoxCalibration(*settings.haar_box_calibration)
+    return {
+        "hog": HogDetector(
+            upscale=settings.hog_upscale, hit_threshold=settings.hog_hit_threshold, nms_iou=settings.nms_iou, calibration=hog
+        ),
+        "haar": HaarDetector(nms_iou=settings.nms_iou, calibration=haar),
+    }
+
+
 def build_detector(settings: Settings) -> Detector:
-    dx, dy, sw, sh = settings.hog_box_calibration
-    return HogDetector(
-        upscale=settings.hog_upscale,
-        hit_threshold=settings.hog_hit_threshold,
-        nms_iou=settings.nms_iou,
-        calibration=BoxCalibration(dx=dx, dy=dy, sw=sw, sh=sh),
-    )
+    return build_detectors(settings)[settings.detector]
 
 
 def warm_up(runtime: Runtime) -> None:
@@ -90,6 +99,14 @@ def warm_up(runtime: Runtime) -> None:
     blank = np.full((256, 128, 3), 127, dtype=np.uint8)
     analyse_frame(blank, runtime.classifier, runtime.detector)
     analyse_frame(blank, runtime.classifier, runtime.detector, boxes=np.array([[32.0, 32.0, 64.0, 160.0]]))
+
+
+def parse_camera(text: str) -> CameraModel:
+    try:
+        return CameraModel.model_validate_json(text)
+    except ValidationError as exc:
+        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'camera'}: {e['msg']}" for e in exc.errors())
+        raise errors.InvalidRequest(f"camera must be a JSON object with fx, fy, cx, cy, height_m and pitch_rad: {problems}") from exc
 
 
 def cut_whole_crops(images: list[np.ndarray], config: ModelConfig) -> np.ndarray:
@@ -169,7 +186,8 @@ def create_app(settings: Settings, classifier: OrientationClassifier | None = No
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         model = classifier or OrientationClassifier.load(settings.model_path, settings.onnx_threads)
-        runtime = Runtime(settings=settings, classifier=model, detector=build_detector(settings))
+        detectors = build_detectors(settings)
+        runtime = Runtime(settings=settings, classifier=model, detector=detectors[settings.detector], detectors=detectors)
         app.state.runtime = runtime
         await run_in_threadpool(warm_up, runtime)
         metrics.model.info({"path": str(settings.model_path), "version": model.metadata.get("facing.version", "unknown")})
@@ -267,6 +285,9 @@ def create_app(settings: Settings, classifier: OrientationClassifier | None = No
     async def post_frame(
         request: Request,
         boxes: Annotated[str | None, Query(description="JSON list of [x, y, w, h] pixel boxes; skips detection")] = None,
+        camera: Annotated[
+            str | None, Query(description="JSON camera model (fx, fy, cx, cy, height_m, pitch_rad): adds floor positions")
+        ] = None,
     ) -> FrameOut:
         """One JPEG or PNG in (raw body or multipart field ``image``), every person out.
 
@@ -275,6 +296,7 @@ def create_app(settings: Settings, classifier: OrientationClassifier | None = No
         """
         runtime: Runtime = request.app.state.runtime
         started = time.perf_counter()
+        camera_model = parse_camera(camera) if camera is not None else runtime.settings.camera
         content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
         if content_type not in IMAGE_TYPES and content_type not in ("multipart/form-data", "application/octet-stream"):
             raise errors.UnsupportedMediaType(
@@ -300,7 +322,7 @@ def create_app(settings: Settings, classifier: OrientationClassifier | None = No
             analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
             metrics.observe_timings(analysis.timings_ms)
             metrics.persons.inc(len(analysis.persons))
-            return FrameOut.from_analysis(analysis)
+            return FrameOut.from_analysis(analysis, camera_model)
 
         return await run_in_threadpool(run)
 

@@ -5,7 +5,8 @@ than ground-truth boxes (and than the crops the net was trained on). A calibrati
 each detected box to the box a person really fills: a centre shift and a width and height
 scale, as fractions of the detected box, fitted as medians over matched pairs.
 
-    python -m service.box_calibration    # fits HOG on PETS09-S2L1's train persons
+    python -m service.box_calibration                    # fits HOG on PETS09-S2L1's train persons
+    python -m service.box_calibration --detector haar    # the same for the Haar cascade
 """
 
 from __future__ import annotations
@@ -83,17 +84,20 @@ def detection_f1(detected: list[NDArray[np.float64]], truth: list[NDArray[np.flo
 
 def main(argv: list[str] | None = None) -> None:
     from model import pets
-    from service.detector import HogDetector
+    from service.detector import HaarDetector, HogDetector
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame")
-    parser.add_argument("--upscale", type=float, default=2.0)
+    parser.add_argument("--upscale", type=float, default=None, help="frame scale before detection (default: 2 for HOG, 1 for Haar)")
+    parser.add_argument("--detector", choices=["hog", "haar"], default="hog")
     args = parser.parse_args(argv)
 
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
     numbers = set(range(1, int(gt.frame.max()) + 1, args.every))
     frames = pets.read_frames(pets.default_video_path(), numbers)
-    detector = HogDetector(upscale=args.upscale)  # uncalibrated
+    detector: HogDetector | HaarDetector = (
+        HogDetector(upscale=args.upscale or 2.0) if args.detector == "hog" else HaarDetector(upscale=args.upscale or 1.0)
+    )  # uncalibrated
     pairs: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
     raw: list[NDArray[np.float64]] = []
     truth: list[NDArray[np.float64]] = []

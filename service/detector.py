@@ -43,6 +43,17 @@ def non_maximum_suppression(boxes: NDArray[np.float64], scores: NDArray[np.float
     return np.asarray(kept, dtype=np.int64).reshape(-1)
 
 
+def clip_to_frame(boxes: NDArray[np.float64], scores: NDArray[np.float64], width: int, height: int) -> Detections:
+    """Boxes cut to the frame; those left without a pixel are dropped."""
+    x0 = np.clip(boxes[:, 0], 0, width)
+    y0 = np.clip(boxes[:, 1], 0, height)
+    x1 = np.clip(boxes[:, 0] + boxes[:, 2], 0, width)
+    y1 = np.clip(boxes[:, 1] + boxes[:, 3], 0, height)
+    clipped = np.stack([x0, y0, x1 - x0, y1 - y0], axis=1)
+    visible = (clipped[:, 2] >= 1) & (clipped[:, 3] >= 1)
+    return Detections(clipped[visible], scores[visible])
+
+
 class HogDetector:
     """OpenCV's default HOG + linear SVM people detector on an upscaled frame, plus NMS."""
 
@@ -77,12 +88,44 @@ class HogDetector:
         boxes = np.asarray(rects, dtype=np.float64).reshape(-1, 4) / self.upscale
         scores = np.asarray(weights, dtype=np.float64).reshape(-1)
         keep = non_maximum_suppression(boxes, scores, self.nms_iou)
-        boxes, scores = self.calibration.apply(boxes[keep]), scores[keep]
-        # Clip to the frame: HOG's padding lets windows hang over the edge.
-        x0 = np.clip(boxes[:, 0], 0, width)
-        y0 = np.clip(boxes[:, 1], 0, height)
-        x1 = np.clip(boxes[:, 0] + boxes[:, 2], 0, width)
-        y1 = np.clip(boxes[:, 1] + boxes[:, 3], 0, height)
-        clipped = np.stack([x0, y0, x1 - x0, y1 - y0], axis=1)
-        visible = (clipped[:, 2] >= 1) & (clipped[:, 3] >= 1)
-        return Detections(clipped[visible], scores[visible])
+        # HOG's padding lets windows hang over the edge of the frame.
+        return clip_to_frame(self.calibration.apply(boxes[keep]), scores[keep], width, height)
+
+
+class HaarDetector:
+    """OpenCV's Haar cascade for full bodies (Viola–Jones): fast and weak, a second opinion."""
+
+    name = "haar"
+
+    def __init__(
+        self, upscale: float = 1.0, min_neighbours: int = 2, nms_iou: float = 0.4, calibration: BoxCalibration | None = None
+    ) -> None:
+        self.upscale = upscale
+        self.min_neighbours = min_neighbours
+        self.nms_iou = nms_iou
+        self.calibration = calibration or BoxCalibration()
+        self._local = threading.local()
+        path = cv2.data.haarcascades + "haarcascade_fullbody.xml"  # type: ignore[attr-defined]
+        if cv2.CascadeClassifier(path).empty():
+            raise FileNotFoundError(f"OpenCV's full-body cascade is missing at {path}")
+        self._path = path
+
+    def _cascade(self) -> cv2.CascadeClassifier:
+        cascade = getattr(self._local, "cascade", None)
+        if cascade is None:
+            cascade = self._local.cascade = cv2.CascadeClassifier(self._path)
+        return cascade
+
+    def detect(self, image: NDArray[np.uint8]) -> Detections:
+        grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
+        if self.upscale != 1.0:
+            grey = cv2.resize(grey, None, fx=self.upscale, fy=self.upscale, interpolation=cv2.INTER_LINEAR)
+        rects, _, weights = self._cascade().detectMultiScale3(
+            grey, scaleFactor=1.05, minNeighbors=self.min_neighbours, minSize=(28, 56), outputRejectLevels=True
+        )
+        if len(rects) == 0:
+            return Detections(np.zeros((0, 4)), np.zeros(0))
+        boxes = np.asarray(rects, dtype=np.float64).reshape(-1, 4) / self.upscale
+        scores = np.asarray(weights, dtype=np.float64).reshape(-1)
+        keep = non_maximum_suppression(boxes, scores, self.nms_iou)
+        return clip_to_frame(self.calibration.apply(boxes[keep]), scores[keep], image.shape[1], image.shape[0])

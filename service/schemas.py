@@ -6,7 +6,8 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from service.pipeline import FrameAnalysis, Orientation
+from service.geometry import CameraModel, person_position
+from service.pipeline import FrameAnalysis, Orientation, Person
 
 
 class OrientationOut(BaseModel):
@@ -18,10 +19,21 @@ class OrientationOut(BaseModel):
     probabilities: list[float] = Field(min_length=8, max_length=8, description="softmax over the 8 classes")
 
 
+class PositionOut(BaseModel):
+    frame_id: str = Field("base_link", description="the robot's base frame (REP-103: x forward, y left, z up)")
+    x: float = Field(description="metres forward of the camera's foot point")
+    y: float = Field(description="metres to the left")
+    range_m: float
+    facing_yaw: float = Field(description="where the person faces, radians counter-clockwise from +x, in (−π, π]")
+
+
 class PersonOut(BaseModel):
     box: list[float] = Field(min_length=4, max_length=4, description="[x, y, w, h] in pixels")
     score: float | None = Field(description="detector confidence (HOG SVM margin); null for boxes the client gave")
     orientation: OrientationOut
+    position: PositionOut | None = Field(
+        None, description="floor position from the box's foot point, when a camera model is known; null above the horizon"
+    )
 
 
 def orientation_out(o: Orientation) -> OrientationOut:
@@ -44,13 +56,18 @@ class FrameOut(BaseModel):
     timings_ms: dict[str, float] = Field(description="decode, detect, classify and total, in milliseconds")
 
     @classmethod
-    def from_analysis(cls, analysis: FrameAnalysis) -> FrameOut:
+    def from_analysis(cls, analysis: FrameAnalysis, camera: CameraModel | None = None) -> FrameOut:
+        def position(p: Person) -> PositionOut | None:
+            located = person_position(camera, p.box, p.orientation.continuous_deg) if camera else None
+            return PositionOut(**located) if located else None
+
         return cls(
             persons=[
                 PersonOut(
                     box=list(p.box),
                     score=p.score,
                     orientation=orientation_out(p.orientation),
+                    position=position(p),
                 )
                 for p in analysis.persons
             ],

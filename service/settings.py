@@ -12,6 +12,8 @@ from typing import Literal
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from service.geometry import CameraModel
+
 BUNDLED_MODEL = Path(__file__).resolve().parents[1] / "model" / "bundled" / "orientation.onnx"
 
 
@@ -23,7 +25,7 @@ class Settings(BaseSettings):
     host: str = Field("127.0.0.1", description="address to listen on (0.0.0.0 in a container)")
     port: int = Field(8000, ge=0, le=65535, description="TCP port (0 picks a free one)")
     model_path: Path = Field(BUNDLED_MODEL, description="exported ONNX orientation model")
-    detector: Literal["hog"] = Field("hog", description="person detector used when a request gives no boxes")
+    detector: Literal["hog", "haar"] = Field("hog", description="person detector used when a request gives no boxes")
     hog_upscale: float = Field(2.0, gt=0.5, le=4.0, description="frame scale before HOG (its smallest person is 128 px tall)")
     hog_hit_threshold: float = Field(0.0, description="HOG SVM margin a window needs to count as a person")
     # Fitted on PETS09-S2L1's train persons by `python -m service.box_calibration`: HOG's boxes
@@ -31,10 +33,18 @@ class Settings(BaseSettings):
     hog_box_calibration: tuple[float, float, float, float] = Field(
         (-0.0019, -0.0171, 0.5476, 0.7687), description="HOG box → person box: centre shift dx, dy and scale w, h (fractions of the box)"
     )
+    # Fitted the same way (`python -m service.box_calibration --detector haar`): F1 0.26 → 0.58.
+    haar_box_calibration: tuple[float, float, float, float] = Field(
+        (0.0375, 0.0211, 0.6021, 0.8579), description="Haar box → person box: centre shift dx, dy and scale w, h"
+    )
     nms_iou: float = Field(0.4, gt=0.0, le=1.0, description="non-maximum suppression overlap for detections")
     max_request_bytes: int = Field(10 * 1024 * 1024, gt=0, description="largest request body accepted")
     max_pixels: int = Field(4096 * 4096, gt=0, description="largest decoded image (width × height); stops decompression bombs")
     max_boxes: int = Field(256, gt=0, description="most boxes one request may give")
+    camera: CameraModel | None = Field(
+        None,
+        description="default camera model (JSON: fx, fy, cx, cy, height_m, pitch_rad) for floor positions; requests may give their own",
+    )
     max_streams: int = Field(4, gt=0, description="most WebSocket streams served at once; more are refused")
     max_stream_fps: float = Field(30.0, gt=0, description="frames per second a stream may send; faster frames are dropped and counted")
     stream_budget_ms: float = Field(

@@ -6,8 +6,9 @@ queues without bound, and a client that never reads only blocks its own answers.
 
 Messages from the client: a binary message is a frame (JPEG or PNG), numbered from 0 in arrival
 order unless a text header ``{"type": "frame", "frame_id": N, "timestamp": T}`` just before it
-gave its id and capture time (seconds); ``{"type": "config", "budget_ms": B}`` sets the latency
-budget that answers are judged against. Every answer is a JSON text message with at least
+gave its id and capture time (seconds); ``{"type": "config", "budget_ms": B, "detector": "hog"|"haar", "camera": {...}}`` sets the
+latency budget that answers are judged against, the detector, and the camera model that gives
+floor positions; the server answers with the stream's whole configuration. Every answer is a JSON text message with at least
 ``frame_id``, ``persons`` (as in ``/v1/frames``, plus ``track_id``), ``age_ms`` (receipt to
 answer) and ``dropped``; errors are ``{"type": "error", "error": {"code", "message"}, ...}``,
 among them a ``rate_limited`` refusal for each frame above the stream's frame-rate limit.
@@ -23,11 +24,13 @@ from typing import Any
 
 import anyio
 import numpy as np
+from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from model.orientation import angle_to_class
 from service.errors import FacingError
+from service.geometry import CameraModel
 from service.imaging import decode_image
 from service.metrics import Metrics
 from service.pipeline import analyse_frame
@@ -50,6 +53,8 @@ class StreamSession:
         self.metrics = metrics
         self.settings = runtime.settings
         self.budget_ms: float = self.settings.stream_budget_ms
+        self.camera: CameraModel | None = self.settings.camera
+        self.detector = runtime.detector
         self.tracker = Tracker()
         self.pending: PendingFrame | None = None
         self.wake = asyncio.Event()
@@ -142,13 +147,32 @@ class StreamSession:
                 return
             self.header = control
         elif kind == "config":
+            if "detector" in control:
+                if control["detector"] not in self.runtime.detectors:
+                    await self.send_error("invalid_control", f"detector must be one of {sorted(self.runtime.detectors)}")
+                    return
+                self.detector = self.runtime.detectors[control["detector"]]
+            if "camera" in control:
+                try:
+                    self.camera = None if control["camera"] is None else CameraModel.model_validate(control["camera"])
+                except ValidationError as exc:
+                    first = exc.errors()[0]
+                    await self.send_error("invalid_control", f"camera {'.'.join(str(p) for p in first['loc'])}: {first['msg']}")
+                    return
             budget = control.get("budget_ms")
             if budget is not None:
                 if not isinstance(budget, (int, float)) or isinstance(budget, bool) or not 0 < budget <= 60_000:
                     await self.send_error("invalid_control", "budget_ms must be a number of milliseconds in (0, 60000]")
                     return
                 self.budget_ms = float(budget)
-            await self.send({"type": "config", "budget_ms": self.budget_ms})
+            await self.send(
+                {
+                    "type": "config",
+                    "budget_ms": self.budget_ms,
+                    "detector": self.detector.name,
+                    "camera": self.camera.model_dump() if self.camera else None,
+                }
+            )
         else:
             await self.send_error("invalid_control", f"unknown message type {kind!r}: use 'frame' or 'config'")
 
@@ -185,10 +209,10 @@ class StreamSession:
         started = time.perf_counter()
         image = decode_image(frame.data, self.settings.max_pixels)
         decode_ms = (time.perf_counter() - started) * 1000
-        analysis = analyse_frame(image, self.runtime.classifier, self.runtime.detector)
+        analysis = analyse_frame(image, self.runtime.classifier, self.detector)
         analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
         self.metrics.observe_timings(analysis.timings_ms)
-        body = FrameOut.from_analysis(analysis).model_dump(by_alias=True)
+        body = FrameOut.from_analysis(analysis, self.camera).model_dump(by_alias=True)
         boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
         angles = np.array([p.orientation.continuous_deg for p in analysis.persons], dtype=np.float64)
         when = frame.capture_timestamp if frame.capture_timestamp is not None else frame.received_s

@@ -91,7 +91,11 @@ def test_bad_messages_get_errors_and_the_stream_goes_on(server_url: str, video_p
         answer = receive_json(ws)
         assert answer["type"] == "error" and answer["error"]["code"] == "unsupported_media_type"  # type: ignore[index]
         ws.send(json.dumps({"type": "config", "budget_ms": 80}))
-        assert receive_json(ws) == {"type": "config", "budget_ms": 80.0}
+        assert receive_json(ws) == {"type": "config", "budget_ms": 80.0, "detector": "hog", "camera": None}
+        ws.send(json.dumps({"type": "config", "detector": "yolo"}))
+        assert receive_json(ws)["type"] == "error"
+        ws.send(json.dumps({"type": "config", "camera": {"fx": -1}}))
+        assert receive_json(ws)["type"] == "error"
         time.sleep(0.05)  # keep under the frame-rate limit
         ws.send(frames(video_path, 1)[0])
         answer = receive_json(ws)
@@ -176,3 +180,41 @@ def test_abrupt_disconnects_leave_the_server_serving(server_url: str, video_path
     while "facing_active_streams 0.0" not in (metrics := httpx.get(f"{server_url}/metrics").text) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert "facing_active_streams 0.0" in metrics
+
+
+CAMERA = {"fx": 800.0, "fy": 800.0, "cx": 384.0, "cy": 288.0, "height_m": 7.0, "pitch_rad": 0.6}
+
+
+def test_a_camera_model_gives_floor_positions(http: httpx.Client, video_path: object) -> None:
+    jpeg = encode(frame_rgb())
+    boxes = json.dumps(gt_boxes()[:2].tolist())
+    plain = http.post("/v1/frames", params={"boxes": boxes}, content=jpeg, headers={"Content-Type": "image/jpeg"}).json()
+    assert all(p["position"] is None for p in plain["persons"])
+    located = http.post(
+        "/v1/frames", params={"boxes": boxes, "camera": json.dumps(CAMERA)}, content=jpeg, headers={"Content-Type": "image/jpeg"}
+    )
+    assert located.status_code == 200, located.text
+    for person in located.json()["persons"]:
+        position = person["position"]
+        assert position["frame_id"] == "base_link" and 0 < position["x"] < 100 and position["range_m"] > 0
+        assert -3.1416 <= position["facing_yaw"] <= 3.1416
+    bad = http.post("/v1/frames", params={"camera": '{"fx": 1}'}, content=jpeg, headers={"Content-Type": "image/jpeg"})
+    assert bad.status_code == 400 and "camera" in bad.json()["error"]["message"]
+
+
+def test_a_stream_with_a_camera_model_gives_floor_positions(server_url: str, video_path: object) -> None:
+    with connect(ws_url(server_url), max_size=None) as ws:
+        ws.send(json.dumps({"type": "config", "camera": CAMERA}))
+        assert receive_json(ws)["camera"]["height_m"] == 7.0  # type: ignore[index]
+        ws.send(frames(video_path, 1)[0])
+        answer = receive_json(ws)
+    assert answer["persons"] and all(p["position"] is not None for p in answer["persons"])  # type: ignore[attr-defined]
+
+
+def test_a_stream_can_switch_to_the_haar_detector(server_url: str, video_path: object) -> None:
+    with connect(ws_url(server_url), max_size=None) as ws:
+        ws.send(json.dumps({"type": "config", "detector": "haar"}))
+        assert receive_json(ws)["detector"] == "haar"
+        ws.send(frames(video_path, 1)[0])
+        answer = receive_json(ws)
+    assert answer["type"] == "result" and answer["timings_ms"]["detect"] > 0  # type: ignore[index]

@@ -78,3 +78,11 @@ def test_a_model_without_facing_metadata_is_refused(tmp_path: Path) -> None:
 def test_classifier_describes_its_model(classifier: OrientationClassifier) -> None:
     described = classifier.describe()
     assert described["config"]["input_size"] == 32 and "val" in described["metrics"]
+
+
+@pytest.mark.slow
+def test_the_haar_detector_finds_someone_in_a_real_frame(video_path: Path) -> None:
+    settings = load_settings(["--detector", "haar"])
+    detections = build_detector(settings).detect(frame_rgb())
+    assert len(detections) > 0
+    assert iou(detections.boxes, gt_boxes()).max() >= 0.5
