@@ -8,7 +8,9 @@ Messages from the client: a binary message is a frame (JPEG or PNG), numbered fr
 order unless a text header ``{"type": "frame", "frame_id": N, "timestamp": T}`` just before it
 gave its id and capture time (seconds); ``{"type": "config", "budget_ms": B, "detector": "hog"|"haar", "camera": {...}}`` sets the
 latency budget that answers are judged against, the detector, and the camera model that gives
-floor positions; the server answers with the stream's whole configuration. Every answer is a JSON text message with at least
+floor positions, and ``detect_every`` ("auto" or N: detect on every N-th frame and classify the
+tracks' predicted boxes in between; each answer says ``detected``); the server answers with the
+stream's whole configuration. Every answer is a JSON text message with at least
 ``frame_id``, ``persons`` (as in ``/v1/frames``, plus ``track_id``), ``age_ms`` (receipt to
 answer) and ``dropped``; errors are ``{"type": "error", "error": {"code", "message"}, ...}``,
 among them a ``rate_limited`` refusal for each frame above the stream's frame-rate limit.
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -55,6 +58,9 @@ class StreamSession:
         self.budget_ms: float = self.settings.stream_budget_ms
         self.camera: CameraModel | None = self.settings.camera
         self.detector = runtime.detector
+        self.detect_every: int | None = None  # None: as the budget asks
+        self.frames_since_detection = 0
+        self.last_detect_ms = 0.0
         self.tracker = Tracker()
         self.pending: PendingFrame | None = None
         self.wake = asyncio.Event()
@@ -147,6 +153,12 @@ class StreamSession:
                 return
             self.header = control
         elif kind == "config":
+            if "detect_every" in control:
+                every = control["detect_every"]
+                if every != "auto" and (not isinstance(every, int) or isinstance(every, bool) or not 1 <= every <= 100):
+                    await self.send_error("invalid_control", "detect_every must be 'auto' or an integer from 1 to 100")
+                    return
+                self.detect_every = None if every == "auto" else every
             if "detector" in control:
                 if control["detector"] not in self.runtime.detectors:
                     await self.send_error("invalid_control", f"detector must be one of {sorted(self.runtime.detectors)}")
@@ -170,6 +182,7 @@ class StreamSession:
                     "type": "config",
                     "budget_ms": self.budget_ms,
                     "detector": self.detector.name,
+                    "detect_every": self.detect_every or "auto",
                     "camera": self.camera.model_dump() if self.camera else None,
                 }
             )
@@ -209,15 +222,31 @@ class StreamSession:
         started = time.perf_counter()
         image = decode_image(frame.data, self.settings.max_pixels)
         decode_ms = (time.perf_counter() - started) * 1000
-        analysis = analyse_frame(image, self.runtime.classifier, self.detector)
+        when = frame.capture_timestamp if frame.capture_timestamp is not None else frame.received_s
+        detect = self.should_detect()
+        boxes_in = None if detect else self.tracker.predicted_boxes(when)
+        analysis = analyse_frame(image, self.runtime.classifier, self.detector, boxes_in)
+        if detect:
+            self.last_detect_ms = analysis.timings_ms["detect"]
+            self.frames_since_detection = 0
+        else:
+            self.frames_since_detection += 1
         analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
         self.metrics.observe_timings(analysis.timings_ms)
         body = FrameOut.from_analysis(analysis, self.camera).model_dump(by_alias=True)
         boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
         angles = np.array([p.orientation.continuous_deg for p in analysis.persons], dtype=np.float64)
-        when = frame.capture_timestamp if frame.capture_timestamp is not None else frame.received_s
         for person, tracked in zip(body["persons"], self.tracker.update(boxes, angles, when)):
             person["track_id"] = tracked.track_id
             person["smoothed"] = {"continuous_deg": tracked.smoothed_deg, "class": int(angle_to_class(tracked.smoothed_deg))}
             person["still_s"] = tracked.still_s
-        return {"type": "result", "frame_id": frame.frame_id, "capture_timestamp": frame.capture_timestamp, **body}
+        return {"type": "result", "frame_id": frame.frame_id, "capture_timestamp": frame.capture_timestamp, "detected": detect, **body}
+
+    def should_detect(self) -> bool:
+        """Detect on this frame, or classify the tracks' predicted boxes? With ``detect_every``
+        'auto', detection runs as often as the budget allows: every N-th frame where N is the
+        last detection's time over the budget; the frames between cost only classification."""
+        if not self.tracker.tracks:
+            return True
+        every = self.detect_every or max(1, math.ceil(self.last_detect_ms / self.budget_ms))
+        return self.frames_since_detection + 1 >= every

@@ -26,6 +26,13 @@ class Track:
     last_time_s: float
     moving_since_s: float  # last time the person was seen moving
     misses: int = 0
+    velocity: NDArray[np.float64] | None = None  # box [x, y, w, h] change per second
+
+    def predicted_box(self, time_s: float) -> NDArray[np.float64]:
+        """Where the box will be at ``time_s``, at constant velocity."""
+        if self.velocity is None:
+            return self.box
+        return np.asarray(self.box + self.velocity * max(0.0, time_s - self.last_time_s), dtype=np.float64)
 
     @property
     def smoothed_deg(self) -> float:
@@ -47,6 +54,12 @@ class Tracker:
         self.still_speed = still_speed
         self.tracks: list[Track] = []
         self._next_id = 1
+
+    def predicted_boxes(self, time_s: float) -> NDArray[np.float64]:
+        """The boxes of the tracks seen in the last frame, moved on to ``time_s``: what a frame
+        without detection classifies."""
+        live = [t.predicted_box(time_s) for t in self.tracks if t.misses == 0]
+        return np.stack(live) if live else np.zeros((0, 4))
 
     def update(self, boxes: NDArray[np.float64], angles_deg: NDArray[np.float64], time_s: float) -> list[TrackedPerson]:
         """Match this frame's boxes to tracks; one answer per box, in the boxes' order."""
@@ -70,6 +83,8 @@ class Tracker:
                 shift = np.hypot(*((box[:2] + box[2:] / 2) - (track.box[:2] + track.box[2:] / 2)))
                 if shift / max(box[3], 1.0) / dt > self.still_speed:
                     track.moving_since_s = time_s
+                velocity = (box - track.box) / dt
+                track.velocity = velocity if track.velocity is None else 0.5 * track.velocity + 0.5 * velocity
                 blended = (1 - self.smoothing) * track.heading + self.smoothing * unit[i]
                 norm = np.linalg.norm(blended)
                 track.heading = blended / norm if norm > 1e-9 else unit[i]

@@ -35,6 +35,7 @@ def test_a_stream_answers_frames_in_order_with_tracks(server_url: str, video_pat
     with connect(ws_url(server_url), max_size=None) as ws:
         answers = []
         for i, jpeg in enumerate(frames(video_path, 4)):
+            time.sleep(0.04)  # under the 30 frames per second limit
             ws.send(json.dumps({"type": "frame", "frame_id": 1000 + i, "timestamp": i / 7}))
             ws.send(jpeg)
             answers.append(receive_json(ws))  # one at a time: nothing is dropped
@@ -91,7 +92,9 @@ def test_bad_messages_get_errors_and_the_stream_goes_on(server_url: str, video_p
         answer = receive_json(ws)
         assert answer["type"] == "error" and answer["error"]["code"] == "unsupported_media_type"  # type: ignore[index]
         ws.send(json.dumps({"type": "config", "budget_ms": 80}))
-        assert receive_json(ws) == {"type": "config", "budget_ms": 80.0, "detector": "hog", "camera": None}
+        assert receive_json(ws) == {"type": "config", "budget_ms": 80.0, "detector": "hog", "detect_every": "auto", "camera": None}
+        ws.send(json.dumps({"type": "config", "detect_every": 0}))
+        assert receive_json(ws)["type"] == "error"
         ws.send(json.dumps({"type": "config", "detector": "yolo"}))
         assert receive_json(ws)["type"] == "error"
         ws.send(json.dumps({"type": "config", "camera": {"fx": -1}}))
@@ -218,3 +221,20 @@ def test_a_stream_can_switch_to_the_haar_detector(server_url: str, video_path: o
         ws.send(frames(video_path, 1)[0])
         answer = receive_json(ws)
     assert answer["type"] == "result" and answer["timings_ms"]["detect"] > 0  # type: ignore[index]
+
+
+def test_detection_every_n_frames_classifies_tracks_in_between(server_url: str, video_path: object) -> None:
+    with connect(ws_url(server_url), max_size=None) as ws:
+        ws.send(json.dumps({"type": "config", "detect_every": 3}))
+        assert receive_json(ws)["detect_every"] == 3
+        answers = []
+        for i, jpeg in enumerate(frames(video_path, 5)):
+            time.sleep(0.04)  # under the 30 frames per second limit
+            ws.send(json.dumps({"type": "frame", "frame_id": i, "timestamp": i / 7}))
+            ws.send(jpeg)
+            answers.append(receive_json(ws))
+    assert [a["detected"] for a in answers] == [True, False, False, True, False]
+    between = answers[1]
+    assert between["timings_ms"]["detect"] == 0.0  # type: ignore[index]
+    # The frames between detections keep the tracks: same ids as the detected frame.
+    assert {p["track_id"] for p in between["persons"]} == {p["track_id"] for p in answers[0]["persons"]}  # type: ignore[attr-defined]

@@ -42,3 +42,11 @@ def test_lost_tracks_are_forgotten() -> None:
     for t in range(3):
         tracker.update(np.zeros((0, 4)), np.zeros(0), 0.1 * (t + 1))
     assert tracker.tracks == []
+
+
+def test_tracks_predict_their_boxes_at_constant_velocity() -> None:
+    tracker = Tracker()
+    tracker.update(np.array([[100.0, 50.0, 30.0, 80.0]]), np.array([90.0]), 0.0)
+    tracker.update(np.array([[110.0, 50.0, 30.0, 80.0]]), np.array([90.0]), 1.0)
+    predicted = tracker.predicted_boxes(2.0)
+    assert predicted.shape == (1, 4) and 112.0 < predicted[0, 0] < 121.0  # moving right, smoothed
