@@ -1,0 +1,1 @@
+"""Benchmarks that print their numbers and record them in docs/ (no timed unit tests)."""

@@ -1,0 +1,240 @@
+"""``python -m bench``: detection, REST and stream numbers on vtest.avi, measured side by side.
+
+    python -m bench                  # every 4th frame for detection, ~5 minutes on two cores
+    python -m bench --every 1        # all 795 frames
+
+Writes ``docs/benchmarks.md`` and ``docs/benchmarks.json`` with the machine's details. The
+server runs as a real ``python -m service`` on loopback, and the bare pipeline runs in this
+process on the same frames in the same run, so the service's overhead is a ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import cv2
+import httpx
+import numpy as np
+
+from model import pets
+from service.app import build_detectors
+from service.box_calibration import detection_f1
+from service.classifier import OrientationClassifier
+from service.imaging import decode_image
+from service.pipeline import analyse_frame
+from service.settings import load_settings
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(values), q)) if values else float("nan")
+
+
+def machine() -> dict[str, Any]:
+    return {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpus": os.cpu_count(),
+        "processor": platform.processor() or platform.machine(),
+    }
+
+
+def bench_detection(frames: dict[int, np.ndarray], gt: pets.GroundTruth, data_dir: Path) -> list[dict[str, Any]]:
+    truth = [gt.box[gt.frame == f] for f in sorted(frames)]
+    rows = []
+    for name, detector in build_detectors(load_settings([])).items():
+        found, started = [], time.perf_counter()
+        for f in sorted(frames):
+            found.append(detector.detect(frames[f]).boxes)
+        ms = (time.perf_counter() - started) * 1000 / len(frames)
+        rows.append({"detector": name, **detection_f1(found, truth), "ms_per_frame": round(ms, 1)})
+    acf = np.loadtxt(data_dir / "det_acf.txt", delimiter=",", ndmin=2)
+    acf = acf[acf[:, 6] >= 32.65]
+    found = [acf[acf[:, 0] == f, 2:6] for f in sorted(frames)]
+    rows.append({"detector": "ACF (public detections, score ≥ 32.65)", **detection_f1(found, truth), "ms_per_frame": None})
+    return rows
+
+
+def start_server() -> tuple[subprocess.Popen[bytes], str]:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    process = subprocess.Popen([sys.executable, "-m", "service", "--port", str(port), "--log-level", "warning"], cwd=REPO)
+    url = f"http://127.0.0.1:{port}"
+    for _ in range(600):
+        try:
+            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
+                return process, url
+        except httpx.TransportError:
+            pass
+        time.sleep(0.1)
+    process.kill()
+    raise RuntimeError("the server did not become ready")
+
+
+def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, Any]]:
+    settings = load_settings([])
+    classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
+    detector = build_detectors(settings)[settings.detector]
+    bare = []
+    for i in range(requests):
+        started = time.perf_counter()
+        analyse_frame(decode_image(jpegs[i % len(jpegs)], settings.max_pixels), classifier, detector)
+        bare.append((time.perf_counter() - started) * 1000)
+    rows: list[dict[str, Any]] = [
+        {
+            "what": "bare pipeline (decode + detect + classify, in process)",
+            "concurrency": 1,
+            "p50_ms": round(percentile(bare, 50), 1),
+            "p99_ms": round(percentile(bare, 99), 1),
+            "rps": round(1000 / statistics.mean(bare), 2),
+        }
+    ]
+    with httpx.Client(base_url=url, timeout=60) as client:
+        for concurrency in (1, 4):
+            latencies: list[float] = []
+
+            def one(i: int, latencies: list[float] = latencies) -> None:
+                started = time.perf_counter()
+                response = client.post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"})
+                response.raise_for_status()
+                latencies.append((time.perf_counter() - started) * 1000)
+
+            started = time.perf_counter()
+            with ThreadPoolExecutor(concurrency) as pool:
+                list(pool.map(one, range(requests)))
+            wall = time.perf_counter() - started
+            rows.append(
+                {
+                    "what": "POST /v1/frames over loopback",
+                    "concurrency": concurrency,
+                    "p50_ms": round(percentile(latencies, 50), 1),
+                    "p99_ms": round(percentile(latencies, 99), 1),
+                    "rps": round(requests / wall, 2),
+                }
+            )
+    rows[1]["overhead_vs_bare_p50"] = round(float(rows[1]["p50_ms"]) / float(rows[0]["p50_ms"]) - 1, 3)
+    return rows
+
+
+def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float) -> dict[str, Any]:
+    from websockets.sync.client import connect
+
+    answers: list[dict[str, Any]] = []
+    with connect(url.replace("http", "ws") + "/v1/stream", max_size=None) as ws:
+
+        def read() -> None:
+            try:
+                while True:
+                    message = json.loads(ws.recv(timeout=5))
+                    if message.get("type") == "result":
+                        answers.append(message)
+            except Exception:  # noqa: BLE001 - the stream ends by timing out
+                return
+
+        reader = threading.Thread(target=read)
+        reader.start()
+        count = int(fps * seconds)
+        started = time.perf_counter()
+        for i in range(count):
+            time.sleep(max(0.0, started + i / fps - time.perf_counter()))
+            ws.send(json.dumps({"type": "frame", "frame_id": i, "timestamp": i / fps}))
+            ws.send(jpegs[i % len(jpegs)])
+        reader.join()
+    ages = [a["age_ms"] for a in answers]
+    last = answers[-1] if answers else {}
+    return {
+        "fps": fps,
+        "frames_sent": count,
+        "answered": len(answers),
+        "dropped": last.get("dropped"),
+        "detected_share": round(float(np.mean([a["detected"] for a in answers])), 3) if answers else None,
+        "age_p50_ms": round(percentile(ages, 50), 1),
+        "age_p95_ms": round(percentile(ages, 95), 1),
+    }
+
+
+def markdown(report: dict[str, Any]) -> str:
+    def table(rows: list[dict[str, Any]]) -> str:
+        keys = list(dict.fromkeys(k for row in rows for k in row))
+        lines = ["| " + " | ".join(keys) + " |", "|" + " --- |" * len(keys)]
+        lines += ["| " + " | ".join("" if row.get(k) is None else str(row.get(k)) for k in keys) + " |" for row in rows]
+        return "\n".join(lines)
+
+    m = report["machine"]
+    return f"""# Benchmarks
+
+Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpus"]} CPUs ({m["processor"]}),
+{m["platform"]}. These machines are shared, so read the numbers as ratios within this run.
+
+## Person detection on PETS09-S2L1 (every {report["every"]}th frame, {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
+
+{table(report["detection"])}
+
+## REST: a 640×480 JPEG of vtest.avi with several people, default HOG detector
+
+{table(report["rest"])}
+
+## Stream: vtest.avi frames replayed over the WebSocket (640×480 JPEG, default settings)
+
+{table(report["stream"])}
+"""
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--every", type=int, default=4, help="use every N-th frame for detection")
+    parser.add_argument("--requests", type=int, default=40)
+    parser.add_argument("--stream-seconds", type=float, default=12.0)
+    parser.add_argument("--out", type=Path, default=REPO / "docs")
+    args = parser.parse_args(argv)
+
+    data_dir = pets.default_data_dir()
+    gt = pets.load_ground_truth(data_dir / "gt.txt")
+    frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1, args.every)))
+    detection = bench_detection(frames, gt, data_dir)
+    print(json.dumps(detection, indent=1))
+
+    small = [cv2.resize(frames[f], (640, 480), interpolation=cv2.INTER_AREA) for f in sorted(frames)[:40]]
+    jpegs = [cv2.imencode(".jpg", cv2.cvtColor(f, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for f in small]
+    process, url = start_server()
+    try:
+        rest = bench_rest(url, jpegs, args.requests)
+        print(json.dumps(rest, indent=1))
+        stream = [bench_stream(url, jpegs, fps, args.stream_seconds) for fps in (7.0, 15.0, 30.0)]
+        print(json.dumps(stream, indent=1))
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
+    report = {
+        "command": "python -m bench" + (f" --every {args.every}" if args.every != 4 else ""),
+        "date": time.strftime("%Y-%m-%d"),
+        "machine": machine(),
+        "every": args.every,
+        "frames": len(frames),
+        "detection": detection,
+        "rest": rest,
+        "stream": stream,
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "benchmarks.json").write_text(json.dumps(report, indent=1))
+    (args.out / "benchmarks.md").write_text(markdown(report))
+    print(markdown(report))
+
+
+if __name__ == "__main__":
+    main()
