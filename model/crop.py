@@ -6,6 +6,8 @@ exactly the pixels it was trained on.
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 from numpy.typing import NDArray
@@ -44,6 +46,13 @@ def cut_crop(image: Image, box: NDArray[np.float64] | tuple[float, float, float,
     )
     size = config.input_size
     return np.ascontiguousarray(cv2.resize(padded, (size, size), interpolation=cv2.INTER_AREA), dtype=np.uint8)
+
+
+def cut_whole(image: Image, config: ModelConfig) -> Image:
+    """An image that already is a person crop, used whole: the crop policy's context is for
+    detector boxes, not for crops someone has cut already."""
+    height, width = image.shape[:2]
+    return cut_crop(image, (0.0, 0.0, float(width), float(height)), dataclasses.replace(config, crop_context=1.0))
 
 
 def cut_crops(image: Image, boxes: NDArray[np.float64], config: ModelConfig) -> NDArray[np.uint8]:

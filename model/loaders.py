@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from model.config import ModelConfig
-from model.crop import cut_crop
+from model.crop import cut_crop, cut_whole
 from model.dataset import CropSet
 from model.orientation import angle_to_class, class_to_angle, optical_to_z_up, theta_from_joints
 from model.pets import Labels, load_camera_centre, load_ground_truth, walking_labels
@@ -36,10 +36,6 @@ def read_rgb(path: Path) -> NDArray[np.uint8]:
     if bgr is None:
         raise ValueError(f"{path}: not a readable image")
     return np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8)
-
-
-def whole_image_box(image: NDArray[np.uint8]) -> tuple[float, float, float, float]:
-    return 0.0, 0.0, float(image.shape[1]), float(image.shape[0])
 
 
 def folder_class(name: str) -> int:
@@ -55,15 +51,13 @@ def folder_class(name: str) -> int:
 
 def load_class_folders(root: Path, config: ModelConfig) -> CropSet:
     """Every image under ``root/<class>/``; θ is the class centre (the label has no finer angle)."""
-    # The crop policy's context applies to boxes, not to images that already are crops.
-    whole = ModelConfig(**{**config.__dict__, "crop_context": 1.0})
     images, labels = [], []
     for folder in sorted(p for p in root.iterdir() if p.is_dir()):
         k = folder_class(folder.name)
         for path in sorted(folder.iterdir()):
             if path.suffix.lower() in IMAGE_SUFFIXES:
                 image = read_rgb(path)
-                images.append(cut_crop(image, whole_image_box(image), whole))
+                images.append(cut_whole(image, config))
                 labels.append(k)
     if not images:
         raise ValueError(f"{root}: no images in class folders")
@@ -88,7 +82,7 @@ def load_manifest(path: Path, config: ModelConfig) -> CropSet:
                 box = tuple(float(row[k]) for k in ("x", "y", "w", "h"))
                 crop = cut_crop(image, box, config)  # type: ignore[arg-type]
             else:
-                crop = cut_crop(image, whole_image_box(image), ModelConfig(**{**config.__dict__, "crop_context": 1.0}))
+                crop = cut_whole(image, config)
             if not np.isfinite(theta):
                 raise ValueError(f"{path}:{line}: angle {row.get('angle_deg')!r} is not a number")
             images.append(crop)
@@ -142,7 +136,7 @@ def load_joint_manifest(path: Path, config: ModelConfig) -> CropSet:
             if has_box and row["w"] != "":
                 images.append(cut_crop(image, tuple(float(row[k]) for k in ("x", "y", "w", "h")), config))  # type: ignore[arg-type]
             else:
-                images.append(cut_crop(image, whole_image_box(image), ModelConfig(**{**config.__dict__, "crop_context": 1.0})))
+                images.append(cut_whole(image, config))
     if not images:
         raise ValueError(f"{path}: no rows")
     theta_array = np.asarray(thetas, dtype=np.float64)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import hmac
 import logging
 import time
@@ -19,12 +18,11 @@ from fastapi.responses import JSONResponse, Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
-from starlette.datastructures import UploadFile
+from starlette.datastructures import FormData, UploadFile
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import Message
 
-from model.config import ModelConfig
-from model.crop import cut_crop
+from model.crop import cut_whole
 from service import errors
 from service.box_calibration import BoxCalibration
 from service.boxes import parse_boxes
@@ -109,12 +107,6 @@ def parse_camera(text: str) -> CameraModel:
         raise errors.InvalidRequest(f"camera must be a JSON object with fx, fy, cx, cy, height_m and pitch_rad: {problems}") from exc
 
 
-def cut_whole_crops(images: list[np.ndarray], config: ModelConfig) -> np.ndarray:
-    """Pre-cut crops are used whole: the crop policy's context applies to detector boxes."""
-    whole = dataclasses.replace(config, crop_context=1.0)
-    return np.stack([cut_crop(image, (0.0, 0.0, float(image.shape[1]), float(image.shape[0])), whole) for image in images])
-
-
 def error_response(status: int, code: str, message: str) -> JSONResponse:
     return JSONResponse({"error": {"code": code, "message": message}}, status_code=status)
 
@@ -134,16 +126,21 @@ async def read_body(request: Request, limit: int) -> bytes:
     return b"".join(chunks)
 
 
-async def parse_multipart(request: Request, body: bytes) -> tuple[bytes, str | None]:
-    """The ``image`` file and the optional ``boxes`` field of a multipart/form-data body."""
+async def read_form(request: Request, body: bytes, max_parts: int) -> FormData:
+    """A multipart body that ``read_body`` already read (and size-checked), parsed."""
 
     async def replay() -> Message:
         return {"type": "http.request", "body": body, "more_body": False}
 
     try:
-        form = await Request(request.scope, replay).form(max_files=4, max_fields=16)
+        return await Request(request.scope, replay).form(max_files=max_parts, max_fields=max_parts)
     except Exception as exc:  # python-multipart's parse errors are several unrelated classes
         raise errors.InvalidRequest(f"the multipart body cannot be parsed: {exc}") from exc
+
+
+async def parse_multipart(request: Request, body: bytes) -> tuple[bytes, str | None]:
+    """The ``image`` file and the optional ``boxes`` field of a multipart/form-data body."""
+    form = await read_form(request, body, max_parts=16)
     try:
         image = form.get("image")
         if image is None:
@@ -161,14 +158,7 @@ async def parse_multipart(request: Request, body: bytes) -> tuple[bytes, str | N
 
 async def parse_crops(request: Request, body: bytes, limit: int) -> list[bytes]:
     """The ``images`` files of a multipart body."""
-
-    async def replay() -> Message:
-        return {"type": "http.request", "body": body, "more_body": False}
-
-    try:
-        form = await Request(request.scope, replay).form(max_files=limit + 1, max_fields=limit + 1)
-    except Exception as exc:  # python-multipart's parse errors are several unrelated classes
-        raise errors.InvalidRequest(f"the multipart body cannot be parsed: {exc}") from exc
+    form = await read_form(request, body, max_parts=limit + 1)
     try:
         files = form.getlist("images")
         if not files:
@@ -339,7 +329,7 @@ def create_app(settings: Settings, classifier: OrientationClassifier | None = No
 
         def run() -> CropsOut:
             images = [decode_image(data, runtime.settings.max_pixels) for data in crops]
-            probabilities = runtime.classifier.classify(cut_whole_crops(images, runtime.classifier.config))
+            probabilities = runtime.classifier.classify(np.stack([cut_whole(image, runtime.classifier.config) for image in images]))
             orientations = orientations_from_probabilities(probabilities)
             metrics.persons.inc(len(orientations))
             return CropsOut(
