@@ -22,7 +22,7 @@ RUN pip install --no-cache-dir . \
 
 # Run from an empty directory so the installed package, not the copied source, is imported.
 WORKDIR /srv
-USER facing
+USER 10001
 EXPOSE 8000
 HEALTHCHECK --interval=10s --timeout=3s --start-period=30s --retries=3 \
     CMD ["python", "-m", "service.healthcheck"]
