@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 import sys
 
 import uvicorn
@@ -11,6 +10,7 @@ from pydantic import ValidationError
 from service.app import create_app
 from service.classifier import OrientationClassifier
 from service.errors import ModelLoadError
+from service.logs import configure_logging
 from service.settings import Settings, load_settings
 
 
@@ -21,7 +21,7 @@ def main(argv: list[str] | None = None) -> int:
         problems = "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors())
         print(f"facing: bad settings: {problems}", file=sys.stderr)
         return 2
-    logging.basicConfig(level=settings.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    configure_logging(settings.log_level, settings.log_format)
     try:
         # Opened here, before the port is bound, so a broken model fails the start loudly.
         classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
@@ -33,6 +33,8 @@ def main(argv: list[str] | None = None) -> int:
         host=settings.host,
         port=settings.port,
         log_level=settings.log_level,
+        log_config=None,  # keep our handlers: uvicorn's loggers then write through them
+        access_log=False,  # the app logs each request itself, with its timings
         ws_per_message_deflate=False,  # per-message compression off: frames are JPEG or PNG already
         ws_max_size=settings.max_request_bytes,  # a bigger message closes the stream with 1009
     )

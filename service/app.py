@@ -201,13 +201,27 @@ def create_app(settings: Settings, classifier: OrientationClassifier | None = No
 
     @app.middleware("http")
     async def guard_and_count(request: Request, call_next: Any) -> Any:
+        started = time.perf_counter()
         if request.url.path not in OPEN_PATHS and not authorised(settings, request.headers, request.query_params):
             response = error_response(401, "unauthorized", "this server needs an API key: send 'Authorization: Bearer KEY'")
             response.headers["WWW-Authenticate"] = "Bearer"
         else:
             response = await call_next(request)
-        route = request.scope.get("route")
-        metrics.requests.labels(route=getattr(route, "path", "unmatched"), status=str(response.status_code)).inc()
+        route = getattr(request.scope.get("route"), "path", "unmatched")
+        metrics.requests.labels(route=route, status=str(response.status_code)).inc()
+        log.info(
+            "%s %s %d",
+            request.method,
+            request.url.path,
+            response.status_code,
+            extra={
+                "method": request.method,
+                "path": request.url.path,
+                "route": route,
+                "status": response.status_code,
+                "duration_ms": round((time.perf_counter() - started) * 1000, 2),
+            },
+        )
         return response
 
     @app.exception_handler(errors.FacingError)

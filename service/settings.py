@@ -53,6 +53,7 @@ class Settings(BaseSettings):
     api_key: SecretStr | None = Field(None, description="if set, every route but /healthz and /readyz needs 'Authorization: Bearer KEY'")
     cors_origins: list[str] = Field(default_factory=list, description="origins allowed to call the API from a browser (JSON list)")
     onnx_threads: int = Field(1, ge=0, description="ONNX Runtime intra-op threads per call (0: one per core)")
+    log_format: Literal["text", "json"] = Field("text", description="log lines as text, or one JSON object per line")
     log_level: Literal["critical", "error", "warning", "info", "debug"] = Field("info", description="log level")
 
     @field_validator("model_path")

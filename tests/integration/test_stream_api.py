@@ -238,3 +238,20 @@ def test_detection_every_n_frames_classifies_tracks_in_between(server_url: str, 
     assert between["timings_ms"]["detect"] == 0.0  # type: ignore[index]
     # The frames between detections keep the tracks: same ids as the detected frame.
     assert {p["track_id"] for p in between["persons"]} == {p["track_id"] for p in answers[0]["persons"]}  # type: ignore[attr-defined]
+
+
+def test_json_logs_are_one_object_per_line_with_request_fields(tmp_path: object) -> None:
+    from pathlib import Path
+
+    log_path = Path(str(tmp_path)) / "server.log"
+    process, url = start_server([], env={"FACING_LOG_FORMAT": "json"}, log_path=log_path)
+    try:
+        wait_ready(process, url)
+        httpx.get(f"{url}/v1/model")
+    finally:
+        stop(process)
+    entries = [json.loads(line) for line in log_path.read_text().splitlines() if line.strip()]
+    request = next(e for e in entries if e.get("path") == "/v1/model")
+    assert request["status"] == 200 and request["method"] == "GET" and request["duration_ms"] >= 0
+    assert {"time", "level", "logger", "message"} <= set(request)
+    assert any("shutdown complete" in e["message"] for e in entries)
