@@ -25,12 +25,10 @@ import onnx
 import torch
 
 from model.config import METADATA_KEY, ModelConfig
-from model.crop import to_network_input
-from model.dataset import build_crop_set
-from model.evaluate import Evaluation, confusion_markdown, evaluate_probabilities
+from model.evaluate import Evaluation, confusion_markdown, evaluate_probabilities, model_probabilities
 from model.metrics import class_distance
 from model.net import WithSoftmax, build_net, count_parameters
-from model.pets import VAL_PERSONS, load_labels, split_labels
+from model.pets import VAL_PERSONS
 
 OPSET = 17
 INPUT_NAME = "input"
@@ -80,13 +78,6 @@ def export_onnx(net: torch.nn.Module, config: ModelConfig, path: Path, metadata:
     model.producer_name = "facing"
     onnx.checker.check_model(model)
     onnx.save(model, str(path))
-
-
-def onnx_probabilities(path: Path, inputs: np.ndarray) -> np.ndarray:
-    import onnxruntime as ort
-
-    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-    return np.asarray(session.run([OUTPUT_NAME], {INPUT_NAME: inputs})[0])
 
 
 def render_card(
@@ -154,13 +145,11 @@ def export(
 ) -> dict[str, Any]:
     net, config, summary = load_checkpoint(checkpoint)
     config = dataclasses.replace(config, test_time_mirror=test_time_mirror)
-    val_set = build_crop_set(split_labels(load_labels(), "val"), config)
-    val_inputs = to_network_input(val_set.images, config)
     onnx_path = out_dir / name
 
     # Metrics are measured on the exported graph, so first export without them, then again with.
     export_onnx(net, config, onnx_path, {})
-    probabilities = onnx_probabilities(onnx_path, val_inputs)
+    probabilities, val_set = model_probabilities(onnx_path)
     evaluation = evaluate_probabilities(name.removesuffix(".onnx"), probabilities, val_set)
     val = evaluation.metrics
     matrix = evaluation.confusion

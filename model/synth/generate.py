@@ -30,9 +30,10 @@ from model.config import ModelConfig
 from model.crop import cut_crop
 from model.dataset import CropSet, jitter_boxes
 from model.orientation import angle_to_class
+from model.pets import VIDEO_PATH
 from model.synth.render import Prop
 
-BACKGROUND_DIR = Path("/usr/share/doc/opencv-doc/examples/data")
+BACKGROUND_DIR = VIDEO_PATH.parent  # opencv-doc's sample data, beside vtest.avi
 # Real photographs that Debian's opencv-doc ships (rooms, desks, buildings, streets, objects);
 # never PETS frames and never pictures with people in them.
 BACKGROUND_FILES = (
