@@ -6,9 +6,9 @@ queues without bound, and a client that never reads only blocks its own answers.
 
 Messages from the client: a binary message is a frame (JPEG or PNG), numbered from 0 in arrival
 order unless a text header ``{"type": "frame", "frame_id": N, "timestamp": T}`` just before it
-gave its id and capture time (seconds); ``{"type": "config", "budget_ms": B, "detector": "hog"|"haar", "camera": {...}}`` sets the
-latency budget that answers are judged against, the detector, and the camera model that gives
-floor positions, and ``detect_every`` ("auto" or N: detect on every N-th frame and classify the
+gave its id and capture time (seconds); ``{"type": "config", "budget_ms": B, "detector": "hog"|"haar", "camera": {...},
+"walking_fusion": true|false}`` sets the latency budget that answers are judged against, the detector, the camera model
+that gives floor positions (and walking speeds in m/s), whether the fused orientation leans toward the walking direction, and ``detect_every`` ("auto" or N: detect on every N-th frame and classify the
 tracks' predicted boxes in between; each answer says ``detected``); the server answers with the
 stream's whole configuration. Every answer is a JSON text message with at least
 ``frame_id``, ``persons`` (as in ``/v1/frames``, plus ``track_id``), ``age_ms`` (receipt to
@@ -38,7 +38,7 @@ from service.imaging import decode_image
 from service.metrics import Metrics
 from service.pipeline import analyse_frame
 from service.schemas import FrameOut
-from service.tracking import Tracker
+from service.tracking import WALKING_WEIGHT, Tracker
 
 
 @dataclass
@@ -171,6 +171,11 @@ class StreamSession:
                     first = exc.errors()[0]
                     await self.send_error("invalid_control", f"camera {'.'.join(str(p) for p in first['loc'])}: {first['msg']}")
                     return
+            if "walking_fusion" in control:
+                if not isinstance(control["walking_fusion"], bool):
+                    await self.send_error("invalid_control", "walking_fusion must be true or false")
+                    return
+                self.tracker.walking_weight = WALKING_WEIGHT if control["walking_fusion"] else 0.0
             budget = control.get("budget_ms")
             if budget is not None:
                 if not isinstance(budget, (int, float)) or isinstance(budget, bool) or not 0 < budget <= 60_000:
@@ -184,6 +189,7 @@ class StreamSession:
                     "detector": self.detector.name,
                     "detect_every": self.detect_every or "auto",
                     "camera": self.camera.model_dump() if self.camera else None,
+                    "walking_fusion": self.tracker.walking_weight > 0,
                 }
             )
         else:
@@ -236,9 +242,15 @@ class StreamSession:
         body = FrameOut.from_analysis(analysis, self.camera).model_dump(by_alias=True)
         boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
         angles = np.array([p.orientation.continuous_deg for p in analysis.persons], dtype=np.float64)
-        for person, tracked in zip(body["persons"], self.tracker.update(boxes, angles, when)):
+        for person, tracked in zip(body["persons"], self.tracker.update(boxes, angles, when, self.camera)):
             person["track_id"] = tracked.track_id
             person["smoothed"] = {"continuous_deg": tracked.smoothed_deg, "class": int(angle_to_class(tracked.smoothed_deg))}
+            person["walking"] = (
+                None
+                if tracked.walking_deg is None
+                else {"continuous_deg": tracked.walking_deg, "speed": tracked.speed, "speed_unit": tracked.speed_unit}
+            )
+            person["fused"] = {"continuous_deg": tracked.fused_deg, "class": int(angle_to_class(tracked.fused_deg))}
             person["still_s"] = tracked.still_s
         return {"type": "result", "frame_id": frame.frame_id, "capture_timestamp": frame.capture_timestamp, "detected": detect, **body}
 

@@ -45,6 +45,8 @@ def test_a_stream_answers_frames_in_order_with_tracks(server_url: str, video_pat
         assert answer["type"] == "result" and isinstance(answer["age_ms"], float)
         for person in answer["persons"]:  # type: ignore[attr-defined]
             assert isinstance(person["track_id"], int) and 0 <= person["smoothed"]["continuous_deg"] < 360
+            assert 0 <= person["fused"]["continuous_deg"] < 360 and person["fused"]["class"] in range(8)
+            assert person["walking"] is None or person["walking"]["speed_unit"] == "heights/s"
             assert person["orientation"]["class"] in range(8)
     # A walking person keeps a track id over consecutive frames.
     ids = [{p["track_id"] for p in a["persons"]} for a in answers]  # type: ignore[attr-defined]
@@ -92,7 +94,18 @@ def test_bad_messages_get_errors_and_the_stream_goes_on(server_url: str, video_p
         answer = receive_json(ws)
         assert answer["type"] == "error" and answer["error"]["code"] == "unsupported_media_type"  # type: ignore[index]
         ws.send(json.dumps({"type": "config", "budget_ms": 80}))
-        assert receive_json(ws) == {"type": "config", "budget_ms": 80.0, "detector": "hog", "detect_every": "auto", "camera": None}
+        assert receive_json(ws) == {
+            "type": "config",
+            "budget_ms": 80.0,
+            "detector": "hog",
+            "detect_every": "auto",
+            "camera": None,
+            "walking_fusion": True,
+        }
+        ws.send(json.dumps({"type": "config", "walking_fusion": "yes"}))
+        assert receive_json(ws)["type"] == "error"
+        ws.send(json.dumps({"type": "config", "walking_fusion": False}))
+        assert receive_json(ws)["walking_fusion"] is False
         ws.send(json.dumps({"type": "config", "detect_every": 0}))
         assert receive_json(ws)["type"] == "error"
         ws.send(json.dumps({"type": "config", "detector": "yolo"}))

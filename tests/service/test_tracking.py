@@ -1,17 +1,35 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from service.tracking import Tracker
+from service.geometry import CameraModel, project_ground
+from service.tracking import Tracker, walking_theta_deg
+
+BOX = [100.0, 50.0, 30.0, 80.0]
+
+
+def walk(tracker: Tracker, start: list[float], per_second: list[float], seconds: float, fps: float = 7.0, angle: float = 0.0):
+    answers = []
+    for step in range(int(seconds * fps) + 1):
+        t = step / fps
+        box = np.array([[v + d * t for v, d in zip(start, per_second)]])
+        answers.append(tracker.update(box, np.array([angle]), t)[0])
+    return answers
 
 
 def test_a_person_keeps_their_id_while_walking() -> None:
+    answers = walk(Tracker(), BOX, [35.0, 0.0, 0.0, 0.0], 2.0)
+    assert len({a.track_id for a in answers}) == 1
+
+
+def test_a_walker_keeps_their_id_across_dropped_frames_because_the_filter_predicts_where_they_go() -> None:
     tracker = Tracker()
-    ids = []
-    for step in range(10):
-        answer = tracker.update(np.array([[100.0 + 5 * step, 50.0, 30.0, 80.0]]), np.array([90.0]), step / 7)
-        ids.append(answer[0].track_id)
-    assert len(set(ids)) == 1
+    first = walk(tracker, BOX, [70.0, 0.0, 0.0, 0.0], 1.0)[-1]  # at x = 170 after 1 s
+    # Four frames dropped: the person moved 40 px, more than their width, so the last box and
+    # the new one do not overlap at all; the predicted box does.
+    later = tracker.update(np.array([[170.0 + 70.0 * 4 / 7, 50.0, 30.0, 80.0]]), np.array([0.0]), 1.0 + 4 / 7)[0]
+    assert later.track_id == first.track_id
 
 
 def test_two_people_get_two_ids_in_the_order_of_their_boxes() -> None:
@@ -23,22 +41,24 @@ def test_two_people_get_two_ids_in_the_order_of_their_boxes() -> None:
 
 def test_orientation_is_smoothed_on_the_circle() -> None:
     tracker = Tracker(smoothing=0.5)
-    tracker.update(np.array([[0.0, 0.0, 30.0, 80.0]]), np.array([350.0]), 0.0)
-    answer = tracker.update(np.array([[0.0, 0.0, 30.0, 80.0]]), np.array([10.0]), 0.1)
+    tracker.update(np.array([BOX]), np.array([350.0]), 0.0)
+    answer = tracker.update(np.array([BOX]), np.array([10.0]), 0.1)
     assert min(answer[0].smoothed_deg, 360 - answer[0].smoothed_deg) < 1e-6  # 0°, not 180°
 
 
 def test_stillness_counts_from_the_last_movement() -> None:
     tracker = Tracker()
-    tracker.update(np.array([[0.0, 0.0, 30.0, 80.0]]), np.array([0.0]), 0.0)
-    tracker.update(np.array([[40.0, 0.0, 30.0, 80.0]]), np.array([0.0]), 1.0)  # moved
-    answer = tracker.update(np.array([[40.5, 0.0, 30.0, 80.0]]), np.array([0.0]), 3.5)
-    assert answer[0].still_s == 2.5
+    walk(tracker, BOX, [40.0, 0.0, 0.0, 0.0], 1.0)  # ends at x = 140 at t = 1 s
+    still = None
+    for step in range(1, 36):
+        still = tracker.update(np.array([[140.0, 50.0, 30.0, 80.0]]), np.array([0.0]), 1.0 + step / 7)[0]
+    assert still is not None and 4.0 < still.still_s <= 5.0  # 5 s standing; the last second's motion lags a little
+    assert still.walking_deg is None and still.fused_deg == still.smoothed_deg
 
 
 def test_lost_tracks_are_forgotten() -> None:
     tracker = Tracker(max_misses=2)
-    tracker.update(np.array([[0.0, 0.0, 30.0, 80.0]]), np.array([0.0]), 0.0)
+    tracker.update(np.array([BOX]), np.array([0.0]), 0.0)
     for t in range(3):
         tracker.update(np.zeros((0, 4)), np.zeros(0), 0.1 * (t + 1))
     assert tracker.tracks == []
@@ -46,7 +66,41 @@ def test_lost_tracks_are_forgotten() -> None:
 
 def test_tracks_predict_their_boxes_at_constant_velocity() -> None:
     tracker = Tracker()
-    tracker.update(np.array([[100.0, 50.0, 30.0, 80.0]]), np.array([90.0]), 0.0)
-    tracker.update(np.array([[110.0, 50.0, 30.0, 80.0]]), np.array([90.0]), 1.0)
-    predicted = tracker.predicted_boxes(2.0)
-    assert predicted.shape == (1, 4) and 112.0 < predicted[0, 0] < 121.0  # moving right, smoothed
+    walk(tracker, BOX, [10.0, 0.0, 0.0, 0.0], 2.0)  # at x = 120 at t = 2
+    predicted = tracker.predicted_boxes(3.0)
+    assert predicted.shape == (1, 4) and 127.0 < predicted[0, 0] < 133.0
+
+
+@pytest.mark.parametrize(("velocity", "theta"), [((0.0, 1.0), 0.0), ((1.0, 0.0), 90.0), ((0.0, -1.0), 180.0), ((-1.0, 0.0), 270.0)])
+def test_walking_in_the_image_reads_like_orientation_md(velocity: tuple[float, float], theta: float) -> None:
+    # Down the image is toward the camera (θ 0°), image-right is θ 90°.
+    assert walking_theta_deg(velocity, None) == pytest.approx(theta)
+
+
+def test_walking_on_the_floor_is_relative_to_the_bearing_to_the_camera() -> None:
+    # 5 m ahead, walking to the robot's left (+y): the camera sees them face image-left, θ 270°.
+    assert walking_theta_deg((0.0, 1.0), (5.0, 0.0)) == pytest.approx(270.0)
+    # Walking straight at the camera is θ 0° wherever they are.
+    assert walking_theta_deg((-3.0, -4.0), (3.0, 4.0)) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_walker_rightward_is_fused_toward_90_degrees_and_fusion_can_be_turned_off() -> None:
+    fused = walk(Tracker(), BOX, [60.0, 0.0, 0.0, 0.0], 2.0, angle=180.0)[-1]  # the net says back view
+    assert fused.walking_deg == pytest.approx(90.0, abs=3.0)
+    assert 90.0 < fused.fused_deg < 160.0 and fused.smoothed_deg == pytest.approx(180.0)
+    plain = walk(Tracker(walking_weight=0.0), BOX, [60.0, 0.0, 0.0, 0.0], 2.0, angle=180.0)[-1]
+    assert plain.fused_deg == pytest.approx(180.0)
+
+
+def test_with_a_camera_model_walking_speed_is_in_metres_per_second() -> None:
+    camera = CameraModel(fx=500, fy=500, cx=320, cy=240, height_m=1.2, pitch_rad=0.2)
+    tracker = Tracker()
+    answer = None
+    for step in range(15):
+        t = step / 7
+        x, y = 6.0, -0.5 + 0.8 * t  # 0.8 m/s to the robot's left, 6 m ahead
+        u, v = project_ground(camera, x, y)
+        answer = tracker.update(np.array([[u - 20, v - 100, 40.0, 100.0]]), np.array([270.0]), t, camera)[0]
+    assert answer is not None and answer.speed_unit == "m/s" and answer.track_id == 1
+    assert answer.speed == pytest.approx(0.8, rel=0.1)
+    assert answer.walking_deg is not None and 250.0 < answer.walking_deg < 290.0
