@@ -35,6 +35,7 @@ from service.pipeline import analyse_frame, orientations_from_probabilities
 from service.schemas import CropsOut, ErrorOut, FrameOut, ModelOut, StatusOut, orientation_out
 from service.settings import Settings
 from service.stream import StreamSession
+from service.yolo import YoloDetector
 
 log = logging.getLogger("facing")
 
@@ -80,12 +81,22 @@ def build_detectors(settings: Settings) -> dict[str, Detector]:
     """Every detector, by name; streams may switch between them."""
     hog = BoxCalibration(*settings.hog_box_calibration)
     haar = BoxCalibration(*settings.haar_box_calibration)
-    return {
+    detectors: dict[str, Detector] = {
         "hog": HogDetector(
-            upscale=settings.hog_upscale, hit_threshold=settings.hog_hit_threshold, nms_iou=settings.nms_iou, calibration=hog
+            upscale=settings.hog_upscale,
+            scale_step=settings.hog_scale_step,
+            levels=settings.hog_levels,
+            hit_threshold=settings.hog_hit_threshold,
+            nms_iou=settings.nms_iou,
+            calibration=hog,
         ),
         "haar": HaarDetector(nms_iou=settings.nms_iou, calibration=haar),
     }
+    if settings.yolo_model_path is not None:
+        detectors["yolo"] = YoloDetector(
+            settings.yolo_model_path, score_threshold=settings.yolo_score_threshold, nms_iou=settings.nms_iou, threads=settings.onnx_threads
+        )
+    return detectors
 
 
 def build_detector(settings: Settings) -> Detector:
@@ -170,14 +181,16 @@ async def parse_crops(request: Request, body: bytes, limit: int) -> list[bytes]:
         await form.close()
 
 
-def create_app(settings: Settings, classifier: OrientationClassifier | None = None) -> FastAPI:
-    """The app; the ONNX session is opened in the lifespan unless one is injected."""
+def create_app(
+    settings: Settings, classifier: OrientationClassifier | None = None, detectors: dict[str, Detector] | None = None
+) -> FastAPI:
+    """The app; the ONNX sessions are opened in the lifespan unless they are injected."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         model = classifier or OrientationClassifier.load(settings.model_path, settings.onnx_threads)
-        detectors = build_detectors(settings)
-        runtime = Runtime(settings=settings, classifier=model, detector=detectors[settings.detector], detectors=detectors)
+        detectors_by_name = detectors or build_detectors(settings)
+        runtime = Runtime(settings=settings, classifier=model, detector=detectors_by_name[settings.detector], detectors=detectors_by_name)
         app.state.runtime = runtime
         await run_in_threadpool(warm_up, runtime)
         metrics.model.info({"path": str(settings.model_path), "version": model.metadata.get("facing.version", "unknown")})

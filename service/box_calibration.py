@@ -84,20 +84,19 @@ def detection_f1(detected: list[NDArray[np.float64]], truth: list[NDArray[np.flo
 
 def main(argv: list[str] | None = None) -> None:
     from model import pets
-    from service.detector import HaarDetector, HogDetector
+    from service.app import build_detectors
+    from service.settings import load_settings
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame")
-    parser.add_argument("--upscale", type=float, default=None, help="frame scale before detection (default: 2 for HOG, 1 for Haar)")
     parser.add_argument("--detector", choices=["hog", "haar"], default="hog")
     args = parser.parse_args(argv)
 
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
     numbers = set(range(1, int(gt.frame.max()) + 1, args.every))
     frames = pets.read_frames(pets.default_video_path(), numbers)
-    detector: HogDetector | HaarDetector = (
-        HogDetector(upscale=args.upscale or 2.0) if args.detector == "hog" else HaarDetector(upscale=args.upscale or 1.0)
-    )  # uncalibrated
+    detector = build_detectors(load_settings([]))[args.detector]  # the service's detector (FACING_* settings apply) …
+    detector.calibration = BoxCalibration()  # … uncalibrated
     pairs: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
     raw: list[NDArray[np.float64]] = []
     truth: list[NDArray[np.float64]] = []

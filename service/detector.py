@@ -1,8 +1,10 @@
 """Person detectors: an image in, boxes [x, y, w, h] and scores out.
 
-OpenCV's HOG people detector has a 64×128 window, so people under 128 px tall are invisible
-to it; PETS-like views hold people of 60–125 px. The frame is therefore upscaled before
-detection and the boxes scaled back.
+OpenCV's HOG people detector has a 64×128 window that holds a person about 96 px tall, so
+smaller people are invisible to it; PETS-like views hold people of 60–125 px. The frame is
+therefore upscaled before detection and the boxes scaled back, and the pyramid stops after a
+few levels: scales from 1.5× down to 0.65× (step 1.1) cover people from about 64 to 150 px
+tall, at a third of the cost of the full pyramid from 2× down.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ class Detections:
 
 class Detector(Protocol):
     name: str
+    calibration: BoxCalibration  # detector box → tight person box
 
     def detect(self, image: NDArray[np.uint8]) -> Detections: ...
 
@@ -60,9 +63,17 @@ class HogDetector:
     name = "hog"
 
     def __init__(
-        self, upscale: float = 2.0, hit_threshold: float = 0.0, nms_iou: float = 0.4, calibration: BoxCalibration | None = None
+        self,
+        upscale: float = 1.5,
+        scale_step: float = 1.1,
+        levels: int = 9,
+        hit_threshold: float = 0.0,
+        nms_iou: float = 0.4,
+        calibration: BoxCalibration | None = None,
     ) -> None:
         self.upscale = upscale
+        self.scale_step = scale_step
+        self.levels = levels
         self.calibration = calibration or BoxCalibration()
         self.hit_threshold = hit_threshold
         self.nms_iou = nms_iou
@@ -72,7 +83,8 @@ class HogDetector:
     def _hog(self) -> cv2.HOGDescriptor:
         hog = getattr(self._local, "hog", None)
         if hog is None:
-            hog = cv2.HOGDescriptor()
+            # The defaults of cv2.HOGDescriptor() but for the number of pyramid levels.
+            hog = cv2.HOGDescriptor((64, 128), (16, 16), (8, 8), (8, 8), 9, 1, -1.0, 0, 0.2, True, self.levels)
             hog.setSVMDetector(np.asarray(cv2.HOGDescriptor.getDefaultPeopleDetector(), dtype=np.float32))
             self._local.hog = hog
         return hog
@@ -82,7 +94,9 @@ class HogDetector:
         scaled = cv2.resize(image, None, fx=self.upscale, fy=self.upscale, interpolation=cv2.INTER_LINEAR) if self.upscale != 1.0 else image
         if scaled.shape[0] < 128 or scaled.shape[1] < 64:
             return Detections(np.zeros((0, 4)), np.zeros(0))
-        rects, weights = self._hog().detectMultiScale(scaled, hitThreshold=self.hit_threshold, winStride=(8, 8), padding=(8, 8), scale=1.05)
+        rects, weights = self._hog().detectMultiScale(
+            scaled, hitThreshold=self.hit_threshold, winStride=(8, 8), padding=(8, 8), scale=self.scale_step
+        )
         if len(rects) == 0:
             return Detections(np.zeros((0, 4)), np.zeros(0))
         boxes = np.asarray(rects, dtype=np.float64).reshape(-1, 4) / self.upscale

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr, field_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from service.geometry import CameraModel
@@ -25,13 +25,19 @@ class Settings(BaseSettings):
     host: str = Field("127.0.0.1", description="address to listen on (0.0.0.0 in a container)")
     port: int = Field(8000, ge=0, le=65535, description="TCP port (0 picks a free one)")
     model_path: Path = Field(BUNDLED_MODEL, description="exported ONNX orientation model")
-    detector: Literal["hog", "haar"] = Field("hog", description="person detector used when a request gives no boxes")
-    hog_upscale: float = Field(2.0, gt=0.5, le=4.0, description="frame scale before HOG (its smallest person is 128 px tall)")
+    detector: Literal["hog", "haar", "yolo"] = Field("hog", description="person detector used when a request gives no boxes")
+    yolo_model_path: Path | None = Field(None, description="a YOLO model in the Ultralytics ONNX export format; enables detector 'yolo'")
+    yolo_score_threshold: float = Field(0.25, ge=0.0, le=1.0, description="YOLO: lowest person score kept")
+    hog_upscale: float = Field(1.5, gt=0.5, le=4.0, description="frame scale before HOG (its window holds a person 96 px tall)")
+    hog_scale_step: float = Field(1.1, gt=1.0, le=2.0, description="HOG pyramid: scale between levels")
+    hog_levels: int = Field(
+        9, ge=1, le=64, description="HOG pyramid: levels from the upscaled frame down (9 × 1.1 from 1.5×: people 64–150 px)"
+    )
     hog_hit_threshold: float = Field(0.0, description="HOG SVM margin a window needs to count as a person")
     # Fitted on PETS09-S2L1's train persons by `python -m service.box_calibration`: HOG's boxes
-    # shrunk to tight person boxes lift its F1 at IoU 0.5 from 0.11 to 0.81 on that sequence.
+    # shrunk to tight person boxes lift its F1 at IoU 0.5 from 0.05 to 0.87 on that sequence.
     hog_box_calibration: tuple[float, float, float, float] = Field(
-        (-0.0019, -0.0171, 0.5476, 0.7687), description="HOG box → person box: centre shift dx, dy and scale w, h (fractions of the box)"
+        (0.0066, -0.0136, 0.545, 0.7454), description="HOG box → person box: centre shift dx, dy and scale w, h (fractions of the box)"
     )
     # Fitted the same way (`python -m service.box_calibration --detector haar`): F1 0.26 → 0.58.
     haar_box_calibration: tuple[float, float, float, float] = Field(
@@ -56,12 +62,18 @@ class Settings(BaseSettings):
     log_format: Literal["text", "json"] = Field("text", description="log lines as text, or one JSON object per line")
     log_level: Literal["critical", "error", "warning", "info", "debug"] = Field("info", description="log level")
 
-    @field_validator("model_path")
+    @field_validator("model_path", "yolo_model_path")
     @classmethod
-    def _model_file_exists(cls, path: Path) -> Path:
-        if not path.is_file():
+    def _model_file_exists(cls, path: Path | None) -> Path | None:
+        if path is not None and not path.is_file():
             raise ValueError(f"model file {path} does not exist")
         return path
+
+    @model_validator(mode="after")
+    def _yolo_needs_a_model(self) -> Settings:
+        if self.detector == "yolo" and self.yolo_model_path is None:
+            raise ValueError("detector 'yolo' needs yolo_model_path (--yolo-model-path or FACING_YOLO_MODEL_PATH)")
+        return self
 
 
 def load_settings(argv: list[str] | None = None) -> Settings:

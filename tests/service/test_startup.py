@@ -47,3 +47,12 @@ def test_the_client_imports_without_the_server_side() -> None:
     code = "import sys, client\nbad = [m for m in ('service', 'model', 'onnxruntime', 'torch', 'cv2') if m in sys.modules]\nassert not bad, bad\n"
     result = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
+
+
+def test_the_yolo_detector_needs_its_model(tmp_path: Path) -> None:
+    result = run_service("--detector", "yolo")
+    assert result.returncode == 2 and "needs yolo_model_path" in result.stderr
+    not_yolo = tmp_path / "not-yolo.onnx"
+    not_yolo.write_bytes(b"garbage")
+    result = run_service("--detector", "yolo", "--yolo-model-path", str(not_yolo))
+    assert result.returncode == 2 and "not a loadable ONNX model" in result.stderr and "Traceback" not in result.stderr
