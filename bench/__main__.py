@@ -1,7 +1,8 @@
-"""``python -m bench``: detection, REST and stream numbers on vtest.avi, measured side by side.
+"""``python -m bench``: detection, tracking, REST, stream and memory numbers on vtest.avi, side by side.
 
-    python -m bench                  # every 4th frame for detection, ~5 minutes on two cores
-    python -m bench --every 1        # all 795 frames
+    python -m bench                          # every 4th frame for detection, a 10-minute memory stream: ~20 minutes
+    python -m bench --every 1                # detection on all 795 frames
+    python -m bench --memory-minutes 1       # a quicker run
 
 Writes ``docs/benchmarks.md`` and ``docs/benchmarks.json`` with the machine's details. The
 server runs as a real ``python -m service`` on loopback, and the bare pipeline runs in this
@@ -27,6 +28,8 @@ import cv2
 import httpx
 import numpy as np
 
+from bench import tracking
+from bench.memory import stream_memory
 from model import pets
 from service.app import build_detectors
 from service.box_calibration import detection_f1
@@ -105,7 +108,7 @@ def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, An
         }
     ]
     with httpx.Client(base_url=url, timeout=60) as client:
-        for concurrency in (1, 4):
+        for concurrency in (1, 4, 16):
             latencies: list[float] = []
 
             def one(i: int, latencies: list[float] = latencies) -> None:
@@ -192,6 +195,23 @@ Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpu
 ## Stream: vtest.avi frames replayed over the WebSocket (640×480 JPEG, default settings)
 
 {table(report["stream"])}
+
+## Tracking: all {report["tracking_frames"]} frames as a stream that detects on each, in process
+
+Track identity against every ground-truth person (`motmetrics`, IoU ≥ 0.5):
+
+{table([report["tracking"]["identity"]])}
+
+Orientation of the tracked val persons (3, 11, 19) against their labels. The PETS labels themselves
+come from the walking direction on the ground plane, so the fused row measures the tracker's
+heading against the ground truth's heading, not the classifier; the single-frame row is the
+honest measure of the net.
+
+{table(report["tracking"]["orientation"])}
+
+## Memory of the server over a long stream (7 fps, 640×480 JPEG; samples every 5 s)
+
+{table([report["memory"]])}
 """
 
 
@@ -200,6 +220,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame for detection")
     parser.add_argument("--requests", type=int, default=40)
     parser.add_argument("--stream-seconds", type=float, default=12.0)
+    parser.add_argument("--memory-minutes", type=float, default=10.0, help="length of the memory stream")
     parser.add_argument("--out", type=Path, default=REPO / "docs")
     args = parser.parse_args(argv)
 
@@ -209,6 +230,17 @@ def main(argv: list[str] | None = None) -> None:
     detection = bench_detection(frames, gt, data_dir)
     print(json.dumps(detection, indent=1))
 
+    settings = load_settings([])
+    classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
+    all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
+    tracked = tracking.replay(all_frames, classifier, build_detectors(settings)[settings.detector])
+    del all_frames
+    tracking_report = {
+        "identity": tracking.identity_metrics(tracked, gt),
+        "orientation": tracking.orientation_of_tracked(tracked, pets.split_labels(pets.load_labels(), "val")),
+    }
+    print(json.dumps(tracking_report, indent=1))
+
     small = [cv2.resize(frames[f], (640, 480), interpolation=cv2.INTER_AREA) for f in sorted(frames)[:40]]
     jpegs = [cv2.imencode(".jpg", cv2.cvtColor(f, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for f in small]
     process, url = start_server()
@@ -217,11 +249,15 @@ def main(argv: list[str] | None = None) -> None:
         print(json.dumps(rest, indent=1))
         stream = [bench_stream(url, jpegs, fps, args.stream_seconds) for fps in (7.0, 15.0, 30.0)]
         print(json.dumps(stream, indent=1))
+        memory_report = stream_memory(url, process.pid, jpegs, args.memory_minutes)
+        print(json.dumps(memory_report, indent=1))
     finally:
         process.terminate()
         process.wait(timeout=30)
     report = {
-        "command": "python -m bench" + (f" --every {args.every}" if args.every != 4 else ""),
+        "command": "python -m bench"
+        + (f" --every {args.every}" if args.every != 4 else "")
+        + (f" --memory-minutes {args.memory_minutes:g}" if args.memory_minutes != 10 else ""),
         "date": time.strftime("%Y-%m-%d"),
         "machine": machine(),
         "every": args.every,
@@ -229,6 +265,9 @@ def main(argv: list[str] | None = None) -> None:
         "detection": detection,
         "rest": rest,
         "stream": stream,
+        "tracking_frames": len(tracked),
+        "tracking": tracking_report,
+        "memory": memory_report,
     }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "benchmarks.json").write_text(json.dumps(report, indent=1))

@@ -1,0 +1,48 @@
+from __future__ import annotations
+
+import numpy as np
+
+from bench.tracking import TrackedFrame, identity_metrics, orientation_of_tracked
+from model.pets import GroundTruth, Labels
+
+BOXES = np.array([[0.0, 0.0, 30.0, 80.0], [200.0, 0.0, 30.0, 80.0]])
+
+
+def ground_truth(frames: int) -> GroundTruth:
+    return GroundTruth(
+        frame=np.repeat(np.arange(1, frames + 1), 2),
+        person=np.tile([7, 8], frames),
+        box=np.tile(BOXES, (frames, 1)),
+        world_xy=np.zeros((2 * frames, 2)),
+    )
+
+
+def tracked(ids_per_frame: list[list[int]]) -> list[TrackedFrame]:
+    angles = np.array([90.0, 180.0])
+    return [TrackedFrame(i + 1, BOXES, ids, angles, angles, angles + 10) for i, ids in enumerate(ids_per_frame)]
+
+
+def test_perfect_tracks_score_mota_one() -> None:
+    report = identity_metrics(tracked([[1, 2]] * 5), ground_truth(5))
+    assert report["MOTA"] == 1.0 and report["ID switches"] == 0 and report["persons"] == 2
+
+
+def test_swapped_ids_count_as_switches() -> None:
+    report = identity_metrics(tracked([[1, 2], [1, 2], [2, 1], [2, 1]]), ground_truth(4))
+    assert report["ID switches"] == 2 and report["MOTA"] == 0.75  # 1 − 2 switches / 8 boxes
+
+
+def test_orientation_is_scored_on_the_covered_labelled_boxes() -> None:
+    labels = Labels(
+        frame=np.array([1, 2, 9]),
+        person=np.array([7, 8, 7]),
+        box=np.array([BOXES[0], BOXES[1], BOXES[0]]),
+        theta_deg=np.array([90.0, 180.0, 0.0]),
+        label=np.array([2, 4, 0]),
+        speed_mps=np.ones(3),
+    )
+    rows = {r["orientation"].split(" ")[0]: r for r in orientation_of_tracked(tracked([[1, 2]] * 2), labels)}
+    assert rows["the"]["boxes"] == "2 of 3"  # frame 9 was not tracked
+    assert rows["the"]["top-1"] == 1.0 and rows["the"]["MAE continuous (°)"] == 0.0
+    fused = next(r for r in orientation_of_tracked(tracked([[1, 2]] * 2), labels) if "fused" in r["orientation"])
+    assert fused["MAE continuous (°)"] == 10.0
