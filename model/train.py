@@ -42,6 +42,7 @@ from model.pets import load_labels, split_labels
 class TrainConfig:
     out: Path = Path("runs/paper")  # where checkpoint, curves and metrics go
     synth: str = ""  # a `facing synth` directory to train on instead of the PETS train persons
+    mix_real: float = 0.0  # with --synth: this fraction of every batch comes from the PETS train persons
     init: str = ""  # a checkpoint whose weights (and model config) this run starts from
     resume: bool = False  # continue from out/last.pt where a run stopped
     steps: int = 1500  # optimiser steps (the paper: 3,000 of 100; real-only overfits long before)
@@ -169,6 +170,16 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     data["val_boxes"] = len(val_set)
     train_x = torch.from_numpy(to_network_input(train_set.images, model_config))
     train_y = torch.from_numpy(train_set.labels)
+    # Mixing real people into every synthetic batch keeps the net on PETS's domain while the
+    # synthetic people stop it from memorising 13 persons.
+    if not 0.0 <= cfg.mix_real < 1.0:
+        raise SystemExit(f"--mix-real must be in [0, 1), not {cfg.mix_real}")
+    n_real = round(cfg.batch_size * cfg.mix_real) if cfg.synth else 0
+    if n_real:
+        real_set = build_crop_set(split_labels(load_labels(), "train"), model_config, cfg.jitter_copies, cfg.seed)
+        real_x = torch.from_numpy(to_network_input(real_set.images, model_config))
+        real_y = torch.from_numpy(real_set.labels)
+        data["mixed_with"] = f"PETS09-S2L1 train persons, {n_real} of every {cfg.batch_size} crops"
     val_x = to_network_input(val_set.images, model_config)
     val_y = torch.from_numpy(val_set.labels)
 
@@ -197,8 +208,12 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     progress = tqdm(range(first_step, cfg.steps + 1), desc="training", unit="step", initial=first_step - 1, total=cfg.steps)
     for step in progress:
         net.train()
-        index = torch.randint(0, len(train_y), (cfg.batch_size,), generator=generator)
-        x, y = augment(train_x[index], train_y[index], generator)
+        index = torch.randint(0, len(train_y), (cfg.batch_size - n_real,), generator=generator)
+        x, y = train_x[index], train_y[index]
+        if n_real:
+            real_index = torch.randint(0, len(real_y), (n_real,), generator=generator)
+            x, y = torch.cat([x, real_x[real_index]]), torch.cat([y, real_y[real_index]])
+        x, y = augment(x, y, generator)
         logits = net(x)
         loss = loss_fn(logits, y)
         optimiser.zero_grad(set_to_none=True)
