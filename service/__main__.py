@@ -7,7 +7,7 @@ import sys
 import uvicorn
 from pydantic import ValidationError
 
-from service.app import build_detectors, create_app
+from service.app import build_detectors, build_map_store, create_app
 from service.classifier import OrientationClassifier
 from service.errors import ModelLoadError
 from service.logs import configure_logging
@@ -26,11 +26,12 @@ def main(argv: list[str] | None = None) -> int:
         # Opened here, before the port is bound, so a broken model fails the start loudly.
         classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
         detectors = build_detectors(settings)
-    except (ModelLoadError, ValueError) as exc:
+        maps = build_map_store(settings)
+    except (ModelLoadError, ValueError, OSError) as exc:  # MapError is a ValueError
         print(f"facing: {exc}", file=sys.stderr)
         return 2
     uvicorn.run(
-        create_app(settings, classifier, detectors),
+        create_app(settings, classifier, detectors, maps),
         host=settings.host,
         port=settings.port,
         log_level=settings.log_level,

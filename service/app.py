@@ -18,12 +18,12 @@ from fastapi.responses import JSONResponse, Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
-from starlette.datastructures import FormData, UploadFile
+from starlette.datastructures import UploadFile
 from starlette.exceptions import HTTPException as StarletteHTTPException
-from starlette.types import Message
 
 from model.crop import cut_whole
 from service import errors
+from service.bodies import read_body, read_form
 from service.box_calibration import BoxCalibration
 from service.boxes import parse_boxes
 from service.classifier import OrientationClassifier
@@ -32,6 +32,7 @@ from service.geometry import CameraModel
 from service.imaging import IMAGE_TYPES, decode_image
 from service.metrics import Metrics
 from service.pipeline import analyse_frame, orientations_from_probabilities
+from service.plan_routes import MapStore, build_router
 from service.schemas import CropsOut, ErrorOut, FrameOut, ModelOut, StatusOut, orientation_out
 from service.settings import Settings
 from service.stream import StreamSession
@@ -47,6 +48,7 @@ STATUS_OF: dict[type[errors.FacingError], int] = {
     errors.PayloadTooLarge: 413,
     errors.ImageTooLarge: 413,
     errors.InvalidBoxes: 422,
+    errors.NotFound: 404,
 }
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {code: {"model": ErrorOut} for code in (400, 413, 415, 422)}
 
@@ -59,6 +61,7 @@ class Runtime:
     classifier: OrientationClassifier
     detector: Detector  # the default one
     detectors: dict[str, Detector]
+    maps: MapStore
     ready: bool = False
     active_streams: int = 0
 
@@ -122,33 +125,6 @@ def error_response(status: int, code: str, message: str) -> JSONResponse:
     return JSONResponse({"error": {"code": code, "message": message}}, status_code=status)
 
 
-async def read_body(request: Request, limit: int) -> bytes:
-    """The body, refused with 413 as soon as it passes ``limit`` bytes (declared or streamed)."""
-    declared = request.headers.get("content-length")
-    if declared is not None and declared.isdigit() and int(declared) > limit:
-        raise errors.PayloadTooLarge(f"the body is {declared} bytes; the limit is {limit}")
-    chunks: list[bytes] = []
-    size = 0
-    async for chunk in request.stream():
-        size += len(chunk)
-        if size > limit:
-            raise errors.PayloadTooLarge(f"the body is over the limit of {limit} bytes")
-        chunks.append(chunk)
-    return b"".join(chunks)
-
-
-async def read_form(request: Request, body: bytes, max_parts: int) -> FormData:
-    """A multipart body that ``read_body`` already read (and size-checked), parsed."""
-
-    async def replay() -> Message:
-        return {"type": "http.request", "body": body, "more_body": False}
-
-    try:
-        return await Request(request.scope, replay).form(max_files=max_parts, max_fields=max_parts)
-    except Exception as exc:  # python-multipart's parse errors are several unrelated classes
-        raise errors.InvalidRequest(f"the multipart body cannot be parsed: {exc}") from exc
-
-
 async def parse_multipart(request: Request, body: bytes) -> tuple[bytes, str | None]:
     """The ``image`` file and the optional ``boxes`` field of a multipart/form-data body."""
     form = await read_form(request, body, max_parts=16)
@@ -181,8 +157,19 @@ async def parse_crops(request: Request, body: bytes, limit: int) -> list[bytes]:
         await form.close()
 
 
+def build_map_store(settings: Settings) -> MapStore:
+    """The map store, with the maps of ``maps_dir`` in it; a bad map file raises MapError."""
+    store = MapStore(settings.max_maps, settings.max_map_cells)
+    if settings.maps_dir is not None:
+        store.load_directory(settings.maps_dir)
+    return store
+
+
 def create_app(
-    settings: Settings, classifier: OrientationClassifier | None = None, detectors: dict[str, Detector] | None = None
+    settings: Settings,
+    classifier: OrientationClassifier | None = None,
+    detectors: dict[str, Detector] | None = None,
+    maps: MapStore | None = None,
 ) -> FastAPI:
     """The app; the ONNX sessions are opened in the lifespan unless they are injected."""
 
@@ -190,7 +177,13 @@ def create_app(
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         model = classifier or OrientationClassifier.load(settings.model_path, settings.onnx_threads)
         detectors_by_name = detectors or build_detectors(settings)
-        runtime = Runtime(settings=settings, classifier=model, detector=detectors_by_name[settings.detector], detectors=detectors_by_name)
+        runtime = Runtime(
+            settings=settings,
+            classifier=model,
+            detector=detectors_by_name[settings.detector],
+            detectors=detectors_by_name,
+            maps=maps or build_map_store(settings),
+        )
         app.state.runtime = runtime
         await run_in_threadpool(warm_up, runtime)
         metrics.model.info({"path": str(settings.model_path), "version": model.metadata.get("facing.version", "unknown")})
@@ -364,6 +357,8 @@ def create_app(
             )
 
         return await run_in_threadpool(run)
+
+    app.include_router(build_router())
 
     @app.get("/metrics", tags=["observability"], response_class=Response)
     async def prometheus_metrics() -> Response:

@@ -41,5 +41,9 @@ class InvalidRequest(FacingError):
     code = "invalid_request"
 
 
+class NotFound(FacingError):
+    code = "not_found"
+
+
 class ModelLoadError(Exception):
     """The model file cannot serve: raised at start, never per request."""

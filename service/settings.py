@@ -51,6 +51,10 @@ class Settings(BaseSettings):
         None,
         description="default camera model (JSON: fx, fy, cx, cy, height_m, pitch_rad) for floor positions; requests may give their own",
     )
+    robot_radius_m: float = Field(0.3, gt=0, le=2, description="planner: the robot's radius; free space is inflated by it")
+    maps_dir: Path | None = Field(None, description="planner: map_server YAML files loaded at start, each by its file stem as map id")
+    max_maps: int = Field(32, gt=0, description="planner: most maps stored at once")
+    max_map_cells: int = Field(4096 * 4096, gt=0, description="planner: largest map, width × height cells")
     max_streams: int = Field(4, gt=0, description="most WebSocket streams served at once; more are refused")
     max_stream_fps: float = Field(30.0, gt=0, description="frames per second a stream may send; faster frames are dropped and counted")
     stream_budget_ms: float = Field(
@@ -67,6 +71,13 @@ class Settings(BaseSettings):
     def _model_file_exists(cls, path: Path | None) -> Path | None:
         if path is not None and not path.is_file():
             raise ValueError(f"model file {path} does not exist")
+        return path
+
+    @field_validator("maps_dir")
+    @classmethod
+    def _maps_dir_exists(cls, path: Path | None) -> Path | None:
+        if path is not None and not path.is_dir():
+            raise ValueError(f"maps directory {path} does not exist")
         return path
 
     @model_validator(mode="after")

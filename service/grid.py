@@ -1,0 +1,221 @@
+"""Occupancy grids as ROS keeps them: ``nav_msgs/OccupancyGrid`` in JSON, or map_server's YAML + PGM.
+
+Cell values: 0 free, 100 occupied, −1 unknown (0…100 in between is an occupancy probability;
+anything above ``free_below`` counts as blocked, and so does unknown). Row 0 of ``data`` is the
+row at the map's origin, and rows grow toward +y; a PGM image has its top row at the far +y
+edge, so loading and saving flip it. The origin is the pose of cell (0, 0)'s outer corner in
+the map frame, with a yaw.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+from PIL import Image
+from scipy import ndimage
+
+FREE, OCCUPIED, UNKNOWN = 0, 100, -1
+
+
+class MapError(ValueError):
+    """A map that cannot be read: the message says what is wrong."""
+
+
+@dataclass(frozen=True)
+class OccupancyGrid:
+    resolution: float  # metres per cell
+    origin: tuple[float, float, float]  # x, y, yaw of cell (0, 0)'s corner in the map frame
+    cells: NDArray[np.int8]  # height × width, row 0 at the origin
+    # Free regions per robot radius, computed once: a stored map is planned on many times.
+    _regions: dict[float, NDArray[np.int32]] = field(default_factory=dict, compare=False, repr=False)
+    _masks: dict[str, NDArray[np.bool_]] = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def width(self) -> int:
+        return int(self.cells.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self.cells.shape[0])
+
+    def to_cell(self, x: float, y: float) -> tuple[int, int]:
+        """(row, column) of the cell holding map point (x, y); may lie outside the grid."""
+        ox, oy, yaw = self.origin
+        dx, dy = x - ox, y - oy
+        c, s = math.cos(yaw), math.sin(yaw)
+        gx, gy = c * dx + s * dy, -s * dx + c * dy
+        return math.floor(gy / self.resolution), math.floor(gx / self.resolution)
+
+    def to_point(self, row: int, column: int) -> tuple[float, float]:
+        """Map coordinates of a cell's centre."""
+        ox, oy, yaw = self.origin
+        gx, gy = (column + 0.5) * self.resolution, (row + 0.5) * self.resolution
+        c, s = math.cos(yaw), math.sin(yaw)
+        return ox + c * gx - s * gy, oy + s * gx + c * gy
+
+    def contains(self, row: int, column: int) -> bool:
+        return 0 <= row < self.height and 0 <= column < self.width
+
+    def blocked(self) -> NDArray[np.bool_]:
+        """Cells a robot may not enter or see through: occupied (≥ 50) or unknown. Kept once made."""
+        if "blocked" not in self._masks:
+            self._masks["blocked"] = (self.cells < 0) | (self.cells >= 50)
+        return self._masks["blocked"]
+
+    def free_regions(self, robot_radius_m: float) -> NDArray[np.int32]:
+        """Connected regions (4-connected, labels ≥ 1) of the cells where the robot's centre may be:
+        blocked cells inflated by its radius. 0 marks cells too close to something blocked."""
+        if robot_radius_m not in self._regions:
+            clearance_m = ndimage.distance_transform_edt(~self.blocked()) * self.resolution
+            regions, _ = ndimage.label(clearance_m > robot_radius_m)
+            self._regions[robot_radius_m] = regions.astype(np.int32)
+        return self._regions[robot_radius_m]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "resolution": self.resolution,
+            "origin": list(self.origin),
+            "width": self.width,
+            "height": self.height,
+            "data": self.cells.reshape(-1).astype(int).tolist(),
+        }
+
+
+def open_floor(centre: tuple[float, float], half_size_m: float = 6.0, resolution: float = 0.05) -> OccupancyGrid:
+    """A free square around ``centre``: the map of a request that gives none."""
+    side = int(math.ceil(2 * half_size_m / resolution))
+    return OccupancyGrid(resolution, (centre[0] - half_size_m, centre[1] - half_size_m, 0.0), np.zeros((side, side), dtype=np.int8))
+
+
+def grid_from_message(message: dict[str, Any], max_cells: int) -> OccupancyGrid:
+    """A grid from a ``nav_msgs/OccupancyGrid``-shaped dict (already type-checked by the API)."""
+    width, height, data = int(message["width"]), int(message["height"]), message["data"]
+    if width <= 0 or height <= 0:
+        raise MapError(f"width and height must be positive, not {width}×{height}")
+    if width * height > max_cells:
+        raise MapError(f"the map has {width * height} cells; at most {max_cells} are accepted")
+    if len(data) != width * height:
+        raise MapError(f"data has {len(data)} cells but width × height is {width * height}")
+    cells = np.asarray(data, dtype=np.int64)
+    if ((cells < -1) | (cells > 100)).any():
+        raise MapError("cells must be −1 (unknown) or 0…100 (occupancy)")
+    origin = message.get("origin", (0.0, 0.0, 0.0))
+    if len(origin) != 3:
+        raise MapError("origin must be [x, y, yaw]")
+    resolution = float(message["resolution"])
+    if not 0 < resolution <= 10:
+        raise MapError("resolution must be in (0, 10] metres per cell")
+    return OccupancyGrid(resolution, (float(origin[0]), float(origin[1]), float(origin[2])), cells.reshape(height, width).astype(np.int8))
+
+
+def grid_from_map_server(yaml_text: str, image_bytes: bytes, max_cells: int) -> OccupancyGrid:
+    """A grid from map_server's YAML and its image (PGM or PNG), in its 'trinary' mode."""
+    try:
+        meta = yaml.safe_load(yaml_text)
+    except yaml.YAMLError as exc:
+        raise MapError(f"the map YAML does not parse: {exc}") from exc
+    if not isinstance(meta, dict) or "resolution" not in meta or "origin" not in meta:
+        raise MapError("the map YAML needs at least 'resolution' and 'origin'")
+    try:
+        with Image.open(io.BytesIO(image_bytes)) as image:
+            if image.width * image.height > max_cells:
+                raise MapError(f"the map has {image.width * image.height} cells; at most {max_cells} are accepted")
+            pixels = np.asarray(image.convert("L"), dtype=np.float64)
+    except (OSError, Image.DecompressionBombError) as exc:
+        raise MapError(f"the map image does not decode: {exc}") from exc
+    occupancy = pixels / 255.0 if meta.get("negate", 0) else (255.0 - pixels) / 255.0
+    cells = np.full(pixels.shape, UNKNOWN, dtype=np.int8)
+    cells[occupancy > float(meta.get("occupied_thresh", 0.65))] = OCCUPIED
+    cells[occupancy < float(meta.get("free_thresh", 0.196))] = FREE
+    origin = meta["origin"]
+    return OccupancyGrid(float(meta["resolution"]), (float(origin[0]), float(origin[1]), float(origin[2])), cells[::-1].copy())
+
+
+def load_map_server(yaml_path: Path, max_cells: int = 4096 * 4096) -> OccupancyGrid:
+    meta = yaml.safe_load(yaml_path.read_text())
+    image_path = Path(meta["image"]) if Path(meta["image"]).is_absolute() else yaml_path.parent / meta["image"]
+    return grid_from_map_server(yaml_path.read_text(), image_path.read_bytes(), max_cells)
+
+
+def save_map_server(grid: OccupancyGrid, yaml_path: Path) -> None:
+    """map_server's files: free white (254), occupied black (0), unknown grey (205)."""
+    pixels = np.full(grid.cells.shape, 205, dtype=np.uint8)
+    pixels[grid.cells == FREE] = 254
+    pixels[grid.cells >= 65] = 0
+    image_path = yaml_path.with_suffix(".pgm")
+    Image.fromarray(pixels[::-1]).save(image_path)
+    meta = {
+        "image": image_path.name,
+        "resolution": grid.resolution,
+        "origin": list(grid.origin),
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+        "mode": "trinary",
+    }
+    yaml_path.write_text(yaml.safe_dump(meta, sort_keys=False))
+
+
+def robot_region(grid: OccupancyGrid, row: int, column: int, robot_radius_m: float) -> int:
+    """The label in ``grid.free_regions(robot_radius_m)`` of the region a robot at (row, column) can
+    drive in; 0 when there is none. A robot parked closer to a wall than its radius may still
+    drive away from it: it gets the region nearest to it within its radius."""
+    if not grid.contains(row, column):
+        return 0
+    regions = grid.free_regions(robot_radius_m)
+    label = int(regions[row, column])
+    if label == 0:
+        reach = int(math.ceil(robot_radius_m / grid.resolution)) + 1
+        window = regions[max(0, row - reach) : row + reach + 1, max(0, column - reach) : column + reach + 1]
+        near = window[window > 0]
+        label = int(np.bincount(near).argmax()) if len(near) else 0
+    return label
+
+
+def reachable_from(grid: OccupancyGrid, row: int, column: int, robot_radius_m: float) -> NDArray[np.bool_]:
+    """Cells the robot's centre can reach from (row, column) without its body touching a blocked
+    cell: blocked cells inflated by the robot's radius, then the robot's region of what is left."""
+    label = robot_region(grid, row, column, robot_radius_m)
+    reachable = grid.free_regions(robot_radius_m) == label if label else np.zeros(grid.cells.shape, dtype=np.bool_)
+    if grid.contains(row, column):
+        reachable[row, column] = True
+    return np.asarray(reachable, dtype=np.bool_)
+
+
+def bresenham(r0: int, c0: int, r1: int, c1: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The cells of the grid line from (r0, c0) to (r1, c1), both ends included."""
+    rows, columns = [], []
+    dr, dc = abs(r1 - r0), -abs(c1 - c0)
+    step_r, step_c = (1 if r0 < r1 else -1), (1 if c0 < c1 else -1)
+    error = dr + dc
+    r, c = r0, c0
+    while True:
+        rows.append(r)
+        columns.append(c)
+        if r == r1 and c == c1:
+            break
+        twice = 2 * error
+        if twice >= dc:
+            error += dc
+            r += step_r
+        if twice <= dr:
+            error += dr
+            c += step_c
+    return np.array(rows), np.array(columns)
+
+
+def line_of_sight(grid: OccupancyGrid, blocked: NDArray[np.bool_], start: tuple[float, float], end: tuple[float, float]) -> bool:
+    """True when no blocked cell (occupied or unknown) lies on the line between two map points."""
+    r0, c0 = grid.to_cell(*start)
+    r1, c1 = grid.to_cell(*end)
+    if not (grid.contains(r0, c0) and grid.contains(r1, c1)):
+        return False
+    rows, columns = bresenham(r0, c0, r1, c1)
+    return not bool(blocked[rows, columns].any())
