@@ -32,7 +32,7 @@ from service.geometry import CameraModel
 from service.imaging import IMAGE_TYPES, decode_image
 from service.metrics import Metrics
 from service.pipeline import analyse_frame, orientations_from_probabilities
-from service.plan_routes import MapStore, build_router
+from service.plan_routes import MapStore, add_goals, build_router, parse_robot
 from service.schemas import CropsOut, ErrorOut, FrameOut, ModelOut, StatusOut, orientation_out
 from service.settings import Settings
 from service.stream import StreamSession
@@ -298,6 +298,10 @@ def create_app(
         camera: Annotated[
             str | None, Query(description="JSON camera model (fx, fy, cx, cy, height_m, pitch_rad): adds floor positions")
         ] = None,
+        robot: Annotated[
+            str | None, Query(description="JSON robot pose in the map frame (x, y, yaw): with a camera model, adds a goal per person")
+        ] = None,
+        map_id: Annotated[str | None, Query(description="the stored map the goals are planned on (default: open floor)")] = None,
     ) -> FrameOut:
         """One JPEG or PNG in (raw body or multipart field ``image``), every person out.
 
@@ -307,6 +311,9 @@ def create_app(
         runtime: Runtime = request.app.state.runtime
         started = time.perf_counter()
         camera_model = parse_camera(camera) if camera is not None else runtime.settings.camera
+        robot_pose = parse_robot(robot) if robot is not None else None
+        if map_id is not None:
+            runtime.maps.get(map_id)  # a missing map is a 404 before any work
         content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
         if content_type not in IMAGE_TYPES and content_type not in ("multipart/form-data", "application/octet-stream"):
             raise errors.UnsupportedMediaType(
@@ -332,7 +339,10 @@ def create_app(
             analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
             metrics.observe_timings(analysis.timings_ms)
             metrics.persons.inc(len(analysis.persons))
-            return FrameOut.from_analysis(analysis, camera_model)
+            out = FrameOut.from_analysis(analysis, camera_model)
+            if robot_pose is not None:
+                add_goals(out, robot_pose, map_id, runtime.maps, runtime.settings.robot_radius_m)
+            return out
 
         return await run_in_threadpool(run)
 

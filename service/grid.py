@@ -88,10 +88,14 @@ class OccupancyGrid:
         }
 
 
-def open_floor(centre: tuple[float, float], half_size_m: float = 6.0, resolution: float = 0.05) -> OccupancyGrid:
-    """A free square around ``centre``: the map of a request that gives none."""
-    side = int(math.ceil(2 * half_size_m / resolution))
-    return OccupancyGrid(resolution, (centre[0] - half_size_m, centre[1] - half_size_m, 0.0), np.zeros((side, side), dtype=np.int8))
+def open_floor(points: list[tuple[float, float]], margin_m: float = 3.0, resolution: float = 0.05) -> OccupancyGrid:
+    """A free rectangle around ``points`` (the person and the robot) with ``margin_m`` all round:
+    the map of a plan that gives none. Coarser cells for far-apart points keep it under 1M cells."""
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    width_m, height_m = max(xs) - min(xs) + 2 * margin_m, max(ys) - min(ys) + 2 * margin_m
+    resolution = max(resolution, math.sqrt(width_m * height_m / 1e6))
+    shape = (int(math.ceil(height_m / resolution)), int(math.ceil(width_m / resolution)))
+    return OccupancyGrid(resolution, (min(xs) - margin_m, min(ys) - margin_m, 0.0), np.zeros(shape, dtype=np.int8))
 
 
 def grid_from_message(message: dict[str, Any], max_cells: int) -> OccupancyGrid:

@@ -20,8 +20,9 @@ from service import errors
 from service.bodies import read_body, read_form
 from service.grid import MapError, OccupancyGrid, grid_from_map_server, grid_from_message, load_map_server, open_floor
 from service.plan_image import draw_plan
-from service.plan_schemas import MapIn, MapOut, PlanIn, PlanOut
+from service.plan_schemas import GoalOut, MapIn, MapOut, PlanIn, PlanOut, RobotPoseIn
 from service.planner import Plan, Pose2D, facing_from_observation, plan
+from service.schemas import FrameOut
 
 MAP_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
 
@@ -75,7 +76,7 @@ def resolve_map(request: PlanIn, store: MapStore) -> OccupancyGrid:
             return grid_from_message(request.map.model_dump(), store.max_cells)
         except MapError as exc:
             raise errors.InvalidRequest(f"map: {exc}") from exc
-    return open_floor((request.person.x, request.person.y))
+    return open_floor([(request.person.x, request.person.y), (request.robot.x, request.robot.y)])
 
 
 def run_plan(request: PlanIn, store: MapStore, default_radius_m: float) -> tuple[Plan, OccupancyGrid, Pose2D, Pose2D, float]:
@@ -224,7 +225,26 @@ async def map_from_form(request: Request, max_cells: int, max_bytes: int) -> Occ
     return grid_from_map_server(yaml_text, parts["image"], max_cells)
 
 
-def goal_pose_math(robot: Pose2D, x_base: float, y_base: float, facing_base: float) -> Pose2D:
+def person_in_map(robot: Pose2D, x_base: float, y_base: float, facing_base: float) -> Pose2D:
     """A person's pose in the map frame from their pose in the robot's base frame."""
     c, s = math.cos(robot.yaw), math.sin(robot.yaw)
     return Pose2D(robot.x + c * x_base - s * y_base, robot.y + s * x_base + c * y_base, facing_base + robot.yaw)
+
+
+def parse_robot(text: str) -> RobotPoseIn:
+    try:
+        return RobotPoseIn.model_validate_json(text)
+    except ValidationError as exc:
+        raise errors.InvalidRequest(f"robot must be a JSON object with x, y and yaw (map frame): {validation_message(exc)}") from exc
+
+
+def add_goals(frame: FrameOut, robot: RobotPoseIn, map_id: str | None, store: MapStore, robot_radius_m: float) -> None:
+    """Give every located person of ``frame`` a goal: the plan from the robot's pose on its map."""
+    pose = Pose2D(robot.x, robot.y, robot.yaw)
+    grid = store.get(map_id) if map_id is not None else None
+    for person in frame.persons:
+        if person.position is None:
+            continue
+        target = person_in_map(pose, person.position.x, person.position.y, person.position.facing_yaw)
+        result = plan(target, pose, grid or open_floor([(target.x, target.y), (pose.x, pose.y)]), robot_radius_m)
+        person.goal = GoalOut.from_candidate(result.goal) if result.goal else None

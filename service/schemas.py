@@ -8,6 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from service.geometry import CameraModel, person_position
 from service.pipeline import FrameAnalysis, Orientation, Person
+from service.plan_schemas import GoalOut
 
 
 class OrientationOut(BaseModel):
@@ -33,6 +34,9 @@ class PersonOut(BaseModel):
     orientation: OrientationOut
     position: PositionOut | None = Field(
         None, description="floor position from the box's foot point, when a camera model is known; null above the horizon"
+    )
+    goal: GoalOut | None = Field(
+        None, description="where the robot should stand to see this person's face (map frame), when the robot pose and camera are known"
     )
 
 

@@ -37,6 +37,8 @@ from service.geometry import CameraModel
 from service.imaging import decode_image
 from service.metrics import Metrics
 from service.pipeline import analyse_frame
+from service.plan_routes import add_goals, validation_message
+from service.plan_schemas import RobotPoseIn
 from service.schemas import FrameOut
 from service.tracking import WALKING_WEIGHT, Tracker
 
@@ -47,6 +49,7 @@ class PendingFrame:
     frame_id: int
     received_s: float  # monotonic clock
     capture_timestamp: float | None
+    robot: RobotPoseIn | None = None  # the robot's pose when this frame was taken, from its header
 
 
 class StreamSession:
@@ -57,6 +60,8 @@ class StreamSession:
         self.settings = runtime.settings
         self.budget_ms: float = self.settings.stream_budget_ms
         self.camera: CameraModel | None = self.settings.camera
+        self.robot: RobotPoseIn | None = None  # the robot's pose in the map frame: with a camera, answers carry goals
+        self.map_id: str | None = None
         self.detector = runtime.detector
         self.detect_every: int | None = None  # None: as the budget asks
         self.frames_since_detection = 0
@@ -127,7 +132,14 @@ class StreamSession:
             self.dropped += 1
             self.metrics.frames.labels(outcome="dropped").inc()
         timestamp = header.get("timestamp") if header else None
-        self.pending = PendingFrame(data, frame_id, now, float(timestamp) if isinstance(timestamp, (int, float)) else None)
+        robot = header.get("robot") if header else None
+        self.pending = PendingFrame(
+            data,
+            frame_id,
+            now,
+            float(timestamp) if isinstance(timestamp, (int, float)) else None,
+            robot if isinstance(robot, RobotPoseIn) else None,
+        )
         self.wake.set()
         return None
 
@@ -151,6 +163,12 @@ class StreamSession:
             ):
                 await self.send_error("invalid_control", "timestamp must be a finite number of seconds")
                 return
+            if control.get("robot") is not None:
+                try:
+                    control["robot"] = RobotPoseIn.model_validate(control["robot"])
+                except ValidationError as exc:
+                    await self.send_error("invalid_control", f"robot must be {{x, y, yaw}} in the map frame: {validation_message(exc)}")
+                    return
             self.header = control
         elif kind == "config":
             if "detect_every" in control:
@@ -176,6 +194,18 @@ class StreamSession:
                     await self.send_error("invalid_control", "walking_fusion must be true or false")
                     return
                 self.tracker.walking_weight = WALKING_WEIGHT if control["walking_fusion"] else 0.0
+            if "robot" in control:
+                try:
+                    self.robot = None if control["robot"] is None else RobotPoseIn.model_validate(control["robot"])
+                except ValidationError as exc:
+                    await self.send_error("invalid_control", f"robot must be {{x, y, yaw}} in the map frame: {validation_message(exc)}")
+                    return
+            if "map_id" in control:
+                map_id = control["map_id"]
+                if map_id is not None and (not isinstance(map_id, str) or map_id not in self.runtime.maps.maps):
+                    await self.send_error("invalid_control", f"no stored map {map_id!r}: store it with PUT /v1/maps/{{id}}")
+                    return
+                self.map_id = map_id
             budget = control.get("budget_ms")
             if budget is not None:
                 if not isinstance(budget, (int, float)) or isinstance(budget, bool) or not 0 < budget <= 60_000:
@@ -190,6 +220,8 @@ class StreamSession:
                     "detect_every": self.detect_every or "auto",
                     "camera": self.camera.model_dump() if self.camera else None,
                     "walking_fusion": self.tracker.walking_weight > 0,
+                    "robot": self.robot.model_dump() if self.robot else None,
+                    "map_id": self.map_id,
                 }
             )
         else:
@@ -239,7 +271,11 @@ class StreamSession:
             self.frames_since_detection += 1
         analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
         self.metrics.observe_timings(analysis.timings_ms)
-        body = FrameOut.from_analysis(analysis, self.camera).model_dump(by_alias=True)
+        frame_out = FrameOut.from_analysis(analysis, self.camera)
+        robot = frame.robot or self.robot
+        if robot is not None:
+            add_goals(frame_out, robot, self.map_id, self.runtime.maps, self.settings.robot_radius_m)
+        body = frame_out.model_dump(by_alias=True)
         boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
         angles = np.array([p.orientation.continuous_deg for p in analysis.persons], dtype=np.float64)
         for person, tracked in zip(body["persons"], self.tracker.update(boxes, angles, when, self.camera)):

@@ -169,3 +169,22 @@ def test_the_container_healthcheck_reports_readiness(server_url: str) -> None:
 
     down = subprocess.run([sys.executable, "-m", "service.healthcheck"], env={**os.environ, "FACING_PORT": str(free_port())}, timeout=30)
     assert down.returncode == 1
+
+
+def test_goals_come_with_a_camera_model_and_the_robot_pose(http: httpx.Client, jpeg: bytes) -> None:
+    camera = json.dumps({"fx": 700.0, "fy": 700.0, "cx": 384.0, "cy": 288.0, "height_m": 6.0, "pitch_rad": 0.6})
+    robot = json.dumps({"x": 0.0, "y": 0.0, "yaw": 0.0})
+    response = http.post("/v1/frames", params={"camera": camera, "robot": robot}, content=jpeg, headers={"Content-Type": "image/jpeg"})
+    assert response.status_code == 200, response.text
+    persons = [p for p in response.json()["persons"] if p["position"] is not None]
+    assert persons
+    for person in persons:
+        goal, position = person["goal"], person["position"]
+        # The goal stands within 2 m of the person, looking at them.
+        assert ((goal["x"] - position["x"]) ** 2 + (goal["y"] - position["y"]) ** 2) ** 0.5 <= 2.0 + 0.01  # positions are rounded to mm
+        look = np.arctan2(position["y"] - goal["y"], position["x"] - goal["x"])
+        assert abs(np.angle(np.exp(1j * (look - goal["yaw"])))) < 0.01
+    bad = http.post("/v1/frames", params={"robot": "{]"}, content=jpeg, headers={"Content-Type": "image/jpeg"})
+    assert bad.status_code == 400 and "robot" in bad.json()["error"]["message"]
+    missing = http.post("/v1/frames", params={"robot": robot, "map_id": "nowhere"}, content=jpeg, headers={"Content-Type": "image/jpeg"})
+    assert missing.status_code == 404

@@ -101,7 +101,15 @@ def test_bad_messages_get_errors_and_the_stream_goes_on(server_url: str, video_p
             "detect_every": "auto",
             "camera": None,
             "walking_fusion": True,
+            "robot": None,
+            "map_id": None,
         }
+        ws.send(json.dumps({"type": "config", "map_id": "nowhere"}))
+        assert "no stored map" in receive_json(ws)["error"]["message"]  # type: ignore[index]
+        ws.send(json.dumps({"type": "config", "robot": {"x": "left"}}))
+        assert receive_json(ws)["type"] == "error"
+        ws.send(json.dumps({"type": "frame", "robot": {"x": 1.0}}))
+        assert receive_json(ws)["type"] == "error"
         ws.send(json.dumps({"type": "config", "walking_fusion": "yes"}))
         assert receive_json(ws)["type"] == "error"
         ws.send(json.dumps({"type": "config", "walking_fusion": False}))
@@ -268,3 +276,14 @@ def test_json_logs_are_one_object_per_line_with_request_fields(tmp_path: object)
     assert request["status"] == 200 and request["method"] == "GET" and request["duration_ms"] >= 0
     assert {"time", "level", "logger", "message"} <= set(request)
     assert any("shutdown complete" in e["message"] for e in entries)
+
+
+def test_with_a_camera_and_the_robot_pose_every_located_person_gets_a_goal(server_url: str, video_path: object) -> None:
+    with connect(ws_url(server_url), max_size=None) as ws:
+        ws.send(json.dumps({"type": "config", "camera": CAMERA, "robot": {"x": 1.0, "y": 2.0, "yaw": 0.5}}))
+        assert receive_json(ws)["robot"] == {"x": 1.0, "y": 2.0, "yaw": 0.5}
+        ws.send(frames(video_path, 1)[0])
+        answer = receive_json(ws)
+    located = [p for p in answer["persons"] if p["position"] is not None]  # type: ignore[attr-defined]
+    assert located and all(p["goal"]["frame_id"] == "map" for p in located)
+    assert all(p["goal"]["observed_class"] in (0, 1, 7) for p in located)  # open floor: a frontal view is always free

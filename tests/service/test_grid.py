@@ -53,7 +53,7 @@ def test_json_messages_are_checked() -> None:
 
 
 def test_reachability_inflates_walls_by_the_robot_radius() -> None:
-    grid = open_floor((0.0, 0.0), half_size_m=2.0, resolution=0.1)
+    grid = open_floor([(0.0, 0.0)], margin_m=2.0, resolution=0.1)
     cells = grid.cells.copy()
     cells[:, 20] = OCCUPIED  # a wall at x = 0 splitting the floor …
     cells[18:22, 20] = 0  # … with a 0.4 m door
@@ -65,7 +65,7 @@ def test_reachability_inflates_walls_by_the_robot_radius() -> None:
 
 
 def test_unknown_cells_block() -> None:
-    grid = open_floor((0.0, 0.0), half_size_m=1.0, resolution=0.1)
+    grid = open_floor([(0.0, 0.0)], margin_m=1.0, resolution=0.1)
     cells = grid.cells.copy()
     cells[:, 10] = UNKNOWN
     unknown_wall = OccupancyGrid(grid.resolution, grid.origin, cells)

@@ -50,7 +50,7 @@ def test_nearer_candidates_score_more_and_the_farthest_is_not_zero() -> None:
 
 def test_on_open_floor_the_robot_goes_in_front_of_the_person() -> None:
     person = Pose2D(2.0, 0.0, yaw=0.0)  # facing away from the robot
-    result = plan(person, Pose2D(0.0, 0.0), open_floor((2.0, 0.0)))
+    result = plan(person, Pose2D(0.0, 0.0), open_floor([(2.0, 0.0)]))
     assert result.goal is not None and result.goal.observed_class == 0
     assert result.goal.x > 2.5 and abs(result.goal.y) < 0.01
     assert math.cos(result.goal.yaw) == pytest.approx(-1.0)  # looking back at the person
@@ -60,7 +60,7 @@ def test_on_open_floor_the_robot_goes_in_front_of_the_person() -> None:
 
 
 def test_a_wall_in_front_of_the_person_sends_the_robot_to_a_free_side() -> None:
-    floor = open_floor((2.0, 0.0), half_size_m=4.0, resolution=0.05)
+    floor = open_floor([(2.0, 0.0)], margin_m=4.0, resolution=0.05)
     column = floor.to_cell(2.7, 0.0)[1]
     walled = with_cells(floor, slice(None), slice(column, column + 4))  # a wall 0.7 m in front, from x = 2.7 on
     result = plan(Pose2D(2.0, 0.0, yaw=0.0), Pose2D(0.0, 0.0), walled)
@@ -72,7 +72,7 @@ def test_a_wall_in_front_of_the_person_sends_the_robot_to_a_free_side() -> None:
 
 
 def test_a_person_in_a_corner_facing_out_is_seen_from_in_front() -> None:
-    floor = open_floor((0.0, 0.0), half_size_m=3.0, resolution=0.05)
+    floor = open_floor([(0.0, 0.0)], margin_m=3.0, resolution=0.05)
     corner = with_cells(with_cells(floor, slice(0, 20), slice(None)), slice(None), slice(0, 20))  # walls below y = −2, left of x = −2
     person = Pose2D(-1.6, -1.6, yaw=math.pi / 4)  # in the corner, facing out diagonally
     result = plan(person, Pose2D(1.5, -1.5), corner)
@@ -81,7 +81,7 @@ def test_a_person_in_a_corner_facing_out_is_seen_from_in_front() -> None:
 
 
 def test_no_reachable_candidate_is_a_clear_answer() -> None:
-    floor = open_floor((0.0, 0.0), half_size_m=3.0, resolution=0.05)
+    floor = open_floor([(0.0, 0.0)], margin_m=3.0, resolution=0.05)
     # The robot is shut in a small room around (−2, −2), the person is elsewhere.
     room = with_cells(floor, slice(0, 30), slice(28, 30))
     room = with_cells(room, slice(28, 30), slice(0, 30))
@@ -91,7 +91,7 @@ def test_no_reachable_candidate_is_a_clear_answer() -> None:
 
 
 def test_a_pillar_hides_the_person_from_the_candidates_behind_it() -> None:
-    floor = open_floor((0.0, 0.0), half_size_m=3.0, resolution=0.05)
+    floor = open_floor([(0.0, 0.0)], margin_m=3.0, resolution=0.05)
     r, c = floor.to_cell(1.0, 0.0)
     pillar = with_cells(floor, slice(r - 2, r + 3), slice(c - 2, c + 3))
     result = plan(Pose2D(0.0, 0.0, yaw=0.0), Pose2D(-2.0, 0.0), pillar)
@@ -102,7 +102,7 @@ def test_a_pillar_hides_the_person_from_the_candidates_behind_it() -> None:
 
 def test_planning_a_400_by_400_grid_is_fast_enough_to_measure() -> None:
     # Not a timing test (see bench); it checks that the size is handled and prints the time.
-    grid = open_floor((0.0, 0.0), half_size_m=10.0, resolution=0.05)
+    grid = open_floor([(0.0, 0.0)], margin_m=10.0, resolution=0.05)
     assert grid.cells.shape == (400, 400)
     started = time.perf_counter()
     plan(Pose2D(1.0, 1.0, 0.3), Pose2D(-3.0, 2.0), grid)
