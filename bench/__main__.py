@@ -171,6 +171,37 @@ def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float) -> di
     }
 
 
+def targets(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each target of the streaming issue beside what this run measured."""
+    rest = {(r["what"].split(" ")[0], r["concurrency"]): r for r in report["rest"]}
+    served, bare = rest[("POST", 1)], rest[("bare", 1)]
+    stream = {s["fps"]: s for s in report["stream"]}
+    default = report["detection"][0]
+    rows = [
+        ("REST p50, one client", "≤ 60 ms", f"{served['p50_ms']} ms", served["p50_ms"] <= 60),
+        ("REST p99, one client", "≤ 100 ms", f"{served['p99_ms']} ms", served["p99_ms"] <= 100),
+        (
+            "service overhead over the bare pipeline (p50)",
+            "≤ 15 %",
+            f"{served['p50_ms'] / bare['p50_ms'] - 1:.1%}",
+            served["p50_ms"] / bare["p50_ms"] - 1 <= 0.15,
+        ),
+        (
+            "stream at 7 fps: every frame answered",
+            "all",
+            f"{stream[7.0]['answered']} of {stream[7.0]['frames_sent']}",
+            stream[7.0]["dropped"] == 0,
+        ),
+        ("stream at 7 fps: p95 age", "≤ 120 ms", f"{stream[7.0]['age_p95_ms']} ms", stream[7.0]["age_p95_ms"] <= 120),
+        ("stream at 30 fps: p95 age", "≤ 150 ms", f"{stream[30.0]['age_p95_ms']} ms", stream[30.0]["age_p95_ms"] <= 150),
+        (f"detection F1, default detector ({default['detector']})", "≥ 0.85", str(default["f1"]), default["f1"] >= 0.85),
+    ]
+    if "memory" in report:
+        slope = report["memory"]["slope_after_warm_up_mib_per_min"]
+        rows.append(("server memory over the long stream", "flat", f"{slope:+.2f} MiB/min after warm-up", abs(slope) < 1.0))
+    return [{"target": t, "wanted": w, "measured": m, "met": "yes" if ok else "**no**"} for t, w, m, ok in rows]
+
+
 def markdown(report: dict[str, Any]) -> str:
     def table(rows: list[dict[str, Any]]) -> str:
         keys = list(dict.fromkeys(k for row in rows for k in row))
@@ -183,6 +214,10 @@ def markdown(report: dict[str, Any]) -> str:
 
 Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpus"]} CPUs ({m["processor"]}),
 {m["platform"]}. These machines are shared, so read the numbers as ratios within this run.
+
+## Against the targets (issue 4)
+
+{table(targets(report))}
 
 ## Person detection on PETS09-S2L1 (every {report["every"]}th frame, {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
 
@@ -222,7 +257,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--stream-seconds", type=float, default=12.0)
     parser.add_argument("--memory-minutes", type=float, default=10.0, help="length of the memory stream")
     parser.add_argument("--out", type=Path, default=REPO / "docs")
+    parser.add_argument("--render-only", action="store_true", help="rewrite benchmarks.md from benchmarks.json, measuring nothing")
     args = parser.parse_args(argv)
+    if args.render_only:
+        (args.out / "benchmarks.md").write_text(markdown(json.loads((args.out / "benchmarks.json").read_text())))
+        return
 
     data_dir = pets.default_data_dir()
     gt = pets.load_ground_truth(data_dir / "gt.txt")

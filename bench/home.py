@@ -1,0 +1,339 @@
+"""A simulated home (the paper's Figure 6 in software): does the robot end up seeing the face?
+
+    python -m bench.home                      # 200 trials, writes docs/home.md and docs/home/
+    python -m bench.home --trials 20 --out /tmp/home
+
+Each trial puts a synthetic person (the renderer of ``facing synth``) at a random free place
+in a 10 × 8 m home with rooms and furniture, facing a random way, and the robot at a random
+reachable place 2.5–5 m away that sees them. The robot's camera view is rendered and run
+through the service's own pipeline: HOG detection, the bundled ONNX classifier, the floor
+position from the camera model, and the planner on the home's map. The robot drives to the
+goal along a shortest collision-free path on the inflated grid, and the view is rendered again.
+Success: the person's true θ seen from the goal is within ±45° of face on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from collections import Counter, deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from model.orientation import angle_to_class, wrap_deg
+from service.box_calibration import BoxCalibration
+from service.classifier import OrientationClassifier
+from service.detector import HogDetector
+from service.geometry import CameraModel, person_position, project_ground
+from service.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
+from service.pipeline import analyse_frame
+from service.plan_image import draw_plan
+from service.plan_routes import person_in_map
+from service.planner import Pose2D, plan
+from service.settings import load_settings
+
+REPO = Path(__file__).resolve().parents[1]
+WIDTH, HEIGHT = 640, 480
+FOV_Y_DEG = 60.0
+CAMERA = CameraModel(
+    fx=HEIGHT / 2 / math.tan(math.radians(FOV_Y_DEG / 2)),
+    fy=HEIGHT / 2 / math.tan(math.radians(FOV_Y_DEG / 2)),
+    cx=WIDTH / 2,
+    cy=HEIGHT / 2,
+    height_m=1.0,
+    pitch_rad=0.03,
+)
+ROBOT_RADIUS_M = 0.3
+
+
+def home_map(resolution: float = 0.05) -> OccupancyGrid:
+    """10 × 8 m: a living room (x < 6), a kitchen (x > 6, y < 4) and a bedroom (x > 6, y > 4),
+    walls 10 cm thick with doors, and furniture as occupied rectangles."""
+    cells = np.zeros((int(8 / resolution), int(10 / resolution)), dtype=np.int8)
+
+    def block(x0: float, y0: float, x1: float, y1: float) -> None:
+        cells[int(y0 / resolution) : int(math.ceil(y1 / resolution)), int(x0 / resolution) : int(math.ceil(x1 / resolution))] = OCCUPIED
+
+    def free(x0: float, y0: float, x1: float, y1: float) -> None:
+        cells[int(y0 / resolution) : int(math.ceil(y1 / resolution)), int(x0 / resolution) : int(math.ceil(x1 / resolution))] = 0
+
+    for wall in [(0, 0, 10, 0.1), (0, 7.9, 10, 8), (0, 0, 0.1, 8), (9.9, 0, 10, 8), (5.95, 0, 6.05, 8), (6, 3.95, 10, 4.05)]:
+        block(*wall)
+    for door in [(5.9, 1.2, 6.1, 2.2), (5.9, 5.6, 6.1, 6.6), (7.4, 3.9, 8.4, 4.1)]:
+        free(*door)
+    furniture = [
+        (0.6, 6.9, 3.0, 7.7),  # sofa
+        (3.4, 2.4, 4.6, 3.4),  # dining table
+        (0.1, 0.1, 1.5, 0.6),  # sideboard
+        (6.05, 0.1, 9.9, 0.7),  # kitchen counter
+        (8.6, 1.6, 9.4, 2.6),  # kitchen table
+        (7.6, 5.6, 9.9, 7.9),  # bed
+        (6.05, 7.3, 7.2, 7.9),  # wardrobe
+    ]
+    for item in furniture:
+        block(*item)
+    return OccupancyGrid(resolution, (0.0, 0.0, 0.0), cells)
+
+
+@dataclass(frozen=True)
+class Trial:
+    person: Pose2D  # the truth
+    robot: Pose2D
+
+
+def true_theta(viewer: tuple[float, float], person: Pose2D) -> float:
+    """θ that a camera at ``viewer`` sees (orientation.md): angle from (viewer − person) to the facing."""
+    bearing = math.atan2(viewer[1] - person.y, viewer[0] - person.x)
+    return float(wrap_deg(math.degrees(person.yaw - bearing)))
+
+
+def sample_trial(grid: OccupancyGrid, rng: np.random.Generator) -> Trial:
+    regions = grid.free_regions(ROBOT_RADIUS_M)
+    person_ok = grid.free_regions(0.35) > 0
+    rows, columns = np.nonzero(person_ok)
+    while True:
+        k = rng.integers(len(rows))
+        px, py = grid.to_point(int(rows[k]), int(columns[k]))
+        distance, bearing = rng.uniform(2.5, 5.0), rng.uniform(-math.pi, math.pi)
+        rx, ry = px + distance * math.cos(bearing), py + distance * math.sin(bearing)
+        r, c = grid.to_cell(rx, ry)
+        if not grid.contains(r, c) or regions[r, c] == 0:
+            continue
+        if not line_of_sight(grid, grid.blocked(), (rx, ry), (px, py)):
+            continue
+        return Trial(Pose2D(px, py, float(rng.uniform(-math.pi, math.pi))), Pose2D(rx, ry, math.atan2(py - ry, px - rx)))
+
+
+def shortest_path(grid: OccupancyGrid, start: tuple[int, int], goal: tuple[int, int]) -> list[tuple[int, int]] | None:
+    """Breadth-first search over the robot's free region (8-connected moves that do not cut corners)."""
+    label = robot_region(grid, *start, ROBOT_RADIUS_M)
+    free = grid.free_regions(ROBOT_RADIUS_M) == label
+    free[start] = True
+    previous: dict[tuple[int, int], tuple[int, int]] = {start: start}
+    queue = deque([start])
+    while queue:
+        cell = queue.popleft()
+        if cell == goal:
+            path = [cell]
+            while path[-1] != start:
+                path.append(previous[path[-1]])
+            return path[::-1]
+        r, c = cell
+        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)):
+            nxt = (r + dr, c + dc)
+            if nxt in previous or not grid.contains(*nxt) or not free[nxt]:
+                continue
+            if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+                continue
+            previous[nxt] = cell
+            queue.append(nxt)
+    return None
+
+
+class Scene:
+    """The synthetic-people renderer set up for a robot's 640×480 camera."""
+
+    def __init__(self) -> None:
+        from model.synth.body import body_model
+        from model.synth.generate import load_backgrounds
+        from model.synth.render import Renderer
+
+        self.body = body_model()
+        self.renderer = Renderer(WIDTH, HEIGHT, self.body.faces, int(self.body.model.template_vertices.shape[0]))
+        self.backgrounds = [cv2.resize(b, (WIDTH, HEIGHT), interpolation=cv2.INTER_AREA) for b in load_backgrounds()]
+
+    def person(self, rng: np.random.Generator) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        from model.synth.appearance import vertex_colours
+        from model.synth.generate import sample_phenotypes
+        from model.synth.poses import sample_pose
+
+        name, pose = sample_pose(rng)
+        while name.startswith("sit"):  # no chairs in this scene
+            name, pose = sample_pose(rng)
+        posed = self.body.pose(sample_phenotypes(rng, self.body.phenotype_labels)[None], [pose])
+        vertices = posed.vertices[0].copy()
+        vertices[:, 2] -= vertices[:, 2].min()  # feet on the floor
+        return vertices, vertex_colours(self.body, rng)
+
+    def view(
+        self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D, background: int
+    ) -> NDArray[np.uint8]:
+        """The robot camera's RGB image of the person. The body faces −y in its own frame; the
+        camera is placed in that frame."""
+        from model.synth.camera import Camera
+
+        turn = -(person.yaw + math.pi / 2)  # map frame → body frame (its facing −y is the person's yaw)
+        c, s = math.cos(turn), math.sin(turn)
+
+        def local(x: float, y: float) -> NDArray[np.float64]:
+            dx, dy = x - person.x, y - person.y
+            return np.array([c * dx - s * dy, s * dx + c * dy])
+
+        eye_xy = local(robot.x, robot.y)
+        ahead = local(robot.x + math.cos(robot.yaw), robot.y + math.sin(robot.yaw)) - eye_xy
+        eye = np.array([*eye_xy, CAMERA.height_m])
+        target = eye + np.array([*(ahead * math.cos(CAMERA.pitch_rad)), -math.sin(CAMERA.pitch_rad)])
+        camera = Camera(eye=eye, target=target, fov_y_deg=FOV_Y_DEG, roll_deg=0.0, width=WIDTH, height=HEIGHT)
+        rgba = self.renderer.render(body[0], body[1], camera, np.array([0.3, -0.5, 1.0]), np.ones(3), 0.45)
+        alpha = rgba[..., 3:4].astype(np.float32) / 255.0
+        return np.asarray(rgba[..., :3] * alpha + self.backgrounds[background] * (1 - alpha), dtype=np.uint8)
+
+
+def run_trial(
+    trial: Trial, scene: Scene, grid: OccupancyGrid, classifier: OrientationClassifier, detector: HogDetector, rng: np.random.Generator
+) -> dict[str, Any]:
+    body = scene.person(rng)
+    background = int(rng.integers(len(scene.backgrounds)))
+    before_image = scene.view(body, trial.person, trial.robot, background)
+    theta_before = true_theta((trial.robot.x, trial.robot.y), trial.person)
+    outcome: dict[str, Any] = {"theta_before": round(theta_before, 1), "face_before": min(theta_before, 360 - theta_before) <= 45}
+    # Is there a reachable candidate that sees the face, knowing the true facing?
+    oracle = plan(trial.person, trial.robot, grid, ROBOT_RADIUS_M)
+    outcome["frontal_exists"] = oracle.goal is not None and oracle.goal.observed_class == 0
+
+    # The person as the robot's camera sees them: the foot point in the base frame.
+    cos_r, sin_r = math.cos(-trial.robot.yaw), math.sin(-trial.robot.yaw)
+    dx, dy = trial.person.x - trial.robot.x, trial.person.y - trial.robot.y
+    foot = project_ground(CAMERA, cos_r * dx - sin_r * dy, sin_r * dx + cos_r * dy)
+    analysis = analyse_frame(before_image, classifier, detector)
+    candidates = [p for p in analysis.persons if p.box[0] - 10 <= foot[0] <= p.box[0] + p.box[2] + 10]
+    if not candidates:
+        return {**outcome, "result": "missed detection", "images": (before_image, None, None)}
+    seen = max(candidates, key=lambda p: p.box[3])
+    theta_estimate = seen.orientation.continuous_deg
+    outcome["theta_estimate"] = theta_estimate
+    outcome["class_error"] = int(abs(((int(angle_to_class(theta_estimate)) - int(angle_to_class(theta_before)) + 4) % 8) - 4))
+    located = person_position(CAMERA, seen.box, theta_estimate)
+    if located is None:
+        return {**outcome, "result": "missed detection", "images": (before_image, None, None)}
+    estimate = person_in_map(trial.robot, located["x"], located["y"], located["facing_yaw"])
+    outcome["position_error_m"] = round(math.hypot(estimate.x - trial.person.x, estimate.y - trial.person.y), 3)
+    result = plan(estimate, trial.robot, grid, ROBOT_RADIUS_M)
+    if result.goal is None:
+        return {**outcome, "result": "no reachable candidate", "images": (before_image, None, None)}
+    goal_cell = grid.to_cell(result.goal.x, result.goal.y)
+    path = shortest_path(grid, grid.to_cell(trial.robot.x, trial.robot.y), goal_cell)
+    clearance_ok = path is not None and all(grid.free_regions(ROBOT_RADIUS_M)[cell] > 0 for cell in path[1:])
+    outcome["goal_reachable"] = path is not None
+    outcome["path_collision_free"] = bool(clearance_ok)
+    outcome["goal_in_obstacle"] = bool(grid.blocked()[goal_cell])
+    outcome["path_m"] = round(len(path) * grid.resolution, 2) if path else None
+    goal = Pose2D(result.goal.x, result.goal.y, result.goal.yaw)
+    theta_after = true_theta((goal.x, goal.y), trial.person)
+    outcome["theta_after"] = round(theta_after, 1)
+    outcome["face_after"] = min(theta_after, 360 - theta_after) <= 45
+    if outcome["face_after"]:
+        outcome["result"] = "face seen"
+    elif outcome["class_error"] > 1:
+        outcome["result"] = "wrong class"
+    elif not outcome["frontal_exists"]:
+        outcome["result"] = "no reachable frontal candidate"
+    else:
+        outcome["result"] = "position or angle error"
+    after_image = scene.view(body, trial.person, goal, background)
+    return {**outcome, "images": (before_image, after_image, draw_plan(grid, result, estimate, trial.robot))}
+
+
+def summarise(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
+    n = len(outcomes)
+    frontal = [o for o in outcomes if o["frontal_exists"]]
+    planned = [o for o in outcomes if "goal_reachable" in o]
+    return {
+        "trials": n,
+        "face visible before": round(sum(o["face_before"] for o in outcomes) / n, 3),
+        "face visible after": round(sum(o.get("face_after", False) for o in outcomes) / n, 3),
+        "trials where a reachable frontal candidate exists": len(frontal),
+        "face visible after, among those": round(sum(o.get("face_after", False) for o in frontal) / max(len(frontal), 1), 3),
+        "goals planned": len(planned),
+        "goals reachable": sum(o["goal_reachable"] for o in planned),
+        "paths collision-free": sum(o["path_collision_free"] for o in planned),
+        "goals inside obstacles": sum(o["goal_in_obstacle"] for o in planned),
+        "classified within one class": round(sum(o.get("class_error", 9) <= 1 for o in outcomes) / n, 3),
+        "outcomes": dict(Counter(o["result"] for o in outcomes).most_common()),
+    }
+
+
+def write_report(summary: dict[str, Any], outcomes: list[dict[str, Any]], out: Path, command: str, seconds: float) -> None:
+    images_dir = out / "home"
+    images_dir.mkdir(parents=True, exist_ok=True)
+    examples: list[tuple[int, str, dict[str, Any]]] = []
+    for i, o in enumerate(outcomes):
+        before, after, plan_png = o["images"]
+        if after is None or len(examples) >= 4 or (examples and o["result"] == examples[-1][1]):
+            continue
+        cv2.imwrite(str(images_dir / f"trial{i:03d}-before.jpg"), cv2.cvtColor(before, cv2.COLOR_RGB2BGR))
+        cv2.imwrite(str(images_dir / f"trial{i:03d}-after.jpg"), cv2.cvtColor(after, cv2.COLOR_RGB2BGR))
+        (images_dir / f"trial{i:03d}-plan.png").write_bytes(plan_png)
+        examples.append((i, o["result"], o))
+    rows = "\n".join(f"| {k} | {v} |" for k, v in summary.items() if k != "outcomes")
+    causes = "\n".join(f"| {k} | {v} |" for k, v in summary["outcomes"].items())
+    pictures = "\n\n".join(
+        f"Trial {i}: {result}; θ before {o['theta_before']}°, estimated {o.get('theta_estimate')}°, after {o.get('theta_after')}°.\n\n"
+        f"![before](home/trial{i:03d}-before.jpg) ![after](home/trial{i:03d}-after.jpg) ![plan](home/trial{i:03d}-plan.png)"
+        for i, result, o in examples
+    )
+    (out / "home.md").write_text(
+        f"""# The simulated home: repositioning to see the face
+
+Made by `{command}` in {seconds:.0f} s. The person is a synthetic body (the `facing synth`
+renderer) in a 10 × 8 m home map with three rooms and furniture; the robot's 640×480 camera
+(60° vertical field of view, 1 m high) sees them from 2.5–5 m. Detection (OpenCV HOG, full
+pyramid at this close range), classification (the bundled ONNX model), floor position, planning
+(`service.planner` on the home map, robot radius {ROBOT_RADIUS_M} m) and driving (a shortest
+path on the inflated grid) are the product's own code. Success: the true θ seen from the goal is
+within ±45° of face on.
+
+| measure | value |
+| --- | --- |
+{rows}
+
+Outcomes (a trial that ends with the face seen counts as "face seen" whatever went before):
+
+| outcome | trials |
+| --- | --- |
+{causes}
+
+## Examples (before, after, and the plan on the map: candidates grey to red, goal a star)
+
+{pictures}
+"""
+    )
+    (out / "home.json").write_text(
+        json.dumps({"summary": summary, "trials": [{k: v for k, v in o.items() if k != "images"} for o in outcomes]}, indent=1)
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m bench.home", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--trials", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=REPO / "docs")
+    args = parser.parse_args(argv)
+
+    settings = load_settings([])
+    classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
+    # People here are 140–300 px tall: the full HOG pyramid from 1×, the service's box calibration.
+    detector = HogDetector(upscale=1.0, scale_step=1.05, levels=64, calibration=BoxCalibration(*settings.hog_box_calibration))
+    grid = home_map()
+    scene = Scene()
+    rng = np.random.default_rng(args.seed)
+    started = time.perf_counter()
+    outcomes = [run_trial(sample_trial(grid, rng), scene, grid, classifier, detector, rng) for _ in tqdm(range(args.trials), desc="trials")]
+    summary = summarise(outcomes)
+    print(json.dumps(summary, indent=1))
+    command = (
+        "python -m bench.home" + (f" --trials {args.trials}" if args.trials != 200 else "") + (f" --seed {args.seed}" if args.seed else "")
+    )
+    write_report(summary, outcomes, args.out, command, time.perf_counter() - started)
+
+
+if __name__ == "__main__":
+    main()

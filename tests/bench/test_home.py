@@ -1,0 +1,38 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from bench.home import ROBOT_RADIUS_M, home_map, main, shortest_path, true_theta
+from service.grid import reachable_from
+from service.planner import Pose2D
+
+
+def test_every_room_of_the_home_is_reachable_through_its_doors() -> None:
+    grid = home_map()
+    reach = reachable_from(grid, *grid.to_cell(3.0, 4.0), ROBOT_RADIUS_M)  # the living room
+    for x, y in [(8.0, 2.5), (7.0, 5.0)]:  # the kitchen, the bedroom
+        assert reach[grid.to_cell(x, y)]
+
+
+def test_paths_keep_the_robot_clear_of_walls_and_furniture() -> None:
+    grid = home_map()
+    path = shortest_path(grid, grid.to_cell(2.0, 4.0), grid.to_cell(8.0, 2.5))
+    assert path is not None and len(path) > 60
+    regions = grid.free_regions(ROBOT_RADIUS_M)
+    assert all(regions[cell] > 0 for cell in path[1:])
+
+
+def test_theta_follows_orientation_md() -> None:
+    facing_plus_x = Pose2D(0.0, 0.0, 0.0)
+    assert true_theta((1.0, 0.0), facing_plus_x) == pytest.approx(0.0)  # in front
+    assert true_theta((-1.0, 0.0), facing_plus_x) == pytest.approx(180.0)
+    assert true_theta((0.0, -1.0), facing_plus_x) == pytest.approx(90.0)  # seen from their right: they face image-right
+
+
+@pytest.mark.slow
+def test_a_short_run_writes_its_report(tmp_path: Path) -> None:
+    main(["--trials", "3", "--out", str(tmp_path)])
+    report = (tmp_path / "home.md").read_text()
+    assert "| trials | 3 |" in report and (tmp_path / "home.json").is_file()
