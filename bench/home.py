@@ -270,6 +270,29 @@ def run_trial(
     return {**outcome, "images": (before_image, after_image, draw_plan(grid, result, estimate, trial.robot))}
 
 
+def planning_speed(repeats: int = 50) -> dict[str, float]:
+    """Milliseconds to plan on a 400×400 grid: the first plan on a map (which finds its free
+    regions) and the median of later ones (a stored map keeps them)."""
+    from service.grid import open_floor
+
+    rng = np.random.default_rng(0)
+    grid = open_floor([(0.0, 0.0)], margin_m=10.0, resolution=0.05)  # 400 × 400 cells
+    started = time.perf_counter()
+    plan(Pose2D(0.0, 0.0, 0.0), Pose2D(-3.0, 1.0), grid, ROBOT_RADIUS_M)
+    first_ms = (time.perf_counter() - started) * 1000
+    times = []
+    for _ in range(repeats):
+        person = Pose2D(*rng.uniform(-5, 5, 2), float(rng.uniform(-math.pi, math.pi)))
+        robot = Pose2D(*rng.uniform(-8, 8, 2))
+        started = time.perf_counter()
+        plan(person, robot, grid, ROBOT_RADIUS_M)
+        times.append((time.perf_counter() - started) * 1000)
+    return {
+        "plan on a 400×400 grid, first on the map (ms)": round(first_ms, 2),
+        "plan on a 400×400 grid, stored map, median (ms)": round(float(np.median(times)), 2),
+    }
+
+
 def summarise(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
     n = len(outcomes)
     frontal = [o for o in outcomes if o["frontal_exists"]]
@@ -366,7 +389,7 @@ def main(argv: list[str] | None = None) -> None:
     rng = np.random.default_rng(args.seed)
     started = time.perf_counter()
     outcomes = [run_trial(sample_trial(grid, rng), scene, grid, classifier, detector, rng) for _ in tqdm(range(args.trials), desc="trials")]
-    summary = summarise(outcomes)
+    summary = {**summarise(outcomes), **planning_speed()}
     print(json.dumps(summary, indent=1))
     command = (
         "python -m bench.home" + (f" --trials {args.trials}" if args.trials != 200 else "") + (f" --seed {args.seed}" if args.seed else "")
