@@ -1,5 +1,20 @@
-"""Python client for the Facing service (REST). Imports neither the service nor the model."""
+"""Python client for the Facing service: REST and WebSocket, sync and async. Imports neither the service nor the model."""
 
-from client.rest import FacingClient, FacingClientError, FrameResult, Orientation, Person
+from client.rest import AsyncFacingClient, FacingClient, FacingClientError
+from client.results import FrameResult, Goal, Orientation, Person, PlanResult, Position, StreamResult
+from client.stream import AsyncFacingStream, FacingStream
 
-__all__ = ["FacingClient", "FacingClientError", "FrameResult", "Orientation", "Person"]
+__all__ = [
+    "AsyncFacingClient",
+    "AsyncFacingStream",
+    "FacingClient",
+    "FacingClientError",
+    "FacingStream",
+    "FrameResult",
+    "Goal",
+    "Orientation",
+    "Person",
+    "PlanResult",
+    "Position",
+    "StreamResult",
+]

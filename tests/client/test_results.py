@@ -20,3 +20,44 @@ def test_results_parse_the_servers_json() -> None:
     person = result.persons[0]
     assert person.box == (1.0, 2.0, 3.0, 4.0) and person.score is None
     assert person.orientation.class_index == 2 and person.orientation.continuous_deg == 88.5
+
+
+def test_stream_results_carry_tracks_goals_and_counters() -> None:
+    from client import StreamResult
+
+    person = {
+        "box": [10.0, 20.0, 30.0, 80.0],
+        "score": 1.5,
+        "orientation": {"class": 0, "angle_deg": 0.0, "continuous_deg": 3.0, "probabilities": [0.9] + [0.1 / 7] * 7},
+        "position": {"frame_id": "base_link", "x": 3.0, "y": 0.5, "range_m": 3.04, "facing_yaw": 3.0},
+        "goal": {
+            "frame_id": "map",
+            "x": 1.0,
+            "y": 2.0,
+            "yaw": 0.5,
+            "quaternion": {"x": 0, "y": 0, "z": 0.247, "w": 0.969},
+            "score": 12.0,
+            "observed_class": 0,
+            "ring_m": 1.0,
+        },
+        "track_id": 4,
+        "smoothed": {"continuous_deg": 5.0, "class": 0},
+        "fused": {"continuous_deg": 7.0, "class": 0},
+        "walking": None,
+        "still_s": 2.5,
+    }
+    body = {
+        "type": "result",
+        "frame_id": 12,
+        "persons": [person],
+        "image": {"width": 64, "height": 48},
+        "timings_ms": {},
+        "age_ms": 33.0,
+        "dropped": 2,
+        "detected": False,
+    }
+    result = StreamResult.from_json(body)
+    assert (result.frame_id, result.age_ms, result.dropped, result.detected) == (12, 33.0, 2, False)
+    p = result.persons[0]
+    assert p.track_id == 4 and p.best_deg == 7.0 and p.walking_deg is None and p.still_s == 2.5
+    assert p.goal is not None and p.goal.quaternion == (0, 0, 0.247, 0.969) and p.position is not None and p.position.range_m == 3.04

@@ -80,3 +80,14 @@ def server_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 def http(server_url: str) -> Iterator[httpx.Client]:
     with httpx.Client(base_url=server_url, timeout=60.0) as client:
         yield client
+
+
+@pytest.fixture(scope="session")
+def guarded_server() -> Iterator[str]:
+    """A server that needs the API key 's3cret' and serves one stream at a time."""
+    process, url = start_server([], env={"FACING_API_KEY": "s3cret", "FACING_MAX_STREAMS": "1"})
+    try:
+        wait_ready(process, url)
+        yield url
+    finally:
+        stop(process)

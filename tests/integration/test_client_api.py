@@ -2,9 +2,19 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
 import pytest
+from PIL import Image
 
 from client import FacingClient, FacingClientError
+from tests.frames import FRAME as FRAME_FIRST
 from tests.frames import encode, frame_rgb, gt_boxes
 
 pytestmark = pytest.mark.slow
@@ -42,3 +52,84 @@ def test_an_unreachable_server_is_a_clear_error() -> None:
         assert not client.is_ready()
         with pytest.raises(FacingClientError, match="cannot reach"):
             client.classify_frame(b"\x89PNG\r\n\x1a\n")
+
+
+def test_the_async_client_does_frames_crops_and_plans(server_url: str) -> None:
+    import asyncio
+
+    from client import AsyncFacingClient
+
+    jpeg = encode(frame_rgb())
+    crop = encode(frame_rgb()[180:260, 370:410])
+
+    async def go() -> None:
+        async with AsyncFacingClient(server_url) as client:
+            assert await client.is_ready()
+            frame, crops = await asyncio.gather(client.classify_frame(jpeg), client.classify_crops([crop, crop]))
+            assert frame.persons and len(crops) == 2 and crops[0] == crops[1]
+            plan = await client.plan({"x": 2.0, "y": 0.0, "facing_yaw": 0.0}, {"x": 0.0, "y": 0.0, "yaw": 0.0})
+            assert plan.goal is not None and plan.goal.observed_class == 0 and len(plan.candidates) == 64
+
+    asyncio.run(go())
+
+
+def test_the_stream_client_gets_tracked_results(server_url: str) -> None:
+    from client import FacingStream
+
+    with FacingStream(server_url) as stream:
+        assert stream.configure(budget_ms=500)["budget_ms"] == 500
+        for i in range(3):
+            stream.send_frame(encode(frame_rgb(FRAME_FIRST + i)), frame_id=100 + i, timestamp=i / 7)
+            time.sleep(0.5)
+        results = list(stream.results(timeout_s=3))
+    assert [r.frame_id for r in results] == [100, 101, 102]
+    assert all(p.track_id is not None and p.fused_deg is not None for r in results for p in r.persons)
+
+
+def test_the_stream_client_says_when_the_key_is_wrong(guarded_server: str) -> None:
+    from client import FacingStream
+
+    with FacingStream(guarded_server, api_key="wrong") as stream:
+        assert list(stream.results(timeout_s=3)) == []
+        assert stream.closed_reason is not None and "1008" in stream.closed_reason
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "client", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_the_cli_classifies_an_image_and_draws_it(server_url: str, tmp_path: Path) -> None:
+    image = tmp_path / "frame.jpg"
+    image.write_bytes(encode(frame_rgb()))
+    result = run_cli("--server", server_url, "image", str(image), "--annotate", str(tmp_path / "drawn.jpg"))
+    assert result.returncode == 0, result.stderr
+    answer = json.loads(result.stdout)
+    assert answer["width"] == 768 and answer["persons"]
+    drawn = np.asarray(Image.open(tmp_path / "drawn.jpg"))
+    assert drawn.shape == (576, 768, 3) and np.abs(drawn.astype(int) - frame_rgb().astype(int)).mean() > 0.1
+
+
+def test_the_cli_streams_a_video_into_an_annotated_video(server_url: str, tmp_path: Path, video_path: Path) -> None:
+    out = tmp_path / "annotated.mp4"
+    result = run_cli("--server", server_url, "stream", str(video_path), "--max-frames", "14", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary["frames_sent"] == 14 and summary["answered"] >= 5
+    capture = cv2.VideoCapture(str(out))
+    assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 14 and capture.read()[0]
+    capture.release()
+
+
+def test_the_cli_says_what_is_wrong(server_url: str, guarded_server: str, tmp_path: Path) -> None:
+    missing = run_cli("--server", server_url, "image", str(tmp_path / "nope.jpg"))
+    assert missing.returncode == 2 and "not a readable image" in missing.stderr
+    image = tmp_path / "frame.jpg"
+    image.write_bytes(encode(frame_rgb()))
+    unreachable = run_cli("--server", "http://127.0.0.1:9", "image", str(image))
+    assert unreachable.returncode == 1 and "cannot reach" in unreachable.stderr
+    refused = run_cli("--server", guarded_server, "--api-key", "wrong", "image", str(image))
+    assert refused.returncode == 1 and "unauthorized" in refused.stderr
+    allowed = run_cli("--server", guarded_server, "--api-key", "s3cret", "image", str(image))
+    assert allowed.returncode == 0, allowed.stderr
+    no_source = run_cli("--server", server_url, "stream")
+    assert no_source.returncode == 2 and "video file or --camera" in no_source.stderr

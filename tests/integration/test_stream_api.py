@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import json
 import time
-from collections.abc import Iterator
 
 import httpx
 import numpy as np
@@ -151,16 +150,6 @@ def test_metrics_count_requests_and_frames(http: httpx.Client) -> None:
     text = http.get("/metrics").text
     assert "facing_requests_total" in text and "facing_stage_seconds_bucket" in text
     assert 'facing_frames_total{outcome="received"}' in text and "facing_model_info" in text
-
-
-@pytest.fixture(scope="module")
-def guarded_server() -> Iterator[str]:
-    process, url = start_server([], env={"FACING_API_KEY": "s3cret", "FACING_MAX_STREAMS": "1"})
-    try:
-        wait_ready(process, url)
-        yield url
-    finally:
-        stop(process)
 
 
 def test_an_api_key_guards_everything_but_health(guarded_server: str) -> None:

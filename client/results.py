@@ -1,0 +1,141 @@
+"""What the server answers, as typed, immutable results (parsed from its JSON)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Orientation:
+    class_index: int  # 0…7, class k centred on 45k degrees (θ of orientation.md)
+    angle_deg: float  # the class centre
+    continuous_deg: float
+    probabilities: tuple[float, ...]
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Orientation:
+        return cls(
+            int(data["class"]), float(data["angle_deg"]), float(data["continuous_deg"]), tuple(float(p) for p in data["probabilities"])
+        )
+
+
+@dataclass(frozen=True)
+class Position:
+    """On the floor in the robot's base frame (REP-103: x forward, y left), metres and radians."""
+
+    x: float
+    y: float
+    range_m: float
+    facing_yaw: float
+
+
+@dataclass(frozen=True)
+class Goal:
+    """Where the robot should stand to see the face, in the map frame; as a Nav2 goal takes it."""
+
+    frame_id: str
+    x: float
+    y: float
+    yaw: float
+    quaternion: tuple[float, float, float, float]  # x, y, z, w
+    score: float
+    observed_class: int
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Goal:
+        q = data["quaternion"]
+        return cls(
+            data["frame_id"],
+            float(data["x"]),
+            float(data["y"]),
+            float(data["yaw"]),
+            (q["x"], q["y"], q["z"], q["w"]),
+            float(data["score"]),
+            int(data["observed_class"]),
+        )
+
+
+@dataclass(frozen=True)
+class Person:
+    box: tuple[float, float, float, float]  # x, y, w, h in pixels
+    score: float | None
+    orientation: Orientation
+    position: Position | None = None
+    goal: Goal | None = None
+    # On a stream only:
+    track_id: int | None = None
+    smoothed_deg: float | None = None  # over the track
+    fused_deg: float | None = None  # smoothed, leaning toward the walking direction
+    walking_deg: float | None = None
+    still_s: float | None = None
+
+    @classmethod
+    def from_json(cls, p: dict[str, Any]) -> Person:
+        box = p["box"]
+        position = p.get("position")
+        return cls(
+            box=(float(box[0]), float(box[1]), float(box[2]), float(box[3])),
+            score=p["score"],
+            orientation=Orientation.from_json(p["orientation"]),
+            position=None if position is None else Position(position["x"], position["y"], position["range_m"], position["facing_yaw"]),
+            goal=None if p.get("goal") is None else Goal.from_json(p["goal"]),
+            track_id=p.get("track_id"),
+            smoothed_deg=(p.get("smoothed") or {}).get("continuous_deg"),
+            fused_deg=(p.get("fused") or {}).get("continuous_deg"),
+            walking_deg=(p.get("walking") or {}).get("continuous_deg"),
+            still_s=p.get("still_s"),
+        )
+
+    @property
+    def best_deg(self) -> float:
+        """The fused orientation on a stream, else the single-frame continuous angle."""
+        return self.fused_deg if self.fused_deg is not None else self.orientation.continuous_deg
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    persons: tuple[Person, ...]
+    width: int
+    height: int
+    timings_ms: dict[str, float]
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> FrameResult:
+        persons = tuple(Person.from_json(p) for p in data["persons"])
+        return cls(persons, data["image"]["width"], data["image"]["height"], dict(data["timings_ms"]))
+
+
+@dataclass(frozen=True)
+class StreamResult(FrameResult):
+    frame_id: int = 0
+    age_ms: float = 0.0  # from the server's receipt of the frame to its answer
+    dropped: int = 0  # frames this stream has dropped so far (latest frame wins)
+    detected: bool = True  # whether the detector ran on this frame
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> StreamResult:
+        frame = FrameResult.from_json(data)
+        return cls(
+            frame.persons,
+            frame.width,
+            frame.height,
+            frame.timings_ms,
+            int(data["frame_id"]),
+            float(data["age_ms"]),
+            int(data["dropped"]),
+            bool(data.get("detected", True)),
+        )
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    goal: Goal | None  # None when no candidate is reachable with a view of the person
+    reason: str | None
+    facing_yaw: float
+    candidates: tuple[dict[str, Any], ...]
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> PlanResult:
+        goal = data.get("goal")
+        return cls(None if goal is None else Goal.from_json(goal), data.get("reason"), float(data["facing_yaw"]), tuple(data["candidates"]))

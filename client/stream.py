@@ -1,0 +1,177 @@
+"""The WebSocket video stream, sync and async: send frames, read one result per processed frame.
+
+The server keeps only the latest unprocessed frame, so a sender may go as fast as its camera;
+results come back for the frames that were processed (``dropped`` counts the rest).
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+from collections.abc import AsyncIterator, Iterator
+from contextlib import ExitStack
+from typing import Any
+
+from websockets.asyncio.client import ClientConnection as AsyncConnection
+from websockets.asyncio.client import connect as async_connect
+from websockets.exceptions import ConnectionClosed, InvalidStatus, InvalidURI
+from websockets.sync.client import ClientConnection, connect
+
+from client.rest import FacingClientError, auth_headers
+from client.results import StreamResult
+
+
+def stream_url(base_url: str) -> str:
+    if base_url.startswith("https://"):
+        return "wss://" + base_url[len("https://") :].rstrip("/") + "/v1/stream"
+    if base_url.startswith("http://"):
+        return "ws://" + base_url[len("http://") :].rstrip("/") + "/v1/stream"
+    return base_url
+
+
+def frame_header(frame_id: int | None, timestamp: float | None, robot: dict[str, float] | None) -> str | None:
+    header: dict[str, Any] = {"type": "frame"}
+    if frame_id is not None:
+        header["frame_id"] = frame_id
+    if timestamp is not None:
+        header["timestamp"] = timestamp
+    if robot is not None:
+        header["robot"] = robot
+    return json.dumps(header) if len(header) > 1 else None
+
+
+def parse_message(text: str | bytes) -> StreamResult | dict[str, Any]:
+    """A result, or the other messages (config answers, errors) as dicts."""
+    message = json.loads(text)
+    if message.get("type") == "result":
+        return StreamResult.from_json(message)
+    return dict(message)
+
+
+class FacingStream:
+    """``with FacingStream(url) as stream: stream.send_frame(jpeg); for r in stream.results(): ...``
+
+    A reader thread takes every message off the socket as it comes, so the server never waits
+    on this client; ``results()`` and ``messages`` hand them over.
+    """
+
+    def __init__(self, base_url: str = "http://127.0.0.1:8000", api_key: str | None = None, open_timeout_s: float = 10.0) -> None:
+        self._stack = ExitStack()  # websockets wants its connection used as a context manager
+        try:
+            self._ws: ClientConnection = self._stack.enter_context(
+                connect(stream_url(base_url), additional_headers=auth_headers(api_key), max_size=None, open_timeout=open_timeout_s)
+            )
+        except (OSError, TimeoutError, InvalidStatus, InvalidURI) as exc:
+            raise FacingClientError(f"cannot open the stream at {stream_url(base_url)}: {exc}") from exc
+        self.messages: queue.Queue[StreamResult | dict[str, Any] | None] = queue.Queue()
+        self.closed_reason: str | None = None
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def __enter__(self) -> FacingStream:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._stack.close()
+        self._reader.join(timeout=5)
+
+    def _read(self) -> None:
+        try:
+            while True:
+                self.messages.put(parse_message(self._ws.recv()))
+        except ConnectionClosed as exc:
+            self.closed_reason = f"{exc.rcvd.code} {exc.rcvd.reason}" if exc.rcvd else str(exc)
+        finally:
+            if self._ws.close_code not in (None, 1000) and self.closed_reason is None:
+                self.closed_reason = f"{self._ws.close_code} {self._ws.close_reason}"
+            self.messages.put(None)
+
+    def configure(self, timeout_s: float = 10.0, **config: Any) -> dict[str, Any]:
+        """Send a config message (budget_ms, detector, camera, robot, map_id, walking_fusion, detect_every)
+        and wait for the server's answer: the stream's whole configuration."""
+        self._ws.send(json.dumps({"type": "config", **config}))
+        while True:
+            message = self.messages.get(timeout=timeout_s)
+            if message is None:
+                raise FacingClientError(f"the stream closed: {self.closed_reason}")
+            if isinstance(message, dict) and message.get("type") in ("config", "error"):
+                if message["type"] == "error":
+                    raise FacingClientError(message["error"]["message"], code=message["error"]["code"])
+                return message
+
+    def send_frame(
+        self, image: bytes, frame_id: int | None = None, timestamp: float | None = None, robot: dict[str, float] | None = None
+    ) -> None:
+        header = frame_header(frame_id, timestamp, robot)
+        try:
+            if header is not None:
+                self._ws.send(header)
+            self._ws.send(image)
+        except ConnectionClosed as exc:
+            raise FacingClientError(f"the stream closed: {self.closed_reason or exc}") from exc
+
+    def results(self, timeout_s: float = 10.0) -> Iterator[StreamResult]:
+        """Results as they come, until the stream closes or none comes for ``timeout_s``; errors are skipped."""
+        while True:
+            try:
+                message = self.messages.get(timeout=timeout_s)
+            except queue.Empty:
+                return
+            if message is None:
+                return
+            if isinstance(message, StreamResult):
+                yield message
+
+
+class AsyncFacingStream:
+    """``async with AsyncFacingStream(url) as stream: await stream.send_frame(jpeg); async for r in stream: ...``"""
+
+    def __init__(self, base_url: str = "http://127.0.0.1:8000", api_key: str | None = None) -> None:
+        self.url = stream_url(base_url)
+        self.api_key = api_key
+        self._ws: AsyncConnection | None = None
+
+    async def __aenter__(self) -> AsyncFacingStream:
+        try:
+            self._ws = await async_connect(self.url, additional_headers=auth_headers(self.api_key), max_size=None)
+        except (OSError, TimeoutError, InvalidStatus, InvalidURI) as exc:
+            raise FacingClientError(f"cannot open the stream at {self.url}: {exc}") from exc
+        return self
+
+    async def __aexit__(self, *_: object) -> None:
+        if self._ws is not None:
+            await self._ws.close()
+
+    @property
+    def ws(self) -> AsyncConnection:
+        if self._ws is None:
+            raise FacingClientError("the stream is not open: use 'async with'")
+        return self._ws
+
+    async def configure(self, **config: Any) -> dict[str, Any]:
+        await self.ws.send(json.dumps({"type": "config", **config}))
+        async for text in self.ws:
+            message = parse_message(text)
+            if isinstance(message, dict) and message.get("type") == "config":
+                return message
+            if isinstance(message, dict) and message.get("type") == "error":
+                raise FacingClientError(message["error"]["message"], code=message["error"]["code"])
+        raise FacingClientError("the stream closed before the config was answered")
+
+    async def send_frame(
+        self, image: bytes, frame_id: int | None = None, timestamp: float | None = None, robot: dict[str, float] | None = None
+    ) -> None:
+        header = frame_header(frame_id, timestamp, robot)
+        if header is not None:
+            await self.ws.send(header)
+        await self.ws.send(image)
+
+    async def __aiter__(self) -> AsyncIterator[StreamResult]:
+        async for text in self.ws:
+            message = parse_message(text)
+            if isinstance(message, StreamResult):
+                yield message
