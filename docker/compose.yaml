@@ -1,0 +1,21 @@
+# docker compose -f docker/compose.yaml up --build
+# One Facing service on port 8000, settings by environment, health from the image's HEALTHCHECK.
+services:
+  facing:
+    build:
+      context: ..
+      dockerfile: docker/Dockerfile
+    image: facing:latest
+    ports:
+      - "8000:8000"
+    environment:
+      FACING_LOG_FORMAT: json
+      FACING_MAX_STREAMS: "4"
+      # FACING_API_KEY: change-me
+      # FACING_CAMERA: '{"fx": 525, "fy": 525, "cx": 320, "cy": 240, "height_m": 1.1, "pitch_rad": 0.1}'
+    restart: unless-stopped
+    deploy:
+      resources:
+        limits:
+          cpus: "2"
+          memory: 1g
