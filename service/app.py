@@ -8,13 +8,15 @@ import time
 from collections.abc import AsyncIterator, Mapping
 from contextlib import asynccontextmanager
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 from fastapi import FastAPI, Query, Request, WebSocket
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import JSONResponse, Response
+from fastapi.responses import FileResponse, JSONResponse, Response
+from fastapi.staticfiles import StaticFiles
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
@@ -66,7 +68,12 @@ class Runtime:
     active_streams: int = 0
 
 
-OPEN_PATHS = frozenset({"/healthz", "/readyz"})
+OPEN_PATHS = frozenset({"/healthz", "/readyz", "/"})  # the page holds no secret: the user types the key into it
+STATIC_DIR = Path(__file__).resolve().parent / "static"
+
+
+def is_open(path: str) -> bool:
+    return path in OPEN_PATHS or path.startswith("/static/")
 
 
 def authorised(settings: Settings, headers: Mapping[str, str], query: Mapping[str, str]) -> bool:
@@ -208,7 +215,7 @@ def create_app(
     @app.middleware("http")
     async def guard_and_count(request: Request, call_next: Any) -> Any:
         started = time.perf_counter()
-        if request.url.path not in OPEN_PATHS and not authorised(settings, request.headers, request.query_params):
+        if not is_open(request.url.path) and not authorised(settings, request.headers, request.query_params):
             response = error_response(401, "unauthorized", "this server needs an API key: send 'Authorization: Bearer KEY'")
             response.headers["WWW-Authenticate"] = "Bearer"
         else:
@@ -369,6 +376,12 @@ def create_app(
         return await run_in_threadpool(run)
 
     app.include_router(build_router())
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+    @app.get("/", include_in_schema=False)
+    async def page() -> FileResponse:
+        """The live page: camera or video file → the stream → overlays."""
+        return FileResponse(STATIC_DIR / "index.html", media_type="text/html")
 
     @app.get("/metrics", tags=["observability"], response_class=Response)
     async def prometheus_metrics() -> Response:
