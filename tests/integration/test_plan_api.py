@@ -119,3 +119,20 @@ def test_non_json_nan_and_bad_ids_are_refused(http: httpx.Client) -> None:
     assert http.put("/v1/maps/bad%20id", json=walled_map()).status_code == 400
     assert http.put("/v1/maps/x", content=b"abc", headers={"Content-Type": "text/plain"}).status_code == 415
     assert http.get("/healthz").status_code == 200
+
+
+def test_maps_in_the_maps_dir_are_served_from_the_start(tmp_path: Path) -> None:
+    from tests.integration.conftest import start_server, stop, wait_ready
+
+    cells = np.zeros((40, 40), dtype=np.int8)
+    save_map_server(OccupancyGrid(0.1, (0.0, 0.0, 0.0), cells), tmp_path / "kitchen.yaml")
+    process, url = start_server(["--maps-dir", str(tmp_path)])
+    try:
+        wait_ready(process, url)
+        assert [m["id"] for m in httpx.get(f"{url}/v1/maps").json()] == ["kitchen"]
+        body = httpx.post(
+            f"{url}/v1/plan", json={"person": {"x": 2.0, "y": 2.0, "facing_yaw": 0.0}, "robot": {"x": 0.5, "y": 2.0}, "map_id": "kitchen"}
+        )
+        assert body.status_code == 200 and body.json()["goal"] is not None
+    finally:
+        stop(process)
