@@ -55,10 +55,12 @@ def analyse_frame(
     classifier: OrientationClassifier,
     detector: Detector,
     boxes: NDArray[np.float64] | None = None,
+    scores: list[float | None] | None = None,
 ) -> FrameAnalysis:
     """Every person in ``image`` (RGB) with their orientation.
 
-    With ``boxes`` the detector is skipped and exactly those boxes are classified, in order.
+    With ``boxes`` the detector is skipped and exactly those boxes are classified, in order
+    (with their ``scores``, where some came from a detector).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -67,7 +69,7 @@ def analyse_frame(
         boxes, scores = detections.boxes, [float(s) for s in detections.scores]
         timings["detect"] = (time.perf_counter() - start) * 1000
     else:
-        scores = [None] * len(boxes)  # type: ignore[list-item]
+        scores = list(scores) if scores is not None else [None] * len(boxes)
         timings["detect"] = 0.0
     t_classify = time.perf_counter()
     crops = cut_crops(image, boxes, classifier.config)

@@ -8,8 +8,10 @@ Messages from the client: a binary message is a frame (JPEG or PNG), numbered fr
 order unless a text header ``{"type": "frame", "frame_id": N, "timestamp": T}`` just before it
 gave its id and capture time (seconds); ``{"type": "config", "budget_ms": B, "detector": "hog"|"haar", "camera": {...},
 "walking_fusion": true|false}`` sets the latency budget that answers are judged against, the detector, the camera model
-that gives floor positions (and walking speeds in m/s), whether the fused orientation leans toward the walking direction, and ``detect_every`` ("auto" or N: detect on every N-th frame and classify the
-tracks' predicted boxes in between; each answer says ``detected``); the server answers with the
+that gives floor positions (and walking speeds in m/s), whether the fused orientation leans toward the walking direction, and ``detect_every`` (N: detect on the whole of every N-th frame and classify the tracks' predicted
+boxes in between; "auto", the default: detect on every frame, in one of 2 or 3 vertical strips in
+turn when a whole frame would cost more than half the budget, see ``service.strips``; each answer
+says ``detected`` and ``detection``: "full", "strip k/n" or "none"); the server answers with the
 stream's whole configuration. Every answer is a JSON text message with at least
 ``frame_id``, ``persons`` (as in ``/v1/frames``, plus ``track_id``), ``age_ms`` (receipt to
 answer) and ``dropped``; errors are ``{"type": "error", "error": {"code", "message"}, ...}``,
@@ -20,23 +22,24 @@ from __future__ import annotations
 
 import asyncio
 import json
-import math
 import time
 from dataclasses import dataclass
 from typing import Any
 
 import anyio
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from model.orientation import angle_to_class
+from service import strips
 from service.errors import FacingError
 from service.geometry import CameraModel
 from service.imaging import decode_image
 from service.metrics import Metrics
-from service.pipeline import analyse_frame
+from service.pipeline import FrameAnalysis, analyse_frame
 from service.plan_routes import add_goals, validation_message
 from service.plan_schemas import RobotPoseIn
 from service.schemas import FrameOut
@@ -65,7 +68,9 @@ class StreamSession:
         self.detector = runtime.detector
         self.detect_every: int | None = None  # None: as the budget asks
         self.frames_since_detection = 0
-        self.last_detect_ms = 0.0
+        self.full_frame_ms = 0.0  # the last whole-frame detection's cost (or a strip's, scaled up)
+        self.strip_turn = 0
+        self.last_detection = "full"
         self.tracker = Tracker()
         self.pending: PendingFrame | None = None
         self.wake = asyncio.Event()
@@ -261,13 +266,16 @@ class StreamSession:
         image = decode_image(frame.data, self.settings.max_pixels)
         decode_ms = (time.perf_counter() - started) * 1000
         when = frame.capture_timestamp if frame.capture_timestamp is not None else frame.received_s
-        detect = self.should_detect()
-        boxes_in = None if detect else self.tracker.predicted_boxes(when)
-        analysis = analyse_frame(image, self.runtime.classifier, self.detector, boxes_in)
-        if detect:
-            self.last_detect_ms = analysis.timings_ms["detect"]
+        mode = self.detection_mode()
+        if mode == "full":
+            analysis = analyse_frame(image, self.runtime.classifier, self.detector)
+            self.full_frame_ms = analysis.timings_ms["detect"]
+            self.frames_since_detection = 0
+        elif mode == "strips":
+            analysis = self.analyse_strip(image, when)
             self.frames_since_detection = 0
         else:
+            analysis = analyse_frame(image, self.runtime.classifier, self.detector, self.tracker.predicted_boxes(when))
             self.frames_since_detection += 1
         analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
         self.metrics.observe_timings(analysis.timings_ms)
@@ -288,13 +296,48 @@ class StreamSession:
             )
             person["fused"] = {"continuous_deg": tracked.fused_deg, "class": int(angle_to_class(tracked.fused_deg))}
             person["still_s"] = tracked.still_s
-        return {"type": "result", "frame_id": frame.frame_id, "capture_timestamp": frame.capture_timestamp, "detected": detect, **body}
+        return {
+            "type": "result",
+            "frame_id": frame.frame_id,
+            "capture_timestamp": frame.capture_timestamp,
+            "detected": mode != "none",
+            "detection": self.last_detection if mode != "none" else "none",
+            **body,
+        }
 
-    def should_detect(self) -> bool:
-        """Detect on this frame, or classify the tracks' predicted boxes? With ``detect_every``
-        'auto', detection runs as often as the budget allows: every N-th frame where N is the
-        last detection's time over the budget; the frames between cost only classification."""
+    def detection_mode(self) -> str:
+        """'full' (detect on the whole frame), 'strips' (on one strip of it) or 'none' (classify the
+        tracks' predicted boxes). With ``detect_every`` N: the whole frame every N-th frame. With
+        'auto': every frame, on the whole of it while that costs at most half the budget, else on
+        one of 2 or 3 strips in turn (``service.strips``), so no answer waits for a whole frame."""
         if not self.tracker.tracks:
-            return True
-        every = self.detect_every or max(1, math.ceil(self.last_detect_ms / self.budget_ms))
-        return self.frames_since_detection + 1 >= every
+            self.last_detection = "full"
+            return "full"
+        if self.detect_every is not None:
+            if self.frames_since_detection + 1 >= self.detect_every:
+                self.last_detection = "full"
+                return "full"
+            return "none"
+        if strips.strip_count(self.full_frame_ms, self.budget_ms) == 1:
+            self.last_detection = "full"
+            return "full"
+        return "strips"
+
+    def analyse_strip(self, image: NDArray[np.uint8], when: float) -> FrameAnalysis:
+        """Detect in the next strip; carry the tracks elsewhere over on their predicted boxes."""
+        started = time.perf_counter()
+        predicted = self.tracker.predicted_boxes(when)
+        count = strips.strip_count(self.full_frame_ms, self.budget_ms)
+        region = strips.strip(image.shape[1], self.strip_turn % count, count, strips.overlap_for(image.shape[1], predicted))
+        self.strip_turn += 1
+        found = strips.detect_in_strip(self.detector, image, region)
+        detect_ms = (time.perf_counter() - started) * 1000
+        # What a whole frame would cost, from what this strip cost: keeps the strip count honest.
+        self.full_frame_ms = detect_ms * image.shape[1] / max(region.x1 - region.x0, 1)
+        carried = predicted[strips.carried_over(region, predicted, found.boxes)]
+        boxes = np.concatenate([found.boxes, carried]) if len(carried) else found.boxes
+        scores: list[float | None] = [round(float(v), 4) for v in found.scores] + [None] * len(carried)
+        analysis = analyse_frame(image, self.runtime.classifier, self.detector, boxes, scores)
+        analysis.timings_ms["detect"] = detect_ms
+        self.last_detection = region.label
+        return analysis

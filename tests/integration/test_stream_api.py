@@ -276,3 +276,20 @@ def test_with_a_camera_and_the_robot_pose_every_located_person_gets_a_goal(serve
     located = [p for p in answer["persons"] if p["position"] is not None]  # type: ignore[attr-defined]
     assert located and all(p["goal"]["frame_id"] == "map" for p in located)
     assert all(p["goal"]["observed_class"] in (0, 1, 7) for p in located)  # open floor: a frontal view is always free
+
+
+def test_a_tight_budget_detects_in_strips_and_keeps_the_tracks(server_url: str, video_path: object) -> None:
+    with connect(ws_url(server_url), max_size=None) as ws:
+        ws.send(json.dumps({"type": "config", "budget_ms": 40}))
+        receive_json(ws)
+        answers = []
+        for jpeg in frames(video_path, 8):
+            ws.send(jpeg)
+            answers.append(receive_json(ws))
+            time.sleep(0.05)
+    assert answers[0]["detection"] == "full"  # nobody tracked yet: the whole frame
+    later = [a["detection"] for a in answers[1:]]
+    assert all(d.startswith("strip ") for d in later), later
+    assert len(set(later)) >= 2  # the strips take turns
+    ids = [{p["track_id"] for p in a["persons"]} for a in answers]  # type: ignore[attr-defined]
+    assert len(ids[0] & ids[-1]) >= 2  # people stay tracked across strips
