@@ -282,8 +282,9 @@ def planning_speed(repeats: int = 50) -> dict[str, float]:
     first_ms = (time.perf_counter() - started) * 1000
     times = []
     for _ in range(repeats):
-        person = Pose2D(*rng.uniform(-5, 5, 2), float(rng.uniform(-math.pi, math.pi)))
-        robot = Pose2D(*rng.uniform(-8, 8, 2))
+        px, py, rx, ry = (float(v) for v in rng.uniform(-5, 5, 4))
+        person = Pose2D(px, py, float(rng.uniform(-math.pi, math.pi)))
+        robot = Pose2D(1.6 * rx, 1.6 * ry)
         started = time.perf_counter()
         plan(person, robot, grid, ROBOT_RADIUS_M)
         times.append((time.perf_counter() - started) * 1000)
