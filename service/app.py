@@ -34,7 +34,7 @@ from service.geometry import CameraModel
 from service.imaging import IMAGE_TYPES, decode_image
 from service.metrics import Metrics
 from service.pipeline import analyse_frame, orientations_from_probabilities
-from service.plan_routes import MapStore, add_goals, build_router, parse_robot
+from service.plan_routes import MapStore, add_goals, build_router, openapi_components, parse_robot
 from service.schemas import CropsOut, ErrorOut, FrameOut, ModelOut, StatusOut, orientation_out
 from service.settings import Settings
 from service.stream import StreamSession
@@ -53,6 +53,7 @@ STATUS_OF: dict[type[errors.FacingError], int] = {
     errors.NotFound: 404,
 }
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {code: {"model": ErrorOut} for code in (400, 413, 415, 422)}
+FRAME_ERRORS: dict[int | str, dict[str, Any]] = {**ERROR_RESPONSES, 404: {"model": ErrorOut}}  # a map_id that is not stored
 
 
 @dataclass
@@ -277,7 +278,7 @@ def create_app(
     @app.post(
         "/v1/frames",
         response_model=FrameOut,
-        responses=ERROR_RESPONSES,
+        responses=FRAME_ERRORS,
         tags=["orientation"],
         openapi_extra={
             "requestBody": {
@@ -376,6 +377,16 @@ def create_app(
         return await run_in_threadpool(run)
 
     app.include_router(build_router())
+    default_openapi = app.openapi
+
+    def openapi_with_components() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            schema = default_openapi()
+            schema.setdefault("components", {}).setdefault("schemas", {}).update(openapi_components())
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi_with_components  # type: ignore[method-assign]
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
     @app.get("/", include_in_schema=False)

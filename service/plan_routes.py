@@ -12,7 +12,7 @@ from typing import Any
 
 from fastapi import APIRouter, Request
 from fastapi.responses import Response
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
@@ -22,7 +22,7 @@ from service.grid import MapError, OccupancyGrid, grid_from_map_server, grid_fro
 from service.plan_image import draw_plan
 from service.plan_schemas import GoalOut, MapIn, MapOut, PlanIn, PlanOut, RobotPoseIn
 from service.planner import Plan, Pose2D, facing_from_observation, plan
-from service.schemas import FrameOut
+from service.schemas import ErrorOut, FrameOut
 
 MAP_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
 
@@ -109,13 +109,34 @@ async def parse_plan(request: Request, limit: int) -> PlanIn:
         raise errors.InvalidRequest(validation_message(exc)) from exc
 
 
+def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
+    return {code: {"model": ErrorOut} for code in codes}
+
+
+def component(model: type[BaseModel]) -> dict[str, str]:
+    """A reference to ``model`` in the OpenAPI components (``openapi_components`` puts it there)."""
+    return {"$ref": f"#/components/schemas/{model.__name__}"}
+
+
+def openapi_components() -> dict[str, Any]:
+    """The request models that the routes read by hand (to keep the body size limit), with the
+    models they refer to, as OpenAPI components."""
+    schemas: dict[str, Any] = {}
+    for model in (PlanIn, MapIn):
+        schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
+        schemas.update(schema.pop("$defs", {}))
+        schemas[model.__name__] = schema
+    return schemas
+
+
 def build_router() -> APIRouter:
     router = APIRouter(tags=["planning"])
 
     @router.post(
         "/v1/plan",
         response_model=PlanOut,
-        openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": PlanIn.model_json_schema()}}}},
+        responses=error_responses(400, 404, 413, 422),
+        openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": component(PlanIn)}}}},
     )
     async def post_plan(request: Request) -> PlanOut:
         """Where to stand to see the person's face: the goal pose (map frame, REP-103) and every candidate's score."""
@@ -124,7 +145,12 @@ def build_router() -> APIRouter:
         result, _, person, _, elapsed_ms = await run_in_threadpool(run_plan, body, runtime.maps, runtime.settings.robot_radius_m)
         return PlanOut.from_plan(result, person.yaw, elapsed_ms)
 
-    @router.post("/v1/plan/image", response_class=Response, responses={200: {"content": {"image/png": {}}}})
+    @router.post(
+        "/v1/plan/image",
+        response_class=Response,
+        responses={200: {"content": {"image/png": {}}}, **error_responses(400, 404, 413, 422)},
+        openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": component(PlanIn)}}}},
+    )
     async def post_plan_image(request: Request) -> Response:
         """The same plan drawn on its map, as PNG: candidates from grey (zero) to red (best), the goal a star."""
         runtime = request.app.state.runtime
@@ -139,11 +165,13 @@ def build_router() -> APIRouter:
     @router.put(
         "/v1/maps/{map_id}",
         response_model=MapOut,
+        status_code=201,
+        responses={200: {"model": MapOut, "description": "replaced a map of the same id"}, **error_responses(400, 413, 415, 422)},
         openapi_extra={
             "requestBody": {
                 "required": True,
                 "content": {
-                    "application/json": {"schema": MapIn.model_json_schema()},
+                    "application/json": {"schema": component(MapIn)},
                     "multipart/form-data": {
                         "schema": {
                             "type": "object",
@@ -185,11 +213,11 @@ def build_router() -> APIRouter:
         store: MapStore = request.app.state.runtime.maps
         return [MapOut.describe(map_id, grid) for map_id, grid in sorted(store.maps.items())]
 
-    @router.get("/v1/maps/{map_id}", response_model=MapOut)
+    @router.get("/v1/maps/{map_id}", response_model=MapOut, responses=error_responses(404))
     async def get_map(request: Request, map_id: str) -> MapOut:
         return MapOut.describe(map_id, request.app.state.runtime.maps.get(map_id))
 
-    @router.delete("/v1/maps/{map_id}", status_code=204, response_class=Response)
+    @router.delete("/v1/maps/{map_id}", status_code=204, response_class=Response, responses=error_responses(404))
     async def delete_map(request: Request, map_id: str) -> Response:
         store: MapStore = request.app.state.runtime.maps
         store.get(map_id)

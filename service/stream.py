@@ -183,7 +183,7 @@ class StreamSession:
                     return
                 self.detect_every = None if every == "auto" else every
             if "detector" in control:
-                if control["detector"] not in self.runtime.detectors:
+                if not isinstance(control["detector"], str) or control["detector"] not in self.runtime.detectors:
                     await self.send_error("invalid_control", f"detector must be one of {sorted(self.runtime.detectors)}")
                     return
                 self.detector = self.runtime.detectors[control["detector"]]
