@@ -30,6 +30,7 @@ import numpy as np
 
 from bench import tracking
 from bench.memory import stream_memory
+from bench.orientation import bench_orientation
 from model import pets
 from service.app import build_detectors
 from service.box_calibration import detection_f1
@@ -67,6 +68,34 @@ def bench_detection(frames: dict[int, np.ndarray], gt: pets.GroundTruth, data_di
     acf = acf[acf[:, 6] >= 32.65]
     found = [acf[acf[:, 0] == f, 2:6] for f in sorted(frames)]
     rows.append({"detector": "ACF (public detections, score ≥ 32.65)", **detection_f1(found, truth), "ms_per_frame": None})
+    return rows
+
+
+def bench_classifier(model_path: Path, repeats: int = 200) -> list[dict[str, Any]]:
+    """ONNX Runtime latency and throughput of the bundled net on random crops, one thread."""
+    classifier = OrientationClassifier.load(model_path, threads=1)
+    size = classifier.config.input_size
+    rng = np.random.default_rng(0)
+    rows = []
+    for batch in (1, 8, 32):
+        crops = rng.integers(0, 256, (batch, size, size, 3), dtype=np.uint8)
+        for _ in range(20):
+            classifier.classify(crops)
+        times = []
+        for _ in range(repeats):
+            started = time.perf_counter()
+            classifier.classify(crops)
+            times.append((time.perf_counter() - started) * 1000)
+        p50 = percentile(times, 50)
+        rows.append(
+            {
+                "batch": batch,
+                "p50_ms": round(p50, 3),
+                "p99_ms": round(percentile(times, 99), 3),
+                "ms_per_crop": round(p50 / batch, 3),
+                "crops_per_s": round(1000 * batch / p50),
+            }
+        )
     return rows
 
 
@@ -219,6 +248,14 @@ Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpu
 
 {table(targets(report))}
 
+## The orientation net in ONNX Runtime (bundled model, test-time mirroring inside, one thread, random crops)
+
+{table(report.get("classifier", []))}
+
+## Orientation on the PETS val persons (3, 11, 19; 681 labelled boxes), side by side
+
+{table(report.get("orientation", []))}
+
 ## Person detection on PETS09-S2L1 (every {report["every"]}th frame, {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
 
 {table(report["detection"])}
@@ -255,6 +292,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame for detection")
     parser.add_argument("--requests", type=int, default=40)
     parser.add_argument("--stream-seconds", type=float, default=12.0)
+    parser.add_argument("--mediapipe-python", help="a Python with mediapipe==0.10.14 (its own venv): adds the keypoint peer")
     parser.add_argument("--memory-minutes", type=float, default=10.0, help="length of the memory stream")
     parser.add_argument("--out", type=Path, default=REPO / "docs")
     parser.add_argument("--render-only", action="store_true", help="rewrite benchmarks.md from benchmarks.json, measuring nothing")
@@ -270,6 +308,10 @@ def main(argv: list[str] | None = None) -> None:
     print(json.dumps(detection, indent=1))
 
     settings = load_settings([])
+    classifier_rows = bench_classifier(settings.model_path)
+    print(json.dumps(classifier_rows, indent=1))
+    orientation_rows = bench_orientation(settings.model_path, args.mediapipe_python)
+    print(json.dumps(orientation_rows, indent=1))
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
     all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
     tracked = tracking.replay(all_frames, classifier, build_detectors(settings)[settings.detector])
@@ -302,6 +344,8 @@ def main(argv: list[str] | None = None) -> None:
         "every": args.every,
         "frames": len(frames),
         "detection": detection,
+        "classifier": classifier_rows,
+        "orientation": orientation_rows,
         "rest": rest,
         "stream": stream,
         "tracking_frames": len(tracked),

@@ -103,7 +103,6 @@ def orientation_of_tracked(tracked: list[TrackedFrame], labels: pets.Labels, min
         found["smoothed"].append(float(f.smoothed_deg[best]))
         found["fused"].append(float(f.fused_deg[best]))
     theta_true = np.array(truth)
-    classes_true = angle_to_class(theta_true)
     rows = []
     what = {
         "raw": "the net, this frame alone",
@@ -111,15 +110,15 @@ def orientation_of_tracked(tracked: list[TrackedFrame], labels: pets.Labels, min
         "fused": "fused with the walking direction (on)",
     }
     for key, angles in found.items():
-        predicted = np.array(angles)
-        class_gap = np.abs(((angle_to_class(predicted) - classes_true + 4) % 8) - 4)
-        rows.append(
-            {
-                "orientation": what[key],
-                "boxes": f"{len(truth)} of {len(labels)}",
-                "top-1": round(float(np.mean(class_gap == 0)), 3),
-                "within one class": round(float(np.mean(class_gap <= 1)), 3),
-                "MAE continuous (°)": round(float(np.mean(np.abs(circular_difference_deg(predicted, theta_true)))), 1),
-            }
-        )
+        rows.append({"orientation": what[key], "boxes": f"{len(truth)} of {len(labels)}", **angle_scores(np.array(angles), theta_true)})
     return rows
+
+
+def angle_scores(predicted_deg: NDArray[np.float64], theta_true_deg: NDArray[np.float64]) -> dict[str, float]:
+    """Top-1 and within-one-class of the predicted angles' classes, and their mean absolute error."""
+    class_gap = np.abs(((angle_to_class(predicted_deg) - angle_to_class(theta_true_deg) + 4) % 8) - 4)
+    return {
+        "top-1": round(float(np.mean(class_gap == 0)), 3),
+        "within one class": round(float(np.mean(class_gap <= 1)), 3),
+        "MAE continuous (°)": round(float(np.mean(np.abs(circular_difference_deg(predicted_deg, theta_true_deg)))), 1),
+    }

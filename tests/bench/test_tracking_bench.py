@@ -46,3 +46,19 @@ def test_orientation_is_scored_on_the_covered_labelled_boxes() -> None:
     assert rows["the"]["top-1"] == 1.0 and rows["the"]["MAE continuous (°)"] == 0.0
     fused = next(r for r in orientation_of_tracked(tracked([[1, 2]] * 2), labels) if "fused" in r["orientation"])
     assert fused["MAE continuous (°)"] == 10.0
+
+
+def test_angle_scores_count_classes_and_errors() -> None:
+    from bench.tracking import angle_scores
+
+    scores = angle_scores(np.array([0.0, 50.0, 180.0]), np.array([10.0, 0.0, 0.0]))
+    assert scores == {"top-1": round(1 / 3, 3), "within one class": round(2 / 3, 3), "MAE continuous (°)": round((10 + 50 + 180) / 3, 1)}
+
+
+def test_square_crops_for_the_pose_peer_are_square_and_fixed_size() -> None:
+    from bench.orientation import PEER_SIZE, square_crops
+    from model import pets
+
+    labels = pets.split_labels(pets.load_labels(), "val")
+    crops = square_crops(labels.select(np.arange(len(labels)) < 3))
+    assert crops.shape == (3, PEER_SIZE, PEER_SIZE, 3)

@@ -1,0 +1,108 @@
+"""Orientation on the PETS val persons: our CNN, HOG + SVM, and MediaPipe Pose's keypoint yaw.
+
+All three see the same 681 labelled boxes; each row gives its accuracy and its milliseconds
+per person on this machine. MediaPipe runs in its own interpreter (``bench/mediapipe_peer.py``).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from bench.tracking import angle_scores
+from model import pets
+from model.dataset import build_crop_set
+from model.metrics import orientation_metrics
+from service.classifier import OrientationClassifier
+
+REPO = Path(__file__).resolve().parents[1]
+PEER_SIZE = 256  # MediaPipe Pose's input is a square; it finds the person in it itself
+
+
+def square_crops(labels: pets.Labels, context: float = 1.3) -> NDArray[np.uint8]:
+    """Square crops of side ``context`` × the box's height around each box, for a pose model."""
+    frames = pets.read_frames(pets.default_video_path(), {int(f) for f in labels.frame})
+    crops = []
+    for frame_number, (x, y, w, h) in zip(labels.frame, labels.box):
+        frame = frames[int(frame_number)]
+        side = context * max(w, h)
+        cx, cy = x + w / 2, y + h / 2
+        x0, y0 = int(round(cx - side / 2)), int(round(cy - side / 2))
+        s = int(round(side))
+        pad = s
+        padded = cv2.copyMakeBorder(frame, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+        crop = padded[y0 + pad : y0 + pad + s, x0 + pad : x0 + pad + s]
+        crops.append(cv2.resize(crop, (PEER_SIZE, PEER_SIZE), interpolation=cv2.INTER_LINEAR))
+    return np.stack(crops)
+
+
+def cnn_row(model_path: Path, labels: pets.Labels) -> dict[str, Any]:
+    classifier = OrientationClassifier.load(model_path, threads=1)
+    crops = build_crop_set(labels, classifier.config)
+    classifier.classify(crops.images[:32])
+    started = time.perf_counter()
+    probabilities = np.concatenate([classifier.classify(crops.images[i : i + 32]) for i in range(0, len(crops), 32)])
+    ms = (time.perf_counter() - started) * 1000 / len(crops)
+    m = orientation_metrics(probabilities, crops.labels, crops.theta_deg)
+    return {
+        "method": "Facing CNN (bundled ONNX, batches of 32, 1 thread)",
+        "persons answered": f"{len(crops)} of {len(labels)}",
+        "top-1": round(m.top1, 3),
+        "within one class": round(m.within_one_class, 3),
+        "MAE continuous (°)": round(m.mae_continuous_deg, 1),
+        "ms per person": round(ms, 3),
+    }
+
+
+def hog_svm_rows() -> list[dict[str, Any]]:
+    from model.baselines import run_baselines
+
+    with tempfile.TemporaryDirectory() as out:
+        evaluations = run_baselines(Path(out))
+    return [
+        {
+            "method": e.name,
+            "persons answered": f"{e.metrics['count']} of {e.metrics['count']}",
+            "top-1": round(e.metrics["top1"], 3),
+            "within one class": round(e.metrics["within_one_class"], 3),
+            "MAE continuous (°)": round(e.metrics["mae_continuous_deg"], 1),
+            "ms per person": None,
+        }
+        for e in evaluations
+    ]
+
+
+def mediapipe_row(python: str, labels: pets.Labels) -> dict[str, Any]:
+    with tempfile.TemporaryDirectory() as work:
+        crops_path, answers_path = Path(work) / "crops.npz", Path(work) / "answers.json"
+        np.savez(crops_path, images=square_crops(labels))
+        subprocess.run([python, str(REPO / "bench" / "mediapipe_peer.py"), str(crops_path), str(answers_path)], check=True, timeout=3600)
+        answers = json.loads(answers_path.read_text())
+    thetas = answers["theta_deg"]
+    found = np.array([t is not None for t in thetas])
+    # A person MediaPipe finds no pose in counts as wrong, half a turn away.
+    predicted = np.array([t if t is not None else (theta + 180.0) % 360 for t, theta in zip(thetas, labels.theta_deg)])
+    return {
+        "method": f"MediaPipe Pose {answers['mediapipe']} (world landmarks → torso yaw)",
+        "persons answered": f"{int(found.sum())} of {len(labels)}",
+        **angle_scores(predicted, labels.theta_deg),
+        "ms per person": round(float(np.median(answers["ms"])), 2),
+    }
+
+
+def bench_orientation(model_path: Path, mediapipe_python: str | None) -> list[dict[str, Any]]:
+    labels = pets.split_labels(pets.load_labels(), "val")
+    rows = [cnn_row(model_path, labels), *hog_svm_rows()]
+    if mediapipe_python:
+        rows.append(mediapipe_row(mediapipe_python, labels))
+        cnn, peer = rows[0], rows[-1]
+        rows[0]["times faster than MediaPipe"] = round(peer["ms per person"] / cnn["ms per person"])
+    return rows
