@@ -338,7 +338,8 @@ def main(argv: list[str] | None = None) -> None:
     report = {
         "command": "python -m bench"
         + (f" --every {args.every}" if args.every != 4 else "")
-        + (f" --memory-minutes {args.memory_minutes:g}" if args.memory_minutes != 10 else ""),
+        + (f" --memory-minutes {args.memory_minutes:g}" if args.memory_minutes != 10 else "")
+        + (f" --mediapipe-python {args.mediapipe_python}" if args.mediapipe_python else ""),
         "date": time.strftime("%Y-%m-%d"),
         "machine": machine(),
         "every": args.every,
