@@ -256,7 +256,7 @@ Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpu
 
 {table(report.get("orientation", []))}
 
-## Person detection on PETS09-S2L1 (every {report["every"]}th frame, {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
+## Person detection on PETS09-S2L1 ({"all" if report["every"] == 1 else f"every {report['every']}th frame,"} {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
 
 {table(report["detection"])}
 
