@@ -100,6 +100,7 @@ def build_detectors(settings: Settings) -> dict[str, Detector]:
             hit_threshold=settings.hog_hit_threshold,
             nms_iou=settings.nms_iou,
             calibration=hog,
+            grayscale=settings.hog_grayscale,
         ),
         "haar": HaarDetector(nms_iou=settings.nms_iou, calibration=haar),
     }

@@ -70,10 +70,14 @@ class HogDetector:
         hit_threshold: float = 0.0,
         nms_iou: float = 0.4,
         calibration: BoxCalibration | None = None,
+        grayscale: bool = True,
     ) -> None:
         self.upscale = upscale
         self.scale_step = scale_step
         self.levels = levels
+        # On grey, HOG takes one gradient instead of three and their maximum: measured on the PETS
+        # train persons, the same F1 (0.839 against 0.842) at about four fifths of the time.
+        self.grayscale = grayscale
         self.calibration = calibration or BoxCalibration()
         self.hit_threshold = hit_threshold
         self.nms_iou = nms_iou
@@ -91,7 +95,10 @@ class HogDetector:
 
     def detect(self, image: NDArray[np.uint8]) -> Detections:
         height, width = image.shape[:2]
-        scaled = cv2.resize(image, None, fx=self.upscale, fy=self.upscale, interpolation=cv2.INTER_LINEAR) if self.upscale != 1.0 else image
+        source = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if self.grayscale and image.ndim == 3 else image
+        scaled = (
+            cv2.resize(source, None, fx=self.upscale, fy=self.upscale, interpolation=cv2.INTER_LINEAR) if self.upscale != 1.0 else source
+        )
         if scaled.shape[0] < 128 or scaled.shape[1] < 64:
             return Detections(np.zeros((0, 4)), np.zeros(0))
         rects, weights = self._hog().detectMultiScale(

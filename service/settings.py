@@ -33,11 +33,12 @@ class Settings(BaseSettings):
     hog_levels: int = Field(
         9, ge=1, le=64, description="HOG pyramid: levels from the upscaled frame down (9 × 1.1 from 1.5×: people 64–150 px)"
     )
+    hog_grayscale: bool = Field(True, description="HOG on the grey image: the same F1 on PETS, about a fifth faster")
     hog_hit_threshold: float = Field(0.0, description="HOG SVM margin a window needs to count as a person")
     # Fitted on PETS09-S2L1's train persons by `python -m service.box_calibration`: HOG's boxes
-    # shrunk to tight person boxes lift its F1 at IoU 0.5 from 0.05 to 0.87 on that sequence.
+    # shrunk to tight person boxes lift its F1 at IoU 0.5 from 0.06 to 0.88 on that sequence (every 4th frame).
     hog_box_calibration: tuple[float, float, float, float] = Field(
-        (0.0066, -0.0136, 0.545, 0.7454), description="HOG box → person box: centre shift dx, dy and scale w, h (fractions of the box)"
+        (0.0037, -0.0124, 0.5442, 0.7445), description="HOG box → person box: centre shift dx, dy and scale w, h (fractions of the box)"
     )
     # Fitted the same way (`python -m service.box_calibration --detector haar`): F1 0.26 → 0.58.
     haar_box_calibration: tuple[float, float, float, float] = Field(

@@ -86,3 +86,15 @@ def test_the_haar_detector_finds_someone_in_a_real_frame(video_path: Path) -> No
     detections = build_detector(settings).detect(frame_rgb())
     assert len(detections) > 0
     assert iou(detections.boxes, gt_boxes()).max() >= 0.5
+
+
+@pytest.mark.parametrize("grayscale", [True, False])
+def test_hog_finds_the_walking_people_on_grey_and_on_colour(grayscale: bool) -> None:
+    from service.box_calibration import BoxCalibration, match_boxes
+    from service.settings import Settings
+    from tests.frames import frame_rgb, gt_boxes
+
+    calibration = BoxCalibration(*Settings().hog_box_calibration)
+    found = HogDetector(grayscale=grayscale, calibration=calibration).detect(frame_rgb())
+    truth = gt_boxes()
+    assert len(match_boxes(found.boxes, truth, min_iou=0.5)) > len(truth) / 2  # 5 of 7 on grey, 4 on colour
