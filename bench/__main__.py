@@ -119,36 +119,42 @@ def start_server() -> tuple[subprocess.Popen[bytes], str]:
 
 
 def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, Any]]:
+    """The bare pipeline and one REST client, interleaved call by call (so drifts in the shared
+    machine's load fall on both alike), then REST at concurrency 4 and 16."""
     settings = load_settings([])
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
     detector = build_detectors(settings)[settings.detector]
-    bare = []
-    for i in range(requests):
-        started = time.perf_counter()
-        analyse_frame(decode_image(jpegs[i % len(jpegs)], settings.max_pixels), classifier, detector)
-        bare.append((time.perf_counter() - started) * 1000)
-    rows: list[dict[str, Any]] = [
-        {
-            "what": "bare pipeline (decode + detect + classify, in process)",
-            "concurrency": 1,
-            "p50_ms": round(percentile(bare, 50), 1),
-            "p99_ms": round(percentile(bare, 99), 1),
-            "rps": round(1000 / statistics.mean(bare), 2),
-        }
-    ]
+    bare: list[float] = []
+    served: list[float] = []
+    rows: list[dict[str, Any]] = []
     with httpx.Client(base_url=url, timeout=60) as client:
-        for concurrency in (1, 4, 16):
+
+        def post(i: int) -> float:
+            started = time.perf_counter()
+            response = client.post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"})
+            response.raise_for_status()
+            return (time.perf_counter() - started) * 1000
+
+        for i in range(requests):
+            started = time.perf_counter()
+            analyse_frame(decode_image(jpegs[i % len(jpegs)], settings.max_pixels), classifier, detector)
+            bare.append((time.perf_counter() - started) * 1000)
+            served.append(post(i))
+        for what, times in (("bare pipeline (decode + detect + classify, in process)", bare), ("POST /v1/frames over loopback", served)):
+            rows.append(
+                {
+                    "what": what,
+                    "concurrency": 1,
+                    "p50_ms": round(percentile(times, 50), 1),
+                    "p99_ms": round(percentile(times, 99), 1),
+                    "rps": round(1000 / statistics.mean(times), 2),
+                }
+            )
+        for concurrency in (4, 16):
             latencies: list[float] = []
-
-            def one(i: int, latencies: list[float] = latencies) -> None:
-                started = time.perf_counter()
-                response = client.post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"})
-                response.raise_for_status()
-                latencies.append((time.perf_counter() - started) * 1000)
-
             started = time.perf_counter()
             with ThreadPoolExecutor(concurrency) as pool:
-                list(pool.map(one, range(requests)))
+                latencies = list(pool.map(post, range(requests)))
             wall = time.perf_counter() - started
             rows.append(
                 {
@@ -290,7 +296,7 @@ honest measure of the net.
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame for detection")
-    parser.add_argument("--requests", type=int, default=40)
+    parser.add_argument("--requests", type=int, default=100, help="REST requests per measurement")
     parser.add_argument("--stream-seconds", type=float, default=12.0)
     parser.add_argument("--mediapipe-python", help="a Python with mediapipe==0.10.14 (its own venv): adds the keypoint peer")
     parser.add_argument("--memory-minutes", type=float, default=10.0, help="length of the memory stream")

@@ -143,9 +143,17 @@ def grid_from_map_server(yaml_text: str, image_bytes: bytes, max_cells: int) -> 
 
 
 def load_map_server(yaml_path: Path, max_cells: int = 4096 * 4096) -> OccupancyGrid:
-    meta = yaml.safe_load(yaml_path.read_text())
-    image_path = Path(meta["image"]) if Path(meta["image"]).is_absolute() else yaml_path.parent / meta["image"]
-    return grid_from_map_server(yaml_path.read_text(), image_path.read_bytes(), max_cells)
+    """A map_server map from its YAML file (and the image it names, beside it unless absolute)."""
+    try:
+        text = yaml_path.read_text()
+        meta = yaml.safe_load(text)
+        image = Path(str(meta["image"]))
+        image_path = image if image.is_absolute() else yaml_path.parent / image
+        return grid_from_map_server(text, image_path.read_bytes(), max_cells)
+    except MapError as exc:
+        raise MapError(f"{yaml_path}: {exc}") from exc
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+        raise MapError(f"{yaml_path} is not a readable map_server map: {exc!r}") from exc
 
 
 def save_map_server(grid: OccupancyGrid, yaml_path: Path) -> None:

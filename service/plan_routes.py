@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import threading
 import time
 from dataclasses import dataclass, field
@@ -229,8 +230,6 @@ def build_router() -> APIRouter:
 
 
 def check_map_id(map_id: str) -> None:
-    import re
-
     if not re.fullmatch(MAP_ID_PATTERN, map_id):
         raise errors.InvalidRequest("a map id is 1–64 letters, digits, '.', '_' or '-'")
 

@@ -62,5 +62,8 @@ def test_a_broken_map_in_the_maps_dir_stops_the_start(tmp_path: Path) -> None:
     (tmp_path / "home.yaml").write_text("image: home.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")  # the image is missing
     result = run_service("--maps-dir", str(tmp_path))
     assert result.returncode == 2 and "home.pgm" in result.stderr and "Traceback" not in result.stderr
+    (tmp_path / "home.yaml").write_text("image: [unclosed\n")  # not YAML at all
+    result = run_service("--maps-dir", str(tmp_path))
+    assert result.returncode == 2 and "not a readable map_server map" in result.stderr and "Traceback" not in result.stderr
     result = run_service("--maps-dir", str(tmp_path / "absent"))
     assert result.returncode == 2 and "does not exist" in result.stderr
