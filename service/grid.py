@@ -153,7 +153,7 @@ def load_map_server(yaml_path: Path, max_cells: int = 4096 * 4096) -> OccupancyG
     except MapError as exc:
         raise MapError(f"{yaml_path}: {exc}") from exc
     except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
-        raise MapError(f"{yaml_path} is not a readable map_server map: {exc!r}") from exc
+        raise MapError(f"{yaml_path} is not a readable map_server map: {exc}") from exc
 
 
 def save_map_server(grid: OccupancyGrid, yaml_path: Path) -> None:
