@@ -29,16 +29,18 @@ class Settings(BaseSettings):
     yolo_model_path: Path | None = Field(None, description="a YOLO model in the Ultralytics ONNX export format; enables detector 'yolo'")
     yolo_score_threshold: float = Field(0.25, ge=0.0, le=1.0, description="YOLO: lowest person score kept")
     hog_upscale: float = Field(1.5, gt=0.5, le=4.0, description="frame scale before HOG (its window holds a person 96 px tall)")
-    hog_scale_step: float = Field(1.1, gt=1.0, le=2.0, description="HOG pyramid: scale between levels")
+    hog_scale_step: float = Field(1.2, gt=1.0, le=2.0, description="HOG pyramid: scale between levels")
     hog_levels: int = Field(
-        9, ge=1, le=64, description="HOG pyramid: levels from the upscaled frame down (9 × 1.1 from 1.5×: people 64–150 px)"
+        5, ge=1, le=64, description="HOG pyramid: levels from the upscaled frame down (5 × 1.2 from 1.5×: people 64–140 px)"
     )
     hog_grayscale: bool = Field(True, description="HOG on the grey image: the same F1 on PETS, about a fifth faster")
-    hog_hit_threshold: float = Field(0.0, description="HOG SVM margin a window needs to count as a person")
+    hog_hit_threshold: float = Field(
+        -0.4, description="HOG SVM margin a window needs to count as a person (below 0 wins back recall the coarser pyramid loses)"
+    )
     # Fitted on PETS09-S2L1's train persons by `python -m service.box_calibration`: HOG's boxes
-    # shrunk to tight person boxes lift its F1 at IoU 0.5 from 0.06 to 0.88 on that sequence (every 4th frame).
+    # shrunk to tight person boxes lift its F1 at IoU 0.5 from 0.08 to 0.87 on that sequence (every 4th frame).
     hog_box_calibration: tuple[float, float, float, float] = Field(
-        (0.0037, -0.0124, 0.5442, 0.7445), description="HOG box → person box: centre shift dx, dy and scale w, h (fractions of the box)"
+        (-0.0004, -0.0114, 0.5445, 0.7573), description="HOG box → person box: centre shift dx, dy and scale w, h (fractions of the box)"
     )
     # Fitted the same way (`python -m service.box_calibration --detector haar`): F1 0.26 → 0.58.
     haar_box_calibration: tuple[float, float, float, float] = Field(
