@@ -111,7 +111,7 @@ stride-2 convolutions with ReLU and local response normalisation, FC 384, FC 192
 - **Crops**: `{config.crop_mode}` of the box scaled by {config.crop_context}, resized to {config.input_size}×{config.input_size} RGB,
   normalised `{config.normalisation}` ({"each crop to zero mean and unit variance" if config.normalisation == "per_image" else f"mean {list(config.mean)}, std {list(config.std)} after scaling to [0, 1]"}).
 {"- **Test-time mirroring**: the graph averages each crop's probabilities with its mirror image's (class k ↔ (8 − k) mod 8)." + chr(10) if config.test_time_mirror else ""}{pretraining}- **Training**: {train.get("steps", "?")} steps of batch {train.get("batch_size", "?")}, AdamW lr {train.get("lr", "?")},
-  weight decay {train.get("weight_decay", "?")}, mirror augmentation (class k ↔ (8 − k) mod 8), brightness and
+  weight decay {train.get("weight_decay", "?")}, {loss_text(float(train.get("label_sigma", 0.0)))}, mirror augmentation (class k ↔ (8 − k) mod 8), brightness and
   contrast jitter, seed {train.get("seed", "?")}; the checkpoint kept is the step with the best val top-1
   (step {summary.get("best_step", "?")}), so val is a selection set, not an independent test.
 
@@ -138,6 +138,12 @@ neighbouring class and {100 * far:.0f} % are three or four classes off (front an
 
 Made by the commands in the README's section "The model and the training side".
 """
+
+
+def loss_text(label_sigma: float) -> str:
+    if label_sigma <= 0:
+        return "one-hot cross-entropy (the paper's)"
+    return f"cross-entropy against soft targets spread round the circle from the continuous angle (σ = {label_sigma:g}°)"
 
 
 def export(

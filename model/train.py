@@ -11,6 +11,7 @@ into the ONNX model.
     facing train --out runs/real                                   # real people only
     facing train --out runs/synth --synth data/synth               # synthetic only
     facing train --out runs/synth-real --init runs/synth/checkpoint.pt --lr 3e-4
+    facing train --out runs/onehot --label-sigma 0                 # the paper's one-hot loss
     facing train --config train.toml                               # settings from a file; flags win
     facing train --out /tmp/t --steps 20                           # a smoke run in seconds
 """
@@ -56,6 +57,9 @@ class TrainConfig:
     crop_mode: str = "stretch"  # model config: "stretch" or "square" crops (see model/config.py)
     crop_context: float = 1.1  # model config: box sides scaled by this before cutting
     normalisation: str = "per_image"  # model config: "fixed" mean/std or "per_image" standardisation
+    # Degrees: targets spread over the classes near the true angle (see circular_targets); 0 is
+    # the paper's one-hot cross-entropy. 20 lifted val top-1 by about 4 points (docs/training.md).
+    label_sigma: float = 20.0
 
 
 def parse_args(argv: list[str] | None = None) -> TrainConfig:
@@ -83,15 +87,26 @@ def parse_args(argv: list[str] | None = None) -> TrainConfig:
     return TrainConfig(**values)
 
 
-def augment(images: torch.Tensor, labels: torch.Tensor, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
-    """Mirror half the batch (class k ↔ (8 − k) mod 8) and jitter brightness and contrast."""
+def augment(
+    images: torch.Tensor, labels: torch.Tensor, theta_deg: torch.Tensor, generator: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Mirror half the batch (class k ↔ (8 − k) mod 8, θ ↔ −θ) and jitter brightness and contrast."""
     n = images.shape[0]
     flip = torch.rand(n, generator=generator) < 0.5
     images = torch.where(flip[:, None, None, None], images.flip(3), images)
     labels = torch.where(flip, (8 - labels) % 8, labels)
+    theta_deg = torch.where(flip, (360.0 - theta_deg) % 360.0, theta_deg)
     gain = 1.0 + 0.3 * (torch.rand(n, 1, 1, 1, generator=generator) - 0.5)
     bias = 0.3 * (torch.rand(n, 1, 1, 1, generator=generator) - 0.5)
-    return images * gain + bias, labels
+    return images * gain + bias, labels, theta_deg
+
+
+def circular_targets(theta_deg: torch.Tensor, centres_deg: torch.Tensor, sigma_deg: float) -> torch.Tensor:
+    """Class probabilities falling off with the angle from θ to each class centre (a wrapped
+    Gaussian of width ``sigma_deg``): a body at 40° is mostly class 1 and a little class 0, so the
+    loss stops punishing a neighbour as hard as the opposite side."""
+    gap = (theta_deg[:, None] - centres_deg[None, :] + 180.0) % 360.0 - 180.0
+    return torch.softmax(-0.5 * (gap / sigma_deg) ** 2, dim=1)
 
 
 @torch.no_grad()
@@ -170,6 +185,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     data["val_boxes"] = len(val_set)
     train_x = torch.from_numpy(to_network_input(train_set.images, model_config))
     train_y = torch.from_numpy(train_set.labels)
+    train_theta = torch.from_numpy(train_set.theta_deg.astype(np.float32))
+    centres = torch.tensor(model_config.class_centres_deg, dtype=torch.float32)
+    if cfg.label_sigma < 0:
+        raise SystemExit(f"--label-sigma must be 0 (one-hot) or a width in degrees, not {cfg.label_sigma}")
     # Mixing real people into every synthetic batch keeps the net on PETS's domain while the
     # synthetic people stop it from memorising 13 persons.
     if not 0.0 <= cfg.mix_real < 1.0:
@@ -179,6 +198,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         real_set = build_crop_set(split_labels(load_labels(), "train"), model_config, cfg.jitter_copies, cfg.seed)
         real_x = torch.from_numpy(to_network_input(real_set.images, model_config))
         real_y = torch.from_numpy(real_set.labels)
+        real_theta = torch.from_numpy(real_set.theta_deg.astype(np.float32))
         data["mixed_with"] = f"PETS09-S2L1 train persons, {n_real} of every {cfg.batch_size} crops"
     val_x = to_network_input(val_set.images, model_config)
     val_y = torch.from_numpy(val_set.labels)
@@ -209,13 +229,14 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     for step in progress:
         net.train()
         index = torch.randint(0, len(train_y), (cfg.batch_size - n_real,), generator=generator)
-        x, y = train_x[index], train_y[index]
+        x, y, theta = train_x[index], train_y[index], train_theta[index]
         if n_real:
             real_index = torch.randint(0, len(real_y), (n_real,), generator=generator)
             x, y = torch.cat([x, real_x[real_index]]), torch.cat([y, real_y[real_index]])
-        x, y = augment(x, y, generator)
+            theta = torch.cat([theta, real_theta[real_index]])
+        x, y, theta = augment(x, y, theta, generator)
         logits = net(x)
-        loss = loss_fn(logits, y)
+        loss = loss_fn(logits, circular_targets(theta, centres, cfg.label_sigma) if cfg.label_sigma > 0 else y)
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
         optimiser.step()

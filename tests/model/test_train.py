@@ -95,3 +95,33 @@ def test_pretraining_on_synthetic_people_then_fine_tuning_on_real(tmp_path: Path
     card = export(tmp_path / "t" / "checkpoint.pt", tmp_path / "bundle", comparison="| a | b |\n| --- | --- |\n")
     text = (tmp_path / "bundle" / "MODEL_CARD.md").read_text()
     assert "Pre-training" in text and "Compared on the same val persons" in text and card["val"]["count"] == 681
+
+
+def test_circular_targets_peak_at_the_true_class_and_wrap_round_the_circle() -> None:
+    import torch
+
+    from model.train import circular_targets
+
+    centres = torch.arange(8, dtype=torch.float32) * 45.0
+    targets = circular_targets(torch.tensor([0.0, 350.0, 40.0, 180.0]), centres, sigma_deg=20.0)
+    assert torch.allclose(targets.sum(dim=1), torch.ones(4))
+    assert targets.argmax(dim=1).tolist() == [0, 0, 1, 4]
+    # 350° lies between 315° and 0°, nearer 0°: the mass wraps to class 7, not to class 1.
+    assert targets[1, 7] > targets[1, 1]
+    assert torch.isclose(targets[0, 1], targets[0, 7])  # symmetric about the true angle
+    assert targets[3, 4] > 0.5 and targets[3, 0] < 1e-6
+
+
+def test_mirroring_maps_the_continuous_angle_with_the_class() -> None:
+    import torch
+
+    from model.orientation import angle_to_class, mirror_angle
+    from model.train import augment
+
+    theta = torch.tensor([10.0, 100.0, 200.0, 300.0] * 16)
+    labels = torch.from_numpy(angle_to_class(theta.numpy()))
+    _, mirrored_labels, mirrored_theta = augment(torch.zeros(64, 3, 4, 4), labels, theta, torch.Generator().manual_seed(0))
+    assert angle_to_class(mirrored_theta.numpy()).tolist() == mirrored_labels.tolist()
+    flipped = mirrored_theta != theta
+    assert flipped.any() and (~flipped).any()
+    assert np.allclose(mirrored_theta[flipped].numpy(), mirror_angle(theta[flipped].numpy()))
