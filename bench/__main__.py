@@ -207,7 +207,7 @@ def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float) -> di
 
 
 def targets(report: dict[str, Any]) -> list[dict[str, Any]]:
-    """Each target of the streaming issue beside what this run measured."""
+    """Each target of the streaming and benchmark issues beside what this run measured."""
     rest = {(r["what"].split(" ")[0], r["concurrency"]): r for r in report["rest"]}
     served, bare = rest[("POST", 1)], rest[("bare", 1)]
     stream = {s["fps"]: s for s in report["stream"]}
@@ -231,6 +231,21 @@ def targets(report: dict[str, Any]) -> list[dict[str, Any]]:
         ("stream at 30 fps: p95 age", "≤ 150 ms", f"{stream[30.0]['age_p95_ms']} ms", stream[30.0]["age_p95_ms"] <= 150),
         (f"detection F1, default detector ({default['detector']})", "≥ 0.85", str(default["f1"]), default["f1"] >= 0.85),
     ]
+    peer = next((r for r in report.get("orientation", []) if r["method"].startswith("MediaPipe")), None)
+    if peer is not None:
+        cnn = report["orientation"][0]
+        rows.append(
+            ("CNN per person against MediaPipe's", "≥ 50× faster", f"{cnn['times faster than MediaPipe']}×", cnn["times faster than MediaPipe"] >= 50)
+        )
+        for measure, better in (("top-1", max), ("within one class", max), ("MAE continuous (°)", min)):
+            rows.append(
+                (
+                    f"CNN's {measure} against MediaPipe's",
+                    "equal or better",
+                    f"{cnn[measure]} against {peer[measure]}",
+                    better(cnn[measure], peer[measure]) == cnn[measure],
+                )
+            )
     if "memory" in report:
         slope = report["memory"]["slope_after_warm_up_mib_per_min"]
         rows.append(("server memory over the long stream", "flat", f"{slope:+.2f} MiB/min after warm-up", abs(slope) < 1.0))
@@ -250,11 +265,11 @@ def markdown(report: dict[str, Any]) -> str:
 Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpus"]} CPUs ({m["processor"]}),
 {m["platform"]}. These machines are shared, so read the numbers as ratios within this run.
 
-## Against the targets (issue 4)
+## Against the targets (issues 4 and 7)
 
 {table(targets(report))}
 
-## The orientation net in ONNX Runtime (bundled model, test-time mirroring inside, one thread, random crops)
+## The orientation net in ONNX Runtime (bundled model{", test-time mirroring inside" if report.get("model", {}).get("test_time_mirror", True) else ""}, one thread, random crops)
 
 {table(report.get("classifier", []))}
 
@@ -351,6 +366,7 @@ def main(argv: list[str] | None = None) -> None:
         "every": args.every,
         "frames": len(frames),
         "detection": detection,
+        "model": {"path": str(settings.model_path), "test_time_mirror": classifier.config.test_time_mirror},
         "classifier": classifier_rows,
         "orientation": orientation_rows,
         "rest": rest,

@@ -353,13 +353,15 @@ Outcomes (a trial that ends with the face seen counts as "face seen" whatever we
 | --- | --- |
 {causes}
 
-What limits it, in this run: the bundled classifier was fine-tuned on PETS's elevated outdoor
-view and is within one class on only {summary["classified within one class"]:.0%} of these eye-level indoor
-views, so most failures are a wrong class (the robot goes to the side or the back it believes is
-the front) or a person HOG does not find. The planner's own part holds: every goal it gave was
-reachable along a collision-free path, and none was inside an obstacle. The target (face seen in
-≥ 95 % of the trials with a reachable frontal candidate) needs a classifier that knows indoor,
-eye-level people.
+What limits it, in this run: the bundled classifier is within one class on only
+{summary["classified within one class"]:.0%} of these eye-level indoor views, so most failures are a wrong class (the robot
+goes to the side or the back it believes is the front) or a person HOG does not find. A net
+trained on synthetic people alone (`runs/synth`) did no better here when measured (51 % within
+one class, against 95 % on its own synthetic set), so the training domain alone does not explain
+it; the crops cut from HOG's boxes at this close range (boxes calibrated on PETS) are the next
+suspect. The planner's own part holds: every goal it gave was reachable along a collision-free
+path, and none was inside an obstacle. The target (face seen in ≥ 95 % of the trials with a
+reachable frontal candidate) needs a classifier that is right on these views.
 
 ## Examples (before, after, and the plan on the map: candidates grey to red, goal a star)
 

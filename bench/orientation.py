@@ -24,6 +24,7 @@ from model.metrics import orientation_metrics
 from service.classifier import OrientationClassifier
 
 REPO = Path(__file__).resolve().parents[1]
+PASSES = 7  # timed passes of the CNN over the val crops
 PEER_SIZE = 256  # MediaPipe Pose's input is a square; it finds the person in it itself
 
 
@@ -48,12 +49,20 @@ def cnn_row(model_path: Path, labels: pets.Labels) -> dict[str, Any]:
     classifier = OrientationClassifier.load(model_path, threads=1)
     crops = build_crop_set(labels, classifier.config)
     classifier.classify(crops.images[:32])
-    started = time.perf_counter()
-    probabilities = np.concatenate([classifier.classify(crops.images[i : i + 32]) for i in range(0, len(crops), 32)])
-    ms = (time.perf_counter() - started) * 1000 / len(crops)
+
+    def one_pass() -> tuple[NDArray[np.float32], float]:
+        started = time.perf_counter()
+        answers = np.concatenate([classifier.classify(crops.images[i : i + 32]) for i in range(0, len(crops), 32)])
+        return answers, (time.perf_counter() - started) * 1000 / len(crops)
+
+    # One pass over the crops lasts under a second, so one hiccup of the shared machine moves it
+    # by a fifth; the median of several passes is as steady as MediaPipe's median per person.
+    passes = [one_pass() for _ in range(PASSES)]
+    probabilities = passes[0][0]
+    ms = float(np.median([t for _, t in passes]))
     m = orientation_metrics(probabilities, crops.labels, crops.theta_deg)
     return {
-        "method": "Facing CNN (bundled ONNX, batches of 32, 1 thread)",
+        "method": f"Facing CNN (bundled ONNX, batches of 32, 1 thread, median of {PASSES} passes)",
         "persons answered": f"{len(crops)} of {len(labels)}",
         "top-1": round(m.top1, 3),
         "within one class": round(m.within_one_class, 3),

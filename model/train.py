@@ -58,8 +58,8 @@ class TrainConfig:
     crop_context: float = 1.1  # model config: box sides scaled by this before cutting
     normalisation: str = "per_image"  # model config: "fixed" mean/std or "per_image" standardisation
     # Degrees: targets spread over the classes near the true angle (see circular_targets); 0 is
-    # the paper's one-hot cross-entropy. 20 lifted val top-1 by about 4 points (docs/training.md).
-    label_sigma: float = 20.0
+    # the paper's one-hot cross-entropy. Chosen on the val persons from 12, 20, 30 and 45 (docs/training.md).
+    label_sigma: float = 30.0
 
 
 def parse_args(argv: list[str] | None = None) -> TrainConfig:
@@ -200,6 +200,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         real_y = torch.from_numpy(real_set.labels)
         real_theta = torch.from_numpy(real_set.theta_deg.astype(np.float32))
         data["mixed_with"] = f"PETS09-S2L1 train persons, {n_real} of every {cfg.batch_size} crops"
+        data["synthetic_crops"] = data.pop("train_crops")
+        data["train_boxes"], data["train_crops"] = len(real_set) // (1 + cfg.jitter_copies), len(real_set)
     val_x = to_network_input(val_set.images, model_config)
     val_y = torch.from_numpy(val_set.labels)
 

@@ -134,12 +134,11 @@ def test_crops_are_classified_in_order(http: httpx.Client, video_path: object) -
     assert response.status_code == 200, response.text
     body = response.json()
     assert len(body["crops"]) == 3 and all(c["class"] in range(8) for c in body["crops"])
-    flipped = http.post(
-        "/v1/crops", files=[("images", ("f.png", encode(np.ascontiguousarray(image[180:259, 377:403][:, ::-1]), "PNG"), "image/png"))]
-    )
-    original = http.post("/v1/crops", files=[("images", ("o.png", encode(image[180:259, 377:403], "PNG"), "image/png"))])
-    # The bundled graph mirrors at test time, so a mirrored crop gets the mirrored class.
-    assert flipped.json()["crops"][0]["class"] == (8 - original.json()["crops"][0]["class"]) % 8
+    # Each answer belongs to its crop: the same crops in reverse order get the same answers reversed.
+    reversed_body = http.post("/v1/crops", files=crops[::-1]).json()
+    for answer, original in zip(reversed_body["crops"], body["crops"][::-1]):
+        assert answer["probabilities"] == pytest.approx(original["probabilities"], abs=1e-5)
+    assert len({c["continuous_deg"] for c in body["crops"]}) == 3
     refused = http.post("/v1/crops", files=[("pictures", ("a.png", b"x", "image/png"))])
     assert refused.status_code == 400 and refused.json()["error"]["code"] == "invalid_request"
     bad = http.post("/v1/crops", files=[("images", ("a.png", b"not a png", "image/png"))])

@@ -96,6 +96,17 @@ def test_pretraining_on_synthetic_people_then_fine_tuning_on_real(tmp_path: Path
     text = (tmp_path / "bundle" / "MODEL_CARD.md").read_text()
     assert "Pre-training" in text and "Compared on the same val persons" in text and card["val"]["count"] == 681
 
+    mixed = train(
+        parse_args(
+            ["--out", str(tmp_path / "m"), "--synth", str(tmp_path / "synth"), "--mix-real", "0.5", "--init", str(tmp_path / "s" / "checkpoint.pt")]
+            + ["--steps", "10", "--eval-every", "10", "--jitter-copies", "1"]
+        )
+    )
+    assert mixed["data"]["synthetic_crops"] == 32 and mixed["data"]["train_crops"] == 2 * mixed["data"]["train_boxes"]
+    export(tmp_path / "m" / "checkpoint.pt", tmp_path / "mixed")
+    text = (tmp_path / "mixed" / "MODEL_CARD.md").read_text()
+    assert "Mixed training**: 32 crops of synthetic people" in text and f"({mixed['data']['train_boxes']} boxes" in text
+
 
 def test_circular_targets_peak_at_the_true_class_and_wrap_round_the_circle() -> None:
     import torch
