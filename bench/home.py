@@ -271,15 +271,24 @@ def run_trial(
 
 
 def planning_speed(repeats: int = 50) -> dict[str, float]:
-    """Milliseconds to plan on a 400×400 grid: the first plan on a map (which finds its free
-    regions) and the median of later ones (a stored map keeps them)."""
+    """Milliseconds to plan on a 400×400 grid, in a warm process as a running server is: the
+    first plan on a new map (which finds its free regions; median over new maps) and the median
+    of later ones (a stored map keeps them)."""
     from service.grid import open_floor
 
     rng = np.random.default_rng(0)
-    grid = open_floor([(0.0, 0.0)], margin_m=10.0, resolution=0.05)  # 400 × 400 cells
-    started = time.perf_counter()
-    plan(Pose2D(0.0, 0.0, 0.0), Pose2D(-3.0, 1.0), grid, ROBOT_RADIUS_M)
-    first_ms = (time.perf_counter() - started) * 1000
+
+    def new_map() -> OccupancyGrid:
+        return open_floor([(0.0, 0.0)], margin_m=10.0, resolution=0.05)  # 400 × 400 cells
+
+    plan(Pose2D(0.0, 0.0, 0.0), Pose2D(-3.0, 1.0), new_map(), ROBOT_RADIUS_M)  # imports and first calls
+    first = []
+    for _ in range(30):
+        grid = new_map()
+        started = time.perf_counter()
+        plan(Pose2D(0.0, 0.0, 0.0), Pose2D(-3.0, 1.0), grid, ROBOT_RADIUS_M)
+        first.append((time.perf_counter() - started) * 1000)
+    first_ms = float(np.median(first))
     times = []
     for _ in range(repeats):
         px, py, rx, ry = (float(v) for v in rng.uniform(-5, 5, 4))
@@ -289,7 +298,7 @@ def planning_speed(repeats: int = 50) -> dict[str, float]:
         plan(person, robot, grid, ROBOT_RADIUS_M)
         times.append((time.perf_counter() - started) * 1000)
     return {
-        "plan on a 400×400 grid, first on the map (ms)": round(first_ms, 2),
+        "plan on a 400×400 grid, first on a new map, median (ms)": round(first_ms, 2),
         "plan on a 400×400 grid, stored map, median (ms)": round(float(np.median(times)), 2),
     }
 

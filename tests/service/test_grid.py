@@ -79,3 +79,20 @@ def test_bresenham_walks_from_end_to_end_without_gaps() -> None:
     assert (rows[0], columns[0]) == (0, 0) and (rows[-1], columns[-1]) == (3, 7)
     steps = np.abs(np.diff(np.stack([rows, columns]), axis=1))
     assert steps.max() == 1 and len(rows) == 8
+
+
+@pytest.mark.parametrize("radius_m", [0.1, 0.3, 0.45])
+def test_free_regions_match_scipy_distances_and_labels(radius_m: float) -> None:
+    from scipy import ndimage
+
+    rng = np.random.default_rng(int(radius_m * 100))
+    cells = np.where(rng.random((120, 90)) < 0.03, 100, 0).astype(np.int8)
+    cells[40:44, :70] = 100  # a wall that splits the floor
+    cells[rng.random(cells.shape) < 0.01] = -1
+    grid = OccupancyGrid(0.05, (0.0, 0.0, 0.0), cells)
+    reference, count = ndimage.label(ndimage.distance_transform_edt(~grid.blocked()) * grid.resolution > radius_m)
+    regions = grid.free_regions(radius_m)
+    assert np.array_equal(regions > 0, reference > 0)
+    # The same partition, whatever the numbering: each region maps to exactly one of scipy's.
+    pairs = {(int(a), int(b)) for a, b in zip(regions[regions > 0], reference[reference > 0])}
+    assert len(pairs) == count == len({a for a, _ in pairs})
