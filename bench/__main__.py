@@ -235,7 +235,12 @@ def targets(report: dict[str, Any]) -> list[dict[str, Any]]:
     if peer is not None:
         cnn = report["orientation"][0]
         rows.append(
-            ("CNN per person against MediaPipe's", "≥ 50× faster", f"{cnn['times faster than MediaPipe']}×", cnn["times faster than MediaPipe"] >= 50)
+            (
+                "CNN per person against MediaPipe's",
+                "≥ 50× faster",
+                f"{cnn['times faster than MediaPipe']}×",
+                cnn["times faster than MediaPipe"] >= 50,
+            )
         )
         for measure, better in (("top-1", max), ("within one class", max), ("MAE continuous (°)", min)):
             rows.append(

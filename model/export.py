@@ -97,7 +97,9 @@ def render_card(
     if data.get("mixed_with"):
         pretraining = (
             f"- **Mixed training**: {data.get('synthetic_crops', '?')} crops of {data['dataset']} and, in every batch, the"
-            f" {data['mixed_with']}" + (f", starting from weights pre-trained on {data['pretrained_on']}" if data.get("pretrained_on") else "") + ".\n"
+            f" {data['mixed_with']}"
+            + (f", starting from weights pre-trained on {data['pretrained_on']}" if data.get("pretrained_on") else "")
+            + ".\n"
         )
     compared = f"\n## Compared on the same val persons\n\n{comparison.strip()}\n" if comparison else ""
     return f"""# Model card: `{file_name}`

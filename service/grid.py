@@ -79,7 +79,7 @@ class OccupancyGrid:
             # In float64, as scipy's were: cells exactly one radius away fall as they always did.
             inside = (clearance_px.astype(np.float64) * self.resolution > robot_radius_m).astype(np.uint8)
             _, regions = cv2.connectedComponents(inside, connectivity=4, ltype=cv2.CV_32S)
-            self._regions[robot_radius_m] = regions
+            self._regions[robot_radius_m] = np.asarray(regions, dtype=np.int32)
         return self._regions[robot_radius_m]
 
     def to_json(self) -> dict[str, Any]:

@@ -98,7 +98,16 @@ def test_pretraining_on_synthetic_people_then_fine_tuning_on_real(tmp_path: Path
 
     mixed = train(
         parse_args(
-            ["--out", str(tmp_path / "m"), "--synth", str(tmp_path / "synth"), "--mix-real", "0.5", "--init", str(tmp_path / "s" / "checkpoint.pt")]
+            [
+                "--out",
+                str(tmp_path / "m"),
+                "--synth",
+                str(tmp_path / "synth"),
+                "--mix-real",
+                "0.5",
+                "--init",
+                str(tmp_path / "s" / "checkpoint.pt"),
+            ]
             + ["--steps", "10", "--eval-every", "10", "--jitter-copies", "1"]
         )
     )
