@@ -103,8 +103,8 @@ def augment(
 
 def circular_targets(theta_deg: torch.Tensor, centres_deg: torch.Tensor, sigma_deg: float) -> torch.Tensor:
     """Class probabilities falling off with the angle from θ to each class centre (a wrapped
-    Gaussian of width ``sigma_deg``): a body at 40° is mostly class 1 and a little class 0, so the
-    loss stops punishing a neighbour as hard as the opposite side."""
+    Gaussian of width ``sigma_deg``): a body at 40° is mostly class 1 (45°), less class 0 and 2,
+    and almost nothing behind, so the loss stops punishing a neighbour as hard as the opposite side."""
     gap = (theta_deg[:, None] - centres_deg[None, :] + 180.0) % 360.0 - 180.0
     return torch.softmax(-0.5 * (gap / sigma_deg) ** 2, dim=1)
 

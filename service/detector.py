@@ -5,9 +5,9 @@ smaller people are invisible to it; PETS-like views hold people of 60–125 px. 
 therefore upscaled before detection and the boxes scaled back, and the pyramid stops after a
 few levels: five scales from 1.5× down to 0.72× (step 1.2) cover people from about 64 to 140 px
 tall. Against steps of 1.1 the coarser pyramid misses people between two scales; a negative
-SVM threshold wins most of them back. Measured on all 795 PETS frames (all persons, IoU 0.5):
-F1 0.864 at 65 ms a frame against 0.873 at 120 ms (the train persons alone, every 4th frame:
-0.823 against 0.839).
+SVM threshold wins most of them back. On all 795 PETS frames (all persons, IoU 0.5, the benchmark
+runs in docs/benchmarks.md): F1 0.8645 at 57 ms a frame against 0.873 at 96 ms. The settings were
+chosen on the train persons alone (every 4th frame: 0.823 against 0.839).
 """
 
 from __future__ import annotations
