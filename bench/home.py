@@ -29,10 +29,10 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from model.orientation import angle_to_class, wrap_deg
-from service.box_calibration import BoxCalibration
+from service.box_calibration import BoxCalibration, iou_matrix
 from service.classifier import OrientationClassifier
 from service.detector import HogDetector
-from service.geometry import CameraModel, person_position, project_ground
+from service.geometry import CameraModel, person_position
 from service.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
 from service.pipeline import analyse_frame
 from service.plan_image import draw_plan
@@ -180,11 +180,11 @@ class Scene:
         vertices[:, 2] -= vertices[:, 2].min()  # feet on the floor
         return vertices, vertex_colours(self.body, rng)
 
-    def view(
-        self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D, background: int
+    def _render(
+        self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D, with_home: bool
     ) -> NDArray[np.uint8]:
-        """The robot camera's RGB image of the person. The body faces −y in its own frame; the
-        camera is placed in that frame."""
+        """RGBA from the robot's camera. The body faces −y in its own frame; the camera and the
+        home's furniture are placed in that frame."""
         from model.synth.camera import Camera
 
         turn = -(person.yaw + math.pi / 2)  # map frame → body frame (its facing −y is the person's yaw)
@@ -199,10 +199,27 @@ class Scene:
         eye = np.array([*eye_xy, CAMERA.height_m])
         target = eye + np.array([*(ahead * math.cos(CAMERA.pitch_rad)), -math.sin(CAMERA.pitch_rad)])
         camera = Camera(eye=eye, target=target, fov_y_deg=FOV_Y_DEG, roll_deg=0.0, width=WIDTH, height=HEIGHT)
-        props = [room_prop(b, local, math.degrees(turn)) for b in [*HOME, FLOOR]]
-        rgba = self.renderer.render(body[0], body[1], camera, np.array([0.3, -0.5, 1.0]), np.ones(3), 0.45, props)
+        props = [room_prop(b, local, math.degrees(turn)) for b in [*HOME, FLOOR]] if with_home else []
+        rgba: NDArray[np.uint8] = self.renderer.render(body[0], body[1], camera, np.array([0.3, -0.5, 1.0]), np.ones(3), 0.45, props)
+        return rgba
+
+    def view(
+        self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D, background: int
+    ) -> NDArray[np.uint8]:
+        """The robot camera's RGB image of the person in the home."""
+        rgba = self._render(body, person, robot, with_home=True)
         alpha = rgba[..., 3:4].astype(np.float32) / 255.0  # where nothing is drawn (above the walls): a photograph
         return np.asarray(rgba[..., :3] * alpha + self.backgrounds[background] * (1 - alpha), dtype=np.uint8)
+
+    def person_box(
+        self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D
+    ) -> NDArray[np.float64] | None:
+        """The person's tight box [x, y, w, h] in that image (the body rendered alone), or None
+        where none of them is in view."""
+        ys, xs = np.nonzero(self._render(body, person, robot, with_home=False)[..., 3] > 0)
+        if len(xs) == 0:
+            return None
+        return np.array([xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1], dtype=np.float64)
 
 
 def room_prop(box: Box, local: Any, yaw_deg: float) -> Any:
@@ -227,15 +244,17 @@ def run_trial(
     oracle = plan(trial.person, trial.robot, grid, ROBOT_RADIUS_M)
     outcome["frontal_exists"] = oracle.goal is not None and oracle.goal.observed_class == 0
 
-    # The person as the robot's camera sees them: the foot point in the base frame.
-    cos_r, sin_r = math.cos(-trial.robot.yaw), math.sin(-trial.robot.yaw)
-    dx, dy = trial.person.x - trial.robot.x, trial.person.y - trial.robot.y
-    foot = project_ground(CAMERA, cos_r * dx - sin_r * dy, sin_r * dx + cos_r * dy)
+    # A detection is the person where it overlaps their true box (the body rendered alone) at
+    # IoU ≥ 0.5, as detection benchmarks count; of several, the robot acts on the most confident.
+    # Boxes on furniture are not the person, whatever class they get.
+    truth = scene.person_box(body, trial.person, trial.robot)
     analysis = analyse_frame(before_image, classifier, detector)
-    candidates = [p for p in analysis.persons if p.box[0] - 10 <= foot[0] <= p.box[0] + p.box[2] + 10]
+    boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
+    overlaps = iou_matrix(boxes, truth[None]) if truth is not None else np.zeros((len(boxes), 1))
+    candidates = [p for p, overlap in zip(analysis.persons, overlaps[:, 0]) if overlap >= 0.5]
     if not candidates:
         return {**outcome, "result": "missed detection", "images": (before_image, None, None)}
-    seen = max(candidates, key=lambda p: p.box[3])
+    seen = max(candidates, key=lambda p: p.score or 0.0)
     theta_estimate = seen.orientation.continuous_deg
     outcome["theta_estimate"] = theta_estimate
     outcome["class_error"] = int(abs(((int(angle_to_class(theta_estimate)) - int(angle_to_class(theta_before)) + 4) % 8) - 4))
@@ -307,6 +326,7 @@ def summarise(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
     n = len(outcomes)
     frontal = [o for o in outcomes if o["frontal_exists"]]
     planned = [o for o in outcomes if "goal_reachable" in o]
+    found = [o for o in outcomes if "class_error" in o]
     return {
         "trials": n,
         "face visible before": round(sum(o["face_before"] for o in outcomes) / n, 3),
@@ -317,7 +337,8 @@ def summarise(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
         "goals reachable": sum(o["goal_reachable"] for o in planned),
         "paths collision-free": sum(o["path_collision_free"] for o in planned),
         "goals inside obstacles": sum(o["goal_in_obstacle"] for o in planned),
-        "classified within one class": round(sum(o.get("class_error", 9) <= 1 for o in outcomes) / n, 3),
+        "persons found (a detection at IoU ≥ 0.5 with the true box)": len(found),
+        "classified within one class, of those found": round(sum(o["class_error"] <= 1 for o in found) / max(len(found), 1), 3),
         "outcomes": dict(Counter(o["result"] for o in outcomes).most_common()),
     }
 
@@ -347,7 +368,9 @@ def write_report(summary: dict[str, Any], outcomes: list[dict[str, Any]], out: P
 Made by `{command}` in {seconds:.0f} s. The person is a synthetic body (the `facing synth`
 renderer) in a 10 × 8 m home map with three rooms and furniture; the robot's 640×480 camera
 (60° vertical field of view, 1 m high) sees them from 2.5–5 m. Detection (OpenCV HOG, full
-pyramid at this close range), classification (the bundled ONNX model), floor position, planning
+pyramid at this close range; a detection is the person where it overlaps the body's true box at
+IoU ≥ 0.5, and the robot acts on the most confident of those), classification (the bundled ONNX
+model), floor position, planning
 (`service.planner` on the home map, robot radius {ROBOT_RADIUS_M} m) and driving (a shortest
 path on the inflated grid) are the product's own code. Success: the true θ seen from the goal is
 within ±45° of face on.
@@ -362,15 +385,16 @@ Outcomes (a trial that ends with the face seen counts as "face seen" whatever we
 | --- | --- |
 {causes}
 
-What limits it, in this run: the bundled classifier is within one class on only
-{summary["classified within one class"]:.0%} of these eye-level indoor views, so most failures are a wrong class (the robot
-goes to the side or the back it believes is the front) or a person HOG does not find. A net
-trained on synthetic people alone (`runs/synth`) did no better here when measured (51 % within
-one class, against 95 % on its own synthetic set), so the training domain alone does not explain
-it; the crops cut from HOG's boxes at this close range (boxes calibrated on PETS) are the next
-suspect. The planner's own part holds: every goal it gave was reachable along a collision-free
-path, and none was inside an obstacle. The target (face seen in ≥ 95 % of the trials with a
-reachable frontal candidate) needs a classifier that is right on these views.
+What limits it, in this run: the detector. OpenCV's HOG puts a box on the person (IoU ≥ 0.5 with
+the body's true box) in {summary["persons found (a detection at IoU ≥ 0.5 with the true box)"]} of {summary["trials"]} trials; its other boxes fall on
+furniture or cut the person in half, and a robot acting on them drives to the wrong place, so
+they count as missed detections. Where HOG finds the person, the bundled classifier is within one
+class on {summary["classified within one class, of those found"]:.0%} of these eye-level indoor views, and a wrong class (the robot
+goes to the side or the back it believes is the front) is the smaller cause. The planner's own
+part holds: every goal it gave was reachable along a collision-free path, and none was inside an
+obstacle. The target (face seen in ≥ 95 % of the trials with a reachable frontal candidate) needs
+a detector that finds people at close range indoors (a YOLO model, which the service takes, is
+the obvious next step) more than a better classifier.
 
 ## Examples (before, after, and the plan on the map: candidates grey to red, goal a star)
 

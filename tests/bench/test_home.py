@@ -36,3 +36,28 @@ def test_a_short_run_writes_its_report(tmp_path: Path) -> None:
     main(["--trials", "3", "--out", str(tmp_path)])
     report = (tmp_path / "home.md").read_text()
     assert "| trials | 3 |" in report and (tmp_path / "home.json").is_file()
+
+
+@pytest.mark.slow
+def test_the_person_box_stands_on_the_persons_floor_point() -> None:
+    import math
+
+    import numpy as np
+
+    from bench.home import CAMERA, Scene, sample_trial
+    from service.geometry import project_ground
+
+    scene, grid, rng = Scene(), home_map(), np.random.default_rng(3)
+    for _ in range(3):
+        trial = sample_trial(grid, rng)
+        body = scene.person(rng)
+        box = scene.person_box(body, trial.person, trial.robot)
+        assert box is not None
+        x, y, w, h = box
+        assert 80 < h < 480 and w < h
+        # The renderer and the service's camera geometry agree on where the feet are.
+        cos_r, sin_r = math.cos(-trial.robot.yaw), math.sin(-trial.robot.yaw)
+        dx, dy = trial.person.x - trial.robot.x, trial.person.y - trial.robot.y
+        foot_u, foot_v = project_ground(CAMERA, cos_r * dx - sin_r * dy, sin_r * dx + cos_r * dy)
+        assert x <= foot_u <= x + w
+        assert abs(foot_v - (y + h)) < 0.1 * h
