@@ -10,14 +10,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.frames import encode, frame_rgb
+from tests.strategies import JSON_VALUES
 
 pytestmark = pytest.mark.slow
 
-json_values = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=True) | st.text(max_size=20),
-    lambda children: st.lists(children, max_size=5) | st.dictionaries(st.text(max_size=5), children, max_size=4),
-    max_leaves=20,
-)
 content_types = st.sampled_from(
     ["image/jpeg", "image/png", "application/octet-stream", "text/plain", "multipart/form-data; boundary=x", ""]
 )
@@ -37,7 +33,7 @@ def test_garbage_bodies_are_refused(http: httpx.Client, body: bytes, content_typ
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(boxes=json_values)
+@given(boxes=JSON_VALUES)
 def test_garbage_boxes_are_refused_or_served(http: httpx.Client, boxes: object, video_path: object) -> None:
     jpeg = _small_jpeg()
     response = http.post("/v1/frames", params={"boxes": json.dumps(boxes)}, content=jpeg, headers={"Content-Type": "image/jpeg"})

@@ -14,14 +14,10 @@ from websockets.sync.client import connect
 
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import start_server, stop, wait_ready
+from tests.strategies import JSON_VALUES
 
 pytestmark = pytest.mark.slow
 
-JSON_VALUES = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=True) | st.text(max_size=20),
-    lambda children: st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=10), children, max_size=4),
-    max_leaves=10,
-)
 CONTROL = st.fixed_dictionaries(
     {"type": st.sampled_from(["config", "frame", "dance", 3])},
     optional={
