@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from model.metrics import class_distance
 from model.orientation import angle_to_class, wrap_deg
 from service.box_calibration import BoxCalibration, iou_matrix
 from service.classifier import OrientationClassifier
@@ -257,7 +258,7 @@ def run_trial(
     seen = max(candidates, key=lambda p: p.score or 0.0)
     theta_estimate = seen.orientation.continuous_deg
     outcome["theta_estimate"] = theta_estimate
-    outcome["class_error"] = int(abs(((int(angle_to_class(theta_estimate)) - int(angle_to_class(theta_before)) + 4) % 8) - 4))
+    outcome["class_error"] = int(class_distance(angle_to_class(theta_estimate), angle_to_class(theta_before)))
     located = person_position(CAMERA, seen.box, theta_estimate)
     if located is None:
         return {**outcome, "result": "missed detection", "images": (before_image, None, None)}

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from model import pets
+from model.metrics import class_distance
 from model.orientation import angle_to_class, circular_difference_deg
 from service.box_calibration import iou_matrix
 from service.classifier import OrientationClassifier
@@ -116,7 +117,7 @@ def orientation_of_tracked(tracked: list[TrackedFrame], labels: pets.Labels, min
 
 def angle_scores(predicted_deg: NDArray[np.float64], theta_true_deg: NDArray[np.float64]) -> dict[str, float]:
     """Top-1 and within-one-class of the predicted angles' classes, and their mean absolute error."""
-    class_gap = np.abs(((angle_to_class(predicted_deg) - angle_to_class(theta_true_deg) + 4) % 8) - 4)
+    class_gap = class_distance(angle_to_class(predicted_deg), angle_to_class(theta_true_deg))
     return {
         "top-1": round(float(np.mean(class_gap == 0)), 3),
         "within one class": round(float(np.mean(class_gap <= 1)), 3),

@@ -35,7 +35,7 @@ from service.imaging import IMAGE_TYPES, decode_image
 from service.metrics import Metrics
 from service.pipeline import analyse_frame, orientations_from_probabilities
 from service.plan_routes import MapStore, add_goals, build_router, openapi_components, parse_robot
-from service.schemas import CropsOut, ErrorOut, FrameOut, ModelOut, StatusOut, orientation_out
+from service.schemas import CropsOut, FrameOut, ModelOut, StatusOut, error_responses, orientation_out
 from service.settings import Settings
 from service.stream import StreamSession
 from service.yolo import YoloDetector
@@ -52,8 +52,8 @@ STATUS_OF: dict[type[errors.FacingError], int] = {
     errors.InvalidBoxes: 422,
     errors.NotFound: 404,
 }
-ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {code: {"model": ErrorOut} for code in (400, 413, 415, 422)}
-FRAME_ERRORS: dict[int | str, dict[str, Any]] = {**ERROR_RESPONSES, 404: {"model": ErrorOut}}  # a map_id that is not stored
+ERROR_RESPONSES = error_responses(400, 413, 415, 422)
+FRAME_ERRORS = error_responses(400, 404, 413, 415, 422)  # 404: a map_id that is not stored
 
 
 @dataclass
@@ -262,7 +262,7 @@ def create_app(
         """The process is alive."""
         return StatusOut(status="ok")
 
-    @app.get("/readyz", response_model=StatusOut, responses={503: {"model": ErrorOut}}, tags=["health"])
+    @app.get("/readyz", response_model=StatusOut, responses=error_responses(503), tags=["health"])
     async def readyz(request: Request) -> Any:
         """200 once the model is loaded and warmed up."""
         runtime: Runtime | None = getattr(request.app.state, "runtime", None)

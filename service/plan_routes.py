@@ -23,7 +23,7 @@ from service.grid import MapError, OccupancyGrid, grid_from_map_server, grid_fro
 from service.plan_image import draw_plan
 from service.plan_schemas import GoalOut, MapIn, MapOut, PlanIn, PlanOut, RobotPoseIn
 from service.planner import Plan, Pose2D, facing_from_observation, plan
-from service.schemas import ErrorOut, FrameOut
+from service.schemas import FrameOut, error_responses
 
 MAP_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
 
@@ -108,10 +108,6 @@ async def parse_plan(request: Request, limit: int) -> PlanIn:
         return PlanIn.model_validate(await read_json(request, limit))
     except ValidationError as exc:
         raise errors.InvalidRequest(validation_message(exc)) from exc
-
-
-def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
-    return {code: {"model": ErrorOut} for code in codes}
 
 
 def component(model: type[BaseModel]) -> dict[str, str]:

@@ -89,6 +89,11 @@ class ErrorOut(BaseModel):
     error: ErrorBody
 
 
+def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` documenting each of ``codes`` as an ``ErrorOut`` body."""
+    return {code: {"model": ErrorOut} for code in codes}
+
+
 class StatusOut(BaseModel):
     status: str
 
