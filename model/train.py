@@ -56,6 +56,7 @@ class TrainConfig:
     threads: int = 2  # torch intra-op threads (these machines have two cores)
     crop_mode: str = "stretch"  # model config: "stretch" or "square" crops (see model/config.py)
     crop_context: float = 1.1  # model config: box sides scaled by this before cutting
+    input_size: int = 32  # model config: crops are input_size × input_size (the paper: 32)
     normalisation: str = "per_image"  # model config: "fixed" mean/std or "per_image" standardisation
     # Degrees: targets spread over the classes near the true angle (see circular_targets); 0 is
     # the paper's one-hot cross-entropy. Chosen on the val persons from 12, 20, 30 and 45 (docs/training.md).
@@ -147,7 +148,14 @@ def model_config_for(cfg: TrainConfig) -> ModelConfig:
         raise SystemExit(f"--crop-mode must be 'stretch' or 'square', not {cfg.crop_mode!r}")
     if cfg.normalisation not in ("fixed", "per_image"):
         raise SystemExit(f"--normalisation must be 'fixed' or 'per_image', not {cfg.normalisation!r}")
-    return ModelConfig(crop_mode=cfg.crop_mode, crop_context=cfg.crop_context, normalisation=cfg.normalisation)  # type: ignore[arg-type]
+    if cfg.input_size < 8 or cfg.input_size % 4:
+        raise SystemExit(f"--input-size must be a multiple of 4 of at least 8, not {cfg.input_size}")
+    return ModelConfig(
+        crop_mode=cfg.crop_mode,  # type: ignore[arg-type]
+        crop_context=cfg.crop_context,
+        normalisation=cfg.normalisation,  # type: ignore[arg-type]
+        input_size=cfg.input_size,
+    )
 
 
 def training_set(cfg: TrainConfig, model_config: ModelConfig) -> tuple[CropSet, dict[str, Any]]:

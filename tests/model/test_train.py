@@ -145,3 +145,17 @@ def test_mirroring_maps_the_continuous_angle_with_the_class() -> None:
     flipped = mirrored_theta != theta
     assert flipped.any() and (~flipped).any()
     assert np.allclose(mirrored_theta[flipped].numpy(), mirror_angle(theta[flipped].numpy()))
+
+
+def test_a_larger_input_trains_exports_and_serves_at_its_size(tmp_path: Path, pets_dir: Path, video_path: Path) -> None:
+    args = ["--out", str(tmp_path / "run"), "--steps", "10", "--eval-every", "10", "--jitter-copies", "1", "--input-size", "48"]
+    summary = train(parse_args(args))
+    assert summary["model_config"]["input_size"] == 48
+    classifier = OrientationClassifier.load(Path(export(tmp_path / "run" / "checkpoint.pt", tmp_path / "bundle")["path"]))
+    assert classifier.config.input_size == 48
+    assert classifier.classify(np.zeros((3, 48, 48, 3), dtype=np.uint8)).shape == (3, 8)
+
+
+def test_an_input_size_the_net_cannot_halve_twice_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="multiple of 4"):
+        train(parse_args(["--out", str(tmp_path / "run"), "--input-size", "30"]))
