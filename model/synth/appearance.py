@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from model.synth.body import REGIONS, BodyModel
+from model.synth.style import PeopleStyle
 
 SKIN_TONES = (
     np.array(
@@ -26,15 +27,15 @@ HAIR_COLOURS = (
 R = {name: i for i, name in enumerate(REGIONS)}
 
 
-def clothing_colour(rng: np.random.Generator) -> NDArray[np.float64]:
+def clothing_colour(rng: np.random.Generator, dark_share: float = 0.35) -> NDArray[np.float64]:
     """Mostly dark and muted, sometimes bright, as street and indoor clothing is."""
-    if rng.random() < 0.35:
+    if rng.random() < dark_share:
         value = rng.uniform(0.05, 0.3)  # black, navy, charcoal
         return np.array(colorsys.hsv_to_rgb(rng.uniform(0, 1), rng.uniform(0, 0.5), value))
     return np.array(colorsys.hsv_to_rgb(rng.uniform(0, 1), rng.uniform(0.1, 0.9), rng.uniform(0.3, 0.95)))
 
 
-def vertex_colours(body: BodyModel, rng: np.random.Generator) -> NDArray[np.float32]:
+def vertex_colours(body: BodyModel, rng: np.random.Generator, style: PeopleStyle) -> NDArray[np.float32]:
     """V × 3 RGB in [0, 1] for one randomly dressed person."""
     rest = body.model.template_vertices.numpy()
     region = body.vertex_region
@@ -42,9 +43,9 @@ def vertex_colours(body: BodyModel, rng: np.random.Generator) -> NDArray[np.floa
     skin = SKIN_TONES[rng.integers(len(SKIN_TONES))] * rng.uniform(0.9, 1.05)
     colours = np.tile(skin, (count, 1))
 
-    top = clothing_colour(rng)
-    bottom = clothing_colour(rng)
-    shoes = clothing_colour(rng) * rng.uniform(0.3, 0.8)
+    top = clothing_colour(rng, style.dark_clothing)
+    bottom = clothing_colour(rng, style.dark_clothing)
+    shoes = clothing_colour(rng, style.dark_clothing) * rng.uniform(0.3, 0.8)
     sleeves = rng.choice(["none", "short", "long"], p=[0.1, 0.35, 0.55])
     legs = rng.choice(["shorts", "skirt", "trousers"], p=[0.15, 0.15, 0.7])
 
@@ -63,6 +64,11 @@ def vertex_colours(body: BodyModel, rng: np.random.Generator) -> NDArray[np.floa
         knee_z = np.percentile(rest[region == R["lower_leg"], 2], 70)
         colours[(region == R["lower_leg"]) & (rest[:, 2] > knee_z)] = bottom
     colours[region == R["foot"]] = shoes
+    if style.coats and sleeves == "long" and rng.random() < style.coats:
+        # A coat or jacket over the hips, sometimes to mid-thigh.
+        thigh = rest[region == R["upper_leg"], 2]
+        hem = np.percentile(thigh, rng.choice([100, 60, 20]))
+        colours[(region == R["hips"]) | ((region == R["upper_leg"]) & (rest[:, 2] > hem))] = top
 
     # Pattern: stripes or checks on the top, by height and across.
     pattern = rng.choice(["plain", "stripes", "checks"], p=[0.6, 0.25, 0.15])

@@ -1,6 +1,7 @@
 """Making a synthetic data set: sample, pose, dress, render, composite, degrade, cut.
 
-    facing synth --n 20000 --out data/synth --seed 0
+    facing synth --n 20000 --out data/synth --seed 0                       # people as they stand
+    facing synth --n 20000 --out data/synth-first --seed 0 --style first       # the bundled model's set
 
 Each sample is independent and seeded by (seed, index), so a data set is the same whatever
 the number of worker processes. The crop is cut from the rendered frame exactly as the
@@ -32,6 +33,7 @@ from model.dataset import CropSet, jitter_boxes
 from model.orientation import angle_to_class
 from model.pets import VIDEO_PATH
 from model.synth.render import Prop
+from model.synth.style import DEFAULT_STYLE, STYLES, PeopleStyle
 
 BACKGROUND_DIR = VIDEO_PATH.parent  # opencv-doc's sample data, beside vtest.avi
 # Real photographs that Debian's opencv-doc ships (rooms, desks, buildings, streets, objects);
@@ -147,11 +149,12 @@ def sample_phenotypes(rng: np.random.Generator, labels: list[str]) -> NDArray[np
 class Generator:
     """Per-process state: the body model and the EGL renderer."""
 
-    def __init__(self, config: ModelConfig) -> None:
+    def __init__(self, config: ModelConfig, style: PeopleStyle) -> None:
         from model.synth.body import body_model
         from model.synth.render import Renderer
 
         self.config = config
+        self.style = style
         self.body = body_model()
         self.renderer = Renderer(FRAME_WIDTH, FRAME_HEIGHT, self.body.faces, int(self.body.model.template_vertices.shape[0]))
         self.backgrounds = load_backgrounds()
@@ -163,7 +166,7 @@ class Generator:
 
         rngs = [np.random.default_rng([seed, i]) for i in indices]
         phenotypes = np.stack([sample_phenotypes(r, self.body.phenotype_labels) for r in rngs])
-        poses = [sample_pose(r) for r in rngs]
+        poses = [sample_pose(r, self.style) for r in rngs]
         posed = self.body.pose(phenotypes, [p for _, p in poses])
         samples = []
         for k, rng in enumerate(rngs):
@@ -171,8 +174,10 @@ class Generator:
             camera = sample_camera(rng, float(vertices[:, 2].max()), FRAME_WIDTH, FRAME_HEIGHT)
             light = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(0.3, 1.5)])
             tint = np.clip(1 + rng.normal(0, 0.08, 3), 0.75, 1.2)
-            props = sample_props(rng, poses[k][0], posed.bone_heads[k], self.body.bone_index, camera.eye)
-            rgba = self.renderer.render(vertices, vertex_colours(self.body, rng), camera, light, tint, float(rng.uniform(0.3, 0.6)), props)
+            props = sample_props(rng, poses[k][0], posed.bone_heads[k], self.body.bone_index, camera.eye) if self.style.props else []
+            rgba = self.renderer.render(
+                vertices, vertex_colours(self.body, rng, self.style), camera, light, tint, float(rng.uniform(0.3, 0.6)), props
+            )
             alpha = rgba[..., 3:4].astype(np.float32) / 255.0
             frame = (rgba[..., :3] * alpha + background_patch(self.backgrounds, rng) * (1 - alpha)).astype(np.uint8)
             ys, xs = np.nonzero(rgba[..., 3])
@@ -188,13 +193,13 @@ class Generator:
 _worker: Generator | None = None
 
 
-def _init_worker(config_json: str) -> None:
+def _init_worker(config_json: str, style: str) -> None:
     global _worker
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import torch
 
     torch.set_num_threads(1)
-    _worker = Generator(ModelConfig.from_json(config_json))
+    _worker = Generator(ModelConfig.from_json(config_json), STYLES[style])
 
 
 def _make_chunk(args: tuple[int, list[int]]) -> list[Sample]:
@@ -202,17 +207,17 @@ def _make_chunk(args: tuple[int, list[int]]) -> list[Sample]:
     return _worker.make(*args)
 
 
-def generate(n: int, seed: int, config: ModelConfig, workers: int = 1) -> tuple[CropSet, list[str]]:
+def generate(n: int, seed: int, config: ModelConfig, workers: int = 1, style: str = DEFAULT_STYLE) -> tuple[CropSet, list[str]]:
     chunks = [(seed, list(range(i, min(n, i + CHUNK)))) for i in range(0, n, CHUNK)]
     results: list[Sample] = []
     progress = tqdm(total=n, desc="rendering people", unit="img")
     if workers <= 1:
-        _init_worker(config.to_json())
+        _init_worker(config.to_json(), style)
         for chunk in chunks:
             results += _make_chunk(chunk)
             progress.update(len(chunk[1]))
     else:
-        with multiprocessing.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(config.to_json(),)) as pool:
+        with multiprocessing.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(config.to_json(), style)) as pool:
             for samples in pool.imap(_make_chunk, chunks):
                 results += samples
                 progress.update(CHUNK)
@@ -238,7 +243,7 @@ def contact_sheets(crops: CropSet, out: Path, per_class: int = 48, columns: int 
         cv2.imwrite(str(out / f"class{k}_{45 * k:03d}deg.png"), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
 
 
-def save(crops: CropSet, poses: list[str], out: Path, config: ModelConfig, seed: int, seconds: float) -> None:
+def save(crops: CropSet, poses: list[str], out: Path, config: ModelConfig, seed: int, seconds: float, style: str = DEFAULT_STYLE) -> None:
     images = out / "images"
     images.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out / "crops.npz", images=crops.images, labels=crops.labels, theta_deg=crops.theta_deg)
@@ -250,7 +255,10 @@ def save(crops: CropSet, poses: list[str], out: Path, config: ModelConfig, seed:
             cv2.imwrite(str(out / name), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
             writer.writerow([name, f"{theta:.3f}", int(label), pose])
     (out / "config.json").write_text(
-        json.dumps({"n": len(crops), "seed": seed, "seconds": round(seconds, 1), "model_config": json.loads(config.to_json())}, indent=1)
+        json.dumps(
+            {"n": len(crops), "seed": seed, "style": style, "seconds": round(seconds, 1), "model_config": json.loads(config.to_json())},
+            indent=1,
+        )
     )
     contact_sheets(crops, out / "sheets")
 
@@ -266,12 +274,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (one EGL context each)")
+    parser.add_argument(
+        "--style", choices=sorted(STYLES), default=DEFAULT_STYLE, help="how the people stand and dress (model/synth/style.py)"
+    )
+    parser.add_argument("--input-size", type=int, default=32, help="side of the crops in pixels (the net's input; the paper: 32)")
     args = parser.parse_args(argv)
-    config = ModelConfig()
+    if args.input_size < 8 or args.input_size % 4:
+        parser.error(f"--input-size must be a multiple of 4 of at least 8, not {args.input_size}")
+    config = ModelConfig(input_size=args.input_size)
     started = time.perf_counter()
-    crops, poses = generate(args.n, args.seed, config, args.workers)
+    crops, poses = generate(args.n, args.seed, config, args.workers, args.style)
     seconds = time.perf_counter() - started
-    save(crops, poses, args.out, config, args.seed, seconds)
+    save(crops, poses, args.out, config, args.seed, seconds, args.style)
     print(
         json.dumps(
             {"n": len(crops), "seconds": round(seconds, 1), "images_per_second": round(len(crops) / seconds, 1), "out": str(args.out)}

@@ -1,9 +1,10 @@
 """A small pose library: rotation vectors per bone, in the rest body's world-aligned axes.
 
 Rest body: z up, facing −y, left side at +x, arms in an A-pose about 48° below horizontal
-with the forearms bent about 50° forward. Signs (checked against the rest skeleton): a
-rotation about −x swings a limb forward; about +y lowers the left arm and raises the right
-one; +45° about x straightens a forearm.
+with the forearms bent about 50° forward, legs splayed (feet 34 cm apart). Signs (checked
+against the rest skeleton): a rotation about −x swings a limb forward; about +y lowers the left
+arm and raises the right one, and brings the left leg in (−y the right); +45° about x
+straightens a forearm.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
+
+from model.synth.style import PeopleStyle
 
 Pose = dict[str, NDArray[np.float64]]
 AXES = {"x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0])}
@@ -127,12 +130,18 @@ POSE_WEIGHTS = {
 }
 
 
-def sample_pose(rng: np.random.Generator) -> tuple[str, Pose]:
+def sample_pose(rng: np.random.Generator, style: PeopleStyle) -> tuple[str, Pose]:
     """A named pose with head and spine jitter. The torso keeps facing −y within a few degrees,
     so the label (the torso's facing) stays exact."""
     names = list(POSE_WEIGHTS)
     name = str(rng.choice(names, p=np.array([POSE_WEIGHTS[n] for n in names])))
     pose = POSES[name](rng)
+    if style.leg_inward_deg is not None and name != "sitting":
+        inward = rng.uniform(*style.leg_inward_deg)
+        for side, sign in (("L", 1.0), ("R", -1.0)):
+            bone = f"upperleg01.{side}"
+            swing = Rotation.from_rotvec(pose.get(bone, np.zeros(3)))
+            pose[bone] = np.asarray((swing * Rotation.from_rotvec(rot(("y", sign * inward)))).as_rotvec(), dtype=np.float64)
     pose["spine03"] = rot(("x", rng.uniform(-8, 5)), ("y", rng.uniform(-5, 5)), ("z", rng.uniform(-4, 4)))
     pose["neck01"] = rot(("x", rng.uniform(-10, 15)), ("z", rng.uniform(-25, 25)))
     return name, pose

@@ -70,3 +70,31 @@ def test_generated_people_are_deterministic_and_rendered(tmp_path: Path) -> None
     assert np.std(first.images.reshape(20, -1), axis=1).min() > 5 and np.isfinite(centre).all()
     contact_sheets(first, tmp_path)
     assert len(list(tmp_path.glob("class*.png"))) == 8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("style_name", ["first", "natural"])
+def test_natural_people_stand_with_their_feet_about_hip_width_apart(style_name: str) -> None:
+    """The rest body's legs splay (feet 34 cm apart under hips 20 cm apart); people do not stand
+    or walk like that, and HOG, trained on real people, misses the inverted V. The first style
+    keeps the splay, so the bundled model's data set can be made again."""
+    from model.synth.body import body_model
+    from model.synth.generate import sample_phenotypes
+    from model.synth.poses import sample_pose
+    from model.synth.style import STYLES
+
+    body = body_model()
+    rng = np.random.default_rng(0)
+    ratios = []
+    while len(ratios) < 6:
+        name, pose = sample_pose(rng, STYLES[style_name])
+        if name == "sitting":
+            continue
+        heads = body.pose(sample_phenotypes(rng, body.phenotype_labels)[None], [pose]).bone_heads[0]
+        feet_apart = abs(heads[body.bone_index["foot.L"], 0] - heads[body.bone_index["foot.R"], 0])
+        hips_apart = abs(heads[body.bone_index["upperleg01.L"], 0] - heads[body.bone_index["upperleg01.R"], 0])
+        ratios.append(feet_apart / hips_apart)
+    if style_name == "natural":
+        assert all(0.4 < r < 1.3 for r in ratios), ratios
+    else:
+        assert all(r > 1.5 for r in ratios), ratios
