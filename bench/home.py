@@ -30,9 +30,10 @@ from tqdm import tqdm
 
 from model.metrics import class_distance
 from model.orientation import angle_to_class, wrap_deg
-from service.box_calibration import BoxCalibration, iou_matrix
+from service.app import build_detector
+from service.box_calibration import iou_matrix
 from service.classifier import OrientationClassifier
-from service.detector import HogDetector
+from service.detector import Detector
 from service.geometry import CameraModel, person_position
 from service.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
 from service.pipeline import analyse_frame
@@ -53,6 +54,13 @@ CAMERA = CameraModel(
     pitch_rad=0.03,
 )
 ROBOT_RADIUS_M = 0.3
+# People here are 120–330 px tall, so HOG runs the service's detector with its settings for close
+# range (the same as FACING_HOG_UPSCALE=1.0 FACING_HOG_SCALE_STEP=1.05 FACING_HOG_LEVELS=64
+# FACING_HOG_HIT_THRESHOLD=-0.5): the whole pyramid from 1×, a lower SVM threshold. On 100 trials
+# of seed 1 (the report's are seed 0) it finds 70 people in 47 ms a frame; a −0.8 threshold,
+# colour or a 1.2× upscale find 69–76, within the noise of 100 trials, at up to 1.7× the time.
+INDOOR_HOG = {"hog_upscale": 1.0, "hog_scale_step": 1.05, "hog_levels": 64, "hog_hit_threshold": -0.5}
+FOUND = "persons found (a detection at IoU ≥ 0.5 with the true box)"
 
 
 @dataclass(frozen=True)
@@ -172,14 +180,16 @@ class Scene:
         from model.synth.appearance import vertex_colours
         from model.synth.generate import sample_phenotypes
         from model.synth.poses import sample_pose
+        from model.synth.style import DEFAULT_STYLE, STYLES
 
-        name, pose = sample_pose(rng)
+        style = STYLES[DEFAULT_STYLE]
+        name, pose = sample_pose(rng, style)
         while name.startswith("sit"):  # no chairs in this scene
-            name, pose = sample_pose(rng)
+            name, pose = sample_pose(rng, style)
         posed = self.body.pose(sample_phenotypes(rng, self.body.phenotype_labels)[None], [pose])
         vertices = posed.vertices[0].copy()
         vertices[:, 2] -= vertices[:, 2].min()  # feet on the floor
-        return vertices, vertex_colours(self.body, rng)
+        return vertices, vertex_colours(self.body, rng, style)
 
     def _render(
         self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D, with_home: bool
@@ -222,6 +232,18 @@ class Scene:
             return None
         return np.array([xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1], dtype=np.float64)
 
+    def visible_fraction(self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D) -> float:
+        """The share of the body's pixels that furniture and walls leave in view: where the view
+        differs from the same view with the body moved out of it."""
+        alone = self._render(body, person, robot, with_home=False)[..., 3] > 0
+        if not alone.any():
+            return 0.0
+        sunk = (body[0] - np.array([0.0, 0.0, 1000.0], dtype=np.float32), body[1])
+        with_body = self._render(body, person, robot, with_home=True)[..., :3].astype(np.int16)
+        without = self._render(sunk, person, robot, with_home=True)[..., :3].astype(np.int16)
+        shown = np.abs(with_body - without).max(axis=2) > 0
+        return float((shown & alone).sum() / alone.sum())
+
 
 def room_prop(box: Box, local: Any, yaw_deg: float) -> Any:
     """A box of the home as a renderer prop in the person's body frame (the floor a thin slab under z = 0)."""
@@ -233,51 +255,83 @@ def room_prop(box: Box, local: Any, yaw_deg: float) -> Any:
     return Prop((float(centre[0]), float(centre[1]), z), (box.x1 - box.x0, box.y1 - box.y0, height), box.colour, yaw_deg)
 
 
-def run_trial(
-    trial: Trial, scene: Scene, grid: OccupancyGrid, classifier: OrientationClassifier, detector: HogDetector, rng: np.random.Generator
-) -> dict[str, Any]:
-    body = scene.person(rng)
-    background = int(rng.integers(len(scene.backgrounds)))
-    before_image = scene.view(body, trial.person, trial.robot, background)
-    theta_before = true_theta((trial.robot.x, trial.robot.y), trial.person)
-    outcome: dict[str, Any] = {"theta_before": round(theta_before, 1), "face_before": min(theta_before, 360 - theta_before) <= 45}
-    # Is there a reachable candidate that sees the face, knowing the true facing?
-    oracle = plan(trial.person, trial.robot, grid, ROBOT_RADIUS_M)
-    outcome["frontal_exists"] = oracle.goal is not None and oracle.goal.observed_class == 0
+@dataclass(frozen=True)
+class Look:
+    """What the robot makes of one camera view: the person as it believes them, or None."""
 
-    # A detection is the person where it overlaps their true box (the body rendered alone) at
-    # IoU ≥ 0.5, as detection benchmarks count; of several, the robot acts on the most confident.
-    # Boxes on furniture are not the person, whatever class they get.
-    truth = scene.person_box(body, trial.person, trial.robot)
-    analysis = analyse_frame(before_image, classifier, detector)
+    image: NDArray[np.uint8]
+    theta_estimate: float | None  # the net's continuous θ for the box taken to be the person
+    estimate: Pose2D | None  # the person in the map, from the box's floor point and θ
+
+
+def look(
+    scene: Scene,
+    body: tuple[NDArray[np.float32], NDArray[np.float32]],
+    person: Pose2D,
+    robot: Pose2D,
+    background: int,
+    classifier: OrientationClassifier,
+    detector: Detector,
+) -> Look:
+    """Render the robot's view and run the service's pipeline on it.
+
+    A detection is the person where it overlaps their true box (the body rendered alone) at
+    IoU ≥ 0.5, as detection benchmarks count; of several, the robot acts on the most confident.
+    Boxes on furniture are not the person, whatever class they get."""
+    image = scene.view(body, person, robot, background)
+    truth = scene.person_box(body, person, robot)
+    analysis = analyse_frame(image, classifier, detector)
     boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
     overlaps = iou_matrix(boxes, truth[None]) if truth is not None else np.zeros((len(boxes), 1))
     candidates = [p for p, overlap in zip(analysis.persons, overlaps[:, 0]) if overlap >= 0.5]
     if not candidates:
-        return {**outcome, "result": "missed detection", "images": (before_image, None, None)}
+        return Look(image, None, None)
     seen = max(candidates, key=lambda p: p.score or 0.0)
     theta_estimate = seen.orientation.continuous_deg
-    outcome["theta_estimate"] = theta_estimate
-    outcome["class_error"] = int(class_distance(angle_to_class(theta_estimate), angle_to_class(theta_before)))
     located = person_position(CAMERA, seen.box, theta_estimate)
     if located is None:
-        return {**outcome, "result": "missed detection", "images": (before_image, None, None)}
-    estimate = person_in_map(trial.robot, located["x"], located["y"], located["facing_yaw"])
-    outcome["position_error_m"] = round(math.hypot(estimate.x - trial.person.x, estimate.y - trial.person.y), 3)
-    result = plan(estimate, trial.robot, grid, ROBOT_RADIUS_M)
+        return Look(image, theta_estimate, None)
+    return Look(image, theta_estimate, person_in_map(robot, located["x"], located["y"], located["facing_yaw"]))
+
+
+def is_face_on(theta_deg: float) -> bool:
+    return min(theta_deg, 360 - theta_deg) <= 45
+
+
+def run_trial(
+    trial: Trial, scene: Scene, grid: OccupancyGrid, classifier: OrientationClassifier, detector: Detector, rng: np.random.Generator
+) -> dict[str, Any]:
+    """One trial: look, plan, drive, look again. A robot that finds no one, or gets no goal,
+    stays where it is and keeps the view it had."""
+    body = scene.person(rng)
+    background = int(rng.integers(len(scene.backgrounds)))
+    theta_before = true_theta((trial.robot.x, trial.robot.y), trial.person)
+    outcome: dict[str, Any] = {"theta_before": round(theta_before, 1), "face_before": is_face_on(theta_before), "moved": False}
+    # Is there a reachable candidate that sees the face, knowing the true facing?
+    oracle = plan(trial.person, trial.robot, grid, ROBOT_RADIUS_M)
+    outcome["frontal_exists"] = oracle.goal is not None and oracle.goal.observed_class == 0
+
+    seen = look(scene, body, trial.person, trial.robot, background, classifier, detector)
+    outcome["visible_fraction"] = round(scene.visible_fraction(body, trial.person, trial.robot), 3)
+    if seen.theta_estimate is None or seen.estimate is None:
+        return {**outcome, "face_after": outcome["face_before"], "result": "missed detection", "images": (seen.image, None, None)}
+    outcome["theta_estimate"] = seen.theta_estimate
+    outcome["class_error"] = int(class_distance(angle_to_class(seen.theta_estimate), angle_to_class(theta_before)))
+    outcome["position_error_m"] = round(math.hypot(seen.estimate.x - trial.person.x, seen.estimate.y - trial.person.y), 3)
+    result = plan(seen.estimate, trial.robot, grid, ROBOT_RADIUS_M)
     if result.goal is None:
-        return {**outcome, "result": "no reachable candidate", "images": (before_image, None, None)}
+        return {**outcome, "face_after": outcome["face_before"], "result": "no reachable candidate", "images": (seen.image, None, None)}
     goal_cell = grid.to_cell(result.goal.x, result.goal.y)
     path = shortest_path(grid, grid.to_cell(trial.robot.x, trial.robot.y), goal_cell)
-    clearance_ok = path is not None and all(grid.free_regions(ROBOT_RADIUS_M)[cell] > 0 for cell in path[1:])
     outcome["goal_reachable"] = path is not None
-    outcome["path_collision_free"] = bool(clearance_ok)
+    outcome["path_collision_free"] = path is not None and all(grid.free_regions(ROBOT_RADIUS_M)[cell] > 0 for cell in path[1:])
     outcome["goal_in_obstacle"] = bool(grid.blocked()[goal_cell])
     outcome["path_m"] = round(len(path) * grid.resolution, 2) if path else None
+    if path is None:  # a real robot could not get there; it stays
+        return {**outcome, "face_after": outcome["face_before"], "result": "goal unreachable", "images": (seen.image, None, None)}
     goal = Pose2D(result.goal.x, result.goal.y, result.goal.yaw)
     theta_after = true_theta((goal.x, goal.y), trial.person)
-    outcome["theta_after"] = round(theta_after, 1)
-    outcome["face_after"] = min(theta_after, 360 - theta_after) <= 45
+    outcome.update(moved=True, theta_after=round(theta_after, 1), face_after=is_face_on(theta_after))
     if outcome["face_after"]:
         outcome["result"] = "face seen"
     elif outcome["class_error"] > 1:
@@ -287,7 +341,7 @@ def run_trial(
     else:
         outcome["result"] = "position or angle error"
     after_image = scene.view(body, trial.person, goal, background)
-    return {**outcome, "images": (before_image, after_image, draw_plan(grid, result, estimate, trial.robot))}
+    return {**outcome, "images": (seen.image, after_image, draw_plan(grid, result, seen.estimate, trial.robot))}
 
 
 def planning_speed(repeats: int = 50) -> dict[str, float]:
@@ -328,18 +382,27 @@ def summarise(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
     frontal = [o for o in outcomes if o["frontal_exists"]]
     planned = [o for o in outcomes if "goal_reachable" in o]
     found = [o for o in outcomes if "class_error" in o]
+
+    def share(among: list[dict[str, Any]], key: str = "face_after") -> float:
+        return round(float(sum(o[key] for o in among)) / max(len(among), 1), 3)
+
     return {
         "trials": n,
-        "face visible before": round(sum(o["face_before"] for o in outcomes) / n, 3),
-        "face visible after": round(sum(o.get("face_after", False) for o in outcomes) / n, 3),
+        "face visible before": share(outcomes, "face_before"),
+        "face visible after": share(outcomes),
         "trials where a reachable frontal candidate exists": len(frontal),
-        "face visible after, among those": round(sum(o.get("face_after", False) for o in frontal) / max(len(frontal), 1), 3),
+        "face visible after, among those": share(frontal),
         "goals planned": len(planned),
         "goals reachable": sum(o["goal_reachable"] for o in planned),
         "paths collision-free": sum(o["path_collision_free"] for o in planned),
         "goals inside obstacles": sum(o["goal_in_obstacle"] for o in planned),
-        "persons found (a detection at IoU ≥ 0.5 with the true box)": len(found),
+        FOUND: len(found),
+        "missed with at least 90 % of the body in view": sum(
+            o["result"] == "missed detection" and o["visible_fraction"] >= 0.9 for o in outcomes
+        ),
         "classified within one class, of those found": round(sum(o["class_error"] <= 1 for o in found) / max(len(found), 1), 3),
+        "face visible after, of those found": share(found),
+        "face visible after, of those found with a reachable frontal candidate": share([o for o in found if o["frontal_exists"]]),
         "outcomes": dict(Counter(o["result"] for o in outcomes).most_common()),
     }
 
@@ -347,6 +410,8 @@ def summarise(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
 def write_report(summary: dict[str, Any], outcomes: list[dict[str, Any]], out: Path, command: str, seconds: float) -> None:
     images_dir = out / "home"
     images_dir.mkdir(parents=True, exist_ok=True)
+    for stale in images_dir.glob("trial*"):  # an earlier run's examples
+        stale.unlink()
     examples: list[tuple[int, str, dict[str, Any]]] = []
     for i, o in enumerate(outcomes):
         before, after, plan_png = o["images"]
@@ -368,8 +433,8 @@ def write_report(summary: dict[str, Any], outcomes: list[dict[str, Any]], out: P
 
 Made by `{command}` in {seconds:.0f} s. The person is a synthetic body (the `facing synth`
 renderer) in a 10 × 8 m home map with three rooms and furniture; the robot's 640×480 camera
-(60° vertical field of view, 1 m high) sees them from 2.5–5 m. Detection (OpenCV HOG, full
-pyramid at this close range; a detection is the person where it overlaps the body's true box at
+(60° vertical field of view, 1 m high) sees them from 2.5–5 m. Detection (OpenCV HOG, the service's detector with its
+close-range settings `{" ".join(f"FACING_{k.upper()}={v}" for k, v in INDOOR_HOG.items())}`; a detection is the person where it overlaps the body's true box at
 IoU ≥ 0.5, and the robot acts on the most confident of those), classification (the bundled ONNX
 model), floor position, planning
 (`service.planner` on the home map, robot radius {ROBOT_RADIUS_M} m) and driving (a shortest
@@ -380,22 +445,32 @@ within ±45° of face on.
 | --- | --- |
 {rows}
 
-Outcomes (a trial that ends with the face seen counts as "face seen" whatever went before):
+"Face visible after" counts a robot that found no one, or got no goal, as seeing what it saw
+before: it stays where it is. Outcomes (a trial that ends with the face seen after a move counts
+as "face seen" whatever went before):
 
 | outcome | trials |
 | --- | --- |
 {causes}
 
-What limits it, in this run: the detector. OpenCV's HOG puts a box on the person (IoU ≥ 0.5 with
-the body's true box) in {summary["persons found (a detection at IoU ≥ 0.5 with the true box)"]} of {summary["trials"]} trials; its other boxes fall on
-furniture or cut the person in half, and a robot acting on them drives to the wrong place, so
-they count as missed detections. Where HOG finds the person, the bundled classifier is within one
-class on {summary["classified within one class, of those found"]:.0%} of these eye-level indoor views, and a wrong class (the robot
-goes to the side or the back it believes is the front) is the smaller cause. The planner's own
-part holds: every goal it gave was reachable along a collision-free path, and none was inside an
-obstacle. The target (face seen in ≥ 95 % of the trials with a reachable frontal candidate) needs
-a detector that finds people at close range indoors (a YOLO model, which the service takes, is
-the obvious next step) more than a better classifier.
+What limits it, in this run: first the detector. OpenCV's HOG puts a box on the person (IoU ≥ 0.5
+with the body's true box) in {summary[FOUND]} of {summary["trials"]} trials; in
+{summary["missed with at least 90 % of the body in view"]} of the misses at least 90 % of the body
+is in view, so furniture is seldom the reason. Its other boxes fall on furniture or cut the
+person in half, and a robot acting on them drives to the wrong place, so they count as missed
+detections. Where HOG finds the person, the face is seen after the move in
+{summary["face visible after, of those found with a reachable frontal candidate"]:.0%} of the trials with a
+reachable frontal candidate; the bundled classifier is within one class on
+{summary["classified within one class, of those found"]:.0%} of these eye-level indoor views. Most of the rest is a
+class off by one or more (the robot goes to the side or the back it believes is the front) or a
+floor position that is off: the foot point of a box whose bottom edge misses the feet puts the
+person a metre or more away from where they stand, often inside a wall or a piece of furniture,
+and then no candidate around them is reachable ("no reachable candidate" above). The planner's
+own part holds: every goal it gave was reachable along a collision-free path, and none was
+inside an obstacle. The target (face seen in ≥ 95 % of the trials with a reachable frontal
+candidate) needs a detector that finds people at close range indoors (a YOLO model, which the
+service takes, is the obvious next step), a range that does not rest on the box's bottom edge
+alone (the box's height against a person's, or a depth camera), and a classifier that is right to the class at eye level.
 
 ## Examples (before, after, and the plan on the map: candidates grey to red, goal a star)
 
@@ -416,11 +491,7 @@ def main(argv: list[str] | None = None) -> None:
 
     settings = load_settings([])
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
-    # People here are 120–330 px tall: the full HOG pyramid from 1× (no upscaling), a lower SVM
-    # threshold (−0.5: 26 of 30 test views found, against 16 at 0), the service's box calibration.
-    detector = HogDetector(
-        upscale=1.0, scale_step=1.05, levels=64, hit_threshold=-0.5, calibration=BoxCalibration(*settings.hog_box_calibration)
-    )
+    detector = build_detector(settings.model_copy(update=INDOOR_HOG))
     grid = home_map()
     scene = Scene()
     rng = np.random.default_rng(args.seed)

@@ -61,3 +61,20 @@ def test_the_person_box_stands_on_the_persons_floor_point() -> None:
         foot_u, foot_v = project_ground(CAMERA, cos_r * dx - sin_r * dy, sin_r * dx + cos_r * dy)
         assert x <= foot_u <= x + w
         assert abs(foot_v - (y + h)) < 0.1 * h
+
+
+@pytest.mark.slow
+def test_the_visible_share_of_the_body_drops_behind_the_dining_table() -> None:
+    import math
+
+    import numpy as np
+
+    from bench.home import Scene
+
+    scene = Scene()
+    body = scene.person(np.random.default_rng(0))
+    person = Pose2D(4.0, 4.2, -math.pi / 2)
+    behind_table = Pose2D(4.0, 0.8, math.pi / 2)  # the table (y 2.4–3.4, 0.75 m high) hides the legs
+    clear = Pose2D(4.0, 6.5, -math.pi / 2)
+    assert scene.visible_fraction(body, person, clear) > 0.98
+    assert 0.2 < scene.visible_fraction(body, person, behind_table) < 0.85
