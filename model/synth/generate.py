@@ -243,7 +243,7 @@ def contact_sheets(crops: CropSet, out: Path, per_class: int = 48, columns: int 
         cv2.imwrite(str(out / f"class{k}_{45 * k:03d}deg.png"), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
 
 
-def save(crops: CropSet, poses: list[str], out: Path, config: ModelConfig, seed: int, seconds: float, style: str = DEFAULT_STYLE) -> None:
+def save(crops: CropSet, poses: list[str], out: Path, config: ModelConfig, seed: int, seconds: float, style: str) -> None:
     images = out / "images"
     images.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out / "crops.npz", images=crops.images, labels=crops.labels, theta_deg=crops.theta_deg)

@@ -70,9 +70,10 @@ def test_pretraining_on_synthetic_people_then_fine_tuning_on_real(tmp_path: Path
     from model.synth.generate import generate, save
 
     config = ModelConfig()
-    crops, poses = generate(32, seed=1, config=config, workers=1)
-    save(crops, poses, tmp_path / "synth", config, seed=1, seconds=0.0)
+    crops, poses = generate(32, seed=1, config=config, workers=1, style="first")
+    save(crops, poses, tmp_path / "synth", config, seed=1, seconds=0.0, style="first")
     assert (tmp_path / "synth" / "manifest.csv").read_text().count("\n") == 33
+    assert json.loads((tmp_path / "synth" / "config.json").read_text())["style"] == "first"
     synthetic = train(parse_args(["--out", str(tmp_path / "s"), "--synth", str(tmp_path / "synth"), "--steps", "10", "--eval-every", "10"]))
     assert synthetic["data"]["train_crops"] == 32
     tuned = train(
