@@ -214,35 +214,55 @@ class Scene:
         rgba: NDArray[np.uint8] = self.renderer.render(body[0], body[1], camera, np.array([0.3, -0.5, 1.0]), np.ones(3), 0.45, props)
         return rgba
 
+    def _composite(self, rgba: NDArray[np.uint8], background: int) -> NDArray[np.uint8]:
+        alpha = rgba[..., 3:4].astype(np.float32) / 255.0  # where nothing is drawn (above the walls): a photograph
+        return np.asarray(rgba[..., :3] * alpha + self.backgrounds[background] * (1 - alpha), dtype=np.uint8)
+
     def view(
         self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D, background: int
     ) -> NDArray[np.uint8]:
         """The robot camera's RGB image of the person in the home."""
-        rgba = self._render(body, person, robot, with_home=True)
-        alpha = rgba[..., 3:4].astype(np.float32) / 255.0  # where nothing is drawn (above the walls): a photograph
-        return np.asarray(rgba[..., :3] * alpha + self.backgrounds[background] * (1 - alpha), dtype=np.uint8)
+        return self._composite(self._render(body, person, robot, with_home=True), background)
 
     def person_box(
         self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D
     ) -> NDArray[np.float64] | None:
         """The person's tight box [x, y, w, h] in that image (the body rendered alone), or None
         where none of them is in view."""
-        ys, xs = np.nonzero(self._render(body, person, robot, with_home=False)[..., 3] > 0)
-        if len(xs) == 0:
-            return None
-        return np.array([xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1], dtype=np.float64)
+        return box_of(self._render(body, person, robot, with_home=False)[..., 3] > 0)
 
-    def visible_fraction(self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D) -> float:
-        """The share of the body's pixels that furniture and walls leave in view: where the view
-        differs from the same view with the body moved out of it."""
+    def observe(self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D, background: int) -> Shot:
+        """The view with its truth: the person's box (the body rendered alone) and the share of
+        the body's pixels that furniture and walls leave in view (where the view differs from the
+        same view with the body moved out of it)."""
+        rgba = self._render(body, person, robot, with_home=True)
+        image = self._composite(rgba, background)
         alone = self._render(body, person, robot, with_home=False)[..., 3] > 0
         if not alone.any():
-            return 0.0
+            return Shot(image, None, 0.0)
         sunk = (body[0] - np.array([0.0, 0.0, 1000.0], dtype=np.float32), body[1])
-        with_body = self._render(body, person, robot, with_home=True)[..., :3].astype(np.int16)
         without = self._render(sunk, person, robot, with_home=True)[..., :3].astype(np.int16)
-        shown = np.abs(with_body - without).max(axis=2) > 0
-        return float((shown & alone).sum() / alone.sum())
+        shown = np.abs(rgba[..., :3].astype(np.int16) - without).max(axis=2) > 0
+        return Shot(image, box_of(alone), float((shown & alone).sum() / alone.sum()))
+
+    def visible_fraction(self, body: tuple[NDArray[np.float32], NDArray[np.float32]], person: Pose2D, robot: Pose2D) -> float:
+        return self.observe(body, person, robot, background=0).visible_fraction
+
+
+@dataclass(frozen=True)
+class Shot:
+    """One rendered view and what is true of it."""
+
+    image: NDArray[np.uint8]
+    person_box: NDArray[np.float64] | None  # tight [x, y, w, h]; None where the body is out of view
+    visible_fraction: float
+
+
+def box_of(mask: NDArray[np.bool_]) -> NDArray[np.float64] | None:
+    ys, xs = np.nonzero(mask)
+    if len(xs) == 0:
+        return None
+    return np.array([xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1], dtype=np.float64)
 
 
 def room_prop(box: Box, local: Any, yaw_deg: float) -> Any:
@@ -264,22 +284,13 @@ class Look:
     estimate: Pose2D | None  # the person in the map, from the box's floor point and θ
 
 
-def look(
-    scene: Scene,
-    body: tuple[NDArray[np.float32], NDArray[np.float32]],
-    person: Pose2D,
-    robot: Pose2D,
-    background: int,
-    classifier: OrientationClassifier,
-    detector: Detector,
-) -> Look:
-    """Render the robot's view and run the service's pipeline on it.
+def look(shot: Shot, robot: Pose2D, classifier: OrientationClassifier, detector: Detector) -> Look:
+    """Run the service's pipeline on the robot's view.
 
     A detection is the person where it overlaps their true box (the body rendered alone) at
     IoU ≥ 0.5, as detection benchmarks count; of several, the robot acts on the most confident.
     Boxes on furniture are not the person, whatever class they get."""
-    image = scene.view(body, person, robot, background)
-    truth = scene.person_box(body, person, robot)
+    image, truth = shot.image, shot.person_box
     analysis = analyse_frame(image, classifier, detector)
     boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
     overlaps = iou_matrix(boxes, truth[None]) if truth is not None else np.zeros((len(boxes), 1))
@@ -311,8 +322,9 @@ def run_trial(
     oracle = plan(trial.person, trial.robot, grid, ROBOT_RADIUS_M)
     outcome["frontal_exists"] = oracle.goal is not None and oracle.goal.observed_class == 0
 
-    seen = look(scene, body, trial.person, trial.robot, background, classifier, detector)
-    outcome["visible_fraction"] = round(scene.visible_fraction(body, trial.person, trial.robot), 3)
+    shot = scene.observe(body, trial.person, trial.robot, background)
+    outcome["visible_fraction"] = round(shot.visible_fraction, 3)
+    seen = look(shot, trial.robot, classifier, detector)
     if seen.theta_estimate is None or seen.estimate is None:
         return {**outcome, "face_after": outcome["face_before"], "result": "missed detection", "images": (seen.image, None, None)}
     outcome["theta_estimate"] = seen.theta_estimate
