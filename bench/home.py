@@ -499,11 +499,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--trials", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=REPO / "docs")
+    parser.add_argument("--detector", choices=["movenet", "hog"], default="movenet", help="the service's detector (HOG: at close range)")
     args = parser.parse_args(argv)
 
     settings = load_settings([])
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
-    detector = build_detector(settings.model_copy(update=INDOOR_HOG))
+    detector = build_detector(settings.model_copy(update={"detector": args.detector, **(INDOOR_HOG if args.detector == "hog" else {})}))
     grid = home_map()
     scene = Scene()
     rng = np.random.default_rng(args.seed)

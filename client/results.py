@@ -63,6 +63,7 @@ class Person:
     orientation: Orientation
     position: Position | None = None
     goal: Goal | None = None
+    keypoints: dict[str, tuple[float, float, float]] | None = None  # by COCO name: x, y pixels and score; detector 'movenet'
     # On a stream only:
     track_id: int | None = None
     smoothed_deg: float | None = None  # over the track
@@ -80,6 +81,9 @@ class Person:
             orientation=Orientation.from_json(p["orientation"]),
             position=None if position is None else Position(position["x"], position["y"], position["range_m"], position["facing_yaw"]),
             goal=None if p.get("goal") is None else Goal.from_json(p["goal"]),
+            keypoints=None
+            if p.get("keypoints") is None
+            else {name: (float(k[0]), float(k[1]), float(k[2])) for name, k in p["keypoints"].items()},
             track_id=p.get("track_id"),
             smoothed_deg=(p.get("smoothed") or {}).get("continuous_deg"),
             fused_deg=(p.get("fused") or {}).get("continuous_deg"),

@@ -33,6 +33,7 @@ from service.detector import Detector, HaarDetector, HogDetector
 from service.geometry import CameraModel
 from service.imaging import IMAGE_TYPES, decode_image
 from service.metrics import Metrics
+from service.movenet import MoveNetDetector
 from service.pipeline import analyse_frame, orientations_from_probabilities
 from service.plan_routes import MapStore, add_goals, build_router, openapi_components, parse_robot
 from service.schemas import CropsOut, FrameOut, ModelOut, StatusOut, error_responses, orientation_out
@@ -104,6 +105,13 @@ def build_detectors(settings: Settings) -> dict[str, Detector]:
         ),
         "haar": HaarDetector(nms_iou=settings.nms_iou, calibration=haar),
     }
+    detectors["movenet"] = MoveNetDetector(
+        settings.movenet_model_path,
+        size=settings.movenet_size,
+        score_threshold=settings.movenet_score_threshold,
+        nms_iou=settings.nms_iou,
+        threads=settings.onnx_threads,
+    )
     if settings.yolo_model_path is not None:
         detectors["yolo"] = YoloDetector(
             settings.yolo_model_path, score_threshold=settings.yolo_score_threshold, nms_iou=settings.nms_iou, threads=settings.onnx_threads
@@ -344,7 +352,7 @@ def create_app(
             decode_ms = (time.perf_counter() - t_decode) * 1000
             height, width = image.shape[:2]
             given = None if boxes_text is None else parse_boxes(boxes_text, width, height, runtime.settings.max_boxes)
-            analysis = analyse_frame(image, runtime.classifier, runtime.detector, given)
+            analysis = analyse_frame(image, runtime.classifier, runtime.detector, given, keypoint_kappa=runtime.settings.keypoint_kappa)
             analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
             metrics.observe_timings(analysis.timings_ms)
             metrics.persons.inc(len(analysis.persons))

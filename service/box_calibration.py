@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> None:
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame")
-    parser.add_argument("--detector", choices=["hog", "haar"], default="hog")
+    parser.add_argument("--detector", choices=["hog", "haar", "movenet"], default="hog")
     args = parser.parse_args(argv)
 
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")

@@ -27,6 +27,7 @@ from service.box_calibration import BoxCalibration
 class Detections:
     boxes: NDArray[np.float64]  # N × 4, [x, y, w, h] in pixels of the input frame
     scores: NDArray[np.float64]  # N, higher is more confident; scale depends on the detector
+    keypoints: NDArray[np.float64] | None = None  # N × 17 × [x, y, score] (COCO order), where the detector gives them
 
     def __len__(self) -> int:
         return int(self.boxes.shape[0])
@@ -49,15 +50,21 @@ def non_maximum_suppression(boxes: NDArray[np.float64], scores: NDArray[np.float
     return np.asarray(kept, dtype=np.int64).reshape(-1)
 
 
-def clip_to_frame(boxes: NDArray[np.float64], scores: NDArray[np.float64], width: int, height: int) -> Detections:
-    """Boxes cut to the frame; those left without a pixel are dropped."""
+def clip_to_frame(
+    boxes: NDArray[np.float64],
+    scores: NDArray[np.float64],
+    width: int,
+    height: int,
+    keypoints: NDArray[np.float64] | None = None,
+) -> Detections:
+    """Boxes cut to the frame; those left without a pixel are dropped (with their keypoints)."""
     x0 = np.clip(boxes[:, 0], 0, width)
     y0 = np.clip(boxes[:, 1], 0, height)
     x1 = np.clip(boxes[:, 0] + boxes[:, 2], 0, width)
     y1 = np.clip(boxes[:, 1] + boxes[:, 3], 0, height)
     clipped = np.stack([x0, y0, x1 - x0, y1 - y0], axis=1)
     visible = (clipped[:, 2] >= 1) & (clipped[:, 3] >= 1)
-    return Detections(clipped[visible], scores[visible])
+    return Detections(clipped[visible], scores[visible], None if keypoints is None else keypoints[visible])
 
 
 class HogDetector:

@@ -16,6 +16,7 @@ from model.crop import cut_crops
 from model.orientation import angle_from_probabilities, class_to_angle
 from service.classifier import OrientationClassifier
 from service.detector import Detector
+from service.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
 
 
 @dataclass(frozen=True)
@@ -24,6 +25,7 @@ class Orientation:
     angle_deg: float  # the class centre
     continuous_deg: float  # circular mean of the class centres weighted by the probabilities
     probabilities: tuple[float, ...]
+    keypoint_deg: float | None = None  # θ from the keypoints alone, where they were weighed in
 
 
 @dataclass(frozen=True)
@@ -31,6 +33,7 @@ class Person:
     box: tuple[float, float, float, float]  # [x, y, w, h] pixels
     score: float | None  # detector confidence; None for boxes the client gave
     orientation: Orientation
+    keypoints: tuple[tuple[float, float, float], ...] | None = None  # 17 × (x, y, score), COCO order; MoveNet only
 
 
 @dataclass
@@ -41,13 +44,29 @@ class FrameAnalysis:
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
-def orientations_from_probabilities(probabilities: NDArray[np.floating]) -> list[Orientation]:
+def orientations_from_probabilities(
+    probabilities: NDArray[np.floating], keypoint_degs: list[float | None] | None = None
+) -> list[Orientation]:
     classes = np.argmax(probabilities, axis=1)
     continuous = angle_from_probabilities(probabilities) if len(probabilities) else np.zeros(0)
+    degs = keypoint_degs or [None] * len(probabilities)
     return [
-        Orientation(int(k), float(class_to_angle(k)), round(float(c), 2), tuple(round(float(p), 6) for p in row))
-        for k, c, row in zip(classes, continuous, probabilities)
+        Orientation(
+            int(k), float(class_to_angle(k)), round(float(c), 2), tuple(round(float(p), 6) for p in row), None if d is None else round(d, 2)
+        )
+        for k, c, row, d in zip(classes, continuous, probabilities, degs)
     ]
+
+
+def weigh_in_keypoints(
+    probabilities: NDArray[np.floating], keypoints: NDArray[np.float64] | None, kappa: float
+) -> tuple[NDArray[np.floating], list[float | None]]:
+    """The net's probabilities fused with each person's keypoint θ, where there is one."""
+    if keypoints is None or kappa <= 0:
+        return probabilities, [None] * len(probabilities)
+    degs = [keypoint_theta(k) for k in keypoints]
+    fused = np.array([p if d is None else fuse(p, d, kappa) for p, d in zip(probabilities, degs)]).reshape(probabilities.shape)
+    return fused, degs
 
 
 def analyse_frame(
@@ -56,27 +75,34 @@ def analyse_frame(
     detector: Detector,
     boxes: NDArray[np.float64] | None = None,
     scores: list[float | None] | None = None,
+    keypoint_kappa: float = DEFAULT_KAPPA,
 ) -> FrameAnalysis:
     """Every person in ``image`` (RGB) with their orientation.
 
     With ``boxes`` the detector is skipped and exactly those boxes are classified, in order
-    (with their ``scores``, where some came from a detector).
+    (with their ``scores``, where some came from a detector). Where the detector gives keypoints,
+    their θ is weighed into the net's probabilities with concentration ``keypoint_kappa`` (0: not).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
+    keypoints: NDArray[np.float64] | None = None
     if boxes is None:
         detections = detector.detect(image)
-        boxes, scores = detections.boxes, [float(s) for s in detections.scores]
+        boxes, scores, keypoints = detections.boxes, [float(s) for s in detections.scores], detections.keypoints
         timings["detect"] = (time.perf_counter() - start) * 1000
     else:
         scores = list(scores) if scores is not None else [None] * len(boxes)
         timings["detect"] = 0.0
     t_classify = time.perf_counter()
     crops = cut_crops(image, boxes, classifier.config)
-    orientations = orientations_from_probabilities(classifier.classify(crops))
+    probabilities, keypoint_degs = weigh_in_keypoints(classifier.classify(crops), keypoints, keypoint_kappa)
+    orientations = orientations_from_probabilities(probabilities, keypoint_degs)
     timings["classify"] = (time.perf_counter() - t_classify) * 1000
+    rounded_keypoints = (
+        [None] * len(boxes) if keypoints is None else [tuple(tuple(round(float(v), 3) for v in k) for k in person) for person in keypoints]
+    )
     persons = [
-        Person(tuple(round(float(v), 2) for v in box), None if s is None else round(s, 4), o)  # type: ignore[arg-type]
-        for box, s, o in zip(boxes, scores, orientations)
+        Person(tuple(round(float(v), 2) for v in box), None if s is None else round(s, 4), o, k)  # type: ignore[arg-type]
+        for box, s, o, k in zip(boxes, scores, orientations, rounded_keypoints)
     ]
     return FrameAnalysis(persons, int(image.shape[1]), int(image.shape[0]), timings)

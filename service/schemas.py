@@ -7,6 +7,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from service.geometry import CameraModel, person_position
+from service.movenet import KEYPOINT_NAMES
 from service.pipeline import FrameAnalysis, Orientation, Person
 from service.plan_schemas import GoalOut
 
@@ -17,7 +18,12 @@ class OrientationOut(BaseModel):
     class_: int = Field(alias="class", ge=0, le=7, description="orientation class k: θ in [45k − 22.5°, 45k + 22.5°)")
     angle_deg: float = Field(description="the class centre, 45k degrees")
     continuous_deg: float = Field(description="circular mean of the class centres weighted by the probabilities, [0, 360)")
-    probabilities: list[float] = Field(min_length=8, max_length=8, description="softmax over the 8 classes")
+    probabilities: list[float] = Field(
+        min_length=8, max_length=8, description="over the 8 classes: the net's softmax, with the keypoint θ weighed in where there is one"
+    )
+    keypoint_deg: float | None = Field(
+        None, description="θ from the shoulders, hips and nose alone (detector 'movenet'); null without them"
+    )
 
 
 class PositionOut(BaseModel):
@@ -30,8 +36,12 @@ class PositionOut(BaseModel):
 
 class PersonOut(BaseModel):
     box: list[float] = Field(min_length=4, max_length=4, description="[x, y, w, h] in pixels")
-    score: float | None = Field(description="detector confidence (HOG SVM margin); null for boxes the client gave")
+    score: float | None = Field(description="detector confidence (HOG: SVM margin; MoveNet, YOLO: 0–1); null for boxes the client gave")
     orientation: OrientationOut
+    keypoints: dict[str, list[float]] | None = Field(
+        None,
+        description="body keypoints by COCO name (nose, left_shoulder, …, right_ankle): [x, y, score] in pixels; detector 'movenet' only",
+    )
     position: PositionOut | None = Field(
         None, description="floor position from the box's foot point, when a camera model is known; null above the horizon"
     )
@@ -41,7 +51,13 @@ class PersonOut(BaseModel):
 
 
 def orientation_out(o: Orientation) -> OrientationOut:
-    return OrientationOut(class_=o.class_index, angle_deg=o.angle_deg, continuous_deg=o.continuous_deg, probabilities=list(o.probabilities))
+    return OrientationOut(
+        class_=o.class_index,
+        angle_deg=o.angle_deg,
+        continuous_deg=o.continuous_deg,
+        probabilities=list(o.probabilities),
+        keypoint_deg=o.keypoint_deg,
+    )
 
 
 class CropsOut(BaseModel):
@@ -71,6 +87,7 @@ class FrameOut(BaseModel):
                     box=list(p.box),
                     score=p.score,
                     orientation=orientation_out(p.orientation),
+                    keypoints=None if p.keypoints is None else {name: list(k) for name, k in zip(KEYPOINT_NAMES, p.keypoints)},
                     position=position(p),
                 )
                 for p in analysis.persons

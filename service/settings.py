@@ -15,6 +15,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from service.geometry import CameraModel
 
 BUNDLED_MODEL = Path(__file__).resolve().parents[1] / "model" / "bundled" / "orientation.onnx"
+BUNDLED_MOVENET = BUNDLED_MODEL.with_name("movenet-multipose.onnx")
 
 
 class Settings(BaseSettings):
@@ -25,9 +26,18 @@ class Settings(BaseSettings):
     host: str = Field("127.0.0.1", description="address to listen on (0.0.0.0 in a container)")
     port: int = Field(8000, ge=0, le=65535, description="TCP port (0 picks a free one)")
     model_path: Path = Field(BUNDLED_MODEL, description="exported ONNX orientation model")
-    detector: Literal["hog", "haar", "yolo"] = Field("hog", description="person detector used when a request gives no boxes")
+    detector: Literal["hog", "haar", "yolo", "movenet"] = Field("hog", description="person detector used when a request gives no boxes")
     yolo_model_path: Path | None = Field(None, description="a YOLO model in the Ultralytics ONNX export format; enables detector 'yolo'")
     yolo_score_threshold: float = Field(0.25, ge=0.0, le=1.0, description="YOLO: lowest person score kept")
+    movenet_model_path: Path = Field(BUNDLED_MOVENET, description="MoveNet MultiPose ONNX model (people and keypoints); detector 'movenet'")
+    movenet_size: int = Field(256, ge=64, le=1024, multiple_of=32, description="MoveNet: the frame's long side at the network's input")
+    movenet_score_threshold: float = Field(0.2, ge=0.0, le=1.0, description="MoveNet: lowest person score kept")
+    keypoint_kappa: float = Field(
+        2.0,
+        ge=0.0,
+        le=50.0,
+        description="how strongly keypoint θ (detector 'movenet') is weighed into the net's probabilities; 0: not at all",
+    )
     hog_upscale: float = Field(1.5, gt=0.5, le=4.0, description="frame scale before HOG (its window holds a person 96 px tall)")
     hog_scale_step: float = Field(1.2, gt=1.0, le=2.0, description="HOG pyramid: scale between levels")
     hog_levels: int = Field(
@@ -69,7 +79,7 @@ class Settings(BaseSettings):
     log_format: Literal["text", "json"] = Field("text", description="log lines as text, or one JSON object per line")
     log_level: Literal["critical", "error", "warning", "info", "debug"] = Field("info", description="log level")
 
-    @field_validator("model_path", "yolo_model_path")
+    @field_validator("model_path", "yolo_model_path", "movenet_model_path")
     @classmethod
     def _model_file_exists(cls, path: Path | None) -> Path | None:
         if path is not None and not path.is_file():

@@ -6,7 +6,7 @@ queues without bound, and a client that never reads only blocks its own answers.
 
 Messages from the client: a binary message is a frame (JPEG or PNG), numbered from 0 in arrival
 order unless a text header ``{"type": "frame", "frame_id": N, "timestamp": T}`` just before it
-gave its id and capture time (seconds); ``{"type": "config", "budget_ms": B, "detector": "hog"|"haar", "camera": {...},
+gave its id and capture time (seconds); ``{"type": "config", "budget_ms": B, "detector": "hog"|"haar"|"movenet"|"yolo", "camera": {...},
 "walking_fusion": true|false}`` sets the latency budget that answers are judged against, the detector, the camera model
 that gives floor positions (and walking speeds in m/s), whether the fused orientation leans toward the walking direction, and ``detect_every`` (N: detect on the whole of every N-th frame and classify the tracks' predicted
 boxes in between; "auto", the default: detect on every frame, in one of 2 or 3 vertical strips in
@@ -268,7 +268,7 @@ class StreamSession:
         when = frame.capture_timestamp if frame.capture_timestamp is not None else frame.received_s
         mode = self.detection_mode()
         if mode == "full":
-            analysis = analyse_frame(image, self.runtime.classifier, self.detector)
+            analysis = analyse_frame(image, self.runtime.classifier, self.detector, keypoint_kappa=self.runtime.settings.keypoint_kappa)
             self.full_frame_ms = analysis.timings_ms["detect"]
             self.frames_since_detection = 0
         elif mode == "strips":

@@ -98,3 +98,23 @@ def test_hog_finds_the_walking_people_on_grey_and_on_colour(grayscale: bool) -> 
     found = HogDetector(grayscale=grayscale, calibration=calibration).detect(frame_rgb())
     truth = gt_boxes()
     assert len(match_boxes(found.boxes, truth, min_iou=0.5)) > len(truth) / 2  # 5 of 7 on grey, 4 on colour
+
+
+def test_keypoints_are_weighed_in_only_where_the_detector_gives_them(classifier: OrientationClassifier, video_path: Path) -> None:
+    from service.keypoint_orientation import fuse
+    from service.movenet import MoveNetDetector
+    from service.settings import BUNDLED_MOVENET
+
+    movenet = MoveNetDetector(BUNDLED_MOVENET, size=512)
+    fused = analyse_frame(frame_rgb(), classifier, movenet)
+    alone = analyse_frame(frame_rgb(), classifier, movenet, keypoint_kappa=0.0)
+    boxes = np.array([p.box for p in fused.persons])
+    given = analyse_frame(frame_rgb(), classifier, movenet, boxes=boxes)
+    assert len(fused.persons) >= 4
+    for f, a, g in zip(fused.persons, alone.persons, given.persons):
+        assert f.keypoints is not None and len(f.keypoints) == 17 and g.keypoints is None
+        assert a.orientation.keypoint_deg is None and g.orientation.keypoint_deg is None
+        assert a.orientation.probabilities == pytest.approx(g.orientation.probabilities, abs=1e-5)
+        assert f.orientation.keypoint_deg is not None
+        expected = fuse(np.array(a.orientation.probabilities), f.orientation.keypoint_deg)
+        assert f.orientation.probabilities == pytest.approx(expected.tolist(), abs=1e-4)

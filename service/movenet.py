@@ -1,0 +1,120 @@
+"""A person detector with keypoints: Google's MoveNet MultiPose Lightning, bundled as ONNX.
+
+MoveNet finds up to six people in a frame and gives each a box and 17 COCO keypoints (nose,
+eyes, ears, shoulders, elbows, wrists, hips, knees, ankles; left before right). It is a
+single-shot network trained on people at every scale and in every pose, so it finds the large,
+close, sitting and part-hidden people of an indoor robot's view that HOG's 64×128 upright-
+pedestrian window does not. The keypoints come along, and their θ is weighed into the net's
+(``service.keypoint_orientation``). Its boxes are tight already: fitted on PETS's train persons,
+a calibration would move them by under 2 % and shrink them 9 % in width, with the same F1.
+
+The model takes an RGB int32 image whose sides are multiples of 32; the frame is scaled so its
+long side is ``size`` and padded at the right and bottom. Its output is 1 × 6 × 56: for each
+person 17 × (y, x, score), then the box (ymin, xmin, ymax, xmax) and its score, all as
+fractions of the padded input. ``scripts/convert_movenet`` makes the bundled file from the
+TensorFlow.js release (Apache 2.0) and says where it came from.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import onnxruntime as ort
+from numpy.typing import NDArray
+
+from service.box_calibration import BoxCalibration
+from service.detector import Detections, clip_to_frame, non_maximum_suppression
+
+KEYPOINT_NAMES = (
+    "nose",
+    "left_eye",
+    "right_eye",
+    "left_ear",
+    "right_ear",
+    "left_shoulder",
+    "right_shoulder",
+    "left_elbow",
+    "right_elbow",
+    "left_wrist",
+    "right_wrist",
+    "left_hip",
+    "right_hip",
+    "left_knee",
+    "right_knee",
+    "left_ankle",
+    "right_ankle",
+)
+KEYPOINT = {name: index for index, name in enumerate(KEYPOINT_NAMES)}
+MAX_PEOPLE = 6  # the network's fixed number of output slots
+
+
+def padded_input(image: NDArray[np.uint8], size: int) -> tuple[NDArray[np.int32], float, tuple[int, int]]:
+    """``image`` scaled so its long side is ``size``, padded right and bottom to multiples of 32;
+    the scale and the padded (height, width)."""
+    height, width = image.shape[:2]
+    scale = size / max(height, width)
+    new_w, new_h = max(1, round(width * scale)), max(1, round(height * scale))
+    padded_h, padded_w = 32 * math.ceil(new_h / 32), 32 * math.ceil(new_w / 32)
+    resized = cv2.resize(image, (new_w, new_h), interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR)
+    canvas = np.zeros((padded_h, padded_w, 3), dtype=np.int32)
+    canvas[:new_h, :new_w] = resized
+    return canvas[None], scale, (padded_h, padded_w)
+
+
+def decode_output(
+    output: NDArray[np.float32], scale: float, padded: tuple[int, int], score_threshold: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Boxes [x, y, w, h], scores and keypoints (N × 17 × [x, y, score]) in frame pixels."""
+    rows = np.asarray(output, dtype=np.float64).reshape(-1, 56)
+    rows = rows[rows[:, 55] >= score_threshold]
+    padded_h, padded_w = padded
+    keypoints = rows[:, :51].reshape(-1, 17, 3)[:, :, [1, 0, 2]]  # (y, x, score) → (x, y, score)
+    keypoints[:, :, 0] *= padded_w / scale
+    keypoints[:, :, 1] *= padded_h / scale
+    y0, x0, y1, x1 = (rows[:, 51:55] * np.array([padded_h, padded_w, padded_h, padded_w]) / scale).T
+    boxes = np.stack([x0, y0, x1 - x0, y1 - y0], axis=1)
+    return boxes, rows[:, 55], keypoints
+
+
+class MoveNetDetector:
+    """People and their keypoints from the bundled MoveNet MultiPose model, on ONNX Runtime."""
+
+    name = "movenet"
+
+    def __init__(
+        self,
+        path: Path,
+        size: int = 256,
+        score_threshold: float = 0.2,
+        nms_iou: float = 0.4,
+        calibration: BoxCalibration | None = None,
+        threads: int = 1,
+    ) -> None:
+        if size % 32 or size < 64:
+            raise ValueError(f"MoveNet's input side must be a multiple of 32 and at least 64, not {size}")
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = threads
+        try:
+            self.session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # onnxruntime raises its own untyped errors for a bad file
+            raise ValueError(f"{path} is not a loadable ONNX model: {exc}") from exc
+        inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
+        if len(inputs) != 1 or inputs[0].type != "tensor(int32)" or len(outputs) != 1 or outputs[0].shape[-1] != 56:
+            raise ValueError(f"{path} is not a MoveNet MultiPose model: one int32 image in, 1 × 6 × 56 out")
+        self.input_name = inputs[0].name
+        self.size = size
+        self.score_threshold = score_threshold
+        self.nms_iou = nms_iou
+        self.calibration = calibration or BoxCalibration()
+
+    def detect(self, image: NDArray[np.uint8]) -> Detections:
+        tensor, scale, padded = padded_input(image, self.size)
+        (output,) = self.session.run(None, {self.input_name: tensor})
+        boxes, scores, keypoints = decode_output(output, scale, padded, self.score_threshold)
+        if len(boxes) == 0:
+            return Detections(np.zeros((0, 4)), np.zeros(0), np.zeros((0, 17, 3)))
+        keep = non_maximum_suppression(boxes, scores, self.nms_iou)
+        return clip_to_frame(self.calibration.apply(boxes[keep]), scores[keep], image.shape[1], image.shape[0], keypoints[keep])
