@@ -1,7 +1,8 @@
-"""Orientation on the PETS val persons: our CNN, HOG + SVM, and MediaPipe Pose's keypoint yaw.
+"""Orientation on the PETS val persons: our CNN, HOG + SVM, MoveNet's keypoints alone and fused
+with the CNN, and MediaPipe Pose's keypoint yaw.
 
-All three see the same 681 labelled boxes; each row gives its accuracy and its milliseconds
-per person on this machine. MediaPipe runs in its own interpreter (``bench/mediapipe_peer.py``).
+All see the same 681 labelled boxes; each row gives its accuracy and its milliseconds per person
+on this machine. MediaPipe runs in its own interpreter (``bench/mediapipe_peer.py``).
 """
 
 from __future__ import annotations
@@ -21,7 +22,11 @@ from bench.tracking import angle_scores
 from model import pets
 from model.dataset import build_crop_set
 from model.metrics import orientation_metrics
+from service.box_calibration import match_boxes
 from service.classifier import OrientationClassifier
+from service.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
+from service.movenet import MoveNetDetector
+from service.settings import BUNDLED_MOVENET
 
 REPO = Path(__file__).resolve().parents[1]
 PASSES = 7  # timed passes of the CNN over the val crops
@@ -45,7 +50,8 @@ def square_crops(labels: pets.Labels, context: float = 1.3) -> NDArray[np.uint8]
     return np.stack(crops)
 
 
-def cnn_row(model_path: Path, labels: pets.Labels) -> dict[str, Any]:
+def cnn_row(model_path: Path, labels: pets.Labels) -> tuple[dict[str, Any], NDArray[np.float32]]:
+    """The CNN's row, and its probabilities for each labelled box."""
     classifier = OrientationClassifier.load(model_path, threads=1)
     crops = build_crop_set(labels, classifier.config)
     classifier.classify(crops.images[:32])
@@ -60,15 +66,88 @@ def cnn_row(model_path: Path, labels: pets.Labels) -> dict[str, Any]:
     passes = [one_pass() for _ in range(PASSES)]
     probabilities = passes[0][0]
     ms = float(np.median([t for _, t in passes]))
-    m = orientation_metrics(probabilities, crops.labels, crops.theta_deg)
-    return {
+    row = {
         "method": f"Facing CNN (bundled ONNX, batches of 32, 1 thread, median of {PASSES} passes)",
         "persons answered": f"{len(crops)} of {len(labels)}",
+        **metric_columns(probabilities, labels),
+        "ms per person": round(ms, 3),
+    }
+    return row, probabilities
+
+
+def metric_columns(probabilities: NDArray[np.floating], labels: pets.Labels) -> dict[str, float]:
+    m = orientation_metrics(probabilities, labels.label, labels.theta_deg)
+    return {
         "top-1": round(m.top1, 3),
         "within one class": round(m.within_one_class, 3),
         "MAE continuous (°)": round(m.mae_continuous_deg, 1),
-        "ms per person": round(ms, 3),
     }
+
+
+def keypoints_in_crops(labels: pets.Labels) -> tuple[list[float | None], float]:
+    """MoveNet's keypoint θ for the person each square crop is centred on, and the median
+    milliseconds per crop."""
+    detector = MoveNetDetector(BUNDLED_MOVENET, size=PEER_SIZE)
+    thetas: list[float | None] = []
+    times = []
+    for crop in square_crops(labels):
+        started = time.perf_counter()
+        found = detector.detect(crop)
+        times.append((time.perf_counter() - started) * 1000)
+        if len(found) == 0 or found.keypoints is None:
+            thetas.append(None)
+            continue
+        centres = found.boxes[:, :2] + found.boxes[:, 2:] / 2
+        nearest = int(np.argmin(np.hypot(*(centres - PEER_SIZE / 2).T)))
+        thetas.append(keypoint_theta(found.keypoints[nearest]))
+    return thetas, float(np.median(times))
+
+
+def keypoints_in_frames(labels: pets.Labels, size: int = 512) -> list[float | None]:
+    """MoveNet's keypoint θ as the service gets it with ``--detector movenet --movenet-size 512``:
+    from whole frames, for the detection that overlaps each labelled box at IoU ≥ 0.5."""
+    detector = MoveNetDetector(BUNDLED_MOVENET, size=size)
+    frames = pets.read_frames(pets.default_video_path(), {int(f) for f in labels.frame})
+    found = {number: detector.detect(frame) for number, frame in frames.items()}
+    thetas: list[float | None] = []
+    for number, box in zip(labels.frame, labels.box):
+        detections = found[int(number)]
+        pairs = match_boxes(detections.boxes, box[None], min_iou=0.5)
+        keypoints = detections.keypoints
+        thetas.append(keypoint_theta(keypoints[pairs[0][0]]) if pairs and keypoints is not None else None)
+    return thetas
+
+
+def fused(probabilities: NDArray[np.floating], thetas: list[float | None], kappa: float) -> NDArray[np.float64]:
+    return np.array([p if t is None else fuse(p, t, kappa) for p, t in zip(probabilities, thetas)])
+
+
+def movenet_rows(labels: pets.Labels, probabilities: NDArray[np.floating], kappa: float = DEFAULT_KAPPA) -> list[dict[str, Any]]:
+    in_crops, ms = keypoints_in_crops(labels)
+    in_frames = keypoints_in_frames(labels)
+    answered = np.array([t is not None for t in in_crops])
+    # A person MoveNet finds no keypoints for counts as wrong, half a turn away (as for MediaPipe).
+    alone = np.array([t if t is not None else (theta + 180.0) % 360 for t, theta in zip(in_crops, labels.theta_deg)])
+    return [
+        {
+            "method": f"MoveNet MultiPose keypoints alone (shoulders, hips and nose → θ; the same square crops at {PEER_SIZE})",
+            "persons answered": f"{int(answered.sum())} of {len(labels)}",
+            **angle_scores(alone, labels.theta_deg),
+            "ms per person": round(ms, 2),
+        },
+        {
+            "method": f"Facing CNN + MoveNet keypoints of the square crops (κ = {kappa:g})",
+            "persons answered": f"{len(labels)} of {len(labels)}",
+            **metric_columns(fused(probabilities, in_crops, kappa), labels),
+            "ms per person": None,
+        },
+        {
+            "method": f"Facing CNN + MoveNet keypoints of whole frames at 512 (κ = {kappa:g}; as `--detector movenet --movenet-size 512` serves)",
+            "persons answered": f"{len(labels)} of {len(labels)} ({sum(t is not None for t in in_frames)} with keypoints)",
+            **metric_columns(fused(probabilities, in_frames, kappa), labels),
+            "ms per person": None,
+        },
+    ]
 
 
 def hog_svm_rows() -> list[dict[str, Any]]:
@@ -109,7 +188,8 @@ def mediapipe_row(python: str, labels: pets.Labels) -> dict[str, Any]:
 
 def bench_orientation(model_path: Path, mediapipe_python: str | None) -> list[dict[str, Any]]:
     labels = pets.split_labels(pets.load_labels(), "val")
-    rows = [cnn_row(model_path, labels), *hog_svm_rows()]
+    cnn, probabilities = cnn_row(model_path, labels)
+    rows = [cnn, *hog_svm_rows(), *movenet_rows(labels, probabilities)]
     if mediapipe_python:
         rows.append(mediapipe_row(mediapipe_python, labels))
         cnn, peer = rows[0], rows[-1]

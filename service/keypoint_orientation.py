@@ -5,14 +5,21 @@ right (orientation.md: θ = 0), and one with their back to it has them on the le
 faces image-right (θ = 90°) has their nose right of the shoulders' midpoint. In torso lengths
 (shoulders' midpoint to hips' midpoint), the shoulder and hip spreads together measure about
 ``SPREAD_PER_COS`` · cos θ and the nose's offset about ``NOSE_PER_SIN`` · sin θ. Both were fitted
-by least squares on 294 simulated-home views (seed 11 of `bench.home`'s trials, none of the
-report's), where MoveNet's keypoints alone put θ within 11.5° at the median.
+by least squares on 294 simulated-home views (seed 11 of `bench.home`'s trials; the report runs
+seed 0), where MoveNet's keypoints alone put θ within 11.5° at the median.
 
-The net's eight probabilities are multiplied by a von Mises likelihood around that angle,
-exp(κ cos(45°k − θ_keypoints)), and renormalised. On the same views κ = 2 lowered the mean
-error of the continuous angle from 23.5° (the net alone) and 25.7° (keypoints alone) to 18.6°.
-The two cues fail differently: the net swaps front and back on dark clothes; the keypoints
-blur where a side view hides one shoulder behind the other.
+The two cues fail differently: the net swaps front and back on dark clothes; MoveNet takes a
+back for a front. On 689 simulated views (seeds 11 and 12) it swapped left and right, which
+turns θ into 180° − θ, for 26 % of the people who had their back to the camera and for 2 % of
+those who faced it. So the likelihood of the keypoints' angle, given class k, is a mixture:
+
+    L(k) = (1 − f_k) · exp(κ cos(θ_keypoints − 45°k)) + f_k · exp(κ cos(θ_keypoints − (180° − 45°k)))
+
+with f_k running from ``FLIP_FACING`` (k = 0) to ``FLIP_BACK`` (k = 4) as cos 45°k falls. The
+net's eight probabilities are multiplied by it and renormalised. On those views κ = 2 lowers the
+mean error of the continuous angle from 19.6° (the net alone) to 18.5° and puts 92.2 % of the
+people within 45° (90.9 % for the net alone); without the mixture (f = 0) the keypoints' swaps
+cost most of that gain (19.1°, 91.3 %).
 """
 
 from __future__ import annotations
@@ -27,6 +34,8 @@ from model.orientation import wrap_deg
 SPREAD_PER_COS = 0.8126
 NOSE_PER_SIN = 0.2121
 DEFAULT_KAPPA = 2.0
+FLIP_FACING = 0.02  # how often MoveNet swaps left and right on a person who faces the camera …
+FLIP_BACK = 0.26  # … and on one with their back to it
 MIN_SCORE = 0.1  # below this MoveNet is guessing where a joint is
 NOSE, LEFT_SHOULDER, RIGHT_SHOULDER, LEFT_HIP, RIGHT_HIP = 0, 5, 6, 11, 12
 CLASS_CENTRES_RAD = np.radians(np.arange(8) * 45.0)
@@ -49,9 +58,16 @@ def keypoint_theta(keypoints: NDArray[np.float64] | tuple[tuple[float, float, fl
     return float(wrap_deg(math.degrees(math.atan2(nose_offset / NOSE_PER_SIN, spread / SPREAD_PER_COS))))
 
 
+def keypoint_likelihood(theta_deg: float, kappa: float = DEFAULT_KAPPA) -> NDArray[np.float64]:
+    """L(k) of the module's docstring: how likely keypoints at ``theta_deg`` are for each class."""
+    observed = math.radians(theta_deg)
+    flip = (FLIP_FACING + FLIP_BACK) / 2 + (FLIP_FACING - FLIP_BACK) / 2 * np.cos(CLASS_CENTRES_RAD)
+    straight = np.exp(kappa * np.cos(observed - CLASS_CENTRES_RAD))
+    swapped = np.exp(kappa * np.cos(observed - (math.pi - CLASS_CENTRES_RAD)))
+    return np.asarray((1 - flip) * straight + flip * swapped, dtype=np.float64)
+
+
 def fuse(probabilities: NDArray[np.floating], theta_deg: float, kappa: float = DEFAULT_KAPPA) -> NDArray[np.float64]:
-    """The eight class probabilities weighed by a von Mises likelihood of concentration ``kappa``
-    around ``theta_deg``, renormalised."""
-    likelihood = np.exp(kappa * np.cos(CLASS_CENTRES_RAD - math.radians(theta_deg)))
-    weighed = np.asarray(probabilities, dtype=np.float64) * likelihood
+    """The eight class probabilities weighed by the keypoints' likelihood, renormalised."""
+    weighed = np.asarray(probabilities, dtype=np.float64) * keypoint_likelihood(theta_deg, kappa)
     return np.asarray(weighed / weighed.sum(), dtype=np.float64)

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from service.keypoint_orientation import fuse, keypoint_theta
+from service.keypoint_orientation import fuse, keypoint_likelihood, keypoint_theta
 from service.movenet import KEYPOINT
 
 LEFT_RIGHT = [
@@ -70,10 +70,19 @@ def test_unsure_or_degenerate_keypoints_give_no_angle() -> None:
 
 def test_fusion_resolves_a_front_back_swap_and_stays_a_distribution() -> None:
     torn = np.array([0.45, 0.05, 0.0, 0.0, 0.45, 0.05, 0.0, 0.0])
-    fused = fuse(torn, 10.0, kappa=2.0)
-    assert fused.sum() == pytest.approx(1.0) and fused.argmax() == 0 and fused[0] > 0.9
-    assert fuse(torn, 180.0, kappa=2.0).argmax() == 4
+    facing = fuse(torn, 10.0, kappa=2.0)
+    assert facing.sum() == pytest.approx(1.0) and facing.argmax() == 0
+    back = fuse(torn, 180.0, kappa=2.0)
+    assert back.sum() == pytest.approx(1.0) and back.argmax() == 4
+    # MoveNet takes backs for fronts far more often than fronts for backs, so keypoints that say
+    # "back" are believed more than keypoints that say "front".
+    assert back[4] / back[0] > 4 * facing[0] / facing[4] > 12
     assert fuse(torn, 10.0, kappa=0.0) == pytest.approx(torn)
+
+
+def test_side_views_are_not_taken_for_swaps() -> None:
+    likelihood = keypoint_likelihood(90.0)
+    assert likelihood.argmax() == 2 and likelihood[2] > 2 * max(likelihood[0], likelihood[4])
 
 
 def test_a_sure_net_outweighs_a_weak_keypoint_cue() -> None:
