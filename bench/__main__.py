@@ -58,7 +58,10 @@ def machine() -> dict[str, Any]:
 def bench_detection(frames: dict[int, np.ndarray], gt: pets.GroundTruth, data_dir: Path) -> list[dict[str, Any]]:
     truth = [gt.box[gt.frame == f] for f in sorted(frames)]
     rows = []
-    for name, detector in build_detectors(load_settings([])).items():
+    detectors = build_detectors(load_settings([]))
+    # MoveNet's default 256 px input is for a robot's close views; PETS's small people want 512.
+    detectors["movenet (--movenet-size 512)"] = build_detectors(load_settings([]).model_copy(update={"movenet_size": 512}))["movenet"]
+    for name, detector in detectors.items():
         found, started = [], time.perf_counter()
         for f in sorted(frames):
             found.append(detector.detect(frames[f]).boxes)

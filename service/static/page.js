@@ -56,6 +56,26 @@ function drawArrow(x, y, thetaDeg, length, colour) {
   context.stroke();
 }
 
+const BONES = [
+  ["left_shoulder", "right_shoulder"], ["left_hip", "right_hip"],
+  ...["left", "right"].flatMap((side) =>
+    [["shoulder", "elbow"], ["elbow", "wrist"], ["shoulder", "hip"], ["hip", "knee"], ["knee", "ankle"]].map(([a, b]) => [`${side}_${a}`, `${side}_${b}`])),
+];
+
+function drawSkeleton(keypoints, sx, sy, colour) {
+  // Detector 'movenet' only; joints it is unsure of are left out.
+  context.strokeStyle = colour;
+  context.lineWidth = 1;
+  context.beginPath();
+  for (const [a, b] of BONES) {
+    const p = keypoints[a], q = keypoints[b];
+    if (!p || !q || Math.min(p[2], q[2]) < 0.3) continue;
+    context.moveTo(p[0] * sx, p[1] * sy);
+    context.lineTo(q[0] * sx, q[1] * sy);
+  }
+  context.stroke();
+}
+
 function draw() {
   if (!video.videoWidth) return;
   view.width = grab.width;
@@ -70,6 +90,7 @@ function draw() {
     context.strokeStyle = colour;
     context.lineWidth = 2;
     context.strokeRect(x, y, w, h);
+    if (person.keypoints) drawSkeleton(person.keypoints, sx, sy, colour);
     const theta = person.fused ? person.fused.continuous_deg : person.orientation.continuous_deg;
     drawArrow(x + w / 2, y + h / 3, theta, Math.max(14, 0.6 * w + 8), colour);
     context.fillStyle = colour;

@@ -78,3 +78,14 @@ def test_the_visible_share_of_the_body_drops_behind_the_dining_table() -> None:
     clear = Pose2D(4.0, 6.5, -math.pi / 2)
     assert scene.visible_fraction(body, person, clear) > 0.98
     assert 0.2 < scene.visible_fraction(body, person, behind_table) < 0.85
+
+
+@pytest.mark.slow
+def test_the_robots_compared_see_the_same_trials() -> None:
+    from bench.home import Scene, perceptions, run_trials
+    from service.settings import load_settings
+
+    scene, grid = Scene(), home_map()
+    runs = [run_trials(2, 5, scene, grid, p) for p in perceptions(load_settings([]), ["movenet", "movenet-boxes"])]
+    keys = ("theta_before", "visible_fraction", "frontal_exists")
+    assert [[o[k] for k in keys] for o in runs[0]] == [[o[k] for k in keys] for o in runs[1]]

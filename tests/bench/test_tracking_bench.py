@@ -62,3 +62,23 @@ def test_square_crops_for_the_pose_peer_are_square_and_fixed_size() -> None:
     labels = pets.split_labels(pets.load_labels(), "val")
     crops = square_crops(labels.select(np.arange(len(labels)) < 3))
     assert crops.shape == (3, PEER_SIZE, PEER_SIZE, 3)
+
+
+def test_movenet_keypoints_follow_the_walking_labels_of_val_persons() -> None:
+    from bench.orientation import fused, keypoints_in_crops, keypoints_in_frames
+    from model import pets
+
+    labels = pets.split_labels(pets.load_labels(), "val")
+    some = labels.select(np.arange(len(labels)) % 40 == 0)  # 18 boxes across the three val persons
+    in_crops, ms = keypoints_in_crops(some)
+    in_frames = keypoints_in_frames(some)
+    assert len(in_crops) == len(in_frames) == len(some) and ms > 0
+    answered = np.array([t is not None for t in in_crops])
+    assert answered.mean() > 0.8
+    errors = np.abs((np.array([t for t in in_crops if t is not None]) - some.theta_deg[answered] + 180) % 360 - 180)
+    assert np.median(errors) < 45  # far better than chance (90°)
+    flat = np.full((len(some), 8), 1 / 8)
+    weighed = fused(flat, in_frames, kappa=2.0)
+    for row, theta in zip(weighed, in_frames):  # no keypoints: the net's answer untouched
+        assert abs(row.sum() - 1) < 1e-9
+        assert (row == flat[0]).all() == (theta is None)

@@ -18,3 +18,17 @@ def test_persons_are_drawn_on_a_copy() -> None:
     drawn = draw_persons(frame, [person], latency_ms=42.0)
     assert frame.sum() == 0 and drawn.sum() > 0
     assert drawn[20, 40:70].any()  # the box's top edge
+
+
+def test_sure_keypoints_are_joined_and_unsure_ones_are_not() -> None:
+    frame = np.zeros((200, 200, 3), dtype=np.uint8)
+    keypoints = {
+        "left_shoulder": (150.0, 60.0, 0.9),
+        "right_shoulder": (50.0, 60.0, 0.9),
+        "left_hip": (140.0, 150.0, 0.1),
+        "right_hip": (60.0, 150.0, 0.9),
+    }
+    person = Person((10.0, 10.0, 180.0, 180.0), 0.9, Orientation(2, 90.0, 90.0, (0.0,) * 8), keypoints=keypoints)  # arrow to the right
+    drawn = draw_persons(frame, [person])
+    assert drawn[60, 70:130].any()  # the shoulders' bone
+    assert not drawn[150, 70:130].any()  # the left hip is unsure: no hip bone
