@@ -459,7 +459,9 @@ def write_report(
         for i, result, o in examples
     )
     frontal = summary["trials where a reachable frontal candidate exists"]
-    misses = round(frontal * (1 - summary["face visible after, among those"]))
+    failed = [o for o in outcomes if o["frontal_exists"] and not o["face_after"]]
+    seen_but_failed = [o for o in failed if "class_error" in o]
+    from_behind = [o for o in seen_but_failed if math.cos(math.radians(o["theta_before"])) < -0.5]
     (out / "home.md").write_text(
         f"""# The simulated home: repositioning to see the face
 
@@ -499,17 +501,21 @@ boxes alone, and with OpenCV's HOG at close range
 
 HOG's 64×128 pedestrian window misses about four people in ten at this range, nearly all of them
 in full view, and its other boxes fall on furniture. MoveNet, trained on people at every scale,
-finds nearly everyone. The keypoints then settle most of the net's front–back swaps.
+finds nearly everyone. On MoveNet's own boxes the keypoints then put more of the people within
+one class and more robots in front of the face (compare its two rows; seed by seed the numbers
+move by several points, which is why the comparison pools four seeds).
 
-What is left, in this run: {misses} of the {frontal} trials with a reachable frontal candidate end
-without the face. Most are a class off by two or more, where the net and the keypoints agree on
-the wrong side (MoveNet takes a back for a front about one time in four on these synthetic
-bodies). The others are a goal that sees the face just past 45°: an angle off by 20–30° and a
-frontal candidate that is blocked, so the planner picks one beside it. Looking again from the goal
-and planning again does not help here: from 0.5–2 m the robot's camera cuts the person off at
-the knees or the head, and its second estimate is worse than its first (tried on the tuning
-seed: 85 % after up to three moves against 86 % after one). The planner's own part holds: every goal it gave was
-reachable along a collision-free path, and none was inside an obstacle.
+What is left, in the report's run: {len(failed)} of the {frontal} trials with a reachable frontal
+candidate end without the face: {", ".join(f"{n} {cause}" for cause, n in Counter(o["result"] for o in failed).most_common())}.
+Of the {len(seen_but_failed)} where the person was found, {len(from_behind)} had their back or a back quarter to the
+camera (θ between 120° and 240°), where the net is least sure and MoveNet takes a back for a front
+about one time in four on these synthetic bodies. "Wrong class" is a class off by two or more;
+"position or angle error" is mostly a class off by one with the angle 40–60° out, so that the goal
+sees the face from just past 45° (or a goal beside a blocked frontal candidate). Looking again from
+the goal and planning again does not help here: from 0.5–2 m the robot's camera cuts the person
+off at the knees or the head, and its second estimate is worse than its first (tried on the
+tuning seed: 85 % after up to three moves against 86 % after one). The planner's own part holds:
+every goal it gave was reachable along a collision-free path, and none was inside an obstacle.
 
 ## Examples (before, after, and the plan on the map: candidates grey to red, goal a star)
 

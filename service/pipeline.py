@@ -7,6 +7,7 @@ Plain functions over numpy arrays; the HTTP app, the benchmarks and the evaluati
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,12 +60,12 @@ def orientations_from_probabilities(
 
 
 def weigh_in_keypoints(
-    probabilities: NDArray[np.floating], keypoints: NDArray[np.float64] | None, kappa: float
+    probabilities: NDArray[np.floating], keypoints: Sequence[NDArray[np.float64] | None], kappa: float
 ) -> tuple[NDArray[np.floating], list[float | None]]:
     """The net's probabilities fused with each person's keypoint θ, where there is one."""
-    if keypoints is None or kappa <= 0:
+    if kappa <= 0:
         return probabilities, [None] * len(probabilities)
-    degs = [keypoint_theta(k) for k in keypoints]
+    degs = [None if k is None else keypoint_theta(k) for k in keypoints]
     fused = np.array([p if d is None else fuse(p, d, kappa) for p, d in zip(probabilities, degs)]).reshape(probabilities.shape)
     return fused, degs
 
@@ -76,31 +77,33 @@ def analyse_frame(
     boxes: NDArray[np.float64] | None = None,
     scores: list[float | None] | None = None,
     keypoint_kappa: float = DEFAULT_KAPPA,
+    keypoints: Sequence[NDArray[np.float64] | None] | None = None,
 ) -> FrameAnalysis:
     """Every person in ``image`` (RGB) with their orientation.
 
     With ``boxes`` the detector is skipped and exactly those boxes are classified, in order
-    (with their ``scores``, where some came from a detector). Where the detector gives keypoints,
-    their θ is weighed into the net's probabilities with concentration ``keypoint_kappa`` (0: not).
+    (with their ``scores`` and ``keypoints``, where some came from a detector). Where the detector
+    gives keypoints, their θ is weighed into the net's probabilities with concentration
+    ``keypoint_kappa`` (0: not).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
-    keypoints: NDArray[np.float64] | None = None
     if boxes is None:
         detections = detector.detect(image)
-        boxes, scores, keypoints = detections.boxes, [float(s) for s in detections.scores], detections.keypoints
+        boxes, scores = detections.boxes, [float(s) for s in detections.scores]
+        found = detections.keypoints
+        per_person: list[NDArray[np.float64] | None] = [None] * len(boxes) if found is None else list(found)
         timings["detect"] = (time.perf_counter() - start) * 1000
     else:
         scores = list(scores) if scores is not None else [None] * len(boxes)
+        per_person = [None] * len(boxes) if keypoints is None else list(keypoints)
         timings["detect"] = 0.0
     t_classify = time.perf_counter()
     crops = cut_crops(image, boxes, classifier.config)
-    probabilities, keypoint_degs = weigh_in_keypoints(classifier.classify(crops), keypoints, keypoint_kappa)
+    probabilities, keypoint_degs = weigh_in_keypoints(classifier.classify(crops), per_person, keypoint_kappa)
     orientations = orientations_from_probabilities(probabilities, keypoint_degs)
     timings["classify"] = (time.perf_counter() - t_classify) * 1000
-    rounded_keypoints = (
-        [None] * len(boxes) if keypoints is None else [tuple(tuple(round(float(v), 3) for v in k) for k in person) for person in keypoints]
-    )
+    rounded_keypoints = [None if person is None else tuple(tuple(round(float(v), 3) for v in k) for k in person) for person in per_person]
     persons = [
         Person(tuple(round(float(v), 2) for v in box), None if s is None else round(s, 4), o, k)  # type: ignore[arg-type]
         for box, s, o, k in zip(boxes, scores, orientations, rounded_keypoints)

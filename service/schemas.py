@@ -22,7 +22,7 @@ class OrientationOut(BaseModel):
         min_length=8, max_length=8, description="over the 8 classes: the net's softmax, with the keypoint θ weighed in where there is one"
     )
     keypoint_deg: float | None = Field(
-        None, description="θ from the shoulders, hips and nose alone (detector 'movenet'); null without them"
+        None, description="θ from the shoulders, hips and nose alone (detector 'movenet'); null without them or with keypoint_kappa 0"
     )
 
 

@@ -337,7 +337,10 @@ class StreamSession:
         carried = predicted[strips.carried_over(region, predicted, found.boxes)]
         boxes = np.concatenate([found.boxes, carried]) if len(carried) else found.boxes
         scores: list[float | None] = [round(float(v), 4) for v in found.scores] + [None] * len(carried)
-        analysis = analyse_frame(image, self.runtime.classifier, self.detector, boxes, scores)
+        keypoints = None if found.keypoints is None else [*found.keypoints, *[None] * len(carried)]
+        analysis = analyse_frame(
+            image, self.runtime.classifier, self.detector, boxes, scores, self.runtime.settings.keypoint_kappa, keypoints
+        )
         analysis.timings_ms["detect"] = detect_ms
         self.last_detection = region.label
         return analysis

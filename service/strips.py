@@ -68,7 +68,8 @@ def detect_in_strip(detector: Detector, image: NDArray[np.uint8], region: Strip)
         keep &= boxes[:, 0] > region.x0 + margin
     if cut_right:
         keep &= boxes[:, 0] + boxes[:, 2] < region.x1 - margin
-    return Detections(boxes[keep], found.scores[keep])
+    keypoints = None if found.keypoints is None else found.keypoints[keep] + np.array([region.x0, 0.0, 0.0])
+    return Detections(boxes[keep], found.scores[keep], keypoints)
 
 
 def carried_over(region: Strip, predicted: NDArray[np.float64], detected: NDArray[np.float64]) -> NDArray[np.bool_]:

@@ -79,3 +79,20 @@ def test_bad_sizes_and_files_are_refused(tmp_path: Path) -> None:
 
     with pytest.raises(ValueError, match="not a MoveNet MultiPose model"):
         MoveNetDetector(BUNDLED_MODEL)  # the orientation net: float input, 8 outputs
+
+
+def test_keypoints_found_in_a_strip_come_back_in_frame_pixels(movenet: MoveNetDetector) -> None:
+    from service.strips import detect_in_strip, strip
+
+    frame = frame_rgb()
+    region = strip(frame.shape[1], 1, 2, overlap=80.0)  # the right half and a margin
+    in_strip = detect_in_strip(movenet, frame, region)
+    whole = movenet.detect(frame)
+    assert in_strip.keypoints is not None and len(in_strip) > 0
+    for box, keypoints in zip(in_strip.boxes, in_strip.keypoints):
+        assert region.x0 <= box[0] and box[0] + box[2] <= region.x1
+        pairs = match_boxes(whole.boxes, box[None], min_iou=0.5)
+        if pairs:  # the same person seen in the whole frame: the same joints, to a few pixels
+            same = whole.keypoints[pairs[0][0]]  # type: ignore[index]
+            sure = (keypoints[:, 2] > 0.4) & (same[:, 2] > 0.4)
+            assert np.median(np.abs(keypoints[sure, :2] - same[sure, :2])) < 6
