@@ -52,8 +52,12 @@ def test_a_stream_answers_frames_in_order_with_tracks(server_url: str, video_pat
 
 
 def test_frames_sent_faster_than_processed_are_dropped_latest_wins(server_url: str, video_path: object) -> None:
-    burst = frames(video_path, 2) * 6  # 12 frames at 20 per second, faster than HOG runs
+    burst = frames(video_path, 2) * 6  # 12 frames at 20 per second
     with connect(ws_url(server_url), max_size=None) as ws:
+        # The Haar cascade on every whole frame takes about 110 ms, twice the frames' spacing, so
+        # frames must be dropped however lightly the machine is loaded (HOG, at 56 ms, may keep up).
+        ws.send(json.dumps({"type": "config", "detector": "haar", "detect_every": 1}))
+        assert receive_json(ws)["detector"] == "haar"
         for jpeg in burst:
             ws.send(jpeg)
             time.sleep(0.05)
