@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from model.config import METADATA_KEY, ModelConfig
 from model.crop import to_network_input
 from service.errors import ModelLoadError
+from service.onnx_sessions import cpu_session
 
 
 class OrientationClassifier:
@@ -30,13 +31,10 @@ class OrientationClassifier:
     @classmethod
     def load(cls, path: Path, threads: int = 1) -> OrientationClassifier:
         """Open ``path`` and check that it is a Facing orientation model; ModelLoadError if not."""
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = threads
-        options.inter_op_num_threads = 1
         try:
-            session = ort.InferenceSession(str(path), sess_options=options, providers=["CPUExecutionProvider"])
-        except Exception as exc:  # ORT raises its own untyped errors for missing or corrupt files
-            raise ModelLoadError(f"cannot load ONNX model {path}: {exc}") from exc
+            session = cpu_session(path, threads)
+        except ValueError as exc:
+            raise ModelLoadError(f"cannot load ONNX model {path}: {exc.__cause__}") from exc
         metadata = dict(session.get_modelmeta().custom_metadata_map)
         if METADATA_KEY not in metadata:
             raise ModelLoadError(f"{path} has no '{METADATA_KEY}' metadata: export it with python -m model.export")

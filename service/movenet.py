@@ -22,11 +22,11 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import onnxruntime as ort
 from numpy.typing import NDArray
 
 from service.box_calibration import BoxCalibration
 from service.detector import Detections, clip_to_frame, non_maximum_suppression
+from service.onnx_sessions import cpu_session
 
 KEYPOINT_NAMES = (
     "nose",
@@ -95,12 +95,7 @@ class MoveNetDetector:
     ) -> None:
         if size % 32 or size < 64:
             raise ValueError(f"MoveNet's input side must be a multiple of 32 and at least 64, not {size}")
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = threads
-        try:
-            self.session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-        except Exception as exc:  # onnxruntime raises its own untyped errors for a bad file
-            raise ValueError(f"{path} is not a loadable ONNX model: {exc}") from exc
+        self.session = cpu_session(path, threads)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         if len(inputs) != 1 or inputs[0].type != "tensor(int32)" or len(outputs) != 1 or outputs[0].shape[-1] != 56:
             raise ValueError(f"{path} is not a MoveNet MultiPose model: one int32 image in, 1 × 6 × 56 out")

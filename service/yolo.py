@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from service.box_calibration import BoxCalibration
 from service.detector import Detections, clip_to_frame, non_maximum_suppression
+from service.onnx_sessions import cpu_session
 
 LETTERBOX_GREY = 114
 
@@ -104,12 +105,7 @@ class YoloDetector:
         calibration: BoxCalibration | None = None,
         threads: int = 1,
     ) -> None:
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = threads
-        try:
-            self.session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-        except Exception as exc:  # onnxruntime raises its own untyped errors for a bad file
-            raise ValueError(f"{path} is not a loadable ONNX model: {exc}") from exc
+        self.session = cpu_session(path, threads)
         self.input_name = self.session.get_inputs()[0].name
         outputs = self.session.get_outputs()
         if len(self.session.get_inputs()) != 1 or not outputs or len(outputs[0].shape) != 3:

@@ -108,18 +108,6 @@ def test_a_wrong_api_key_is_shown_not_crashed(browser: Browser, guarded_server: 
     assert "1008" in page.evaluate("window.facing.closed") and "closed" in page.inner_text("#status")
 
 
-@pytest.fixture(scope="module")
-def movenet_server() -> Iterator[str]:
-    from tests.integration.conftest import start_server, stop, wait_ready
-
-    process, url = start_server(["--detector", "movenet", "--movenet-size", "512"])
-    try:
-        wait_ready(process, url)
-        yield url
-    finally:
-        stop(process)
-
-
 def test_the_page_draws_keypoints_when_the_server_gives_them(browser: Browser, movenet_server: str) -> None:
     page = browser.new_page(viewport={"width": 900, "height": 760})
     errors: list[str] = []

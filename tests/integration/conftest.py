@@ -91,3 +91,14 @@ def guarded_server() -> Iterator[str]:
         yield url
     finally:
         stop(process)
+
+
+@pytest.fixture(scope="session")
+def movenet_server() -> Iterator[str]:
+    """A server that detects with the bundled MoveNet at 512 px, for PETS's small people."""
+    process, url = start_server(["--detector", "movenet", "--movenet-size", "512"])
+    try:
+        wait_ready(process, url)
+        yield url
+    finally:
+        stop(process)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 
 import httpx
 import numpy as np
@@ -12,23 +11,12 @@ from websockets.sync.client import connect
 
 from service.movenet import KEYPOINT_NAMES
 from tests.frames import encode, frame_rgb, gt_boxes, iou
-from tests.integration.conftest import start_server, stop, wait_ready
 
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module")
-def movenet_url() -> Iterator[str]:
-    process, url = start_server(["--detector", "movenet", "--movenet-size", "512"])
-    try:
-        wait_ready(process, url)
-        yield url
-    finally:
-        stop(process)
-
-
-def test_frames_come_back_with_keypoints_and_their_angle(movenet_url: str) -> None:
-    response = httpx.post(f"{movenet_url}/v1/frames", content=encode(frame_rgb()), headers={"Content-Type": "image/jpeg"}, timeout=30)
+def test_frames_come_back_with_keypoints_and_their_angle(movenet_server: str) -> None:
+    response = httpx.post(f"{movenet_server}/v1/frames", content=encode(frame_rgb()), headers={"Content-Type": "image/jpeg"}, timeout=30)
     assert response.status_code == 200, response.text
     persons = response.json()["persons"]
     assert len(persons) >= 4
@@ -42,10 +30,10 @@ def test_frames_come_back_with_keypoints_and_their_angle(movenet_url: str) -> No
         assert 0 < person["score"] <= 1
 
 
-def test_given_boxes_have_no_keypoints(movenet_url: str) -> None:
+def test_given_boxes_have_no_keypoints(movenet_server: str) -> None:
     jpeg = encode(frame_rgb())
     files = {"image": ("f.jpg", jpeg, "image/jpeg"), "boxes": (None, json.dumps(gt_boxes()[:2].tolist()))}
-    response = httpx.post(f"{movenet_url}/v1/frames", files=files, timeout=30)
+    response = httpx.post(f"{movenet_server}/v1/frames", files=files, timeout=30)
     assert response.status_code == 200, response.text
     assert [p["keypoints"] for p in response.json()["persons"]] == [None, None]
 
@@ -56,8 +44,8 @@ def test_a_stream_on_the_default_server_may_pick_movenet(server_url: str) -> Non
         assert json.loads(ws.recv(timeout=30))["detector"] == "movenet"
 
 
-def test_a_stream_answers_with_keypoints(movenet_url: str) -> None:
-    with connect(movenet_url.replace("http", "ws") + "/v1/stream", max_size=None) as ws:
+def test_a_stream_answers_with_keypoints(movenet_server: str) -> None:
+    with connect(movenet_server.replace("http", "ws") + "/v1/stream", max_size=None) as ws:
         ws.send(encode(frame_rgb()))
         answer = json.loads(ws.recv(timeout=60))
         assert answer["type"] == "result", answer
