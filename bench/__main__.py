@@ -61,6 +61,9 @@ def bench_detection(frames: dict[int, np.ndarray], gt: pets.GroundTruth, data_di
     detectors = build_detectors(load_settings([]))
     # MoveNet's default 256 px input is for a robot's close views; PETS's small people want 512.
     detectors["movenet (--movenet-size 512)"] = build_detectors(load_settings([]).model_copy(update={"movenet_size": 512}))["movenet"]
+    # The same boxes; what finding every person's keypoints again on their own crop costs.
+    refining = load_settings([]).model_copy(update={"movenet_size": 512, "movenet_refine_people": 6})
+    detectors["movenet (--movenet-size 512 --movenet-refine-people 6)"] = build_detectors(refining)["movenet"]
     for name, detector in detectors.items():
         found, started = [], time.perf_counter()
         for f in sorted(frames):

@@ -61,6 +61,7 @@ ROBOT_RADIUS_M = 0.3
 # of seed 1 (the report's are seed 0) it finds 70 people in 47 ms a frame; a −0.8 threshold,
 # colour or a 1.2× upscale find 69–76, within the noise of 100 trials, at up to 1.7× the time.
 INDOOR_HOG = {"hog_upscale": 1.0, "hog_scale_step": 1.05, "hog_levels": 64, "hog_hit_threshold": -0.5}
+ROBOT_MOVENET = {"movenet_refine_people": 2}  # a robot cares about the nearest few
 FOUND = "persons found (a detection at IoU ≥ 0.5 with the true box)"
 
 
@@ -468,10 +469,11 @@ def write_report(
 Made by `{command}` in {seconds:.0f} s. The person is a synthetic body (the `facing synth`
 renderer) in a 10 × 8 m home map with three rooms and furniture; the robot's 640×480 camera
 (60° vertical field of view, 1 m high) sees them from 2.5–5 m. Detection (the bundled MoveNet
-MultiPose, `--detector movenet` at its default 256 px input; a detection is the person where it
-overlaps the body's true box at IoU ≥ 0.5, and the robot acts on the most confident of those),
-classification (the bundled ONNX net, with MoveNet's keypoint θ weighed in, κ = 2, as the service
-does by default), floor position (the box's foot point and the camera model), planning
+MultiPose at its default 256 px input, with the two tallest people's keypoints found again on
+crops of their own: `FACING_DETECTOR=movenet FACING_MOVENET_REFINE_PEOPLE=2`; a detection is the
+person where it overlaps the body's true box at IoU ≥ 0.5, and the robot acts on the most
+confident of those), classification (the bundled ONNX net, with the keypoints' θ weighed in,
+κ = 2, as the service does by default), floor position (the box's foot point and the camera model), planning
 (`service.planner` on the home map, robot radius {ROBOT_RADIUS_M} m) and driving (a shortest
 path on the inflated grid) are the product's own code. Success: the true θ seen from the goal is
 within ±45° of face on.
@@ -488,11 +490,12 @@ as "face seen" whatever went before):
 | --- | --- |
 {causes}
 
-## Three robots on the same trials
+## {len(comparison)} robots on the same trials
 
 The same people, places, poses and views ({len(seeds)} × {summary["trials"]} trials, seeds {", ".join(map(str, seeds))}, pooled), seen by the
-service with MoveNet and its keypoints (the report above is seed 0 of this robot), with MoveNet's
-boxes alone, and with OpenCV's HOG at close range
+service with MoveNet and its keypoints refined on each person's crop (the report above is seed 0
+of this robot), with the keypoints MoveNet finds in the whole frame, with MoveNet's boxes alone,
+and with OpenCV's HOG at close range
 (`{" ".join(f"FACING_{k.upper()}={v}" for k, v in INDOOR_HOG.items())}`):
 
 | robot | {" | ".join(COMPARED)} |
@@ -502,14 +505,15 @@ boxes alone, and with OpenCV's HOG at close range
 HOG's 64×128 pedestrian window misses about four people in ten at this range, nearly all of them
 in full view, and its other boxes fall on furniture. MoveNet, trained on people at every scale,
 finds nearly everyone. On MoveNet's own boxes the keypoints then put more of the people within
-one class and more robots in front of the face (compare its two rows; seed by seed the numbers
-move by several points, which is why the comparison pools four seeds).
+one class and more robots in front of the face, and more so when they are found again on the
+person's own crop, where the person fills the network's input (compare the MoveNet rows; seed by
+seed the numbers move by several points, which is why the comparison pools four seeds).
 
 What is left, in the report's run: {len(failed)} of the {frontal} trials with a reachable frontal
 candidate end without the face: {", ".join(f"{n} {cause}" for cause, n in Counter(o["result"] for o in failed).most_common())}.
 Of the {len(seen_but_failed)} where the person was found, {len(from_behind)} had their back or a back quarter to the
 camera (θ between 120° and 240°), where the net is least sure and MoveNet takes a back for a front
-about one time in four on these synthetic bodies. "Wrong class" is a class off by two or more;
+about one time in eight on these synthetic bodies, even on their own crops. "Wrong class" is a class off by two or more;
 "position or angle error" is mostly a class off by one with the angle 40–60° out, so that the goal
 sees the face from just past 45° (or a goal beside a blocked frontal candidate). Looking again from
 the goal and planning again does not help here: from 0.5–2 m the robot's camera cuts the person
@@ -528,12 +532,15 @@ every goal it gave was reachable along a collision-free path, and none was insid
 
 
 def perceptions(settings: Settings, names: list[str]) -> list[Perception]:
-    """The robots to compare, by name: MoveNet with its keypoints weighed in (the service's
-    settings), MoveNet's boxes alone, and HOG at close range."""
+    """The robots to compare, by name: MoveNet with each person's keypoints found again on their
+    own crop and weighed in (``FACING_DETECTOR=movenet FACING_MOVENET_REFINE_PEOPLE=2``), MoveNet
+    with the whole frame's keypoints, MoveNet's boxes alone, and HOG at close range."""
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
     movenet = build_detector(settings.model_copy(update={"detector": "movenet"}))
+    refining = build_detector(settings.model_copy(update={"detector": "movenet", **ROBOT_MOVENET}))
     made = {
-        "movenet": Perception("MoveNet, keypoints weighed in", classifier, movenet, settings.keypoint_kappa),
+        "movenet": Perception("MoveNet, keypoints refined on each person's crop", classifier, refining, settings.keypoint_kappa),
+        "movenet-frame": Perception("MoveNet, keypoints of the whole frame", classifier, movenet, settings.keypoint_kappa),
         "movenet-boxes": Perception("MoveNet, boxes alone (κ = 0)", classifier, movenet, 0.0),
         "hog": Perception(
             "HOG at close range", classifier, build_detector(settings.model_copy(update={"detector": "hog", **INDOOR_HOG})), 0.0
@@ -566,8 +573,8 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument(
         "--robots",
-        default="movenet,movenet-boxes,hog",
-        help="comma-separated perceptions, the first reported in full: movenet, movenet-boxes, hog",
+        default="movenet,movenet-frame,movenet-boxes,hog",
+        help="comma-separated perceptions, the first reported in full: movenet, movenet-frame, movenet-boxes, hog",
     )
     args = parser.parse_args(argv)
 

@@ -103,10 +103,11 @@ def keypoints_in_crops(labels: pets.Labels) -> tuple[list[float | None], float]:
     return thetas, float(np.median(times))
 
 
-def keypoints_in_frames(labels: pets.Labels, size: int = 512) -> list[float | None]:
-    """MoveNet's keypoint θ as the service gets it with ``--detector movenet --movenet-size 512``:
-    from whole frames, for the detection that overlaps each labelled box at IoU ≥ 0.5."""
-    detector = MoveNetDetector(BUNDLED_MOVENET, size=size)
+def keypoints_in_frames(labels: pets.Labels, size: int = 512, refine_people: int = 0) -> list[float | None]:
+    """MoveNet's keypoint θ as the service gets it with ``--detector movenet --movenet-size 512``
+    (and ``--movenet-refine-people``): from whole frames, for the detection that overlaps each
+    labelled box at IoU ≥ 0.5."""
+    detector = MoveNetDetector(BUNDLED_MOVENET, size=size, refine_people=refine_people)
     frames = pets.read_frames(pets.default_video_path(), {int(f) for f in labels.frame})
     found = {number: detector.detect(frame) for number, frame in frames.items()}
     thetas: list[float | None] = []
@@ -125,6 +126,7 @@ def fused(probabilities: NDArray[np.floating], thetas: list[float | None], kappa
 def movenet_rows(labels: pets.Labels, probabilities: NDArray[np.floating], kappa: float = DEFAULT_KAPPA) -> list[dict[str, Any]]:
     in_crops, ms = keypoints_in_crops(labels)
     in_frames = keypoints_in_frames(labels)
+    refined = keypoints_in_frames(labels, refine_people=6)
     answered = np.array([t is not None for t in in_crops])
     # A person MoveNet finds no keypoints for counts as wrong, half a turn away (as for MediaPipe).
     alone = np.array([t if t is not None else (theta + 180.0) % 360 for t, theta in zip(in_crops, labels.theta_deg)])
@@ -145,6 +147,12 @@ def movenet_rows(labels: pets.Labels, probabilities: NDArray[np.floating], kappa
             "method": f"Facing CNN + MoveNet keypoints of whole frames at 512 (κ = {kappa:g}; as `--detector movenet --movenet-size 512` serves)",
             "persons answered": f"{len(labels)} of {len(labels)} ({sum(t is not None for t in in_frames)} with keypoints)",
             **metric_columns(fused(probabilities, in_frames, kappa), labels),
+            "ms per person": None,
+        },
+        {
+            "method": f"… with every person's keypoints found again on their own crop (`--movenet-refine-people 6`, κ = {kappa:g})",
+            "persons answered": f"{len(labels)} of {len(labels)} ({sum(t is not None for t in refined)} with keypoints)",
+            **metric_columns(fused(probabilities, refined, kappa), labels),
             "ms per person": None,
         },
     ]

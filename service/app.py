@@ -111,6 +111,7 @@ def build_detectors(settings: Settings) -> dict[str, Detector]:
         score_threshold=settings.movenet_score_threshold,
         nms_iou=settings.nms_iou,
         threads=settings.onnx_threads,
+        refine_people=settings.movenet_refine_people,
     )
     if settings.yolo_model_path is not None:
         detectors["yolo"] = YoloDetector(

@@ -19,7 +19,11 @@ with f_k running from ``FLIP_FACING`` (k = 0) to ``FLIP_BACK`` (k = 4) as cos 45
 net's eight probabilities are multiplied by it and renormalised. On those views κ = 2 lowers the
 mean error of the continuous angle from 19.6° (the net alone) to 18.5° and puts 92.2 % of the
 people within 45° (90.9 % for the net alone); without the mixture (f = 0) the keypoints' swaps
-cost most of that gain (19.1°, 91.3 %).
+cost most of that gain (19.1°, 91.3 %). With each person's keypoints found again on their own
+crop (``MoveNetDetector(refine_people=…)``), on 788 views of the same seeds, the same parameters
+take the mean error from 21.4° (the net alone) to 14.8° and put 94.0 % within 45° (88.8 %); MoveNet
+then swaps 12 % of the backs and none of the fronts. Parameters refitted to those keypoints gain
+under half a degree, so one set serves both.
 """
 
 from __future__ import annotations

@@ -32,6 +32,12 @@ class Settings(BaseSettings):
     movenet_model_path: Path = Field(BUNDLED_MOVENET, description="MoveNet MultiPose ONNX model (people and keypoints); detector 'movenet'")
     movenet_size: int = Field(256, ge=64, le=1024, multiple_of=32, description="MoveNet: the frame's long side at the network's input")
     movenet_score_threshold: float = Field(0.2, ge=0.0, le=1.0, description="MoveNet: lowest person score kept")
+    movenet_refine_people: int = Field(
+        0,
+        ge=0,
+        le=6,
+        description="MoveNet: how many of the tallest people get their keypoints again from a crop of their own (one pass each)",
+    )
     keypoint_kappa: float = Field(
         2.0,
         ge=0.0,

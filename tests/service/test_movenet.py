@@ -96,3 +96,18 @@ def test_keypoints_found_in_a_strip_come_back_in_frame_pixels(movenet: MoveNetDe
             same = whole.keypoints[pairs[0][0]]  # type: ignore[index]
             sure = (keypoints[:, 2] > 0.4) & (same[:, 2] > 0.4)
             assert np.median(np.abs(keypoints[sure, :2] - same[sure, :2])) < 6
+
+
+def test_the_tallest_people_get_their_keypoints_again_from_their_own_crop(movenet: MoveNetDetector) -> None:
+    refining = MoveNetDetector(BUNDLED_MOVENET, size=512, refine_people=2)
+    plain, refined = movenet.detect(frame_rgb()), refining.detect(frame_rgb())
+    assert plain.boxes == pytest.approx(refined.boxes) and plain.keypoints is not None and refined.keypoints is not None
+    tallest = set(np.argsort(-plain.boxes[:, 3], kind="stable")[:2].tolist())
+    for i in range(len(plain)):
+        if i not in tallest:
+            assert (refined.keypoints[i] == plain.keypoints[i]).all()
+            continue
+        assert not (refined.keypoints[i] == plain.keypoints[i]).all()
+        sure = (refined.keypoints[i][:, 2] > 0.3) & (plain.keypoints[i][:, 2] > 0.3)
+        # The same joints, found again at a few times the resolution: close, in frame pixels.
+        assert sure.sum() >= 5 and np.median(np.abs(refined.keypoints[i][sure, :2] - plain.keypoints[i][sure, :2])) < 0.1 * plain.boxes[i, 3]
