@@ -110,4 +110,6 @@ def test_the_tallest_people_get_their_keypoints_again_from_their_own_crop(movene
         assert not (refined.keypoints[i] == plain.keypoints[i]).all()
         sure = (refined.keypoints[i][:, 2] > 0.3) & (plain.keypoints[i][:, 2] > 0.3)
         # The same joints, found again at a few times the resolution: close, in frame pixels.
-        assert sure.sum() >= 5 and np.median(np.abs(refined.keypoints[i][sure, :2] - plain.keypoints[i][sure, :2])) < 0.1 * plain.boxes[i, 3]
+        assert (
+            sure.sum() >= 5 and np.median(np.abs(refined.keypoints[i][sure, :2] - plain.keypoints[i][sure, :2])) < 0.1 * plain.boxes[i, 3]
+        )
