@@ -25,7 +25,7 @@ from model.metrics import orientation_metrics
 from service.box_calibration import match_boxes
 from service.classifier import OrientationClassifier
 from service.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
-from service.movenet import MoveNetDetector
+from service.movenet import MoveNetDetector, centred_person
 from service.settings import BUNDLED_MOVENET
 
 REPO = Path(__file__).resolve().parents[1]
@@ -97,9 +97,7 @@ def keypoints_in_crops(labels: pets.Labels) -> tuple[list[float | None], float]:
         if len(found) == 0 or found.keypoints is None:
             thetas.append(None)
             continue
-        centres = found.boxes[:, :2] + found.boxes[:, 2:] / 2
-        nearest = int(np.argmin(np.hypot(*(centres - PEER_SIZE / 2).T)))
-        thetas.append(keypoint_theta(found.keypoints[nearest]))
+        thetas.append(keypoint_theta(found.keypoints[centred_person(found.boxes, PEER_SIZE)]))
     return thetas, float(np.median(times))
 
 

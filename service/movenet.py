@@ -48,7 +48,6 @@ KEYPOINT_NAMES = (
     "right_ankle",
 )
 KEYPOINT = {name: index for index, name in enumerate(KEYPOINT_NAMES)}
-MAX_PEOPLE = 6  # the network's fixed number of output slots
 CROP_CONTEXT = 1.2  # a refining crop's side, in the person's box's longer side
 CROP_SIZE = 256  # the network's own size for one person filling the input; larger upscales blur it away
 
@@ -79,6 +78,12 @@ def decode_output(
     y0, x0, y1, x1 = (rows[:, 51:55] * np.array([padded_h, padded_w, padded_h, padded_w]) / scale).T
     boxes = np.stack([x0, y0, x1 - x0, y1 - y0], axis=1)
     return boxes, rows[:, 55], keypoints
+
+
+def centred_person(boxes: NDArray[np.float64], side: float) -> int:
+    """Which of ``boxes`` (at least one) a square crop of ``side`` pixels is centred on."""
+    centres = boxes[:, :2] + boxes[:, 2:] / 2
+    return int(np.argmin(np.hypot(*(centres - side / 2).T)))
 
 
 class MoveNetDetector:
@@ -136,6 +141,5 @@ class MoveNetDetector:
         found, _, found_keypoints = decode_output(output, 1.0, (CROP_SIZE, CROP_SIZE), self.score_threshold)
         if len(found) == 0:  # the network does not see a person in the crop: keep what the frame gave
             return keypoints
-        centres = found[:, :2] + found[:, 2:] / 2
-        own = found_keypoints[int(np.argmin(np.hypot(*(centres - CROP_SIZE / 2).T)))]  # the person the crop is centred on
+        own = found_keypoints[centred_person(found, CROP_SIZE)]
         return np.stack([(own[:, 0] - shift_x) / zoom, (own[:, 1] - shift_y) / zoom, own[:, 2]], axis=1)
