@@ -24,7 +24,7 @@ from model.dataset import build_crop_set
 from model.metrics import orientation_metrics
 from service.box_calibration import match_boxes
 from service.classifier import OrientationClassifier
-from service.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
+from service.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA, fuse, keypoint_theta
 from service.movenet import MoveNetDetector, centred_person
 from service.settings import BUNDLED_MOVENET
 
@@ -151,6 +151,12 @@ def movenet_rows(labels: pets.Labels, probabilities: NDArray[np.floating], kappa
             "method": f"… with every person's keypoints found again on their own crop (`--movenet-refine-people 6`, κ = {kappa:g})",
             "persons answered": f"{len(labels)} of {len(labels)} ({sum(t is not None for t in refined)} with keypoints)",
             **metric_columns(fused(probabilities, refined, kappa), labels),
+            "ms per person": None,
+        },
+        {
+            "method": f"… weighed in at κ = {REFINED_KAPPA:g}, the robot's (`--keypoint-kappa {REFINED_KAPPA:g}`)",
+            "persons answered": f"{len(labels)} of {len(labels)} ({sum(t is not None for t in refined)} with keypoints)",
+            **metric_columns(fused(probabilities, refined, REFINED_KAPPA), labels),
             "ms per person": None,
         },
     ]

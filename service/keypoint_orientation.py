@@ -24,6 +24,26 @@ crop (``MoveNetDetector(refine_people=…)``), on 788 views of the same seeds, t
 take the mean error from 21.4° (the net alone) to 14.8° and put 94.0 % within 45° (88.8 %); MoveNet
 then swaps 12 % of the backs and none of the fronts. Parameters refitted to those keypoints gain
 under half a degree, so one set serves both.
+
+κ = 2 is what lowers the mean error most; the κ that makes the fused probabilities most likely
+(the smallest mean negative log-likelihood of the true class) is larger: apart from their
+left-right swaps, which the mixture carries, the keypoints are seldom far out. On 1,373 views with refined
+keypoints (seeds 1, 11, 12, 13 and 14 of `bench.home`, all tuning seeds) it is ``REFINED_KAPPA``:
+NLL 0.58 against 0.72 at κ = 2 and 0.98 for the net alone (the net itself is nearly calibrated
+there: the best temperature, 0.7, sharpens it and lowers its NLL only to 0.96). On the whole frame's keypoints (886
+views, seeds 1, 11, 12) the best κ is 4–6 (NLL 0.74 against 0.81 at κ = 2). A robot that refines
+its nearest people (``--movenet-refine-people 2``) runs with ``--keypoint-kappa 6``: on those
+tuning seeds it then sees the face after its move in 93.9 % of the trials with a reachable
+frontal candidate, against 92.6 % at κ = 2. The default stays 2: the PETS val persons, whose
+keypoints are those of small, blurred people seen from above, are the real-data check of both.
+
+Tried, not kept: MoveNet's confidence in the nose and eyes. On the simulated bodies it tells a
+front from a back almost perfectly (AUC 0.98, even for the backs whose shoulders MoveNet swaps),
+and weighed in as a Gaussian likelihood of that confidence it lifts the tuning seeds' robot to
+95–96 %. On the PETS train persons it separates them far less (AUC 0.77–0.80), and weighed in,
+with parameters fitted on PETS itself, it lowers the keypoints' own front-or-back accuracy from
+87 % to 86 % (to 77–79 % with the simulation's parameters): a property of the renderer's faces,
+not of people.
 """
 
 from __future__ import annotations
@@ -38,6 +58,7 @@ from model.orientation import wrap_deg
 SPREAD_PER_COS = 0.8126
 NOSE_PER_SIN = 0.2121
 DEFAULT_KAPPA = 2.0
+REFINED_KAPPA = 6.0  # for keypoints found again on each person's own crop (a robot's nearest people)
 FLIP_FACING = 0.02  # how often MoveNet swaps left and right on a person who faces the camera …
 FLIP_BACK = 0.26  # … and on one with their back to it
 MIN_SCORE = 0.1  # below this MoveNet is guessing where a joint is
