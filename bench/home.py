@@ -37,10 +37,12 @@ from service.classifier import OrientationClassifier
 from service.detector import Detector
 from service.geometry import CameraModel, person_position
 from service.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
+from service.keypoint_orientation import REFINED_KAPPA
 from service.pipeline import analyse_frame
 from service.plan_image import draw_plan
 from service.plan_routes import person_in_map
 from service.planner import Pose2D, plan
+from service.second_look import Sighting, fuse_sightings, second_viewpoint
 from service.settings import Settings, load_settings
 
 REPO = Path(__file__).resolve().parents[1]
@@ -61,7 +63,10 @@ ROBOT_RADIUS_M = 0.3
 # of seed 1 (the report's are seed 0) it finds 70 people in 47 ms a frame; a −0.8 threshold,
 # colour or a 1.2× upscale find 69–76, within the noise of 100 trials, at up to 1.7× the time.
 INDOOR_HOG = {"hog_upscale": 1.0, "hog_scale_step": 1.05, "hog_levels": 64, "hog_hit_threshold": -0.5}
-ROBOT_MOVENET = {"movenet_refine_people": 2}  # a robot cares about the nearest few
+# A robot cares about the nearest few, and weighs their refined keypoints in at the κ that fits
+# them (service.keypoint_orientation).
+ROBOT_MOVENET = {"movenet_refine_people": 2, "keypoint_kappa": REFINED_KAPPA}
+ROBOT_ENV = "FACING_DETECTOR=movenet " + " ".join(f"FACING_{k.upper()}={v:g}" for k, v in ROBOT_MOVENET.items())
 FOUND = "persons found (a detection at IoU ≥ 0.5 with the true box)"
 
 
@@ -284,16 +289,24 @@ class Look:
     image: NDArray[np.uint8]
     theta_estimate: float | None  # the net's continuous θ for the box taken to be the person
     estimate: Pose2D | None  # the person in the map, from the box's floor point and θ
+    probabilities: NDArray[np.float64] | None = None  # the eight class probabilities behind θ
+
+    def sighting(self, robot: Pose2D) -> Sighting | None:
+        if self.estimate is None or self.probabilities is None:
+            return None
+        return Sighting((robot.x, robot.y), (self.estimate.x, self.estimate.y), self.probabilities)
 
 
 @dataclass(frozen=True)
 class Perception:
-    """What a robot sees with: the service's classifier and detector, and the keypoints' weight."""
+    """What a robot sees with: the service's classifier and detector, and the keypoints' weight;
+    and whether it looks a second time from beside its first view before it plans."""
 
     name: str
     classifier: OrientationClassifier
     detector: Detector
     keypoint_kappa: float
+    second_look: bool = False
 
 
 def look(shot: Shot, robot: Pose2D, perception: Perception) -> Look:
@@ -311,19 +324,25 @@ def look(shot: Shot, robot: Pose2D, perception: Perception) -> Look:
         return Look(image, None, None)
     seen = max(candidates, key=lambda p: p.score or 0.0)
     theta_estimate = seen.orientation.continuous_deg
+    probabilities = np.array(seen.orientation.probabilities, dtype=np.float64)
     located = person_position(CAMERA, seen.box, theta_estimate)
     if located is None:
-        return Look(image, theta_estimate, None)
-    return Look(image, theta_estimate, person_in_map(robot, located["x"], located["y"], located["facing_yaw"]))
+        return Look(image, theta_estimate, None, probabilities)
+    return Look(image, theta_estimate, person_in_map(robot, located["x"], located["y"], located["facing_yaw"]), probabilities)
 
 
 def is_face_on(theta_deg: float) -> bool:
     return min(theta_deg, 360 - theta_deg) <= 45
 
 
+def drive(grid: OccupancyGrid, start: Pose2D, goal: tuple[float, float]) -> list[tuple[int, int]] | None:
+    return shortest_path(grid, grid.to_cell(start.x, start.y), grid.to_cell(*goal))
+
+
 def run_trial(trial: Trial, scene: Scene, grid: OccupancyGrid, perception: Perception, rng: np.random.Generator) -> dict[str, Any]:
-    """One trial: look, plan, drive, look again. A robot that finds no one, or gets no goal,
-    stays where it is and keeps the view it had."""
+    """One trial: look (twice, for a robot that does: from the second viewpoint the planner
+    offers, then fusing both sightings), plan, drive, look again. A robot that finds no one, or
+    gets no goal, stays where it is and keeps the view it has there."""
     body = scene.person(rng)
     background = int(rng.integers(len(scene.backgrounds)))
     theta_before = true_theta((trial.robot.x, trial.robot.y), trial.person)
@@ -335,35 +354,54 @@ def run_trial(trial: Trial, scene: Scene, grid: OccupancyGrid, perception: Perce
     shot = scene.observe(body, trial.person, trial.robot, background)
     outcome["visible_fraction"] = round(shot.visible_fraction, 3)
     seen = look(shot, trial.robot, perception)
-    if seen.theta_estimate is None or seen.estimate is None:
+    first = seen.sighting(trial.robot)
+    if seen.theta_estimate is None or seen.estimate is None or first is None:
         return {**outcome, "face_after": outcome["face_before"], "result": "missed detection", "images": (seen.image, None, None)}
     outcome["theta_estimate"] = seen.theta_estimate
     outcome["class_error"] = int(class_distance(angle_to_class(seen.theta_estimate), angle_to_class(theta_before)))
     outcome["position_error_m"] = round(math.hypot(seen.estimate.x - trial.person.x, seen.estimate.y - trial.person.y), 3)
-    result = plan(seen.estimate, trial.robot, grid, ROBOT_RADIUS_M)
+    here, estimate, legs = trial.robot, seen.estimate, []
+    viewpoint = second_viewpoint(grid, (estimate.x, estimate.y), here, ROBOT_RADIUS_M) if perception.second_look else None
+    leg = drive(grid, here, (viewpoint.x, viewpoint.y)) if viewpoint else None
+    outcome["second_look"] = leg is not None
+    if viewpoint is not None and leg is not None:
+        here, legs = viewpoint, [leg]
+        again = look(scene.observe(body, trial.person, here, background), here, perception).sighting(here)
+        if again is not None:
+            (x, y), facing, _ = fuse_sightings([first, again])
+            estimate = Pose2D(x, y, facing)
+    stay = is_face_on(true_theta((here.x, here.y), trial.person))
+    theta_planned = float(wrap_deg(math.degrees(estimate.yaw - math.atan2(here.y - estimate.y, here.x - estimate.x))))
+    outcome["planned_class_error"] = int(
+        class_distance(angle_to_class(theta_planned), angle_to_class(true_theta((here.x, here.y), trial.person)))
+    )
+    result = plan(estimate, here, grid, ROBOT_RADIUS_M)
     if result.goal is None:
-        return {**outcome, "face_after": outcome["face_before"], "result": "no reachable candidate", "images": (seen.image, None, None)}
+        return {**outcome, "face_after": stay, "result": "no reachable candidate", "images": (seen.image, None, None)}
+    path = drive(grid, here, (result.goal.x, result.goal.y))
     goal_cell = grid.to_cell(result.goal.x, result.goal.y)
-    path = shortest_path(grid, grid.to_cell(trial.robot.x, trial.robot.y), goal_cell)
+    legs = [*legs, path] if path is not None else legs
     outcome["goal_reachable"] = path is not None
-    outcome["path_collision_free"] = path is not None and all(grid.free_regions(ROBOT_RADIUS_M)[cell] > 0 for cell in path[1:])
+    outcome["path_collision_free"] = path is not None and all(
+        grid.free_regions(ROBOT_RADIUS_M)[cell] > 0 for leg in legs for cell in leg[1:]
+    )
     outcome["goal_in_obstacle"] = bool(grid.blocked()[goal_cell])
-    outcome["path_m"] = round(len(path) * grid.resolution, 2) if path else None
+    outcome["path_m"] = round(sum(len(leg) for leg in legs) * grid.resolution, 2) if path else None
     if path is None:  # a real robot could not get there; it stays
-        return {**outcome, "face_after": outcome["face_before"], "result": "goal unreachable", "images": (seen.image, None, None)}
+        return {**outcome, "face_after": stay, "result": "goal unreachable", "images": (seen.image, None, None)}
     goal = Pose2D(result.goal.x, result.goal.y, result.goal.yaw)
     theta_after = true_theta((goal.x, goal.y), trial.person)
     outcome.update(moved=True, theta_after=round(theta_after, 1), face_after=is_face_on(theta_after))
     if outcome["face_after"]:
         outcome["result"] = "face seen"
-    elif outcome["class_error"] > 1:
+    elif outcome["planned_class_error"] > 1:
         outcome["result"] = "wrong class"
     elif not outcome["frontal_exists"]:
         outcome["result"] = "no reachable frontal candidate"
     else:
         outcome["result"] = "position or angle error"
     after_image = scene.view(body, trial.person, goal, background)
-    return {**outcome, "images": (seen.image, after_image, draw_plan(grid, result, seen.estimate, trial.robot))}
+    return {**outcome, "images": (seen.image, after_image, draw_plan(grid, result, estimate, here))}
 
 
 def planning_speed(repeats: int = 50) -> dict[str, float]:
@@ -423,6 +461,10 @@ def summarise(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
             o["result"] == "missed detection" and o["visible_fraction"] >= 0.9 for o in outcomes
         ),
         "classified within one class, of those found": round(sum(o["class_error"] <= 1 for o in found) / max(len(found), 1), 3),
+        "second looks taken, of those found": sum(o.get("second_look", False) for o in found),
+        "planned within one class, of those found (after the second look, where taken)": round(
+            sum(o["planned_class_error"] <= 1 for o in found) / max(len(found), 1), 3
+        ),
         "face visible after, of those found": share(found),
         "face visible after, of those found with a reachable frontal candidate": share([o for o in found if o["frontal_exists"]]),
         "outcomes": dict(Counter(o["result"] for o in outcomes).most_common()),
@@ -470,13 +512,16 @@ Made by `{command}` in {seconds:.0f} s. The person is a synthetic body (the `fac
 renderer) in a 10 × 8 m home map with three rooms and furniture; the robot's 640×480 camera
 (60° vertical field of view, 1 m high) sees them from 2.5–5 m. Detection (the bundled MoveNet
 MultiPose at its default 256 px input, with the two tallest people's keypoints found again on
-crops of their own: `FACING_DETECTOR=movenet FACING_MOVENET_REFINE_PEOPLE=2`; a detection is the
-person where it overlaps the body's true box at IoU ≥ 0.5, and the robot acts on the most
-confident of those), classification (the bundled ONNX net, with the keypoints' θ weighed in,
-κ = 2, as the service does by default), floor position (the box's foot point and the camera model), planning
+crops of their own; a detection is the person where it overlaps the body's true box at IoU ≥ 0.5,
+and the robot acts on the most confident of those), classification (the bundled ONNX net, with
+the refined keypoints' θ weighed in at κ = {REFINED_KAPPA:g}, the concentration that fits them best on the
+tuning seeds; `{ROBOT_ENV}`), floor position (the box's foot point and the camera model), planning
 (`service.planner` on the home map, robot radius {ROBOT_RADIUS_M} m) and driving (a shortest
-path on the inflated grid) are the product's own code. Success: the true θ seen from the goal is
-within ±45° of face on.
+path on the inflated grid) are the product's own code. The robot looks twice: it drives first to
+the plan's `second_look` (`service.second_look`: the same range from the person, 30–60° round
+them, reachable and in sight), looks again, and plans from there on both sightings fused, as
+`POST /v1/plan` does with `"sightings"`. Success: the true θ seen from the goal is within ±45° of
+face on.
 
 | measure | value |
 | --- | --- |
@@ -493,9 +538,10 @@ as "face seen" whatever went before):
 ## {len(comparison)} robots on the same trials
 
 The same people, places, poses and views ({len(seeds)} × {summary["trials"]} trials, seeds {", ".join(map(str, seeds))}, pooled), seen by the
-service with MoveNet and its keypoints refined on each person's crop (the report above is seed 0
-of this robot), with the keypoints MoveNet finds in the whole frame, with MoveNet's boxes alone,
-and with OpenCV's HOG at close range
+service with MoveNet and its keypoints refined on each person's crop, looking twice (the report
+above is seed 0 of this robot) and once; the same looking once and weighing the keypoints in at the
+service's default κ; with the keypoints MoveNet finds in the whole frame; with MoveNet's boxes
+alone; and with OpenCV's HOG at close range
 (`{" ".join(f"FACING_{k.upper()}={v}" for k, v in INDOOR_HOG.items())}`):
 
 | robot | {" | ".join(COMPARED)} |
@@ -506,8 +552,12 @@ HOG's 64×128 pedestrian window misses about four people in ten at this range, n
 in full view, and its other boxes fall on furniture. MoveNet, trained on people at every scale,
 finds nearly everyone. On MoveNet's own boxes the keypoints then put more of the people within
 one class and more robots in front of the face, and more so when they are found again on the
-person's own crop, where the person fills the network's input (compare the MoveNet rows; seed by
-seed the numbers move by several points, which is why the comparison pools four seeds).
+person's own crop, where the person fills the network's input, and more again when those are
+weighed at the κ that fits them (compare the MoveNet rows; seed by seed the numbers move by
+several points, which is why the comparison pools four seeds). A second look from beside the
+first is evidence the first did not have: the net's and MoveNet's mistakes depend on the view, so
+the fused facing is within one class more often than either look's alone. "Planned within one
+class" is the class of the facing the robot plans with, after the second look where it took one.
 
 What is left, in the report's run: {len(failed)} of the {frontal} trials with a reachable frontal
 candidate end without the face: {", ".join(f"{n} {cause}" for cause, n in Counter(o["result"] for o in failed).most_common())}.
@@ -533,14 +583,33 @@ every goal it gave was reachable along a collision-free path, and none was insid
 
 def perceptions(settings: Settings, names: list[str]) -> list[Perception]:
     """The robots to compare, by name: MoveNet with each person's keypoints found again on their
-    own crop and weighed in (``FACING_DETECTOR=movenet FACING_MOVENET_REFINE_PEOPLE=2``), MoveNet
-    with the whole frame's keypoints, MoveNet's boxes alone, and HOG at close range."""
+    own crop and weighed in (``FACING_DETECTOR=movenet FACING_MOVENET_REFINE_PEOPLE=2
+    FACING_KEYPOINT_KAPPA=6``), looking twice (the plan's ``second_look``) or once; the same at
+    the service's default κ, MoveNet with the whole frame's keypoints, MoveNet's boxes alone, and
+    HOG at close range: all of these look once."""
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
     movenet = build_detector(settings.model_copy(update={"detector": "movenet"}))
     refining = build_detector(settings.model_copy(update={"detector": "movenet", **ROBOT_MOVENET}))
     made = {
-        "movenet": Perception("MoveNet, keypoints refined on each person's crop", classifier, refining, settings.keypoint_kappa),
-        "movenet-frame": Perception("MoveNet, keypoints of the whole frame", classifier, movenet, settings.keypoint_kappa),
+        "movenet": Perception(
+            f"MoveNet, keypoints refined on each person's crop (κ = {REFINED_KAPPA:g}), two looks",
+            classifier,
+            refining,
+            REFINED_KAPPA,
+            second_look=True,
+        ),
+        "movenet-one-look": Perception(
+            f"MoveNet, keypoints refined on each person's crop (κ = {REFINED_KAPPA:g}), one look", classifier, refining, REFINED_KAPPA
+        ),
+        "movenet-kappa2": Perception(
+            f"MoveNet, keypoints refined on each person's crop (κ = {settings.keypoint_kappa:g})",
+            classifier,
+            refining,
+            settings.keypoint_kappa,
+        ),
+        "movenet-frame": Perception(
+            f"MoveNet, keypoints of the whole frame (κ = {settings.keypoint_kappa:g})", classifier, movenet, settings.keypoint_kappa
+        ),
         "movenet-boxes": Perception("MoveNet, boxes alone (κ = 0)", classifier, movenet, 0.0),
         "hog": Perception(
             "HOG at close range", classifier, build_detector(settings.model_copy(update={"detector": "hog", **INDOOR_HOG})), 0.0
@@ -558,7 +627,7 @@ def run_trials(trials: int, seed: int, scene: Scene, grid: OccupancyGrid, percep
 COMPARED = (
     "face visible after, among those",
     FOUND,
-    "classified within one class, of those found",
+    "planned within one class, of those found (after the second look, where taken)",
     "face visible after, of those found with a reachable frontal candidate",
 )
 
@@ -573,8 +642,9 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument(
         "--robots",
-        default="movenet,movenet-frame,movenet-boxes,hog",
-        help="comma-separated perceptions, the first reported in full: movenet, movenet-frame, movenet-boxes, hog",
+        default="movenet,movenet-one-look,movenet-kappa2,movenet-frame,movenet-boxes,hog",
+        help="comma-separated perceptions, the first reported in full: movenet, movenet-one-look, movenet-kappa2, movenet-frame, "
+        "movenet-boxes, hog",
     )
     args = parser.parse_args(argv)
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from fastapi import APIRouter, Request
 from fastapi.responses import Response
 from pydantic import BaseModel, ValidationError
@@ -24,6 +25,7 @@ from service.plan_image import draw_plan
 from service.plan_schemas import GoalOut, MapIn, MapOut, PlanIn, PlanOut, RobotPoseIn
 from service.planner import Plan, Pose2D, facing_from_observation, plan
 from service.schemas import FrameOut, error_responses
+from service.second_look import Sighting, fuse_sightings, second_viewpoint
 
 MAP_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
 
@@ -69,7 +71,17 @@ def person_facing(person: Any, robot: Pose2D) -> float:
     return facing_from_observation((person.x, person.y), (robot.x, robot.y), theta)
 
 
-def resolve_map(request: PlanIn, store: MapStore) -> OccupancyGrid:
+def planned_person(request: PlanIn, robot: Pose2D) -> Pose2D:
+    """The person to plan for: as given, or fused from the sightings."""
+    if request.sightings:
+        sightings = [Sighting((s.robot.x, s.robot.y), (s.x, s.y), np.array(s.probabilities)) for s in request.sightings]
+        (x, y), facing, _ = fuse_sightings(sightings)
+        return Pose2D(x, y, facing)
+    assert request.person is not None  # PlanIn gives one or the other
+    return Pose2D(request.person.x, request.person.y, person_facing(request.person, robot))
+
+
+def resolve_map(request: PlanIn, store: MapStore, person: Pose2D) -> OccupancyGrid:
     if request.map_id is not None:
         return store.get(request.map_id)
     if request.map is not None:
@@ -77,16 +89,28 @@ def resolve_map(request: PlanIn, store: MapStore) -> OccupancyGrid:
             return grid_from_message(request.map.model_dump(), store.max_cells)
         except MapError as exc:
             raise errors.InvalidRequest(f"map: {exc}") from exc
-    return open_floor([(request.person.x, request.person.y), (request.robot.x, request.robot.y)])
+    return open_floor([(person.x, person.y), (request.robot.x, request.robot.y)])
 
 
-def run_plan(request: PlanIn, store: MapStore, default_radius_m: float) -> tuple[Plan, OccupancyGrid, Pose2D, Pose2D, float]:
+@dataclass(frozen=True)
+class PlanRun:
+    plan: Plan
+    grid: OccupancyGrid
+    person: Pose2D
+    robot: Pose2D
+    second_look: Pose2D | None
+    elapsed_ms: float
+
+
+def run_plan(request: PlanIn, store: MapStore, default_radius_m: float) -> PlanRun:
     started = time.perf_counter()
     robot = Pose2D(request.robot.x, request.robot.y, request.robot.yaw)
-    person = Pose2D(request.person.x, request.person.y, person_facing(request.person, robot))
-    grid = resolve_map(request, store)
-    result = plan(person, robot, grid, request.robot_radius_m or default_radius_m, request.bearings)
-    return result, grid, person, robot, (time.perf_counter() - started) * 1000
+    person = planned_person(request, robot)
+    grid = resolve_map(request, store, person)
+    radius = request.robot_radius_m or default_radius_m
+    result = plan(person, robot, grid, radius, request.bearings)
+    look = second_viewpoint(grid, (person.x, person.y), robot, radius)
+    return PlanRun(result, grid, person, robot, look, (time.perf_counter() - started) * 1000)
 
 
 async def read_json(request: Request, limit: int) -> Any:
@@ -139,8 +163,8 @@ def build_router() -> APIRouter:
         """Where to stand to see the person's face: the goal pose (map frame, REP-103) and every candidate's score."""
         runtime = request.app.state.runtime
         body = await parse_plan(request, runtime.settings.max_request_bytes)
-        result, _, person, _, elapsed_ms = await run_in_threadpool(run_plan, body, runtime.maps, runtime.settings.robot_radius_m)
-        return PlanOut.from_plan(result, person.yaw, elapsed_ms)
+        run = await run_in_threadpool(run_plan, body, runtime.maps, runtime.settings.robot_radius_m)
+        return PlanOut.from_plan(run.plan, run.person, run.second_look, run.elapsed_ms)
 
     @router.post(
         "/v1/plan/image",
@@ -154,8 +178,8 @@ def build_router() -> APIRouter:
         body = await parse_plan(request, runtime.settings.max_request_bytes)
 
         def draw() -> bytes:
-            result, grid, person, robot, _ = run_plan(body, runtime.maps, runtime.settings.robot_radius_m)
-            return draw_plan(grid, result, person, robot)
+            run = run_plan(body, runtime.maps, runtime.settings.robot_radius_m)
+            return draw_plan(run.grid, run.plan, run.person, run.robot)
 
         return Response(await run_in_threadpool(draw), media_type="image/png")
 

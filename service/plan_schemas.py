@@ -10,7 +10,7 @@ from typing import Any
 
 from pydantic import BaseModel, Field, model_validator
 
-from service.planner import Candidate, Plan, quaternion_from_yaw
+from service.planner import Candidate, Plan, Pose2D, quaternion_from_yaw
 
 
 class PersonPoseIn(BaseModel):
@@ -34,6 +34,23 @@ class RobotPoseIn(BaseModel):
     yaw: float = Field(0.0, description="radians, map frame", allow_inf_nan=False)
 
 
+class SightingIn(BaseModel):
+    """One look at the person: the robot's pose then, where it put the person, and what it saw."""
+
+    robot: RobotPoseIn
+    x: float = Field(description="the person, metres, map frame", allow_inf_nan=False)
+    y: float = Field(description="the person, metres, map frame", allow_inf_nan=False)
+    probabilities: list[float] = Field(
+        min_length=8, max_length=8, description="the eight class probabilities seen from that pose (a frame's orientation.probabilities)"
+    )
+
+    @model_validator(mode="after")
+    def _probabilities(self) -> SightingIn:
+        if not all(math.isfinite(p) and p >= 0 for p in self.probabilities) or sum(self.probabilities) <= 0:
+            raise ValueError("probabilities must be eight finite numbers ≥ 0 with a positive sum")
+        return self
+
+
 class MapIn(BaseModel):
     """Shaped like ROS ``nav_msgs/OccupancyGrid``'s info and data."""
 
@@ -47,7 +64,10 @@ class MapIn(BaseModel):
 
 
 class PlanIn(BaseModel):
-    person: PersonPoseIn
+    person: PersonPoseIn | None = Field(None, description="the person's position and facing")
+    sightings: list[SightingIn] | None = Field(
+        None, min_length=1, max_length=8, description="or: looks at the person from one pose or more, fused (oldest first)"
+    )
     robot: RobotPoseIn
     map_id: str | None = Field(None, description="a map stored with PUT /v1/maps/{id}")
     map: MapIn | None = Field(None, description="or an inline map; with neither, open floor")
@@ -58,6 +78,8 @@ class PlanIn(BaseModel):
     def _one_map(self) -> PlanIn:
         if self.map_id is not None and self.map is not None:
             raise ValueError("give map_id or map, not both")
+        if (self.person is None) == (self.sightings is None):
+            raise ValueError("give person or sightings, not both or neither")
         return self
 
 
@@ -68,7 +90,7 @@ class Quaternion(BaseModel):
     w: float
 
 
-class GoalOut(BaseModel):
+class PoseOut(BaseModel):
     """A pose as a Nav2 ``NavigateToPose`` goal takes it."""
 
     frame_id: str = "map"
@@ -76,6 +98,21 @@ class GoalOut(BaseModel):
     y: float
     yaw: float = Field(description="looking at the person")
     quaternion: Quaternion
+
+    @classmethod
+    def from_pose(cls, pose: Pose2D, frame_id: str = "map") -> PoseOut:
+        return cls(
+            frame_id=frame_id,
+            x=round(pose.x, 4),
+            y=round(pose.y, 4),
+            yaw=round(pose.yaw, 5),
+            quaternion=Quaternion(**{k: round(v, 6) for k, v in quaternion_from_yaw(pose.yaw).items()}),
+        )
+
+
+class GoalOut(PoseOut):
+    """The planner's goal: a pose, and what it scores."""
+
     score: float
     observed_class: int = Field(description="the class the robot will see from there (0: face on)")
     ring_m: float
@@ -83,11 +120,7 @@ class GoalOut(BaseModel):
     @classmethod
     def from_candidate(cls, c: Candidate, frame_id: str = "map") -> GoalOut:
         return cls(
-            frame_id=frame_id,
-            x=round(c.x, 4),
-            y=round(c.y, 4),
-            yaw=round(c.yaw, 5),
-            quaternion=Quaternion(**{k: round(v, 6) for k, v in quaternion_from_yaw(c.yaw).items()}),
+            **PoseOut.from_pose(Pose2D(c.x, c.y, c.yaw), frame_id).model_dump(),
             score=round(c.score, 6),
             observed_class=c.observed_class,
             ring_m=c.ring_m,
@@ -106,16 +139,24 @@ class CandidateOut(BaseModel):
 class PlanOut(BaseModel):
     goal: GoalOut | None = Field(description="null when no candidate is reachable with a view of the person")
     reason: str | None = Field(None, description="why there is no goal: no_reachable_candidate, robot_off_map")
+    person: dict[str, float] = Field(description="the person the plan used: x, y and facing_yaw (map frame; sightings fused)")
     facing_yaw: float = Field(description="the person's facing yaw the plan used, radians in the map frame")
+    second_look: PoseOut | None = Field(
+        description="where to look at the person again before driving to the goal: the robot's range, 30–60° round the "
+        "person, reachable and in sight (then plan with both sightings); null where there is no such place"
+    )
     candidates: list[CandidateOut]
     timings_ms: dict[str, float]
 
     @classmethod
-    def from_plan(cls, plan: Plan, facing_yaw: float, elapsed_ms: float) -> PlanOut:
+    def from_plan(cls, plan: Plan, person: Pose2D, second_look: Pose2D | None, elapsed_ms: float) -> PlanOut:
+        facing_yaw = round(math.atan2(math.sin(person.yaw), math.cos(person.yaw)), 5)
         return cls(
             goal=GoalOut.from_candidate(plan.goal) if plan.goal else None,
             reason=plan.reason,
-            facing_yaw=round(math.atan2(math.sin(facing_yaw), math.cos(facing_yaw)), 5),
+            person={"x": round(person.x, 4), "y": round(person.y, 4), "facing_yaw": facing_yaw},
+            facing_yaw=facing_yaw,
+            second_look=PoseOut.from_pose(second_look) if second_look else None,
             candidates=[
                 CandidateOut(
                     x=round(c.x, 4),

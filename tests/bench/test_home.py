@@ -89,3 +89,15 @@ def test_the_robots_compared_see_the_same_trials() -> None:
     runs = [run_trials(2, 5, scene, grid, p) for p in perceptions(load_settings([]), ["movenet", "movenet-boxes"])]
     keys = ("theta_before", "visible_fraction", "frontal_exists")
     assert [[o[k] for k in keys] for o in runs[0]] == [[o[k] for k in keys] for o in runs[1]]
+
+
+def test_the_robot_weighs_its_refined_keypoints_at_their_own_kappa() -> None:
+    from bench.home import ROBOT_ENV, perceptions
+    from service.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA
+    from service.settings import load_settings
+
+    robot, at_default = perceptions(load_settings([]), ["movenet", "movenet-kappa2"])
+    assert robot.keypoint_kappa == REFINED_KAPPA != DEFAULT_KAPPA == at_default.keypoint_kappa
+    assert robot.detector.refine_people == at_default.detector.refine_people == 2
+    # The recipe the README gives a robot is the one the simulated home runs.
+    assert ROBOT_ENV in (Path(__file__).resolve().parents[2] / "README.md").read_text()

@@ -93,6 +93,26 @@ def test_the_plan_is_drawn_as_png(http: httpx.Client) -> None:
     assert image.shape[0] > 100 and (image[..., 0] > 200).any() and (image.sum(axis=2) == 0).any()  # red marks, black wall
 
 
+def test_sightings_from_two_poses_are_fused_and_a_second_look_is_offered(http: httpx.Client) -> None:
+    # The person at (2, 0) faces +x, away from the robot at the origin, which should see class 4.
+    # Its first look leans the wrong way: 0.55 front (class 0) against 0.45 back.
+    first = {"robot": ROBOT, "x": 2.0, "y": 0.0, "probabilities": [0.55, 0, 0, 0, 0.45, 0, 0, 0]}
+    body = http.post("/v1/plan", json={"sightings": [first], "robot": ROBOT}).json()
+    assert abs(body["person"]["facing_yaw"]) == pytest.approx(math.pi, abs=1e-3)  # taken for facing the robot
+    look = body["second_look"]
+    assert look["frame_id"] == "map" and math.hypot(look["x"] - 2.0, look["y"]) == pytest.approx(2.0, abs=1e-3)
+    assert look["quaternion"]["z"] == pytest.approx(math.sin(look["yaw"] / 2), abs=1e-5)
+    # From there the back shows as θ = ψ − β (orientation.md), ψ = 0, β the bearing person → camera.
+    bearing_deg = math.degrees(math.atan2(look["y"], look["x"] - 2.0))
+    back_class = round(((0.0 - bearing_deg) % 360) / 45.0) % 8
+    assert back_class in (3, 5)  # a back quarter, 45° round
+    second_pose = {"x": look["x"], "y": look["y"], "yaw": look["yaw"]}
+    second = {"robot": second_pose, "x": 2.05, "y": 0.05, "probabilities": [0.9 if k == back_class else 0.1 / 7 for k in range(8)]}
+    fused = http.post("/v1/plan", json={"sightings": [first, second], "robot": second_pose}).json()
+    assert abs(fused["facing_yaw"]) < math.radians(22.5) and fused["person"]["facing_yaw"] == fused["facing_yaw"]
+    assert fused["person"]["x"] == pytest.approx(2.025) and fused["goal"]["x"] > 2.4
+
+
 @pytest.mark.parametrize(
     ("body", "status", "fragment"),
     [
@@ -104,6 +124,16 @@ def test_the_plan_is_drawn_as_png(http: httpx.Client) -> None:
         ({"person": PERSON_AWAY, "robot": ROBOT, "bearings": 4}, 400, "bearings"),
         ({"person": PERSON_AWAY}, 400, "robot"),
         ({"person": PERSON_AWAY, "robot": ROBOT, "map_id": "nowhere"}, 404, "nowhere"),
+        ({"robot": ROBOT}, 400, "person or sightings"),
+        (
+            {"person": PERSON_AWAY, "sightings": [{"robot": ROBOT, "x": 2, "y": 0, "probabilities": [1] * 8}], "robot": ROBOT},
+            400,
+            "not both",
+        ),
+        ({"sightings": [{"robot": ROBOT, "x": 2, "y": 0, "probabilities": [1] * 7}], "robot": ROBOT}, 400, "probabilities"),
+        ({"sightings": [{"robot": ROBOT, "x": 2, "y": 0, "probabilities": [0] * 8}], "robot": ROBOT}, 400, "positive sum"),
+        ({"sightings": [{"robot": ROBOT, "x": 2, "y": 0, "probabilities": [-1] + [1] * 7}], "robot": ROBOT}, 400, "≥ 0"),
+        ({"sightings": [], "robot": ROBOT}, 400, "sightings"),
     ],
 )
 def test_bad_plans_get_clear_errors(http: httpx.Client, body: dict[str, object], status: int, fragment: str) -> None:
