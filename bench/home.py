@@ -518,7 +518,7 @@ the refined keypoints' θ weighed in at κ = {REFINED_KAPPA:g}, the concentratio
 tuning seeds; `{ROBOT_ENV}`), floor position (the box's foot point and the camera model), planning
 (`service.planner` on the home map, robot radius {ROBOT_RADIUS_M} m) and driving (a shortest
 path on the inflated grid) are the product's own code. The robot looks twice: it drives first to
-the plan's `second_look` (`service.second_look`: the same range from the person, 30–60° round
+the plan's `second_look` (`service.second_look`: the same range from the person, 20–90° round
 them, reachable and in sight), looks again, and plans from there on both sightings fused, as
 `POST /v1/plan` does with `"sightings"`. Success: the true θ seen from the goal is within ±45° of
 face on.
@@ -566,9 +566,12 @@ camera (θ between 120° and 240°), where the net is least sure and MoveNet tak
 about one time in eight on these synthetic bodies, even on their own crops. "Wrong class" is a class off by two or more;
 "position or angle error" is mostly a class off by one with the angle 40–60° out, so that the goal
 sees the face from just past 45° (or a goal beside a blocked frontal candidate). Looking again from
-the goal and planning again does not help here: from 0.5–2 m the robot's camera cuts the person
-off at the knees or the head, and its second estimate is worse than its first (tried on the
-tuning seed: 85 % after up to three moves against 86 % after one). The planner's own part holds:
+the goal and planning again does not help: from 0.5–2 m the robot's camera cuts the person
+off at the knees or the head, and its second estimate is worse than its first (tried on a
+tuning seed before the second look existed: 85 % after up to three moves against 86 % after one);
+hence the second look from the first look's range. A third look, further round still, moved the
+faces seen on each tuning seed (1, 11, 12; 790 trials) by at most one trial either way, so the
+robot looks twice. The planner's own part holds:
 every goal it gave was reachable along a collision-free path, and none was inside an obstacle.
 
 ## Examples (before, after, and the plan on the map: candidates grey to red, goal a star)

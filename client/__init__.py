@@ -1,7 +1,7 @@
 """Python client for the Facing service: REST and WebSocket, sync and async. Imports neither the service nor the model."""
 
 from client.rest import AsyncFacingClient, FacingClient, FacingClientError
-from client.results import FrameResult, Goal, Orientation, Person, PlanResult, Position, StreamResult
+from client.results import FrameResult, Goal, Orientation, Person, PlanResult, Pose, Position, StreamResult
 from client.stream import AsyncFacingStream, FacingStream
 
 __all__ = [
@@ -15,6 +15,7 @@ __all__ = [
     "Orientation",
     "Person",
     "PlanResult",
+    "Pose",
     "Position",
     "StreamResult",
 ]

@@ -82,8 +82,18 @@ class _Requests:
         return {"files": [("images", (f"crop{i}", read_image(image), "application/octet-stream")) for i, image in enumerate(images)]}
 
     @staticmethod
-    def plan(person: dict[str, float], robot: dict[str, float], map_id: str | None, grid: dict[str, Any] | None) -> dict[str, Any]:
-        body: dict[str, Any] = {"person": person, "robot": robot}
+    def plan(
+        person: dict[str, float] | None,
+        robot: dict[str, float],
+        map_id: str | None,
+        grid: dict[str, Any] | None,
+        sightings: Sequence[dict[str, Any]] | None,
+    ) -> dict[str, Any]:
+        body: dict[str, Any] = {"robot": robot}
+        if person is not None:
+            body["person"] = person
+        if sightings is not None:
+            body["sightings"] = list(sightings)
         if map_id is not None:
             body["map_id"] = map_id
         if grid is not None:
@@ -141,10 +151,16 @@ class FacingClient:
         return crops_result(self._call("POST", "/v1/crops", **_Requests.crops(images)))
 
     def plan(
-        self, person: dict[str, float], robot: dict[str, float], map_id: str | None = None, grid: dict[str, Any] | None = None
+        self,
+        person: dict[str, float] | None,
+        robot: dict[str, float],
+        map_id: str | None = None,
+        grid: dict[str, Any] | None = None,
+        sightings: Sequence[dict[str, Any]] | None = None,
     ) -> PlanResult:
-        """Where to stand to see the person's face (``person``: x, y and facing_yaw, orientation_class or angle_deg)."""
-        return PlanResult.from_json(self._call("POST", "/v1/plan", **_Requests.plan(person, robot, map_id, grid)))
+        """Where to stand to see the person's face (``person``: x, y and facing_yaw, orientation_class
+        or angle_deg; or, with ``person`` None, ``sightings`` such as ``Person.sighting`` makes)."""
+        return PlanResult.from_json(self._call("POST", "/v1/plan", **_Requests.plan(person, robot, map_id, grid, sightings)))
 
     def put_map(self, map_id: str, grid: dict[str, Any]) -> dict[str, Any]:
         """Store a map (a dict shaped like nav_msgs/OccupancyGrid) under ``map_id``."""
@@ -194,9 +210,14 @@ class AsyncFacingClient:
         return crops_result(await self._call("POST", "/v1/crops", **_Requests.crops(images)))
 
     async def plan(
-        self, person: dict[str, float], robot: dict[str, float], map_id: str | None = None, grid: dict[str, Any] | None = None
+        self,
+        person: dict[str, float] | None,
+        robot: dict[str, float],
+        map_id: str | None = None,
+        grid: dict[str, Any] | None = None,
+        sightings: Sequence[dict[str, Any]] | None = None,
     ) -> PlanResult:
-        return PlanResult.from_json(await self._call("POST", "/v1/plan", **_Requests.plan(person, robot, map_id, grid)))
+        return PlanResult.from_json(await self._call("POST", "/v1/plan", **_Requests.plan(person, robot, map_id, grid, sightings)))
 
     async def put_map(self, map_id: str, grid: dict[str, Any]) -> dict[str, Any]:
         return await self._call("PUT", f"/v1/maps/{map_id}", json=grid)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,29 +32,36 @@ class Position:
 
 
 @dataclass(frozen=True)
-class Goal:
-    """Where the robot should stand to see the face, in the map frame; as a Nav2 goal takes it."""
+class Pose:
+    """A pose in the map frame, as a Nav2 goal takes it."""
 
     frame_id: str
     x: float
     y: float
     yaw: float
     quaternion: tuple[float, float, float, float]  # x, y, z, w
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Pose:
+        q = data["quaternion"]
+        return cls(data["frame_id"], float(data["x"]), float(data["y"]), float(data["yaw"]), (q["x"], q["y"], q["z"], q["w"]))
+
+    def as_robot(self) -> dict[str, float]:
+        """The pose as a request's ``robot``."""
+        return {"x": self.x, "y": self.y, "yaw": self.yaw}
+
+
+@dataclass(frozen=True)
+class Goal(Pose):
+    """Where the robot should stand to see the face, in the map frame; as a Nav2 goal takes it."""
+
     score: float
     observed_class: int
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> Goal:
-        q = data["quaternion"]
-        return cls(
-            data["frame_id"],
-            float(data["x"]),
-            float(data["y"]),
-            float(data["yaw"]),
-            (q["x"], q["y"], q["z"], q["w"]),
-            float(data["score"]),
-            int(data["observed_class"]),
-        )
+        pose = Pose.from_json(data)
+        return cls(pose.frame_id, pose.x, pose.y, pose.yaw, pose.quaternion, float(data["score"]), int(data["observed_class"]))
 
 
 @dataclass(frozen=True)
@@ -90,6 +98,17 @@ class Person:
             walking_deg=(p.get("walking") or {}).get("continuous_deg"),
             still_s=p.get("still_s"),
         )
+
+    def sighting(self, robot: dict[str, float]) -> dict[str, Any]:
+        """This look at the person as one of ``/v1/plan``'s ``sightings``, for a robot at ``robot``
+        (x, y, yaw in the map frame) when the frame was taken; needs the frame's ``position``
+        (send ``camera`` with it)."""
+        if self.position is None:
+            raise ValueError("the person has no position: send the camera model with the frame")
+        c, s = math.cos(robot["yaw"]), math.sin(robot["yaw"])
+        x = robot["x"] + c * self.position.x - s * self.position.y
+        y = robot["y"] + s * self.position.x + c * self.position.y
+        return {"robot": dict(robot), "x": x, "y": y, "probabilities": list(self.orientation.probabilities)}
 
     @property
     def best_deg(self) -> float:
@@ -138,8 +157,17 @@ class PlanResult:
     reason: str | None
     facing_yaw: float
     candidates: tuple[dict[str, Any], ...]
+    second_look: Pose | None = None  # where to look at the person again from before driving to the goal
+    person: dict[str, float] | None = None  # x, y and facing_yaw the plan used (sightings fused)
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> PlanResult:
-        goal = data.get("goal")
-        return cls(None if goal is None else Goal.from_json(goal), data.get("reason"), float(data["facing_yaw"]), tuple(data["candidates"]))
+        goal, look = data.get("goal"), data.get("second_look")
+        return cls(
+            None if goal is None else Goal.from_json(goal),
+            data.get("reason"),
+            float(data["facing_yaw"]),
+            tuple(data["candidates"]),
+            None if look is None else Pose.from_json(look),
+            data.get("person"),
+        )

@@ -142,7 +142,7 @@ class PlanOut(BaseModel):
     person: dict[str, float] = Field(description="the person the plan used: x, y and facing_yaw (map frame; sightings fused)")
     facing_yaw: float = Field(description="the person's facing yaw the plan used, radians in the map frame")
     second_look: PoseOut | None = Field(
-        description="where to look at the person again before driving to the goal: the robot's range, 30–60° round the "
+        description="where to look at the person again before driving to the goal: the robot's range, 20–90° round the "
         "person, reachable and in sight (then plan with both sightings); null where there is no such place"
     )
     candidates: list[CandidateOut]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import time
@@ -13,7 +14,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from client import FacingClient, FacingClientError
+from client import FacingClient, FacingClientError, Person
 from tests.frames import FRAME as FRAME_FIRST
 from tests.frames import encode, frame_rgb, gt_boxes
 
@@ -30,6 +31,33 @@ def test_the_client_classifies_a_frame_with_and_without_boxes(server_url: str) -
         given = client.classify_frame(jpeg, boxes=boxes)
         assert [list(p.box) for p in given.persons] == [[round(v, 2) for v in b] for b in boxes]
         assert all(0 <= p.orientation.class_index < 8 for p in given.persons)
+
+
+def test_a_persons_sighting_plans_as_what_the_robot_saw_and_offers_a_second_look(server_url: str) -> None:
+    camera = {"fx": 700.0, "fy": 700.0, "cx": 384.0, "cy": 288.0, "height_m": 6.0, "pitch_rad": 0.6}
+    robot = {"x": 1.0, "y": -2.0, "yaw": 0.5}
+    with FacingClient(server_url) as client:
+        frame = client.classify_frame(encode(frame_rgb()), boxes=gt_boxes()[:1].tolist(), camera=camera, robot=robot)
+        person = frame.persons[0]
+        sighting = person.sighting(robot)
+        fused = client.plan(None, robot, sightings=[sighting])
+        # One sighting fuses to what the robot saw: its continuous θ from that pose.
+        seen = client.plan({"x": sighting["x"], "y": sighting["y"], "angle_deg": person.orientation.continuous_deg}, robot)
+        assert fused.facing_yaw == pytest.approx(seen.facing_yaw, abs=1e-3)
+        assert fused.person is not None and fused.person["x"] == pytest.approx(sighting["x"], abs=1e-3)
+        # The frame's own goal, planned in the service from the same look, is the plan's.
+        assert person.goal is not None and fused.goal is not None
+        assert (fused.goal.x, fused.goal.y) == pytest.approx((person.goal.x, person.goal.y), abs=0.02)
+        look = fused.second_look
+        assert look is not None
+        assert math.hypot(look.x - sighting["x"], look.y - sighting["y"]) == pytest.approx(
+            math.hypot(robot["x"] - sighting["x"], robot["y"] - sighting["y"]), abs=1e-3
+        )
+        twice = client.plan(None, look.as_robot(), sightings=[sighting, {**sighting, "robot": look.as_robot()}])
+        assert twice.goal is not None
+    without_position = Person(person.box, person.score, person.orientation)
+    with pytest.raises(ValueError, match="camera"):
+        without_position.sighting(robot)
 
 
 def test_the_client_reads_files(server_url: str, tmp_path: object) -> None:
