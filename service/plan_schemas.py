@@ -46,8 +46,9 @@ class SightingIn(BaseModel):
 
     @model_validator(mode="after")
     def _probabilities(self) -> SightingIn:
-        if not all(math.isfinite(p) and p >= 0 for p in self.probabilities) or sum(self.probabilities) <= 0:
-            raise ValueError("probabilities must be eight finite numbers ≥ 0 with a positive sum")
+        total = sum(self.probabilities)
+        if not all(math.isfinite(p) and p >= 0 for p in self.probabilities) or not 0 < total < math.inf:
+            raise ValueError("probabilities must be eight finite numbers ≥ 0 with a positive, finite sum")
         return self
 
 

@@ -66,9 +66,9 @@ def fuse_sightings(sightings: Sequence[Sighting]) -> tuple[tuple[float, float], 
         raise ValueError("fuse at least one sighting")
     last = sightings[-1]
     fused = np.ones(8)
-    for s in sightings:
-        fused *= rotate_probabilities(s.probabilities, math.degrees(s.bearing - last.bearing))
-    if fused.sum() <= 0:  # the looks contradict each other outright: trust the last
+    for s in sightings:  # each normalised first, so that no scale a client sends can overflow the product
+        fused *= rotate_probabilities(s.probabilities / np.sum(s.probabilities), math.degrees(s.bearing - last.bearing))
+    if not fused.sum() > 0:  # the looks contradict each other outright: trust the last
         fused = np.asarray(last.probabilities, dtype=np.float64)
     fused = fused / fused.sum()
     x = float(np.mean([s.person[0] for s in sightings]))

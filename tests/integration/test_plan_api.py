@@ -131,15 +131,25 @@ def test_sightings_from_two_poses_are_fused_and_a_second_look_is_offered(http: h
             "not both",
         ),
         ({"sightings": [{"robot": ROBOT, "x": 2, "y": 0, "probabilities": [1] * 7}], "robot": ROBOT}, 400, "probabilities"),
-        ({"sightings": [{"robot": ROBOT, "x": 2, "y": 0, "probabilities": [0] * 8}], "robot": ROBOT}, 400, "positive sum"),
+        ({"sightings": [{"robot": ROBOT, "x": 2, "y": 0, "probabilities": [0] * 8}], "robot": ROBOT}, 400, "positive, finite sum"),
         ({"sightings": [{"robot": ROBOT, "x": 2, "y": 0, "probabilities": [-1] + [1] * 7}], "robot": ROBOT}, 400, "≥ 0"),
         ({"sightings": [], "robot": ROBOT}, 400, "sightings"),
+        ({"sightings": [{"robot": ROBOT, "x": 2, "y": 0, "probabilities": [1e308] * 8}], "robot": ROBOT}, 400, "finite sum"),
     ],
 )
 def test_bad_plans_get_clear_errors(http: httpx.Client, body: dict[str, object], status: int, fragment: str) -> None:
     response = http.post("/v1/plan", json=body)
     assert response.status_code == status, response.text
     assert fragment in response.json()["error"]["message"]
+
+
+def test_sightings_of_any_scale_fuse_to_a_finite_plan(http: httpx.Client) -> None:
+    huge = {"robot": ROBOT, "x": 2.0, "y": 0.0, "probabilities": [1e300, 0, 0, 0, 1e299, 0, 0, 0]}
+    tiny = {"robot": {"x": 2.0, "y": -2.0, "yaw": 1.57}, "x": 2.0, "y": 0.0, "probabilities": [1e-300, 0, 1e-301, 0, 0, 0, 0, 0]}
+    response = http.post("/v1/plan", json={"sightings": [huge] * 8, "robot": ROBOT})
+    assert response.status_code == 200 and math.isfinite(response.json()["facing_yaw"])
+    opposed = http.post("/v1/plan", json={"sightings": [huge, tiny], "robot": ROBOT})
+    assert opposed.status_code == 200 and math.isfinite(opposed.json()["facing_yaw"])
 
 
 def test_non_json_nan_and_bad_ids_are_refused(http: httpx.Client) -> None:
