@@ -71,6 +71,7 @@ class Person:
     orientation: Orientation
     position: Position | None = None
     goal: Goal | None = None
+    second_look: Pose | None = None  # where to look at the person again from first (with a robot pose)
     keypoints: dict[str, tuple[float, float, float]] | None = None  # by COCO name: x, y pixels and score; detector 'movenet'
     # On a stream only:
     track_id: int | None = None
@@ -89,6 +90,7 @@ class Person:
             orientation=Orientation.from_json(p["orientation"]),
             position=None if position is None else Position(position["x"], position["y"], position["range_m"], position["facing_yaw"]),
             goal=None if p.get("goal") is None else Goal.from_json(p["goal"]),
+            second_look=None if p.get("second_look") is None else Pose.from_json(p["second_look"]),
             keypoints=None
             if p.get("keypoints") is None
             else {name: (float(k[0]), float(k[1]), float(k[2])) for name, k in p["keypoints"].items()},

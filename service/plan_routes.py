@@ -22,7 +22,7 @@ from service import errors
 from service.bodies import read_body, read_form
 from service.grid import MapError, OccupancyGrid, grid_from_map_server, grid_from_message, load_map_server, open_floor
 from service.plan_image import draw_plan
-from service.plan_schemas import GoalOut, MapIn, MapOut, PlanIn, PlanOut, RobotPoseIn
+from service.plan_schemas import GoalOut, MapIn, MapOut, PlanIn, PlanOut, PoseOut, RobotPoseIn
 from service.planner import Plan, Pose2D, facing_from_observation, plan
 from service.schemas import FrameOut, error_responses
 from service.second_look import Sighting, fuse_sightings, second_viewpoint
@@ -89,7 +89,14 @@ def resolve_map(request: PlanIn, store: MapStore, person: Pose2D) -> OccupancyGr
             return grid_from_message(request.map.model_dump(), store.max_cells)
         except MapError as exc:
             raise errors.InvalidRequest(f"map: {exc}") from exc
-    return open_floor([(person.x, person.y), (request.robot.x, request.robot.y)])
+    return floor_around(person, Pose2D(request.robot.x, request.robot.y))
+
+
+def floor_around(person: Pose2D, robot: Pose2D) -> OccupancyGrid:
+    """Open floor for a plan with no map: wide enough round the person for every candidate and
+    for a second look at the robot's range."""
+    reach = math.hypot(robot.x - person.x, robot.y - person.y)
+    return open_floor([(person.x, person.y), (robot.x, robot.y)], margin_m=max(3.0, reach + 0.5))
 
 
 @dataclass(frozen=True)
@@ -286,12 +293,16 @@ def parse_robot(text: str) -> RobotPoseIn:
 
 
 def add_goals(frame: FrameOut, robot: RobotPoseIn, map_id: str | None, store: MapStore, robot_radius_m: float) -> None:
-    """Give every located person of ``frame`` a goal: the plan from the robot's pose on its map."""
+    """Give every located person of ``frame`` a goal, the plan from the robot's pose on its map, and
+    a second look."""
     pose = Pose2D(robot.x, robot.y, robot.yaw)
-    grid = store.get(map_id) if map_id is not None else None
+    stored = store.get(map_id) if map_id is not None else None
     for person in frame.persons:
         if person.position is None:
             continue
         target = person_in_map(pose, person.position.x, person.position.y, person.position.facing_yaw)
-        result = plan(target, pose, grid or open_floor([(target.x, target.y), (pose.x, pose.y)]), robot_radius_m)
+        grid = stored or floor_around(target, pose)
+        result = plan(target, pose, grid, robot_radius_m)
         person.goal = GoalOut.from_candidate(result.goal) if result.goal else None
+        look = second_viewpoint(grid, (target.x, target.y), pose, robot_radius_m)
+        person.second_look = PoseOut.from_pose(look) if look else None

@@ -9,7 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from service.geometry import CameraModel, person_position
 from service.movenet import KEYPOINT_NAMES
 from service.pipeline import FrameAnalysis, Orientation, Person
-from service.plan_schemas import GoalOut
+from service.plan_schemas import GoalOut, PoseOut
 
 
 class OrientationOut(BaseModel):
@@ -47,6 +47,9 @@ class PersonOut(BaseModel):
     )
     goal: GoalOut | None = Field(
         None, description="where the robot should stand to see this person's face (map frame), when the robot pose and camera are known"
+    )
+    second_look: PoseOut | None = Field(
+        None, description="where to look at this person again first (as /v1/plan's second_look), when the robot pose and camera are known"
     )
 
 

@@ -49,7 +49,8 @@ def test_a_persons_sighting_plans_as_what_the_robot_saw_and_offers_a_second_look
         assert person.goal is not None and fused.goal is not None
         assert (fused.goal.x, fused.goal.y) == pytest.approx((person.goal.x, person.goal.y), abs=0.02)
         look = fused.second_look
-        assert look is not None
+        assert look is not None and person.second_look is not None
+        assert (look.x, look.y) == pytest.approx((person.second_look.x, person.second_look.y), abs=0.02)
         assert math.hypot(look.x - sighting["x"], look.y - sighting["y"]) == pytest.approx(
             math.hypot(robot["x"] - sighting["x"], robot["y"] - sighting["y"]), abs=1e-3
         )

@@ -184,6 +184,9 @@ def test_goals_come_with_a_camera_model_and_the_robot_pose(http: httpx.Client, j
         assert ((goal["x"] - position["x"]) ** 2 + (goal["y"] - position["y"]) ** 2) ** 0.5 <= 2.0 + 0.01  # positions are rounded to mm
         look = np.arctan2(position["y"] - goal["y"], position["x"] - goal["x"])
         assert abs(np.angle(np.exp(1j * (look - goal["yaw"])))) < 0.01
+        # The second look keeps the robot's range from the person (the robot is at the origin).
+        second = person["second_look"]
+        assert np.hypot(second["x"] - position["x"], second["y"] - position["y"]) == pytest.approx(position["range_m"], abs=0.01)
     bad = http.post("/v1/frames", params={"robot": "{]"}, content=jpeg, headers={"Content-Type": "image/jpeg"})
     assert bad.status_code == 400 and "robot" in bad.json()["error"]["message"]
     missing = http.post("/v1/frames", params={"robot": robot, "map_id": "nowhere"}, content=jpeg, headers={"Content-Type": "image/jpeg"})
