@@ -523,6 +523,12 @@ them, reachable and in sight), looks again, and plans from there on both sightin
 `POST /v1/plan` does with `"sightings"`. Success: the true θ seen from the goal is within ±45° of
 face on.
 
+Against the targets of the repositioning issue: the face is seen after the move in
+{summary["face visible after, among those"] * 100:.1f} % of the trials with a reachable frontal candidate (target ≥ 95 %;
+{comparison[0]["face visible after, among those"] * 100:.1f} % pooled over the {len(seeds)} seeds below), {summary["goals planned"] - summary["goals reachable"]} goals are unreachable and
+{summary["goals inside obstacles"]} inside obstacles (target 0), and a plan on a 400 × 400 grid takes
+{summary["plan on a 400×400 grid, first on a new map, median (ms)"]} ms on a new map (target ≤ 5 ms).
+
 | measure | value |
 | --- | --- |
 {rows}
@@ -556,16 +562,17 @@ person's own crop, where the person fills the network's input, and more again wh
 weighed at the κ that fits them (compare the MoveNet rows; seed by seed the numbers move by
 several points, which is why the comparison pools four seeds). A second look from beside the
 first is evidence the first did not have: the net's and MoveNet's mistakes depend on the view, so
-the fused facing is within one class more often than either look's alone. "Planned within one
+the fused facing is within one class more often than one look's. "Planned within one
 class" is the class of the facing the robot plans with, after the second look where it took one.
 
 What is left, in the report's run: {len(failed)} of the {frontal} trials with a reachable frontal
 candidate end without the face: {", ".join(f"{n} {cause}" for cause, n in Counter(o["result"] for o in failed).most_common())}.
 Of the {len(seen_but_failed)} where the person was found, {len(from_behind)} had their back or a back quarter to the
 camera (θ between 120° and 240°), where the net is least sure and MoveNet takes a back for a front
-about one time in eight on these synthetic bodies, even on their own crops. "Wrong class" is a class off by two or more;
-"position or angle error" is mostly a class off by one with the angle 40–60° out, so that the goal
-sees the face from just past 45° (or a goal beside a blocked frontal candidate). Looking again from
+about one time in eight on these synthetic bodies, even on their own crops. "Wrong class" is a
+class off by two or more in the facing the robot planned with; "position or angle error", where
+there is any, is mostly a class off by one with the angle 40–60° out, so that the goal sees the
+face from just past 45° (or a goal beside a blocked frontal candidate). Looking again from
 the goal and planning again does not help: from 0.5–2 m the robot's camera cuts the person
 off at the knees or the head, and its second estimate is worse than its first (tried on a
 tuning seed before the second look existed: 85 % after up to three moves against 86 % after one);
