@@ -81,7 +81,8 @@ def planned_person(request: PlanIn, robot: Pose2D) -> Pose2D:
     return Pose2D(request.person.x, request.person.y, person_facing(request.person, robot))
 
 
-def resolve_map(request: PlanIn, store: MapStore, person: Pose2D) -> OccupancyGrid:
+def resolve_map(request: PlanIn, store: MapStore) -> OccupancyGrid | None:
+    """The request's map; None for open floor."""
     if request.map_id is not None:
         return store.get(request.map_id)
     if request.map is not None:
@@ -89,14 +90,7 @@ def resolve_map(request: PlanIn, store: MapStore, person: Pose2D) -> OccupancyGr
             return grid_from_message(request.map.model_dump(), store.max_cells)
         except MapError as exc:
             raise errors.InvalidRequest(f"map: {exc}") from exc
-    return floor_around(person, Pose2D(request.robot.x, request.robot.y))
-
-
-def floor_around(person: Pose2D, robot: Pose2D) -> OccupancyGrid:
-    """Open floor for a plan with no map: wide enough round the person for every candidate and
-    for a second look at the robot's range."""
-    reach = math.hypot(robot.x - person.x, robot.y - person.y)
-    return open_floor([(person.x, person.y), (robot.x, robot.y)], margin_m=max(3.0, reach + 0.5))
+    return None
 
 
 @dataclass(frozen=True)
@@ -113,10 +107,11 @@ def run_plan(request: PlanIn, store: MapStore, default_radius_m: float) -> PlanR
     started = time.perf_counter()
     robot = Pose2D(request.robot.x, request.robot.y, request.robot.yaw)
     person = planned_person(request, robot)
-    grid = resolve_map(request, store, person)
+    given = resolve_map(request, store)
+    grid = given or open_floor([(person.x, person.y), (robot.x, robot.y)])
     radius = request.robot_radius_m or default_radius_m
     result = plan(person, robot, grid, radius, request.bearings)
-    look = second_viewpoint(grid, (person.x, person.y), robot, radius)
+    look = second_viewpoint(given, (person.x, person.y), robot, radius)
     return PlanRun(result, grid, person, robot, look, (time.perf_counter() - started) * 1000)
 
 
@@ -301,8 +296,7 @@ def add_goals(frame: FrameOut, robot: RobotPoseIn, map_id: str | None, store: Ma
         if person.position is None:
             continue
         target = person_in_map(pose, person.position.x, person.position.y, person.position.facing_yaw)
-        grid = stored or floor_around(target, pose)
-        result = plan(target, pose, grid, robot_radius_m)
+        result = plan(target, pose, stored or open_floor([(target.x, target.y), (pose.x, pose.y)]), robot_radius_m)
         person.goal = GoalOut.from_candidate(result.goal) if result.goal else None
-        look = second_viewpoint(grid, (target.x, target.y), pose, robot_radius_m)
+        look = second_viewpoint(stored, (target.x, target.y), pose, robot_radius_m)
         person.second_look = PoseOut.from_pose(look) if look else None

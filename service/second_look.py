@@ -79,7 +79,7 @@ def fuse_sightings(sightings: Sequence[Sighting]) -> tuple[tuple[float, float], 
 
 
 def second_viewpoint(
-    grid: OccupancyGrid,
+    grid: OccupancyGrid | None,
     person: tuple[float, float],
     robot: Pose2D,
     robot_radius_m: float,
@@ -87,20 +87,26 @@ def second_viewpoint(
 ) -> Pose2D | None:
     """Where to look from again: the robot's range from the person, its bearing turned by the
     first of ``turns_deg`` that lands in the robot's free region with a clear line to the person;
-    facing the person. None where no turn does."""
+    facing the person. None where no turn does. With no map (``grid`` None: open floor) the
+    first turn is free, and no grid as wide as the robot's range is made to say so."""
+    distance = math.hypot(robot.x - person[0], robot.y - person[1])
+    bearing = math.atan2(robot.y - person[1], robot.x - person[0])
+
+    def turned(turn_deg: float) -> Pose2D:
+        b = bearing + math.radians(turn_deg)
+        x, y = person[0] + distance * math.cos(b), person[1] + distance * math.sin(b)
+        return Pose2D(x, y, math.atan2(person[1] - y, person[0] - x))
+
+    if grid is None:
+        return turned(turns_deg[0]) if turns_deg else None
     region = robot_region(grid, *grid.to_cell(robot.x, robot.y), robot_radius_m)
     if not region:
         return None
     regions = grid.free_regions(robot_radius_m)
     blocked = grid.blocked()
-    distance = math.hypot(robot.x - person[0], robot.y - person[1])
-    bearing = math.atan2(robot.y - person[1], robot.x - person[0])
     for turn in turns_deg:
-        b = bearing + math.radians(turn)
-        x, y = person[0] + distance * math.cos(b), person[1] + distance * math.sin(b)
-        row, column = grid.to_cell(x, y)
-        if not grid.contains(row, column) or regions[row, column] != region:
-            continue
-        if line_of_sight(grid, blocked, (x, y), person):
-            return Pose2D(x, y, math.atan2(person[1] - y, person[0] - x))
+        pose = turned(turn)
+        row, column = grid.to_cell(pose.x, pose.y)
+        if grid.contains(row, column) and regions[row, column] == region and line_of_sight(grid, blocked, (pose.x, pose.y), person):
+            return pose
     return None

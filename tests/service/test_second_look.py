@@ -67,6 +67,14 @@ def test_the_second_viewpoint_keeps_the_range_turns_round_the_person_and_faces_t
     assert math.atan2(-look.y, -look.x) == pytest.approx(look.yaw)
 
 
+def test_on_open_floor_with_no_map_the_first_turn_is_the_second_look() -> None:
+    robot = Pose2D(15.0, 0.0, math.pi)
+    look = second_viewpoint(None, (0.0, 0.0), robot, 0.3)
+    mapped = second_viewpoint(open_floor([(0.0, 0.0), (15.0, 0.0)], margin_m=16.0), (0.0, 0.0), robot, 0.3)
+    assert look is not None and mapped is not None
+    assert (look.x, look.y, look.yaw) == pytest.approx((mapped.x, mapped.y, mapped.yaw))
+
+
 def test_a_wall_on_one_side_sends_the_second_look_to_the_other() -> None:
     cells = np.zeros((120, 120), dtype=np.int8)
     cells[75:80, :] = OCCUPIED  # a wall along y = 1.75–2.0 m (origin −3, −3; 5 cm cells)
