@@ -370,11 +370,10 @@ def run_trial(trial: Trial, scene: Scene, grid: OccupancyGrid, perception: Perce
         if again is not None:
             (x, y), facing, _ = fuse_sightings([first, again])
             estimate = Pose2D(x, y, facing)
-    stay = is_face_on(true_theta((here.x, here.y), trial.person))
-    theta_planned = float(wrap_deg(math.degrees(estimate.yaw - math.atan2(here.y - estimate.y, here.x - estimate.x))))
-    outcome["planned_class_error"] = int(
-        class_distance(angle_to_class(theta_planned), angle_to_class(true_theta((here.x, here.y), trial.person)))
-    )
+    theta_here = true_theta((here.x, here.y), trial.person)
+    stay = is_face_on(theta_here)
+    theta_planned = true_theta((here.x, here.y), estimate)  # θ as the robot believes it sees it from here
+    outcome["planned_class_error"] = int(class_distance(angle_to_class(theta_planned), angle_to_class(theta_here)))
     result = plan(estimate, here, grid, ROBOT_RADIUS_M)
     if result.goal is None:
         return {**outcome, "face_after": stay, "result": "no reachable candidate", "images": (seen.image, None, None)}
