@@ -75,10 +75,17 @@ class WithSoftmax(nn.Module):
         return (probabilities + flipped[:, self.mirrored_class]) / 2
 
 
-def build_net(config: ModelConfig) -> nn.Module:
+def build_net(config: ModelConfig, dropout: float = 0.0) -> nn.Module:
+    """The net of a model config; ``dropout`` (training only) drops that share of each fully
+    connected layer's outputs. Dropout has no weights, so a net trained with it exports, loads
+    and serves as the paper's net does."""
     if config.architecture != "paper":
         raise ValueError(f"unknown architecture {config.architecture!r}")
-    return PaperNet(config)
+    net = PaperNet(config)
+    if dropout:
+        for index in (2, 4):  # the ReLUs after FC 384 and FC 192
+            net.classifier[index] = nn.Sequential(nn.ReLU(inplace=True), nn.Dropout(dropout))
+    return net
 
 
 def count_parameters(net: nn.Module) -> int:

@@ -61,6 +61,14 @@ class TrainConfig:
     # Degrees: targets spread over the classes near the true angle (see circular_targets); 0 is
     # the paper's one-hot cross-entropy. Chosen on the val persons from 12, 20, 30 and 45 (docs/training.md).
     label_sigma: float = 30.0
+    # Regularisers beyond the paper, for 13 training persons whose clothes the net can memorise:
+    # the probability that a crop's colour channels are shuffled or its colour dropped, the
+    # probability that a random rectangle of it is blanked out, and the decay of an exponential
+    # moving average of the weights that is evaluated and kept instead of the raw ones (0: off).
+    colour_swap: float = 0.0
+    erase: float = 0.0
+    ema: float = 0.0
+    dropout: float = 0.0  # share of the fully connected layers' outputs dropped in training (the paper: none)
 
 
 def parse_args(argv: list[str] | None = None) -> TrainConfig:
@@ -89,17 +97,57 @@ def parse_args(argv: list[str] | None = None) -> TrainConfig:
 
 
 def augment(
-    images: torch.Tensor, labels: torch.Tensor, theta_deg: torch.Tensor, generator: torch.Generator
+    images: torch.Tensor,
+    labels: torch.Tensor,
+    theta_deg: torch.Tensor,
+    generator: torch.Generator,
+    colour_swap: float = 0.0,
+    erase: float = 0.0,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Mirror half the batch (class k ↔ (8 − k) mod 8, θ ↔ −θ) and jitter brightness and contrast."""
+    """Mirror half the batch (class k ↔ (8 − k) mod 8, θ ↔ −θ) and jitter brightness and contrast;
+    optionally shuffle or drop colour (``colour_swap``) and blank a rectangle (``erase``)."""
     n = images.shape[0]
     flip = torch.rand(n, generator=generator) < 0.5
     images = torch.where(flip[:, None, None, None], images.flip(3), images)
     labels = torch.where(flip, (8 - labels) % 8, labels)
     theta_deg = torch.where(flip, (360.0 - theta_deg) % 360.0, theta_deg)
+    if colour_swap > 0:
+        images = swap_colours(images, generator, colour_swap)
+    if erase > 0:
+        images = erase_rectangles(images, generator, erase)
     gain = 1.0 + 0.3 * (torch.rand(n, 1, 1, 1, generator=generator) - 0.5)
     bias = 0.3 * (torch.rand(n, 1, 1, 1, generator=generator) - 0.5)
     return images * gain + bias, labels, theta_deg
+
+
+def swap_colours(images: torch.Tensor, generator: torch.Generator, probability: float) -> torch.Tensor:
+    """Permute the channels of a ``probability`` share of the crops and turn a third of those grey:
+    which way a body faces does not depend on the colour of its shirt, and a net shown 13 persons
+    otherwise learns their shirts."""
+    n = images.shape[0]
+    chosen = torch.rand(n, generator=generator) < probability
+    order = torch.argsort(torch.rand(n, 3, generator=generator), dim=1)
+    permuted = torch.gather(images, 1, order[:, :, None, None].expand_as(images))
+    grey = torch.rand(n, generator=generator) < 1.0 / 3.0
+    permuted = torch.where(grey[:, None, None, None], permuted.mean(dim=1, keepdim=True).expand_as(images), permuted)
+    return torch.where(chosen[:, None, None, None], permuted, images)
+
+
+def erase_rectangles(images: torch.Tensor, generator: torch.Generator, probability: float) -> torch.Tensor:
+    """Blank (set to 0, the mean of a standardised crop) a rectangle a quarter to a half of the
+    crop's height and width in a ``probability`` share of the crops: bags, railings and other
+    people hide parts of a body, and the net should not hang on any one part."""
+    n, _, height, width = images.shape
+    chosen = torch.rand(n, generator=generator) < probability
+    h = (height * (0.25 + 0.25 * torch.rand(n, generator=generator))).long()
+    w = (width * (0.25 + 0.25 * torch.rand(n, generator=generator))).long()
+    y0 = (torch.rand(n, generator=generator) * (height - h + 1)).long()
+    x0 = (torch.rand(n, generator=generator) * (width - w + 1)).long()
+    rows = torch.arange(height)[None, :, None]
+    cols = torch.arange(width)[None, None, :]
+    inside = (rows >= y0[:, None, None]) & (rows < (y0 + h)[:, None, None]) & (cols >= x0[:, None, None]) & (cols < (x0 + w)[:, None, None])
+    mask = (inside & chosen[:, None, None])[:, None, :, :]
+    return images.masked_fill(mask, 0.0)
 
 
 def circular_targets(theta_deg: torch.Tensor, centres_deg: torch.Tensor, sigma_deg: float) -> torch.Tensor:
@@ -213,12 +261,22 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     val_x = to_network_input(val_set.images, model_config)
     val_y = torch.from_numpy(val_set.labels)
 
-    net = build_net(model_config)
+    if not 0.0 <= cfg.dropout < 1.0:
+        raise SystemExit(f"--dropout must be in [0, 1), not {cfg.dropout}")
+    net = build_net(model_config, cfg.dropout)
     if cfg.init:
         initial = torch.load(cfg.init, map_location="cpu", weights_only=False)
         net.load_state_dict(initial["state_dict"])
         data["pretrained_on"] = initial.get("summary", {}).get("data", {}).get("dataset", cfg.init)
     optimiser = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    if not 0.0 <= cfg.ema < 1.0:
+        raise SystemExit(f"--ema must be a decay in [0, 1), not {cfg.ema}")
+    # What is evaluated and kept: the raw weights, or their moving average, which averages out
+    # the last few hundred steps' noise on so little real data.
+    averaged = (
+        torch.optim.swa_utils.AveragedModel(net, multi_avg_fn=torch.optim.swa_utils.get_ema_multi_avg_fn(cfg.ema)) if cfg.ema else None
+    )
+    kept: nn.Module = averaged.module if averaged is not None else net
     loss_fn = nn.CrossEntropyLoss()
 
     history: list[dict[str, float]] = []
@@ -228,8 +286,11 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.resume and last_path.is_file():
         last = torch.load(last_path, map_location="cpu", weights_only=False)
         net.load_state_dict(last["state_dict"])
+        if averaged is not None:
+            averaged.load_state_dict(last["averaged"])
         optimiser.load_state_dict(last["optimiser"])
         generator.set_state(last["generator"])
+        torch.set_rng_state(last["torch_rng"])  # dropout draws from torch's own generator
         history, best, first_step = last["history"], last["best"], last["step"] + 1
 
     recent_loss: list[float] = []
@@ -244,17 +305,19 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             real_index = torch.randint(0, len(real_y), (n_real,), generator=generator)
             x, y = torch.cat([x, real_x[real_index]]), torch.cat([y, real_y[real_index]])
             theta = torch.cat([theta, real_theta[real_index]])
-        x, y, theta = augment(x, y, theta, generator)
+        x, y, theta = augment(x, y, theta, generator, cfg.colour_swap, cfg.erase)
         logits = net(x)
         loss = loss_fn(logits, circular_targets(theta, centres, cfg.label_sigma) if cfg.label_sigma > 0 else y)
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
         optimiser.step()
+        if averaged is not None:
+            averaged.update_parameters(net)
         recent_loss.append(loss.item())
         recent_correct.append(float((logits.argmax(1) == y).float().mean()))
 
         if step % cfg.eval_every == 0 or step == cfg.steps:
-            probabilities = predict_probabilities(net, val_x)
+            probabilities = predict_probabilities(kept, val_x)
             val_loss = float(nn.functional.nll_loss(torch.log(torch.from_numpy(probabilities).clamp_min(1e-12)), val_y))
             m = orientation_metrics(probabilities, val_set.labels, val_set.theta_deg)
             record = {
@@ -275,13 +338,15 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                     "val_top1": m.top1,
                     "step": step,
                     "metrics": m.as_dict(),
-                    "state": {k: v.clone() for k, v in net.state_dict().items()},
+                    "state": {k: v.clone() for k, v in kept.state_dict().items()},
                 }
             torch.save(
                 {
                     "state_dict": net.state_dict(),
+                    "averaged": averaged.state_dict() if averaged is not None else None,
                     "optimiser": optimiser.state_dict(),
                     "generator": generator.get_state(),
+                    "torch_rng": torch.get_rng_state(),
                     "history": history,
                     "best": best,
                     "step": step,

@@ -160,3 +160,62 @@ def test_a_larger_input_trains_exports_and_serves_at_its_size(tmp_path: Path, pe
 def test_an_input_size_the_net_cannot_halve_twice_is_refused(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match="multiple of 4"):
         train(parse_args(["--out", str(tmp_path / "run"), "--input-size", "30"]))
+
+
+def test_colour_swapping_permutes_or_greys_channels_and_keeps_the_rest() -> None:
+    import torch
+
+    from model.train import swap_colours
+
+    images = torch.randn(200, 3, 6, 6, generator=torch.Generator().manual_seed(1))
+    untouched = swap_colours(images, torch.Generator().manual_seed(0), probability=0.0)
+    assert torch.equal(untouched, images)
+    swapped = swap_colours(images, torch.Generator().manual_seed(0), probability=1.0)
+    kinds = {"permuted": 0, "grey": 0}
+    for before, after in zip(images, swapped, strict=True):
+        if torch.allclose(after[0], after[1]) and torch.allclose(after[1], after[2]):
+            assert torch.allclose(after[0], before.mean(dim=0), atol=1e-6)
+            kinds["grey"] += 1
+        else:
+            # Each output channel is one of the input channels, each used once.
+            sources = [next(j for j in range(3) if torch.equal(after[i], before[j])) for i in range(3)]
+            assert sorted(sources) == [0, 1, 2]
+            kinds["permuted"] += 1
+    assert kinds["grey"] > 30 and kinds["permuted"] > 100
+
+
+def test_erasing_blanks_one_rectangle_of_the_stated_size() -> None:
+    import torch
+
+    from model.train import erase_rectangles
+
+    images = torch.randn(100, 3, 32, 32, generator=torch.Generator().manual_seed(1)) + 10.0  # no pixel is 0 before
+    erased = erase_rectangles(images, torch.Generator().manual_seed(0), probability=1.0)
+    for before, after in zip(images, erased, strict=True):
+        blank = (after == 0).all(dim=0)
+        rows, cols = blank.any(dim=1).nonzero().flatten(), blank.any(dim=0).nonzero().flatten()
+        height, width = int(rows.max() - rows.min() + 1), int(cols.max() - cols.min() + 1)
+        assert 8 <= height <= 16 and 8 <= width <= 16
+        assert int(blank.sum()) == height * width  # one solid rectangle
+        assert torch.equal(after[:, ~blank], before[:, ~blank])
+    assert torch.equal(erase_rectangles(images, torch.Generator().manual_seed(0), probability=0.0), images)
+
+
+def test_a_regularised_run_keeps_averaged_weights_resumes_and_exports_as_the_paper_net(
+    tmp_path: Path, pets_dir: Path, video_path: Path
+) -> None:
+    import torch
+
+    common = ["--steps", "20", "--eval-every", "10", "--jitter-copies", "1", "--colour-swap", "0.5", "--erase", "0.5", "--dropout", "0.3"]
+    raw = train(parse_args(["--out", str(tmp_path / "raw"), *common]))
+    whole = train(parse_args(["--out", str(tmp_path / "whole"), *common, "--ema", "0.9"]))
+    assert whole["val"] != raw["val"]  # what is evaluated is the average, not the raw weights
+    train(parse_args(["--out", str(tmp_path / "split"), *common, "--ema", "0.9", "--steps", "10"]))
+    resumed = train(parse_args(["--out", str(tmp_path / "split"), *common, "--ema", "0.9", "--resume"]))
+    assert resumed["val"] == whole["val"]
+    kept = torch.load(tmp_path / "whole" / "checkpoint.pt", weights_only=False)["state_dict"]
+    assert not any(key.startswith("module.") or key == "n_averaged" for key in kept)  # loads into a plain net
+    classifier = OrientationClassifier.load(Path(export(tmp_path / "whole" / "checkpoint.pt", tmp_path / "bundle")["path"]))
+    assert classifier.classify(np.zeros((2, 32, 32, 3), dtype=np.uint8)).shape == (2, 8)
+    with pytest.raises(SystemExit, match="--ema"):
+        train(parse_args(["--out", str(tmp_path / "bad"), "--ema", "1.5"]))
