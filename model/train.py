@@ -61,11 +61,11 @@ class TrainConfig:
     # Degrees: targets spread over the classes near the true angle (see circular_targets); 0 is
     # the paper's one-hot cross-entropy. Chosen on the val persons from 12, 20, 30 and 45 (docs/training.md).
     label_sigma: float = 30.0
-    # Regularisers beyond the paper, for 13 training persons whose clothes the net can memorise:
-    # the probability that a crop's colour channels are shuffled or its colour dropped, the
-    # probability that a random rectangle of it is blanked out, and the decay of an exponential
-    # moving average of the weights that is evaluated and kept instead of the raw ones (0: off).
-    colour_swap: float = 0.0
+    # Regularisers beyond the paper, for 13 training persons a net can memorise (docs/training.md):
+    # the probability that a random rectangle of a crop is blanked out, and the decay of an
+    # exponential moving average of the weights that is evaluated and kept instead of the raw
+    # ones (0: off). Shuffling colours was tried too and cost 5 points: skin against hair is
+    # much of what tells a face from the back of a head at 32 × 32.
     erase: float = 0.0
     ema: float = 0.0
     dropout: float = 0.0  # share of the fully connected layers' outputs dropped in training (the paper: none)
@@ -101,36 +101,20 @@ def augment(
     labels: torch.Tensor,
     theta_deg: torch.Tensor,
     generator: torch.Generator,
-    colour_swap: float = 0.0,
     erase: float = 0.0,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Mirror half the batch (class k ↔ (8 − k) mod 8, θ ↔ −θ) and jitter brightness and contrast;
-    optionally shuffle or drop colour (``colour_swap``) and blank a rectangle (``erase``)."""
+    blank a rectangle of an ``erase`` share of the crops."""
     n = images.shape[0]
     flip = torch.rand(n, generator=generator) < 0.5
     images = torch.where(flip[:, None, None, None], images.flip(3), images)
     labels = torch.where(flip, (8 - labels) % 8, labels)
     theta_deg = torch.where(flip, (360.0 - theta_deg) % 360.0, theta_deg)
-    if colour_swap > 0:
-        images = swap_colours(images, generator, colour_swap)
     if erase > 0:
         images = erase_rectangles(images, generator, erase)
     gain = 1.0 + 0.3 * (torch.rand(n, 1, 1, 1, generator=generator) - 0.5)
     bias = 0.3 * (torch.rand(n, 1, 1, 1, generator=generator) - 0.5)
     return images * gain + bias, labels, theta_deg
-
-
-def swap_colours(images: torch.Tensor, generator: torch.Generator, probability: float) -> torch.Tensor:
-    """Permute the channels of a ``probability`` share of the crops and turn a third of those grey:
-    which way a body faces does not depend on the colour of its shirt, and a net shown 13 persons
-    otherwise learns their shirts."""
-    n = images.shape[0]
-    chosen = torch.rand(n, generator=generator) < probability
-    order = torch.argsort(torch.rand(n, 3, generator=generator), dim=1)
-    permuted = torch.gather(images, 1, order[:, :, None, None].expand_as(images))
-    grey = torch.rand(n, generator=generator) < 1.0 / 3.0
-    permuted = torch.where(grey[:, None, None, None], permuted.mean(dim=1, keepdim=True).expand_as(images), permuted)
-    return torch.where(chosen[:, None, None, None], permuted, images)
 
 
 def erase_rectangles(images: torch.Tensor, generator: torch.Generator, probability: float) -> torch.Tensor:
@@ -304,7 +288,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             real_index = torch.randint(0, len(real_y), (n_real,), generator=generator)
             x, y = torch.cat([x, real_x[real_index]]), torch.cat([y, real_y[real_index]])
             theta = torch.cat([theta, real_theta[real_index]])
-        x, y, theta = augment(x, y, theta, generator, cfg.colour_swap, cfg.erase)
+        x, y, theta = augment(x, y, theta, generator, cfg.erase)
         logits = net(x)
         loss = loss_fn(logits, circular_targets(theta, centres, cfg.label_sigma) if cfg.label_sigma > 0 else y)
         optimiser.zero_grad(set_to_none=True)

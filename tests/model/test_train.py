@@ -162,28 +162,6 @@ def test_an_input_size_the_net_cannot_halve_twice_is_refused(tmp_path: Path) -> 
         train(parse_args(["--out", str(tmp_path / "run"), "--input-size", "30"]))
 
 
-def test_colour_swapping_permutes_or_greys_channels_and_keeps_the_rest() -> None:
-    import torch
-
-    from model.train import swap_colours
-
-    images = torch.randn(200, 3, 6, 6, generator=torch.Generator().manual_seed(1))
-    untouched = swap_colours(images, torch.Generator().manual_seed(0), probability=0.0)
-    assert torch.equal(untouched, images)
-    swapped = swap_colours(images, torch.Generator().manual_seed(0), probability=1.0)
-    kinds = {"permuted": 0, "grey": 0}
-    for before, after in zip(images, swapped, strict=True):
-        if torch.allclose(after[0], after[1]) and torch.allclose(after[1], after[2]):
-            assert torch.allclose(after[0], before.mean(dim=0), atol=1e-6)
-            kinds["grey"] += 1
-        else:
-            # Each output channel is one of the input channels, each used once.
-            sources = [next(j for j in range(3) if torch.equal(after[i], before[j])) for i in range(3)]
-            assert sorted(sources) == [0, 1, 2]
-            kinds["permuted"] += 1
-    assert kinds["grey"] > 30 and kinds["permuted"] > 100
-
-
 def test_erasing_blanks_one_rectangle_of_the_stated_size() -> None:
     import torch
 
@@ -206,7 +184,7 @@ def test_a_regularised_run_keeps_averaged_weights_resumes_and_exports_as_the_pap
 ) -> None:
     import torch
 
-    common = ["--steps", "20", "--eval-every", "10", "--jitter-copies", "1", "--colour-swap", "0.5", "--erase", "0.5", "--dropout", "0.3"]
+    common = ["--steps", "20", "--eval-every", "10", "--jitter-copies", "1", "--erase", "0.5", "--dropout", "0.3"]
     raw = train(parse_args(["--out", str(tmp_path / "raw"), *common]))
     whole = train(parse_args(["--out", str(tmp_path / "whole"), *common, "--ema", "0.9"]))
     assert whole["val"] != raw["val"]  # what is evaluated is the average, not the raw weights
@@ -217,5 +195,8 @@ def test_a_regularised_run_keeps_averaged_weights_resumes_and_exports_as_the_pap
     assert not any(key.startswith("module.") or key == "n_averaged" for key in kept)  # loads into a plain net
     classifier = OrientationClassifier.load(Path(export(tmp_path / "whole" / "checkpoint.pt", tmp_path / "bundle")["path"]))
     assert classifier.classify(np.zeros((2, 32, 32, 3), dtype=np.uint8)).shape == (2, 8)
+    card = (tmp_path / "bundle" / "MODEL_CARD.md").read_text()
+    for clause in ("rectangle blanked in 50 % of the crops", "dropout 0.3", "moving average of the weights (decay 0.9)"):
+        assert clause in card
     with pytest.raises(SystemExit, match="--ema"):
         train(parse_args(["--out", str(tmp_path / "bad"), "--ema", "1.5"]))
