@@ -119,7 +119,7 @@ stride-2 convolutions with ReLU and local response normalisation, FC 384, FC 192
   normalised `{config.normalisation}` ({"each crop to zero mean and unit variance" if config.normalisation == "per_image" else f"mean {list(config.mean)}, std {list(config.std)} after scaling to [0, 1]"}).
 {"- **Test-time mirroring**: the graph averages each crop's probabilities with its mirror image's (class k ↔ (8 − k) mod 8)." + chr(10) if config.test_time_mirror else ""}{pretraining}- **Training**: {train.get("steps", "?")} steps of batch {train.get("batch_size", "?")}, AdamW lr {train.get("lr", "?")},
   weight decay {train.get("weight_decay", "?")}, {loss_text(float(train.get("label_sigma", 0.0)))}, mirror augmentation (class k ↔ (8 − k) mod 8), brightness and
-  contrast jitter, seed {train.get("seed", "?")}; the checkpoint kept is the step with the best val top-1
+  contrast jitter{regularisers_text(train)}, seed {train.get("seed", "?")}; the checkpoint kept is the step with the best val top-1
   (step {summary.get("best_step", "?")}), so val is a selection set, not an independent test.
 
 ## Val metrics (measured on this ONNX file with ONNX Runtime, {val["count"]} crops)
@@ -151,6 +151,18 @@ def loss_text(label_sigma: float) -> str:
     if label_sigma <= 0:
         return "one-hot cross-entropy (the paper's)"
     return f"cross-entropy against soft targets spread round the circle from the continuous angle (σ = {label_sigma:g}°)"
+
+
+def regularisers_text(train: dict[str, Any]) -> str:
+    """The training run's regularisers beyond the paper, as a clause of the card's training line."""
+    parts = []
+    if float(train.get("erase", 0.0)) > 0:
+        parts.append(f"a random rectangle blanked in {100 * float(train['erase']):g} % of the crops")
+    if float(train.get("dropout", 0.0)) > 0:
+        parts.append(f"dropout {float(train['dropout']):g} after the fully connected layers")
+    if float(train.get("ema", 0.0)) > 0:
+        parts.append(f"a moving average of the weights (decay {float(train['ema']):g}) evaluated and kept")
+    return "".join(f", {part}" for part in parts)
 
 
 def export(
