@@ -675,6 +675,7 @@ def main(argv: list[str] | None = None) -> None:
             ("trials", args.trials, 200),
             ("seed", args.seed, 0),
             ("robots", args.robots, parser.get_default("robots")),
+            ("compare-seeds", args.compare_seeds, parser.get_default("compare_seeds")),
         ]
         if value != default
     )
