@@ -257,8 +257,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         raise SystemExit(f"--ema must be a decay in [0, 1), not {cfg.ema}")
     # What is evaluated and kept: the raw weights, or their moving average, which averages out
     # the last few hundred steps' noise on so little real data.
-    ema_fn = torch.optim.swa_utils.get_ema_multi_avg_fn(cfg.ema)  # type: ignore[no-untyped-call]
-    averaged = torch.optim.swa_utils.AveragedModel(net, multi_avg_fn=ema_fn) if cfg.ema else None
+    averaged = None
+    if cfg.ema:
+        ema_fn = torch.optim.swa_utils.get_ema_multi_avg_fn(cfg.ema)  # type: ignore[no-untyped-call]
+        averaged = torch.optim.swa_utils.AveragedModel(net, multi_avg_fn=ema_fn)
     kept: nn.Module = averaged.module if averaged is not None else net
     loss_fn = nn.CrossEntropyLoss()
 
