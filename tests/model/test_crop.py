@@ -1,10 +1,15 @@
 from __future__ import annotations
 
+import tracemalloc
+
+import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from model.config import ModelConfig
-from model.crop import crop_region, cut_crop, cut_crops, to_network_input
+from model.crop import MAX_REGION_SCALE, crop_region, cut_crop, cut_crops, to_network_input
 
 
 def gradient_image(height: int = 120, width: int = 160) -> np.ndarray:
@@ -37,9 +42,68 @@ def test_boxes_over_the_edge_repeat_edge_pixels() -> None:
     np.testing.assert_array_equal(crop[0, 0], image[0, 0])
 
 
-def test_boxes_wholly_outside_are_refused() -> None:
-    with pytest.raises(ValueError, match="outside"):
-        cut_crop(gradient_image(), (500, 500, 20, 40), ModelConfig())
+def test_a_box_wholly_outside_repeats_the_nearest_edge_pixel() -> None:
+    # A tracked person's predicted box can drift past the edge; the crop is still defined.
+    image = gradient_image()
+    crop = cut_crop(image, (500, 500, 20, 40), ModelConfig())
+    assert np.all(crop == image[-1, -1])
+
+
+def reference_crop(image: np.ndarray, box: tuple[float, float, float, float], config: ModelConfig) -> np.ndarray:
+    """The crop as the net was trained on it: the whole region padded by edge replication, then resized."""
+    height, width = image.shape[:2]
+    x0, y0, x1, y1 = crop_region(box, config)
+    rows = np.clip(np.arange(y0, y1), 0, height - 1)
+    cols = np.clip(np.arange(x0, x1), 0, width - 1)
+    padded = image[rows][:, cols]
+    return cv2.resize(padded, (config.input_size, config.input_size), interpolation=cv2.INTER_AREA)
+
+
+# Boxes around a 160 × 120 image: inside, over an edge, beyond it; the region stays under the
+# size at which crops are cut at the output's size, so they must match training's crops exactly.
+ORDINARY_BOXES = st.tuples(st.floats(-150, 300), st.floats(-150, 250), st.floats(1, 120), st.floats(1, 120)).filter(
+    lambda b: b[0] < 160 and b[1] < 120 and b[0] + b[2] > 0 and b[1] + b[3] > 0
+)
+ANY_FINITE = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(box=ORDINARY_BOXES, mode=st.sampled_from(["square", "stretch"]))
+def test_ordinary_boxes_give_exactly_the_padded_and_resized_region(box: tuple[float, float, float, float], mode: str) -> None:
+    config = ModelConfig(crop_mode=mode)  # type: ignore[arg-type]
+    image = gradient_image()
+    np.testing.assert_array_equal(cut_crop(image, box, config), reference_crop(image, box, config), err_msg=f"box {box}")
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    box=st.tuples(ANY_FINITE, ANY_FINITE, ANY_FINITE, ANY_FINITE),
+    mode=st.sampled_from(["square", "stretch"]),
+    shape=st.sampled_from([(120, 160), (1, 1), (1, 300), (300, 2)]),
+)
+def test_any_finite_box_gives_a_crop_at_a_cost_bounded_by_the_image(
+    box: tuple[float, float, float, float], mode: str, shape: tuple[int, int]
+) -> None:
+    config = ModelConfig(crop_mode=mode)  # type: ignore[arg-type]
+    image = gradient_image(*shape)
+    tracemalloc.start()
+    try:
+        crop = cut_crop(image, box, config)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert crop.shape == (32, 32, 3) and crop.dtype == np.uint8
+    # The padded region is at most MAX_REGION_SCALE frames (or crops) in area; a little over for arrays' headers.
+    bound = (MAX_REGION_SCALE + 1) * max(image.size, 32 * 32 * 3) + 64 * 1024
+    assert peak <= bound, f"box {box} took {peak} bytes on a {shape} image; the bound is {bound}"
+
+
+def test_a_box_far_bigger_than_the_frame_holds_the_frame_where_the_box_puts_it() -> None:
+    image = gradient_image()
+    # The frame is the box's top-left 1/8 × 1/8: the crop's top-left 4 × 4 pixels hold it, shrunk.
+    crop = cut_crop(image, (0, 0, 160 * 8, 120 * 8), ModelConfig(crop_mode="stretch", crop_context=1.0))
+    np.testing.assert_array_equal(crop[:4, :4], cv2.resize(image, (4, 4), interpolation=cv2.INTER_AREA))
+    np.testing.assert_array_equal(crop[10, 10], crop[3, 3])  # beyond the frame: its (shrunk) corner, repeated
 
 
 def test_no_boxes_gives_an_empty_batch() -> None:
