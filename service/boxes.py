@@ -1,4 +1,4 @@
-"""Client-given person boxes: parsed, checked and refused with a reason."""
+"""Person boxes [x, y, w, h]: client-given ones parsed, checked and refused with a reason; any box cut to the frame."""
 
 from __future__ import annotations
 
@@ -10,13 +10,20 @@ from numpy.typing import NDArray
 
 from service.errors import InvalidBoxes
 
+# A box side may be at most this many times the image's longer side: a person close to the camera
+# is cut by the frame's edges, but no person in the frame is four frames tall. Larger boxes are a
+# client's mistake and are refused, so that what is answered is a crop of someone in the image.
+MAX_BOX_SCALE = 4
+
 
 def parse_boxes(text: str, width: int, height: int, max_boxes: int) -> NDArray[np.float64]:
     """A JSON list of ``[x, y, w, h]`` pixel boxes → N × 4 array.
 
     A box may reach past the frame's edge (the crop repeats edge pixels there, as detectors'
-    boxes often do) but must overlap the image and have a positive size.
+    boxes often do) but must overlap the image, be at least a pixel a side, and at most
+    ``MAX_BOX_SCALE`` times the image's longer side.
     """
+    largest = MAX_BOX_SCALE * max(width, height)
     try:
         raw = json.loads(text)
     except (json.JSONDecodeError, RecursionError) as exc:
@@ -34,7 +41,24 @@ def parse_boxes(text: str, width: int, height: int, max_boxes: int) -> NDArray[n
         x, y, w, h = (float(v) for v in box)
         if w < 1 or h < 1:
             raise InvalidBoxes(f"box {i} {box} must be at least 1 pixel wide and tall")
+        if w > largest or h > largest:
+            raise InvalidBoxes(
+                f"box {i} {box} is {w:g}×{h:g} px; a side may be at most {MAX_BOX_SCALE}× the image's longer side ({largest} px)"
+            )
         if x >= width or y >= height or x + w <= 0 or y + h <= 0:
             raise InvalidBoxes(f"box {i} {box} lies outside the {width}×{height} image")
         boxes[i] = (x, y, w, h)
     return boxes
+
+
+def clip_boxes(boxes: NDArray[np.float64], width: int, height: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """N boxes cut to the ``width`` × ``height`` frame, and the share of each box's area left inside."""
+    x0 = np.clip(boxes[:, 0], 0, width)
+    y0 = np.clip(boxes[:, 1], 0, height)
+    x1 = np.maximum(np.clip(boxes[:, 0] + boxes[:, 2], 0, width), x0)  # a box of negative size keeps none
+    y1 = np.maximum(np.clip(boxes[:, 1] + boxes[:, 3], 0, height), y0)
+    clipped = np.stack([x0, y0, x1 - x0, y1 - y0], axis=1).reshape(-1, 4)
+    area = np.maximum(boxes[:, 2], 0) * np.maximum(boxes[:, 3], 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = np.where(area > 0, clipped[:, 2] * clipped[:, 3] / area, 0.0)
+    return clipped, np.nan_to_num(share, nan=0.0, posinf=0.0)

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from service.box_calibration import BoxCalibration
+from service.boxes import clip_boxes
 
 
 @dataclass(frozen=True)
@@ -58,13 +59,34 @@ def clip_to_frame(
     keypoints: NDArray[np.float64] | None = None,
 ) -> Detections:
     """Boxes cut to the frame; those left without a pixel are dropped (with their keypoints)."""
-    x0 = np.clip(boxes[:, 0], 0, width)
-    y0 = np.clip(boxes[:, 1], 0, height)
-    x1 = np.clip(boxes[:, 0] + boxes[:, 2], 0, width)
-    y1 = np.clip(boxes[:, 1] + boxes[:, 3], 0, height)
-    clipped = np.stack([x0, y0, x1 - x0, y1 - y0], axis=1)
+    clipped, _ = clip_boxes(boxes, width, height)
     visible = (clipped[:, 2] >= 1) & (clipped[:, 3] >= 1)
     return Detections(clipped[visible], scores[visible], None if keypoints is None else keypoints[visible])
+
+
+class WithinSide:
+    """A detector that sees frames no longer than ``max_side`` pixels: bigger ones are shrunk for it
+    and its boxes and keypoints scaled back. HOG's pyramid and the Haar cascade work on copies of the
+    frame at up to 1.5 times its size, so a 4096 × 4096 frame took the server from 0.2 to 1 GB and
+    3 s; shrunk to 1280 px it costs what an HD frame does. Frames up to the limit are untouched."""
+
+    def __init__(self, inner: Detector, max_side: int) -> None:
+        self.inner = inner
+        self.max_side = max_side
+        self.name = inner.name
+        self.calibration = inner.calibration
+
+    def detect(self, image: NDArray[np.uint8]) -> Detections:
+        height, width = image.shape[:2]
+        if max(height, width) <= self.max_side:
+            return self.inner.detect(image)
+        scale = self.max_side / max(height, width)
+        size = (max(1, round(width * scale)), max(1, round(height * scale)))
+        found = self.inner.detect(np.ascontiguousarray(cv2.resize(image, size, interpolation=cv2.INTER_AREA)))
+        sx, sy = width / size[0], height / size[1]
+        boxes = found.boxes * np.array([sx, sy, sx, sy])
+        keypoints = None if found.keypoints is None else found.keypoints * np.array([sx, sy, 1.0])
+        return clip_to_frame(boxes, found.scores, width, height, keypoints)
 
 
 class HogDetector:
