@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from service.box_calibration import iou_matrix
+from service.boxes import clip_boxes
 from service.geometry import CameraModel, ground_point
 from service.kalman import BoxKalman
 
@@ -39,6 +40,15 @@ class MotionThresholds:
 FLOOR = MotionThresholds(still=0.15, walking=0.5)
 IMAGE = MotionThresholds(still=0.08, walking=0.3)
 WALKING_WEIGHT = 0.7  # share of the walking direction in the fused orientation at full walking speed
+# A stream's clock may jump: a client restarts, mixes its capture times with none, or sends a time
+# far off. Tracks live across steps of at most MAX_GAP_S forward and BACKWARD_TOLERANCE_S back (a
+# little capture jitter); any other step starts the tracks afresh, so no filter is ever moved on by
+# a gap it cannot model (a step of 1e308 s once left every filter, and every later frame, broken).
+MAX_GAP_S = 10.0
+BACKWARD_TOLERANCE_S = 1.0
+# A predicted box with less than this share of its area inside the frame is not carried over: the
+# person is walking out of view, and a detection picks them up again if they come back.
+MIN_VISIBLE = 0.5
 
 
 def unit(angle_deg: float) -> NDArray[np.float64]:
@@ -120,12 +130,24 @@ class Tracker:
         self.window_s = window_s
         self.tracks: list[Track] = []
         self._next_id = 1
+        self.clock_s: float | None = None  # the time of the last frame seen
 
-    def predicted_boxes(self, time_s: float) -> NDArray[np.float64]:
-        """The boxes of the tracks seen in the last frame, moved on to ``time_s``: what a frame
-        without detection classifies."""
+    def advance_clock(self, time_s: float) -> None:
+        """Move on to ``time_s``; forget every track if the clock jumped (``MAX_GAP_S``)."""
+        if self.clock_s is not None and not -BACKWARD_TOLERANCE_S <= time_s - self.clock_s <= MAX_GAP_S:
+            self.tracks = []  # identities go on from _next_id: a new track is never mistaken for an old one
+        self.clock_s = time_s
+
+    def predicted_boxes(self, time_s: float, width: int, height: int) -> NDArray[np.float64]:
+        """The boxes of the tracks seen in the last frame, moved on to ``time_s`` and clipped to
+        the ``width`` × ``height`` frame: what a frame without detection classifies. A track whose
+        box has left the frame is not carried; unmatched, it is forgotten after ``max_misses``."""
         live = [t.predicted_box(time_s) for t in self.tracks if t.misses == 0]
-        return np.stack(live) if live else np.zeros((0, 4))
+        if not live:
+            return np.zeros((0, 4))
+        clipped, inside = clip_boxes(np.stack(live), width, height)
+        keep = (clipped[:, 2] >= 1) & (clipped[:, 3] >= 1) & (inside >= MIN_VISIBLE)
+        return clipped[keep]
 
     def _assign(self, boxes: NDArray[np.float64], time_s: float) -> dict[int, Track]:
         if not self.tracks or not len(boxes):
@@ -139,6 +161,7 @@ class Tracker:
     ) -> list[TrackedPerson]:
         """Match this frame's boxes to tracks; one answer per box, in the boxes' order."""
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        self.advance_clock(time_s)
         assigned = self._assign(boxes, time_s)
         answers = []
         for i, box in enumerate(boxes):

@@ -67,8 +67,19 @@ def test_lost_tracks_are_forgotten() -> None:
 def test_tracks_predict_their_boxes_at_constant_velocity() -> None:
     tracker = Tracker()
     walk(tracker, BOX, [10.0, 0.0, 0.0, 0.0], 2.0)  # at x = 120 at t = 2
-    predicted = tracker.predicted_boxes(3.0)
+    predicted = tracker.predicted_boxes(3.0, 640, 480)
     assert predicted.shape == (1, 4) and 127.0 < predicted[0, 0] < 133.0
+
+
+def test_a_track_walking_out_of_the_frame_is_clipped_then_no_longer_carried() -> None:
+    # The regression: a predicted box drifted wholly past the right edge and reached the crop.
+    tracker = Tracker()
+    walk(tracker, [500.0, 200.0, 40.0, 100.0], [60.0, 0.0, 0.0, 0.0], 1.0)  # at x = 560 at t = 1, 40 px wide
+    assert tracker.predicted_boxes(1.5, 640, 480)[0, 2] == pytest.approx(40.0, abs=2)  # x ≈ 590: wholly inside
+    clipped = tracker.predicted_boxes(1.9, 640, 480)  # x ≈ 614: about 26 of its 40 px inside
+    assert clipped.shape == (1, 4) and clipped[0, 0] + clipped[0, 2] == 640 and 20 < clipped[0, 2] < 32
+    assert tracker.predicted_boxes(2.3, 640, 480).shape == (0, 4)  # x ≈ 638: gone
+    assert tracker.predicted_boxes(30.0, 640, 480).shape == (0, 4)  # far past the edge
 
 
 @pytest.mark.parametrize(("velocity", "theta"), [((0.0, 1.0), 0.0), ((1.0, 0.0), 90.0), ((0.0, -1.0), 180.0), ((-1.0, 0.0), 270.0)])
@@ -104,3 +115,23 @@ def test_with_a_camera_model_walking_speed_is_in_metres_per_second() -> None:
     assert answer is not None and answer.speed_unit == "m/s" and answer.track_id == 1
     assert answer.speed == pytest.approx(0.8, rel=0.1)
     assert answer.walking_deg is not None and 250.0 < answer.walking_deg < 290.0
+
+
+@pytest.mark.parametrize("jump_s", [1e308, -1e308, 11.0, -5.0, 1e15])
+def test_a_clock_that_jumps_starts_the_tracks_afresh_and_tracking_goes_on(jump_s: float) -> None:
+    # The regression: one frame stamped 1e308 s moved every filter to infinity, and every later frame failed.
+    tracker = Tracker()
+    first = walk(tracker, BOX, [35.0, 0.0, 0.0, 0.0], 1.0)[-1]
+    jumped = tracker.update(np.array([BOX]), np.array([0.0]), 1.0 + jump_s)[0]
+    assert jumped.track_id != first.track_id and len(tracker.tracks) == 1
+    after = tracker.update(np.array([BOX]), np.array([0.0]), 1.0 + jump_s + 0.2)[0]
+    assert after.track_id == jumped.track_id
+    assert np.all(np.isfinite(tracker.predicted_boxes(1.0 + jump_s + 0.3, 640, 480)))
+    assert np.isfinite([after.smoothed_deg, after.fused_deg, after.speed, after.still_s]).all()
+
+
+def test_capture_jitter_keeps_the_tracks() -> None:
+    tracker = Tracker()
+    first = walk(tracker, BOX, [35.0, 0.0, 0.0, 0.0], 1.0)[-1]
+    last_box = [BOX[0] + 35.0, *BOX[1:]]
+    assert tracker.update(np.array([last_box]), np.array([0.0]), 0.5)[0].track_id == first.track_id  # half a second back
