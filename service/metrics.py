@@ -22,6 +22,12 @@ class Metrics:
         )
         self.frames = Counter("facing_frames_total", "frames by what became of them", ["outcome"], registry=self.registry)
         self.persons = Counter("facing_persons_total", "persons classified", registry=self.registry)
+        self.internal_errors = Counter(
+            "facing_internal_errors_total",
+            "failures the server did not expect, by where they happened (each is logged with its traceback)",
+            ["where"],
+            registry=self.registry,
+        )
         self.active_streams = Gauge("facing_active_streams", "WebSocket streams open now", registry=self.registry)
         self.model = Info("facing_model", "the served model", registry=self.registry)
 

@@ -21,7 +21,9 @@ among them a ``rate_limited`` refusal for each frame above the stream's frame-ra
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
+import logging
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -30,7 +32,6 @@ import anyio
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import ValidationError
-from starlette.concurrency import run_in_threadpool
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from model.orientation import angle_to_class
@@ -44,6 +45,14 @@ from service.plan_routes import add_goals, validation_message
 from service.plan_schemas import RobotPoseIn
 from service.schemas import FrameOut
 from service.tracking import WALKING_WEIGHT, Tracker
+
+log = logging.getLogger("facing")
+# A server fault ends a stream with this close code only where the stream itself cannot go on;
+# a frame that fails is answered with an error and the next frame is processed.
+INTERNAL_ERROR_CLOSE = 1011
+# Capture times are seconds on the client's clock (Unix time is about 1.8e9 now): larger ones are a
+# client's mistake, and they lose the precision that a frame's spacing needs.
+MAX_TIMESTAMP_S = 1e10
 
 
 @dataclass
@@ -81,7 +90,12 @@ class StreamSession:
         self.last_accepted_s = -np.inf
 
     async def run(self) -> None:
-        """Serve until the client goes; a client that vanishes mid-send ends the stream quietly."""
+        """Serve until the client goes; a client that vanishes mid-send ends the stream quietly.
+
+        Only the client's close, the server's shutdown (uvicorn closes with 1012) or a protocol
+        violation (a message over the size limit: 1009) end a stream. A failure on one message
+        is answered and the stream goes on; one that leaves the session itself broken is logged,
+        counted, and closes the stream with 1011, never by dropping the connection."""
         try:
             async with anyio.create_task_group() as tasks:
                 tasks.start_soon(self.process_frames)
@@ -93,7 +107,15 @@ class StreamSession:
             # Starlette raises RuntimeError for a send after the close; nothing is left to tell.
             for exc in gone.exceptions:
                 if isinstance(exc, RuntimeError) and "close" not in str(exc).lower() and "disconnect" not in str(exc).lower():
-                    raise
+                    await self.close_on_fault(exc)
+        except* Exception as broken:
+            await self.close_on_fault(broken)
+
+    async def close_on_fault(self, exc: BaseException) -> None:
+        log.error("stream failed; closing it with %d", INTERNAL_ERROR_CLOSE, exc_info=exc)
+        self.metrics.internal_errors.labels(where="stream").inc()
+        with contextlib.suppress(RuntimeError, ConnectionError, WebSocketDisconnect):  # the socket may be gone already
+            await self.websocket.close(code=INTERNAL_ERROR_CLOSE, reason="the server failed; it has been logged")
 
     async def send(self, message: dict[str, Any]) -> None:
         async with self.send_lock:
@@ -117,7 +139,12 @@ class StreamSession:
                         "rate_limited", f"frames come faster than {self.settings.max_stream_fps:g} per second; this one is dropped", refused
                     )
             elif message.get("text") is not None:
-                await self.handle_control(message["text"])
+                try:
+                    await self.handle_control(message["text"])
+                except (WebSocketDisconnect, ConnectionError):
+                    raise
+                except Exception:
+                    await self.report_internal_error(None)
 
     def accept_frame(self, data: bytes) -> int | None:
         """Take a frame into the waiting slot; the id of a frame refused for the rate limit, else None."""
@@ -164,9 +191,9 @@ class StreamSession:
                 await self.send_error("invalid_control", "frame_id must be an integer")
                 return
             if timestamp is not None and (
-                not isinstance(timestamp, (int, float)) or isinstance(timestamp, bool) or not np.isfinite(timestamp)
+                not isinstance(timestamp, (int, float)) or isinstance(timestamp, bool) or not abs(timestamp) <= MAX_TIMESTAMP_S
             ):
-                await self.send_error("invalid_control", "timestamp must be a finite number of seconds")
+                await self.send_error("invalid_control", f"timestamp must be a number of seconds within ±{MAX_TIMESTAMP_S:g}")
                 return
             if control.get("robot") is not None:
                 try:
@@ -240,14 +267,23 @@ class StreamSession:
             if frame is None:
                 continue
             try:
-                answer = await run_in_threadpool(self.process, frame)
+                answer = await anyio.to_thread.run_sync(self.process, frame, limiter=self.runtime.frame_slots)
             except FacingError as exc:
                 await self.send_error(exc.code, str(exc), frame.frame_id)
+                continue
+            except Exception:
+                await self.report_internal_error(frame.frame_id)
                 continue
             self.processed += 1
             self.metrics.frames.labels(outcome="processed").inc()
             answer.update(self.counters(frame))
             await self.send(answer)
+
+    async def report_internal_error(self, frame_id: int | None) -> None:
+        """A failure nobody expected: logged with its traceback, counted, answered; the stream goes on."""
+        log.exception("stream: processing %s failed", "a control message" if frame_id is None else f"frame {frame_id}")
+        self.metrics.internal_errors.labels(where="stream").inc()
+        await self.send_error("internal_error", "the server failed to process this message; it has been logged", frame_id)
 
     def counters(self, frame: PendingFrame) -> dict[str, Any]:
         age_ms = (time.monotonic() - frame.received_s) * 1000
@@ -266,6 +302,7 @@ class StreamSession:
         image = decode_image(frame.data, self.settings.max_pixels)
         decode_ms = (time.perf_counter() - started) * 1000
         when = frame.capture_timestamp if frame.capture_timestamp is not None else frame.received_s
+        self.tracker.advance_clock(when)
         mode = self.detection_mode()
         if mode == "full":
             analysis = analyse_frame(image, self.runtime.classifier, self.detector, keypoint_kappa=self.runtime.settings.keypoint_kappa)
@@ -275,7 +312,8 @@ class StreamSession:
             analysis = self.analyse_strip(image, when)
             self.frames_since_detection = 0
         else:
-            analysis = analyse_frame(image, self.runtime.classifier, self.detector, self.tracker.predicted_boxes(when))
+            carried = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0])
+            analysis = analyse_frame(image, self.runtime.classifier, self.detector, carried)
             self.frames_since_detection += 1
         analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
         self.metrics.observe_timings(analysis.timings_ms)
@@ -326,7 +364,7 @@ class StreamSession:
     def analyse_strip(self, image: NDArray[np.uint8], when: float) -> FrameAnalysis:
         """Detect in the next strip; carry the tracks elsewhere over on their predicted boxes."""
         started = time.perf_counter()
-        predicted = self.tracker.predicted_boxes(when)
+        predicted = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0])
         count = strips.strip_count(self.full_frame_ms, self.budget_ms)
         region = strips.strip(image.shape[1], self.strip_turn % count, count, strips.overlap_for(image.shape[1], predicted))
         self.strip_turn += 1
