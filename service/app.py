@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
+import anyio
 import numpy as np
 from fastapi import FastAPI, Query, Request, WebSocket
 from fastapi.exceptions import RequestValidationError
@@ -29,7 +30,7 @@ from service.bodies import read_body, read_form
 from service.box_calibration import BoxCalibration
 from service.boxes import parse_boxes
 from service.classifier import OrientationClassifier
-from service.detector import Detector, HaarDetector, HogDetector
+from service.detector import Detector, HaarDetector, HogDetector, WithinSide
 from service.geometry import CameraModel
 from service.imaging import IMAGE_TYPES, decode_image
 from service.metrics import Metrics
@@ -66,6 +67,9 @@ class Runtime:
     detector: Detector  # the default one
     detectors: dict[str, Detector]
     maps: MapStore
+    # Frames decoded and analysed at once, REST and streams together: each holds a decoded image and
+    # the detector's scratch, so this is what bounds the server's memory (README, "Limits").
+    frame_slots: anyio.CapacityLimiter
     ready: bool = False
     active_streams: int = 0
 
@@ -117,7 +121,7 @@ def build_detectors(settings: Settings) -> dict[str, Detector]:
         detectors["yolo"] = YoloDetector(
             settings.yolo_model_path, score_threshold=settings.yolo_score_threshold, nms_iou=settings.nms_iou, threads=settings.onnx_threads
         )
-    return detectors
+    return {name: WithinSide(detector, settings.detection_max_side) for name, detector in detectors.items()}
 
 
 def build_detector(settings: Settings) -> Detector:
@@ -201,6 +205,7 @@ def create_app(
             detector=detectors_by_name[settings.detector],
             detectors=detectors_by_name,
             maps=maps or build_map_store(settings),
+            frame_slots=anyio.CapacityLimiter(settings.max_concurrent_frames),
         )
         app.state.runtime = runtime
         await run_in_threadpool(warm_up, runtime)
@@ -230,7 +235,12 @@ def create_app(
             response = error_response(401, "unauthorized", "this server needs an API key: send 'Authorization: Bearer KEY'")
             response.headers["WWW-Authenticate"] = "Bearer"
         else:
-            response = await call_next(request)
+            try:
+                response = await call_next(request)
+            except Exception:
+                # Answered here rather than by Starlette's last-resort handler, which re-raises after
+                # its 500 so that uvicorn drops the connection: a client reusing it saw a reset.
+                response = internal_error(request)
         route = getattr(request.scope.get("route"), "path", "unmatched")
         metrics.requests.labels(route=route, status=str(response.status_code)).inc()
         log.info(
@@ -261,10 +271,14 @@ def create_app(
     async def http_error(_: Request, exc: StarletteHTTPException) -> JSONResponse:
         return error_response(exc.status_code, "http_error", str(exc.detail))
 
+    def internal_error(request: Request) -> JSONResponse:
+        log.exception("unexpected error on %s %s", request.method, request.url.path)
+        metrics.internal_errors.labels(where="rest").inc()
+        return error_response(500, "internal_error", "the server failed to process the request; it has been logged")
+
     @app.exception_handler(Exception)
     async def unexpected_error(request: Request, exc: Exception) -> JSONResponse:
-        log.exception("unexpected error on %s %s", request.method, request.url.path)
-        return error_response(500, "internal_error", "the server failed to process the request; it has been logged")
+        return internal_error(request)
 
     @app.get("/healthz", response_model=StatusOut, tags=["health"])
     async def healthz() -> StatusOut:
@@ -362,7 +376,7 @@ def create_app(
                 add_goals(out, robot_pose, map_id, runtime.maps, runtime.settings.robot_radius_m)
             return out
 
-        return await run_in_threadpool(run)
+        return await anyio.to_thread.run_sync(run, limiter=runtime.frame_slots)
 
     @app.post("/v1/crops", response_model=CropsOut, responses=ERROR_RESPONSES, tags=["orientation"])
     async def post_crops(request: Request) -> CropsOut:
@@ -384,7 +398,7 @@ def create_app(
                 crops=[orientation_out(o) for o in orientations], timings_ms={"total": round((time.perf_counter() - started) * 1000, 3)}
             )
 
-        return await run_in_threadpool(run)
+        return await anyio.to_thread.run_sync(run, limiter=runtime.frame_slots)
 
     app.include_router(build_router())
     default_openapi = app.openapi

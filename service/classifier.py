@@ -19,6 +19,10 @@ from model.crop import to_network_input
 from service.errors import ModelLoadError
 from service.onnx_sessions import cpu_session
 
+# ONNX Runtime's arena keeps the largest batch it has ever run: a request of 256 boxes grew the
+# server by 100 MiB for good. 32 crops a run cost the same per crop (docs/benchmarks.md).
+MAX_BATCH = 32
+
 
 class OrientationClassifier:
     def __init__(self, session: ort.InferenceSession, config: ModelConfig, metadata: dict[str, str]) -> None:
@@ -53,11 +57,12 @@ class OrientationClassifier:
         return cls(session, config, metadata)
 
     def classify(self, crops: NDArray[np.uint8]) -> NDArray[np.float32]:
-        """N × S × S × 3 RGB crops → N × 8 probabilities."""
-        if len(crops) == 0:
-            return np.zeros((0, self.config.num_classes), dtype=np.float32)
-        inputs = to_network_input(crops, self.config)
-        return np.asarray(self.session.run([self._output_name], {self._input_name: inputs})[0], dtype=np.float32)
+        """N × S × S × 3 RGB crops → N × 8 probabilities, in batches of at most ``MAX_BATCH``."""
+        answers = [np.zeros((0, self.config.num_classes), dtype=np.float32)]
+        for start in range(0, len(crops), MAX_BATCH):
+            inputs = to_network_input(crops[start : start + MAX_BATCH], self.config)
+            answers.append(np.asarray(self.session.run([self._output_name], {self._input_name: inputs})[0], dtype=np.float32))
+        return np.concatenate(answers)
 
     def describe(self) -> dict[str, Any]:
         """The model card's metadata, as ``GET /v1/model`` returns it."""

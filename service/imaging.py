@@ -41,7 +41,8 @@ def decode_image(data: bytes, max_pixels: int) -> NDArray[np.uint8]:
             if width * height > max_pixels:
                 raise ImageTooLarge(f"the image is {width}×{height} = {width * height} pixels; the limit is {max_pixels}")
             image.load()
-            rgb = image.convert("RGB")
+            # An RGB image is used as it is: a converted copy of a 4096 × 4096 frame is 48 MB more at the peak.
+            rgb = image if image.mode == "RGB" else image.convert("RGB")
     except (ImageTooLarge, InvalidImage):
         raise
     except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:

@@ -66,6 +66,18 @@ class Settings(BaseSettings):
     max_request_bytes: int = Field(10 * 1024 * 1024, gt=0, description="largest request body accepted")
     max_pixels: int = Field(4096 * 4096, gt=0, description="largest decoded image (width × height); stops decompression bombs")
     max_boxes: int = Field(256, gt=0, description="most boxes one request may give")
+    max_concurrent_frames: int = Field(
+        4, gt=0, le=64, description="frames decoded and analysed at once, REST and streams together; more wait their turn"
+    )
+    max_connections: int = Field(
+        64, gt=0, description="open HTTP and WebSocket connections at once; more are answered 503 (each may hold a request body)"
+    )
+    detection_max_side: int = Field(
+        1280,
+        ge=128,
+        le=8192,
+        description="frames longer than this are shrunk for the detector (its boxes scaled back); crops stay full-size",
+    )
     camera: CameraModel | None = Field(
         None,
         description="default camera model (JSON: fx, fy, cx, cy, height_m, pitch_rad) for floor positions; requests may give their own",
