@@ -98,6 +98,7 @@ def test_the_robot_weighs_its_refined_keypoints_at_their_own_kappa() -> None:
 
     robot, at_default = perceptions(load_settings([]), ["movenet", "movenet-kappa2"])
     assert robot.keypoint_kappa == REFINED_KAPPA != DEFAULT_KAPPA == at_default.keypoint_kappa
-    assert robot.detector.refine_people == at_default.detector.refine_people == 2
+    movenets = [p.detector.inner for p in (robot, at_default)]  # type: ignore[attr-defined]  # inside the service's frame-size bound
+    assert [m.refine_people for m in movenets] == [2, 2]
     # The recipe the README gives a robot is the one the simulated home runs.
     assert ROBOT_ENV in (Path(__file__).resolve().parents[2] / "README.md").read_text()

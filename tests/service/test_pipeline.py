@@ -3,17 +3,22 @@
 from __future__ import annotations
 
 import json
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from model import pets
+from model.crop import MAX_REGION_SCALE
 from model.metrics import orientation_metrics
 from service.app import build_detector
-from service.classifier import OrientationClassifier
+from service.boxes import parse_boxes
+from service.classifier import MAX_BATCH, OrientationClassifier
 from service.detector import HogDetector
-from service.errors import ModelLoadError
+from service.errors import InvalidBoxes, ModelLoadError
 from service.pipeline import analyse_frame
 from service.settings import BUNDLED_MODEL, load_settings
 from tests.frames import frame_rgb, gt_boxes, iou
@@ -118,3 +123,50 @@ def test_keypoints_are_weighed_in_only_where_the_detector_gives_them(classifier:
         assert f.orientation.keypoint_deg is not None
         expected = fuse(np.array(a.orientation.probabilities), f.orientation.keypoint_deg)
         assert f.orientation.probabilities == pytest.approx(expected.tolist(), abs=1e-4)
+
+
+FINITE = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    boxes=st.lists(st.tuples(FINITE, FINITE, FINITE, FINITE) | st.tuples(*[st.floats(-2000, 4000)] * 4), min_size=1, max_size=4),
+    scale=st.sampled_from([1, 2, 4]),
+)
+def test_any_finite_boxes_are_refused_or_classified_within_a_memory_bound(
+    classifier: OrientationClassifier, boxes: list[tuple[float, float, float, float]], scale: int
+) -> None:
+    image = np.ascontiguousarray(frame_rgb()[::scale, ::scale])  # 768 × 576 at full scale
+    height, width = image.shape[:2]
+    tracemalloc.start()
+    try:
+        try:
+            given_boxes = parse_boxes(json.dumps(boxes), width, height, max_boxes=8)
+        except InvalidBoxes as refused:
+            assert str(refused).startswith("box ")  # it says which box and why
+            return
+        analysis = analyse_frame(image, classifier, HogDetector(), boxes=given_boxes)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert len(analysis.persons) == len(boxes)
+    # The regression: a 15000 px box made a 1.1 GB crop of a 768 × 576 frame.
+    assert peak <= (MAX_REGION_SCALE + 1) * image.nbytes + 256 * 1024, f"{peak} bytes for boxes {boxes}"
+
+
+@pytest.mark.parametrize("box", [[0, 0, 3000, 3000], [767.9, 10, 1, 1], [-40, 500, 60, 200], [-3000, -3000, 3001, 3001]])
+def test_boxes_at_the_limits_of_what_is_accepted_give_a_crop(classifier: OrientationClassifier, box: list[float]) -> None:
+    # The largest accepted, a sliver of a pixel inside, one over a corner, one reaching in from far away.
+    image = frame_rgb()
+    given_boxes = parse_boxes(json.dumps([box]), image.shape[1], image.shape[0], max_boxes=8)
+    assert len(analyse_frame(image, classifier, HogDetector(), boxes=given_boxes).persons) == 1
+
+
+def test_many_crops_are_classified_in_bounded_batches_with_the_same_answers(classifier: OrientationClassifier) -> None:
+    rng = np.random.default_rng(5)
+    crops = rng.integers(0, 256, (MAX_BATCH * 3 + 5, 32, 32, 3), dtype=np.uint8)
+    together = classifier.classify(crops)
+    one_by_one = np.concatenate([classifier.classify(crops[i : i + 1]) for i in range(len(crops))])
+    assert together.shape == (len(crops), 8)
+    np.testing.assert_allclose(together, one_by_one, atol=1e-6)
+    assert classifier.classify(crops[:0]).shape == (0, 8)
