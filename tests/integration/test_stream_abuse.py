@@ -14,17 +14,9 @@ from websockets.sync.client import connect
 
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import start_server, stop, wait_ready
-from tests.strategies import JSON_VALUES
+from tests.strategies import STREAM_CONTROL
 
 pytestmark = pytest.mark.slow
-
-CONTROL = st.fixed_dictionaries(
-    {"type": st.sampled_from(["config", "frame", "dance", 3])},
-    optional={
-        key: JSON_VALUES
-        for key in ("budget_ms", "detector", "detect_every", "camera", "robot", "map_id", "walking_fusion", "frame_id", "timestamp")
-    },
-)
 
 
 def ws_url(server_url: str) -> str:
@@ -32,7 +24,7 @@ def ws_url(server_url: str) -> str:
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(messages=st.lists(CONTROL, min_size=1, max_size=5))
+@given(messages=st.lists(STREAM_CONTROL, min_size=1, max_size=5))
 def test_any_control_message_is_answered_and_the_stream_goes_on(server_url: str, messages: list[dict[str, object]]) -> None:
     with connect(ws_url(server_url), max_size=None) as ws:
         for message in messages:
