@@ -11,12 +11,12 @@ from typing import Any
 import numpy as np
 
 
-def rss_mib(pid: int) -> float:
-    """Resident memory of a process, from /proc (Linux)."""
+def rss_mib(pid: int, field: str = "VmRSS") -> float:
+    """Resident memory of a process from /proc (Linux): now (VmRSS), or its high-water mark (VmHWM)."""
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
+        if line.startswith(f"{field}:"):
             return int(line.split()[1]) / 1024
-    raise RuntimeError(f"no VmRSS for process {pid}")
+    raise RuntimeError(f"no {field} for process {pid}")
 
 
 def stream_memory(url: str, pid: int, jpegs: list[bytes], minutes: float, fps: float = 7.0, sample_s: float = 5.0) -> dict[str, Any]:
