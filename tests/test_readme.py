@@ -14,3 +14,17 @@ def test_every_setting_is_in_the_readme_table() -> None:
     for name in Settings.model_fields:
         flag, variable = f"`--{name.replace('_', '-')}`", f"`FACING_{name.upper()}`"
         assert f"| {flag} | {variable} |" in text, f"README's configuration table lacks {name}"
+
+
+def test_readme_states_the_limits_the_code_enforces() -> None:
+    from service.boxes import MAX_BOX_SCALE
+    from service.stream import MAX_TIMESTAMP_S
+    from service.tracking import BACKWARD_TOLERANCE_S, MAX_GAP_S
+
+    text = " ".join(README.read_text().split())
+    assert f"at most {MAX_BOX_SCALE} times the image's longer side ({MAX_BOX_SCALE * 768} px on a 768×576 frame)" in text
+    assert MAX_TIMESTAMP_S == 1e10 and "within ±1e10 s" in text
+    assert f"at most {MAX_GAP_S:g} s forward and {BACKWARD_TOLERANCE_S:g} s back" in text
+    from tests.integration.test_resilience import FRAME_MIB
+
+    assert f"idle + `max_concurrent_frames` × {FRAME_MIB} MiB + `max_connections` × 3 × `max_request_bytes`" in text
