@@ -16,16 +16,19 @@ from service.settings import Settings, load_settings
 
 
 def bound_the_heap() -> None:
-    """Keep glibc from holding on to freed frames. By default it raises its mmap threshold after each
-    large free (so later frames come from the heap and stay resident) and gives every worker thread an
-    arena of its own: twelve 4096 × 4096 frames left the server 400 MiB above idle for good."""
+    """Keep glibc from holding on to the buffers of large frames. By default it raises its mmap
+    threshold after each large free, so later large buffers come from the heap and stay resident:
+    twelve 4096 × 4096 frames left the server 400 MiB above idle for good. A fixed threshold sends
+    buffers over 16 MiB (a 4096 × 4096 frame is 48 MiB) back to the system when freed; fixing it also
+    fixes the trim threshold, set to 32 MiB so that ordinary frames reuse the heap as before
+    (a 128 KiB one cost 13 % of REST latency at 640 × 480; 32 MiB costs nothing measurable)."""
     try:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:  # not glibc: its allocator has its own policy
         return
-    m_mmap_threshold, m_arena_max = -3, -8
-    libc.mallopt(m_mmap_threshold, 1 << 20)  # a fixed threshold: buffers over 1 MiB go back to the system when freed
-    libc.mallopt(m_arena_max, 2)
+    m_trim_threshold, m_mmap_threshold = -1, -3
+    libc.mallopt(m_mmap_threshold, 16 << 20)
+    libc.mallopt(m_trim_threshold, 32 << 20)
 
 
 def main(argv: list[str] | None = None) -> int:
