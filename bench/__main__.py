@@ -175,10 +175,21 @@ def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, An
     return rows
 
 
-def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float) -> dict[str, Any]:
+STREAM_SIZES = [(640, 480), (768, 576), (1280, 720)]  # a robot's usual camera, vtest.avi's native size, HD
+
+
+def stream_jpegs(frames: dict[int, np.ndarray], size: tuple[int, int], count: int = 40) -> list[bytes]:
+    """``count`` consecutive frames at ``size`` (w, h) as JPEG; at the native size, as recorded."""
+    chosen = [frames[f] for f in sorted(frames)[:count]]
+    resized = [f if f.shape[1::-1] == size else cv2.resize(f, size, interpolation=cv2.INTER_AREA) for f in chosen]
+    return [cv2.imencode(".jpg", cv2.cvtColor(f, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for f in resized]
+
+
+def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float, size: tuple[int, int]) -> dict[str, Any]:
     from websockets.sync.client import connect
 
     answers: list[dict[str, Any]] = []
+    failures: list[str] = []
     with connect(url.replace("http", "ws") + "/v1/stream", max_size=None) as ws:
 
         def read() -> None:
@@ -187,8 +198,12 @@ def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float) -> di
                     message = json.loads(ws.recv(timeout=5))
                     if message.get("type") == "result":
                         answers.append(message)
-            except Exception:  # noqa: BLE001 - the stream ends by timing out
+                    elif message.get("error", {}).get("code") != "rate_limited":  # refusals above max_stream_fps are counted apart
+                        failures.append(str(message.get("error")))
+            except TimeoutError:  # the stream ends by falling silent
                 return
+            except Exception as exc:  # noqa: BLE001 - a stream that dies is counted, not raised
+                failures.append(f"stream ended: {exc!r}")
 
         reader = threading.Thread(target=read)
         reader.start()
@@ -202,21 +217,36 @@ def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float) -> di
     ages = [a["age_ms"] for a in answers]
     last = answers[-1] if answers else {}
     return {
+        "resolution": f"{size[0]}×{size[1]}",
         "fps": fps,
         "frames_sent": count,
         "answered": len(answers),
         "dropped": last.get("dropped"),
+        "rate_limited": last.get("rate_limited"),
+        "errors": len(failures),
         "detected_share": round(float(np.mean([a["detected"] for a in answers])), 3) if answers else None,
+        "strips_share": round(float(np.mean([a["detection"].startswith("strip") for a in answers])), 3) if answers else None,
         "age_p50_ms": round(percentile(ages, 50), 1),
         "age_p95_ms": round(percentile(ages, 95), 1),
     }
+
+
+def bench_streams(url: str, frames: dict[int, np.ndarray], seconds: float) -> list[dict[str, Any]]:
+    """The stream at each size and frame rate, one after another on one server."""
+    rows = []
+    for size in STREAM_SIZES:
+        jpegs = stream_jpegs(frames, size)
+        for fps in (7.0, 15.0, 30.0):
+            rows.append(bench_stream(url, jpegs, fps, seconds, size))
+            print(json.dumps(rows[-1]))
+    return rows
 
 
 def targets(report: dict[str, Any]) -> list[dict[str, Any]]:
     """Each target of the streaming and benchmark issues beside what this run measured."""
     rest = {(r["what"].split(" ")[0], r["concurrency"]): r for r in report["rest"]}
     served, bare = rest[("POST", 1)], rest[("bare", 1)]
-    stream = {s["fps"]: s for s in report["stream"]}
+    stream = {s["fps"]: s for s in report["stream"] if s.get("resolution", "640×480") == "640×480"}
     default = report["detection"][0]
     rows = [
         ("REST p50, one client", "≤ 60 ms", f"{served['p50_ms']} ms", served["p50_ms"] <= 60),
@@ -235,6 +265,18 @@ def targets(report: dict[str, Any]) -> list[dict[str, Any]]:
         ),
         ("stream at 7 fps: p95 age", "≤ 120 ms", f"{stream[7.0]['age_p95_ms']} ms", stream[7.0]["age_p95_ms"] <= 120),
         ("stream at 30 fps: p95 age", "≤ 150 ms", f"{stream[30.0]['age_p95_ms']} ms", stream[30.0]["age_p95_ms"] <= 150),
+    ]
+    for row in report["stream"]:
+        if row.get("resolution", "640×480") != "640×480" and row["fps"] == 7.0:
+            rows.append(
+                (
+                    f"stream at {row['resolution']}, 7 fps: every frame answered, no error",
+                    "all",
+                    f"{row['answered']} of {row['frames_sent']}, {row['errors']} errors",
+                    row["dropped"] == 0 and row["errors"] == 0,
+                )
+            )
+    rows += [
         (f"detection F1, default detector ({default['detector']})", "≥ 0.85", str(default["f1"]), default["f1"] >= 0.85),
     ]
     peer = next((r for r in report.get("orientation", []) if r["method"].startswith("MediaPipe")), None)
@@ -296,7 +338,13 @@ Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpu
 
 {table(report["rest"])}
 
-## Stream: vtest.avi frames replayed over the WebSocket (640×480 JPEG, default settings)
+## Stream: vtest.avi frames replayed over the WebSocket (JPEG at each size, default settings)
+
+{f"Made by `{report['stream_command']}` on {report['stream_date']}. " if "stream_command" in report else ""}Where a whole
+frame's HOG costs more than half the 150 ms budget (at 1280×720; at 768×576 when the machine is busy), the stream
+detects in strips (`strips_share`) and carries the tracks elsewhere on their predicted boxes, while people walk out of
+the view. `rate_limited` counts frames refused above the 30 fps limit (a client at exactly 30 fps meets it with jitter);
+`errors` counts every other error answer.
 
 {table(report["stream"])}
 
@@ -319,6 +367,24 @@ honest measure of the net.
 """
 
 
+def update_stream_table(out: Path, seconds: float) -> None:
+    """Measure the stream table again and write it into the last full report."""
+    report = json.loads((out / "benchmarks.json").read_text())
+    gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
+    frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1, report["every"])))
+    process, url = start_server()
+    try:
+        report["stream"] = bench_streams(url, frames, seconds)
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
+    report["stream_command"] = "python -m bench --only stream" + (f" --stream-seconds {seconds:g}" if seconds != 12.0 else "")
+    report["stream_date"] = time.strftime("%Y-%m-%d")
+    (out / "benchmarks.json").write_text(json.dumps(report, indent=1))
+    (out / "benchmarks.md").write_text(markdown(report))
+    print(markdown(report))
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame for detection")
@@ -328,9 +394,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--memory-minutes", type=float, default=10.0, help="length of the memory stream")
     parser.add_argument("--out", type=Path, default=REPO / "docs")
     parser.add_argument("--render-only", action="store_true", help="rewrite benchmarks.md from benchmarks.json, measuring nothing")
+    parser.add_argument("--only", choices=["stream"], help="measure this table alone and update it in benchmarks.json")
     args = parser.parse_args(argv)
     if args.render_only:
         (args.out / "benchmarks.md").write_text(markdown(json.loads((args.out / "benchmarks.json").read_text())))
+        return
+    if args.only == "stream":
+        update_stream_table(args.out, args.stream_seconds)
         return
 
     data_dir = pets.default_data_dir()
@@ -354,14 +424,12 @@ def main(argv: list[str] | None = None) -> None:
     }
     print(json.dumps(tracking_report, indent=1))
 
-    small = [cv2.resize(frames[f], (640, 480), interpolation=cv2.INTER_AREA) for f in sorted(frames)[:40]]
-    jpegs = [cv2.imencode(".jpg", cv2.cvtColor(f, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for f in small]
+    jpegs = stream_jpegs(frames, (640, 480))
     process, url = start_server()
     try:
         rest = bench_rest(url, jpegs, args.requests)
         print(json.dumps(rest, indent=1))
-        stream = [bench_stream(url, jpegs, fps, args.stream_seconds) for fps in (7.0, 15.0, 30.0)]
-        print(json.dumps(stream, indent=1))
+        stream = bench_streams(url, frames, args.stream_seconds)
         memory_report = stream_memory(url, process.pid, jpegs, args.memory_minutes)
         print(json.dumps(memory_report, indent=1))
     finally:
