@@ -55,6 +55,15 @@ INTERNAL_ERROR_CLOSE = 1011
 MAX_TIMESTAMP_S = 1e10
 
 
+@dataclass(frozen=True)
+class FrameHeader:
+    """A checked ``{"type": "frame", ...}`` message, waiting for the binary frame it describes."""
+
+    frame_id: int | None = None  # None: numbered by arrival
+    timestamp: float | None = None
+    robot: RobotPoseIn | None = None
+
+
 @dataclass
 class PendingFrame:
     data: bytes
@@ -84,7 +93,7 @@ class StreamSession:
         self.pending: PendingFrame | None = None
         self.wake = asyncio.Event()
         self.send_lock = asyncio.Lock()
-        self.header: dict[str, Any] | None = None
+        self.header: FrameHeader | None = None
         self.binary_count = 0
         self.received = self.processed = self.dropped = self.rate_limited = 0
         self.last_accepted_s = -np.inf
@@ -132,25 +141,27 @@ class StreamSession:
                 return
             if message["type"] == "websocket.disconnect":
                 return
-            if message.get("bytes") is not None:
-                refused = self.accept_frame(message["bytes"])
-                if refused is not None:
-                    await self.send_error(
-                        "rate_limited", f"frames come faster than {self.settings.max_stream_fps:g} per second; this one is dropped", refused
-                    )
-            elif message.get("text") is not None:
-                try:
+            try:
+                if message.get("bytes") is not None:
+                    refused = self.accept_frame(message["bytes"])
+                    if refused is not None:
+                        await self.send_error(
+                            "rate_limited",
+                            f"frames come faster than {self.settings.max_stream_fps:g} per second; this one is dropped",
+                            refused,
+                        )
+                elif message.get("text") is not None:
                     await self.handle_control(message["text"])
-                except (WebSocketDisconnect, ConnectionError):
-                    raise
-                except Exception:
-                    await self.report_internal_error(None)
+            except (WebSocketDisconnect, ConnectionError):
+                raise
+            except Exception:
+                await self.report_internal_error(None)
 
     def accept_frame(self, data: bytes) -> int | None:
         """Take a frame into the waiting slot; the id of a frame refused for the rate limit, else None."""
         now = time.monotonic()
-        header, self.header = self.header, None
-        frame_id = int(header["frame_id"]) if header and "frame_id" in header else self.binary_count
+        header, self.header = self.header or FrameHeader(), None
+        frame_id = header.frame_id if header.frame_id is not None else self.binary_count
         self.binary_count += 1
         self.received += 1
         self.metrics.frames.labels(outcome="received").inc()
@@ -163,15 +174,7 @@ class StreamSession:
         if self.pending is not None:  # latest frame wins
             self.dropped += 1
             self.metrics.frames.labels(outcome="dropped").inc()
-        timestamp = header.get("timestamp") if header else None
-        robot = header.get("robot") if header else None
-        self.pending = PendingFrame(
-            data,
-            frame_id,
-            now,
-            float(timestamp) if isinstance(timestamp, (int, float)) else None,
-            robot if isinstance(robot, RobotPoseIn) else None,
-        )
+        self.pending = PendingFrame(data, frame_id, now, header.timestamp, header.robot)
         self.wake.set()
         return None
 
@@ -195,13 +198,14 @@ class StreamSession:
             ):
                 await self.send_error("invalid_control", f"timestamp must be a number of seconds within ±{MAX_TIMESTAMP_S:g}")
                 return
+            robot = None
             if control.get("robot") is not None:
                 try:
-                    control["robot"] = RobotPoseIn.model_validate(control["robot"])
+                    robot = RobotPoseIn.model_validate(control["robot"])
                 except ValidationError as exc:
                     await self.send_error("invalid_control", f"robot must be {{x, y, yaw}} in the map frame: {validation_message(exc)}")
                     return
-            self.header = control
+            self.header = FrameHeader(frame_id, None if timestamp is None else float(timestamp), robot)
         elif kind == "config":
             if "detect_every" in control:
                 every = control["detect_every"]

@@ -119,8 +119,10 @@ class StreamProtocol(RuleBasedStateMachine):
         timestamp=st.none() | st.floats(0, 100) | st.floats(allow_nan=False, allow_infinity=False),
     )
     def frame(self, size: tuple[int, int] | None, index: int, timestamp: float | None) -> None:
-        if timestamp is not None:
+        if timestamp is not None:  # a header of its own, replacing any pending one
             self.ws.send(json.dumps({"type": "frame", "timestamp": timestamp}))
+            if abs(timestamp) <= MAX_TIMESTAMP_S:
+                self.header_id = None
         expected = self.next_frame_id()
         self.ws.send(video_jpegs(100, 103, size)[index])
         answer = self.receive()
@@ -185,5 +187,5 @@ def test_any_sequence_of_messages_keeps_the_stream_open_and_answered(protocol_se
     StreamProtocol.url = protocol_server
     run_state_machine_as_test(
         StreamProtocol,
-        settings=settings(max_examples=40, stateful_step_count=25, deadline=None, suppress_health_check=list(HealthCheck)),
+        settings=settings(max_examples=150, stateful_step_count=25, deadline=None, suppress_health_check=list(HealthCheck)),
     )
