@@ -32,9 +32,9 @@ from bench import tracking
 from bench.memory import stream_memory
 from bench.orientation import bench_orientation
 from model import pets
-from service.app import build_detectors
 from service.box_calibration import detection_f1
 from service.classifier import OrientationClassifier
+from service.detectors import build_detectors
 from service.imaging import decode_image
 from service.pipeline import analyse_frame
 from service.settings import load_settings

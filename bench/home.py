@@ -31,17 +31,16 @@ from tqdm import tqdm
 
 from model.metrics import class_distance
 from model.orientation import angle_to_class, wrap_deg
-from service.app import build_detector
-from service.box_calibration import iou_matrix
+from service.boxes import iou_matrix
 from service.classifier import OrientationClassifier
 from service.detector import Detector
+from service.detectors import build_detector
 from service.geometry import CameraModel, person_position
 from service.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
 from service.keypoint_orientation import REFINED_KAPPA
 from service.pipeline import analyse_frame
 from service.plan_image import draw_plan
-from service.plan_routes import person_in_map
-from service.planner import Pose2D, plan
+from service.planner import Pose2D, person_in_map, plan
 from service.second_look import Sighting, fuse_sightings, second_viewpoint
 from service.settings import Settings, load_settings
 

@@ -22,7 +22,7 @@ from bench.tracking import angle_scores
 from model import pets
 from model.dataset import build_crop_set
 from model.metrics import orientation_metrics
-from service.box_calibration import match_boxes
+from service.boxes import match_boxes
 from service.classifier import OrientationClassifier
 from service.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA, fuse, keypoint_theta
 from service.movenet import MoveNetDetector, centred_person

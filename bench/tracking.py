@@ -19,7 +19,7 @@ from tqdm import tqdm
 from model import pets
 from model.metrics import class_distance
 from model.orientation import angle_to_class, circular_difference_deg
-from service.box_calibration import iou_matrix
+from service.boxes import iou_matrix
 from service.classifier import OrientationClassifier
 from service.detector import Detector
 from service.pipeline import analyse_frame

@@ -54,7 +54,7 @@ def model_probabilities(path: Path, split: str = "val") -> tuple[NDArray[np.floa
         crops = build_crop_set(split_labels(load_labels(), split), config)  # type: ignore[arg-type]
         inputs = to_network_input(crops.images, config)
         return np.asarray(session.run(None, {session.get_inputs()[0].name: inputs})[0], dtype=np.float32), crops
-    from model.export import load_checkpoint
+    from model.net import load_checkpoint
     from model.train import predict_probabilities
 
     net, config, _ = load_checkpoint(path)

@@ -27,21 +27,12 @@ import torch
 from model.config import METADATA_KEY, ModelConfig
 from model.evaluate import Evaluation, confusion_markdown, evaluate_probabilities, model_probabilities
 from model.metrics import class_distance
-from model.net import WithSoftmax, build_net, count_parameters
+from model.net import WithSoftmax, count_parameters, load_checkpoint
 from model.pets import VAL_PERSONS
 
 OPSET = 17
 INPUT_NAME = "input"
 OUTPUT_NAME = "probabilities"
-
-
-def load_checkpoint(path: Path) -> tuple[torch.nn.Module, ModelConfig, dict[str, Any]]:
-    checkpoint = torch.load(path, map_location="cpu", weights_only=False)
-    config = ModelConfig.from_json(checkpoint["model_config"])
-    net = build_net(config)
-    net.load_state_dict(checkpoint["state_dict"])
-    net.eval()
-    return net, config, checkpoint.get("summary", {})
 
 
 def _export_graph(wrapped: torch.nn.Module, dummy: torch.Tensor, path: Path) -> None:

@@ -10,6 +10,9 @@ The LRN constants are those of the TensorFlow CIFAR-10 net that this design foll
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Any
+
 import torch
 from torch import nn
 
@@ -90,3 +93,12 @@ def build_net(config: ModelConfig, dropout: float = 0.0) -> nn.Module:
 
 def count_parameters(net: nn.Module) -> int:
     return sum(p.numel() for p in net.parameters())
+
+
+def load_checkpoint(path: Path) -> tuple[torch.nn.Module, ModelConfig, dict[str, Any]]:
+    checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+    config = ModelConfig.from_json(checkpoint["model_config"])
+    net = build_net(config)
+    net.load_state_dict(checkpoint["state_dict"])
+    net.eval()
+    return net, config, checkpoint.get("summary", {})

@@ -8,8 +8,9 @@ import sys
 import uvicorn
 from pydantic import ValidationError
 
-from service.app import build_detectors, build_map_store, create_app
+from service.app import build_map_store, create_app
 from service.classifier import OrientationClassifier
+from service.detectors import build_detectors
 from service.errors import ModelLoadError
 from service.logs import configure_logging
 from service.settings import Settings, load_settings

@@ -27,20 +27,18 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from model.crop import cut_whole
 from service import errors
 from service.bodies import read_body, read_form
-from service.box_calibration import BoxCalibration
 from service.boxes import parse_boxes
 from service.classifier import OrientationClassifier
-from service.detector import Detector, HaarDetector, HogDetector, WithinSide
+from service.detector import Detector
+from service.detectors import build_detectors
 from service.geometry import CameraModel
 from service.imaging import IMAGE_TYPES, decode_image
 from service.metrics import Metrics
-from service.movenet import MoveNetDetector
 from service.pipeline import analyse_frame, orientations_from_probabilities
 from service.plan_routes import MapStore, add_goals, build_router, openapi_components, parse_robot
 from service.schemas import CropsOut, FrameOut, ModelOut, StatusOut, error_responses, orientation_out
 from service.settings import Settings
 from service.stream import StreamSession
-from service.yolo import YoloDetector
 
 log = logging.getLogger("facing")
 
@@ -91,41 +89,6 @@ def authorised(settings: Settings, headers: Mapping[str, str], query: Mapping[st
     given = headers.get("authorization", "")
     token = given[7:] if given.lower().startswith("bearer ") else query.get("access_token", "")
     return hmac.compare_digest(token.encode(), expected.encode())
-
-
-def build_detectors(settings: Settings) -> dict[str, Detector]:
-    """Every detector, by name; streams may switch between them."""
-    hog = BoxCalibration(*settings.hog_box_calibration)
-    haar = BoxCalibration(*settings.haar_box_calibration)
-    detectors: dict[str, Detector] = {
-        "hog": HogDetector(
-            upscale=settings.hog_upscale,
-            scale_step=settings.hog_scale_step,
-            levels=settings.hog_levels,
-            hit_threshold=settings.hog_hit_threshold,
-            nms_iou=settings.nms_iou,
-            calibration=hog,
-            grayscale=settings.hog_grayscale,
-        ),
-        "haar": HaarDetector(nms_iou=settings.nms_iou, calibration=haar),
-    }
-    detectors["movenet"] = MoveNetDetector(
-        settings.movenet_model_path,
-        size=settings.movenet_size,
-        score_threshold=settings.movenet_score_threshold,
-        nms_iou=settings.nms_iou,
-        threads=settings.onnx_threads,
-        refine_people=settings.movenet_refine_people,
-    )
-    if settings.yolo_model_path is not None:
-        detectors["yolo"] = YoloDetector(
-            settings.yolo_model_path, score_threshold=settings.yolo_score_threshold, nms_iou=settings.nms_iou, threads=settings.onnx_threads
-        )
-    return {name: WithinSide(detector, settings.detection_max_side) for name, detector in detectors.items()}
-
-
-def build_detector(settings: Settings) -> Detector:
-    return build_detectors(settings)[settings.detector]
 
 
 def warm_up(runtime: Runtime) -> None:

@@ -13,45 +13,12 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import linear_sum_assignment
 
-
-@dataclass(frozen=True)
-class BoxCalibration:
-    dx: float = 0.0  # centre shift, fraction of the detected width
-    dy: float = 0.0  # centre shift, fraction of the detected height
-    sw: float = 1.0  # width scale
-    sh: float = 1.0  # height scale
-
-    def apply(self, boxes: NDArray[np.float64]) -> NDArray[np.float64]:
-        x, y, w, h = boxes.T
-        cx, cy = x + w * (0.5 + self.dx), y + h * (0.5 + self.dy)
-        w2, h2 = w * self.sw, h * self.sh
-        return np.stack([cx - w2 / 2, cy - h2 / 2, w2, h2], axis=1)
-
-
-def iou_matrix(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """IoU between N and M [x, y, w, h] boxes."""
-    ax1, ay1 = a[:, 0:1] + a[:, 2:3], a[:, 1:2] + a[:, 3:4]
-    bx1, by1 = b[:, 0] + b[:, 2], b[:, 1] + b[:, 3]
-    iw = np.clip(np.minimum(ax1, bx1) - np.maximum(a[:, 0:1], b[:, 0]), 0, None)
-    ih = np.clip(np.minimum(ay1, by1) - np.maximum(a[:, 1:2], b[:, 1]), 0, None)
-    inter = iw * ih
-    union = a[:, 2:3] * a[:, 3:4] + b[:, 2] * b[:, 3] - inter
-    return np.asarray(inter / np.maximum(union, 1e-9), dtype=np.float64)
-
-
-def match_boxes(detected: NDArray[np.float64], truth: NDArray[np.float64], min_iou: float) -> list[tuple[int, int]]:
-    """One-to-one pairs (detected index, truth index) maximising IoU, each pair ≥ ``min_iou``."""
-    if len(detected) == 0 or len(truth) == 0:
-        return []
-    overlap = iou_matrix(detected, truth)
-    rows, cols = linear_sum_assignment(-overlap)
-    return [(int(r), int(c)) for r, c in zip(rows, cols) if overlap[r, c] >= min_iou]
+from service.boxes import BoxCalibration, match_boxes
 
 
 def fit_box_calibration(pairs: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> BoxCalibration:
@@ -84,7 +51,7 @@ def detection_f1(detected: list[NDArray[np.float64]], truth: list[NDArray[np.flo
 
 def main(argv: list[str] | None = None) -> None:
     from model import pets
-    from service.app import build_detectors
+    from service.detectors import build_detectors
     from service.settings import load_settings
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

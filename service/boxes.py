@@ -1,12 +1,15 @@
-"""Person boxes [x, y, w, h]: client-given ones parsed, checked and refused with a reason; any box cut to the frame."""
+"""Person boxes [x, y, w, h]: their geometry (overlap, matching, calibration, clipping) and the client-given
+ones parsed, checked and refused with a reason."""
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
 
 from service.errors import InvalidBoxes
 
@@ -62,3 +65,37 @@ def clip_boxes(boxes: NDArray[np.float64], width: int, height: int) -> tuple[NDA
     with np.errstate(invalid="ignore", divide="ignore"):
         share = np.where(area > 0, clipped[:, 2] * clipped[:, 3] / area, 0.0)
     return clipped, np.nan_to_num(share, nan=0.0, posinf=0.0)
+
+
+@dataclass(frozen=True)
+class BoxCalibration:
+    dx: float = 0.0  # centre shift, fraction of the detected width
+    dy: float = 0.0  # centre shift, fraction of the detected height
+    sw: float = 1.0  # width scale
+    sh: float = 1.0  # height scale
+
+    def apply(self, boxes: NDArray[np.float64]) -> NDArray[np.float64]:
+        x, y, w, h = boxes.T
+        cx, cy = x + w * (0.5 + self.dx), y + h * (0.5 + self.dy)
+        w2, h2 = w * self.sw, h * self.sh
+        return np.stack([cx - w2 / 2, cy - h2 / 2, w2, h2], axis=1)
+
+
+def iou_matrix(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """IoU between N and M [x, y, w, h] boxes."""
+    ax1, ay1 = a[:, 0:1] + a[:, 2:3], a[:, 1:2] + a[:, 3:4]
+    bx1, by1 = b[:, 0] + b[:, 2], b[:, 1] + b[:, 3]
+    iw = np.clip(np.minimum(ax1, bx1) - np.maximum(a[:, 0:1], b[:, 0]), 0, None)
+    ih = np.clip(np.minimum(ay1, by1) - np.maximum(a[:, 1:2], b[:, 1]), 0, None)
+    inter = iw * ih
+    union = a[:, 2:3] * a[:, 3:4] + b[:, 2] * b[:, 3] - inter
+    return np.asarray(inter / np.maximum(union, 1e-9), dtype=np.float64)
+
+
+def match_boxes(detected: NDArray[np.float64], truth: NDArray[np.float64], min_iou: float) -> list[tuple[int, int]]:
+    """One-to-one pairs (detected index, truth index) maximising IoU, each pair ≥ ``min_iou``."""
+    if len(detected) == 0 or len(truth) == 0:
+        return []
+    overlap = iou_matrix(detected, truth)
+    rows, cols = linear_sum_assignment(-overlap)
+    return [(int(r), int(c)) for r, c in zip(rows, cols) if overlap[r, c] >= min_iou]

@@ -20,8 +20,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from service.box_calibration import BoxCalibration
-from service.boxes import clip_boxes
+from service.boxes import BoxCalibration, clip_boxes
 
 
 @dataclass(frozen=True)
@@ -74,7 +73,14 @@ class WithinSide:
         self.inner = inner
         self.max_side = max_side
         self.name = inner.name
-        self.calibration = inner.calibration
+
+    @property
+    def calibration(self) -> BoxCalibration:
+        return self.inner.calibration
+
+    @calibration.setter
+    def calibration(self, calibration: BoxCalibration) -> None:
+        self.inner.calibration = calibration
 
     def detect(self, image: NDArray[np.uint8]) -> Detections:
         height, width = image.shape[:2]

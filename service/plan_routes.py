@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import re
 import threading
 import time
@@ -23,7 +22,7 @@ from service.bodies import read_body, read_form
 from service.grid import MapError, OccupancyGrid, grid_from_map_server, grid_from_message, load_map_server, open_floor
 from service.plan_image import draw_plan
 from service.plan_schemas import GoalOut, MapIn, MapOut, PlanIn, PlanOut, PoseOut, RobotPoseIn
-from service.planner import Plan, Pose2D, facing_from_observation, plan
+from service.planner import Plan, Pose2D, facing_from_observation, person_in_map, plan
 from service.schemas import FrameOut, error_responses
 from service.second_look import Sighting, fuse_sightings, second_viewpoint
 
@@ -272,12 +271,6 @@ async def map_from_form(request: Request, max_cells: int, max_bytes: int) -> Occ
     except UnicodeDecodeError as exc:
         raise errors.InvalidRequest("the 'yaml' field is not text") from exc
     return grid_from_map_server(yaml_text, parts["image"], max_cells)
-
-
-def person_in_map(robot: Pose2D, x_base: float, y_base: float, facing_base: float) -> Pose2D:
-    """A person's pose in the map frame from their pose in the robot's base frame."""
-    c, s = math.cos(robot.yaw), math.sin(robot.yaw)
-    return Pose2D(robot.x + c * x_base - s * y_base, robot.y + s * x_base + c * y_base, facing_base + robot.yaw)
 
 
 def parse_robot(text: str) -> RobotPoseIn:

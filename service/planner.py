@@ -151,3 +151,9 @@ def plan(
 def quaternion_from_yaw(yaw: float) -> dict[str, float]:
     """A rotation about +z, as geometry_msgs/Quaternion."""
     return {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2), "w": math.cos(yaw / 2)}
+
+
+def person_in_map(robot: Pose2D, x_base: float, y_base: float, facing_base: float) -> Pose2D:
+    """A person's pose in the map frame from their pose in the robot's base frame."""
+    c, s = math.cos(robot.yaw), math.sin(robot.yaw)
+    return Pose2D(robot.x + c * x_base - s * y_base, robot.y + s * x_base + c * y_base, facing_base + robot.yaw)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from service.box_calibration import iou_matrix
+from service.boxes import iou_matrix
 from service.detector import Detections, Detector
 
 MAX_STRIPS = 3

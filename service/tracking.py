@@ -23,8 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
-from service.box_calibration import iou_matrix
-from service.boxes import clip_boxes
+from service.boxes import clip_boxes, iou_matrix
 from service.geometry import CameraModel, ground_point
 from service.kalman import BoxKalman
 

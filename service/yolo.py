@@ -22,7 +22,7 @@ import numpy as np
 import onnxruntime as ort
 from numpy.typing import NDArray
 
-from service.box_calibration import BoxCalibration
+from service.boxes import BoxCalibration
 from service.detector import Detections, clip_to_frame, non_maximum_suppression
 from service.onnx_sessions import cpu_session
 

@@ -11,7 +11,7 @@ import numpy as np
 from PIL import Image
 
 from model import pets
-from service.box_calibration import iou_matrix as iou
+from service.boxes import iou_matrix as iou
 
 # Ground-truth frame 120: several people walking in the open, none at the border.
 FRAME = 120

@@ -22,8 +22,9 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
 from bench.memory import rss_mib
-from service.app import build_detectors, create_app
+from service.app import create_app
 from service.detector import Detections, HogDetector
+from service.detectors import build_detectors
 from service.settings import load_settings
 from tests.frames import encode, frame_rgb, video_jpegs
 from tests.integration.conftest import serve_in_thread, start_server, stop, wait_ready

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from service.box_calibration import match_boxes
+from service.boxes import match_boxes
 from service.movenet import KEYPOINT, MoveNetDetector, decode_output, padded_input
 from service.settings import BUNDLED_MOVENET
 from tests.frames import frame_rgb, gt_boxes

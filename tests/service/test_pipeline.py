@@ -14,10 +14,10 @@ from hypothesis import strategies as st
 from model import pets
 from model.crop import MAX_REGION_SCALE
 from model.metrics import orientation_metrics
-from service.app import build_detector
 from service.boxes import parse_boxes
 from service.classifier import MAX_BATCH, OrientationClassifier
 from service.detector import HogDetector
+from service.detectors import build_detector
 from service.errors import InvalidBoxes, ModelLoadError
 from service.pipeline import analyse_frame
 from service.settings import BUNDLED_MODEL, load_settings
@@ -95,7 +95,7 @@ def test_the_haar_detector_finds_someone_in_a_real_frame(video_path: Path) -> No
 
 @pytest.mark.parametrize("grayscale", [True, False])
 def test_hog_finds_the_walking_people_on_grey_and_on_colour(grayscale: bool) -> None:
-    from service.box_calibration import BoxCalibration, match_boxes
+    from service.boxes import BoxCalibration, match_boxes
     from service.settings import Settings
     from tests.frames import frame_rgb, gt_boxes
 

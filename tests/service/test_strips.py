@@ -26,7 +26,7 @@ class FixedDetector:
     name = "fixed"
 
     def __init__(self, boxes: list[list[float]]) -> None:
-        from service.box_calibration import BoxCalibration
+        from service.boxes import BoxCalibration
 
         self.calibration = BoxCalibration()
         self.boxes = np.array(boxes, dtype=np.float64).reshape(-1, 4)

@@ -1,0 +1,44 @@
+"""Every person detector the service offers, built once from the settings and registered by name."""
+
+from __future__ import annotations
+
+from service.boxes import BoxCalibration
+from service.detector import Detector, HaarDetector, HogDetector, WithinSide
+from service.movenet import MoveNetDetector
+from service.settings import Settings
+from service.yolo import YoloDetector
+
+
+def build_detectors(settings: Settings) -> dict[str, Detector]:
+    """Every detector, by name; streams may switch between them."""
+    hog = BoxCalibration(*settings.hog_box_calibration)
+    haar = BoxCalibration(*settings.haar_box_calibration)
+    detectors: dict[str, Detector] = {
+        "hog": HogDetector(
+            upscale=settings.hog_upscale,
+            scale_step=settings.hog_scale_step,
+            levels=settings.hog_levels,
+            hit_threshold=settings.hog_hit_threshold,
+            nms_iou=settings.nms_iou,
+            calibration=hog,
+            grayscale=settings.hog_grayscale,
+        ),
+        "haar": HaarDetector(nms_iou=settings.nms_iou, calibration=haar),
+    }
+    detectors["movenet"] = MoveNetDetector(
+        settings.movenet_model_path,
+        size=settings.movenet_size,
+        score_threshold=settings.movenet_score_threshold,
+        nms_iou=settings.nms_iou,
+        threads=settings.onnx_threads,
+        refine_people=settings.movenet_refine_people,
+    )
+    if settings.yolo_model_path is not None:
+        detectors["yolo"] = YoloDetector(
+            settings.yolo_model_path, score_threshold=settings.yolo_score_threshold, nms_iou=settings.nms_iou, threads=settings.onnx_threads
+        )
+    return {name: WithinSide(detector, settings.detection_max_side) for name, detector in detectors.items()}
+
+
+def build_detector(settings: Settings) -> Detector:
+    return build_detectors(settings)[settings.detector]
