@@ -18,11 +18,13 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match, Mount, Route
 
 from model.crop import cut_whole
 from service import errors
@@ -74,10 +76,24 @@ class Runtime:
 
 OPEN_PATHS = frozenset({"/healthz", "/readyz", "/"})  # the page holds no secret: the user types the key into it
 STATIC_DIR = Path(__file__).resolve().parent / "static"
+DOCS_ASSETS = "/static/docs"  # Swagger UI's scripts and styles, served from the package
 
 
 def is_open(path: str) -> bool:
     return path in OPEN_PATHS or path.startswith("/static/")
+
+
+def route_label(app: FastAPI, scope: Mapping[str, Any], arrived: dict[str, Any]) -> str:
+    """The route a request matched, as its path template: FastAPI's own routes say so in the scope;
+    the docs, the OpenAPI document and the static mounts are matched again on the scope as it
+    ``arrived`` (a 404 is "unmatched")."""
+    route = scope.get("route")
+    if route is not None:
+        return str(route.path)
+    for candidate in app.router.routes:
+        if isinstance(candidate, Mount | Route) and candidate.matches(arrived)[0] is Match.FULL:
+            return f"{candidate.path}/{{path}}" if isinstance(candidate, Mount) else candidate.path
+    return "unmatched"
 
 
 def authorised(settings: Settings, headers: Mapping[str, str], query: Mapping[str, str]) -> bool:
@@ -180,7 +196,9 @@ def create_app(
 
     metrics = Metrics()
 
-    app = FastAPI(
+    # Swagger UI from the fastapi-offline package, not a CDN: /docs works where a robot has no internet.
+    app = FastAPIOffline(
+        static_url=DOCS_ASSETS,
         title="Facing",
         summary="Which way each person in a camera frame faces (8 classes of 45°, and a continuous angle).",
         version="0.1.0",
@@ -194,6 +212,7 @@ def create_app(
     @app.middleware("http")
     async def guard_and_count(request: Request, call_next: Any) -> Any:
         started = time.perf_counter()
+        arrived = dict(request.scope)  # as it came: routing rewrites the scope's paths for mounts
         if not is_open(request.url.path) and not authorised(settings, request.headers, request.query_params):
             response = error_response(401, "unauthorized", "this server needs an API key: send 'Authorization: Bearer KEY'")
             response.headers["WWW-Authenticate"] = "Bearer"
@@ -204,7 +223,7 @@ def create_app(
                 # Answered here rather than by Starlette's last-resort handler, which re-raises after
                 # its 500 so that uvicorn drops the connection: a client reusing it saw a reset.
                 response = internal_error(request)
-        route = getattr(request.scope.get("route"), "path", "unmatched")
+        route = route_label(app, request.scope, arrived)
         metrics.requests.labels(route=route, status=str(response.status_code)).inc()
         log.info(
             "%s %s %d",

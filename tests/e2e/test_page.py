@@ -121,3 +121,14 @@ def test_the_page_draws_keypoints_when_the_server_gives_them(browser: Browser, m
     page.click("#stop")
     page.wait_for_function("window.facing.closed !== null", timeout=10_000)
     assert not errors, errors
+
+
+def test_the_api_docs_render_without_internet(browser: Browser, server_url: str) -> None:
+    # This machine reaches no CDN: Swagger UI renders only if the server serves its assets itself.
+    page = browser.new_page()
+    try:
+        page.goto(f"{server_url}/docs")
+        page.get_by_text("/v1/frames", exact=True).first.wait_for(timeout=30_000)
+        assert page.locator(".opblock").count() >= 5
+    finally:
+        page.close()
