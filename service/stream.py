@@ -321,6 +321,7 @@ class StreamSession:
             self.frames_since_detection += 1
         analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
         self.metrics.observe_timings(analysis.timings_ms)
+        self.metrics.persons.inc(len(analysis.persons))
         frame_out = FrameOut.from_analysis(analysis, self.camera)
         robot = frame.robot or self.robot
         if robot is not None:
