@@ -13,13 +13,11 @@ The server is ``--server`` (or FACING_SERVER, default http://127.0.0.1:8000), th
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 import cv2
 import numpy as np
@@ -30,10 +28,6 @@ from client.draw import draw_persons
 from client.rest import FacingClient, FacingClientError
 from client.results import StreamResult
 from client.stream import FacingStream
-
-
-def as_json(value: Any) -> Any:
-    return dataclasses.asdict(value) if dataclasses.is_dataclass(value) and not isinstance(value, type) else value
 
 
 def decode(jpeg: bytes) -> NDArray[np.uint8]:
@@ -51,7 +45,7 @@ def run_image(args: argparse.Namespace) -> int:
         return 2
     with FacingClient(args.server, api_key=args.api_key) as client:
         result = client.classify_frame(path, boxes=json.loads(args.boxes) if args.boxes else None)
-    text = json.dumps(as_json(result), indent=1)
+    text = json.dumps(result.raw, indent=1)  # exactly the server's answer
     if args.out:
         Path(args.out).write_text(text)
     else:
@@ -143,13 +137,19 @@ def parser() -> argparse.ArgumentParser:
     main_parser = argparse.ArgumentParser(prog="facing-client", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     main_parser.add_argument("--server", default=os.environ.get("FACING_SERVER", "http://127.0.0.1:8000"))
     main_parser.add_argument("--api-key", default=os.environ.get("FACING_API_KEY"))
+    # The same two options after the subcommand, where people type them; given there, they win.
+    connection = argparse.ArgumentParser(add_help=False)
+    connection.add_argument(
+        "--server", default=argparse.SUPPRESS, help="the Facing server (default: FACING_SERVER or http://127.0.0.1:8000)"
+    )
+    connection.add_argument("--api-key", default=argparse.SUPPRESS, help="the server's API key (default: FACING_API_KEY)")
     commands = main_parser.add_subparsers(dest="command", required=True)
-    image = commands.add_parser("image", help="classify one image")
+    image = commands.add_parser("image", help="classify one image", parents=[connection])
     image.add_argument("path")
     image.add_argument("--boxes", help="JSON list of [x, y, w, h] boxes: classify exactly those")
     image.add_argument("--out", help="write the JSON answer here instead of printing it")
     image.add_argument("--annotate", help="write the image with boxes and arrows here")
-    stream = commands.add_parser("stream", help="stream a video file or a camera over the WebSocket")
+    stream = commands.add_parser("stream", help="stream a video file or a camera over the WebSocket", parents=[connection])
     stream.add_argument("path", nargs="?", help="a video file")
     stream.add_argument("--camera", type=int, help="a camera index instead of a file")
     stream.add_argument("--fps", type=float, help="send rate (default: the video's)")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 
@@ -124,11 +124,12 @@ class FrameResult:
     width: int
     height: int
     timings_ms: dict[str, float]
+    raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)  # the server's JSON, as it came
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> FrameResult:
         persons = tuple(Person.from_json(p) for p in data["persons"])
-        return cls(persons, data["image"]["width"], data["image"]["height"], dict(data["timings_ms"]))
+        return cls(persons, data["image"]["width"], data["image"]["height"], dict(data["timings_ms"]), data)
 
 
 @dataclass(frozen=True)
@@ -146,6 +147,7 @@ class StreamResult(FrameResult):
             frame.width,
             frame.height,
             frame.timings_ms,
+            data,
             int(data["frame_id"]),
             float(data["age_ms"]),
             int(data["dropped"]),

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import cv2
+import httpx
 import numpy as np
 import pytest
 from PIL import Image
@@ -133,7 +134,10 @@ def test_the_cli_classifies_an_image_and_draws_it(server_url: str, tmp_path: Pat
     result = run_cli("--server", server_url, "image", str(image), "--annotate", str(tmp_path / "drawn.jpg"))
     assert result.returncode == 0, result.stderr
     answer = json.loads(result.stdout)
-    assert answer["width"] == 768 and answer["persons"]
+    assert answer["image"] == {"width": 768, "height": 576} and answer["persons"]
+    # Exactly the server's JSON (a user once saw class_index where the server says class).
+    served = httpx.post(f"{server_url}/v1/frames", content=image.read_bytes(), headers={"Content-Type": "image/jpeg"}, timeout=60).json()
+    assert {k: v for k, v in answer.items() if k != "timings_ms"} == {k: v for k, v in served.items() if k != "timings_ms"}
     drawn = np.asarray(Image.open(tmp_path / "drawn.jpg"))
     assert drawn.shape == (576, 768, 3) and np.abs(drawn.astype(int) - frame_rgb().astype(int)).mean() > 0.1
 
@@ -162,3 +166,15 @@ def test_the_cli_says_what_is_wrong(server_url: str, guarded_server: str, tmp_pa
     assert allowed.returncode == 0, allowed.stderr
     no_source = run_cli("--server", server_url, "stream")
     assert no_source.returncode == 2 and "video file or --camera" in no_source.stderr
+
+
+def test_the_cli_takes_the_server_after_the_subcommand_too(server_url: str, guarded_server: str, tmp_path: Path) -> None:
+    image = tmp_path / "frame.jpg"
+    image.write_bytes(encode(frame_rgb()))
+    after = run_cli("image", str(image), "--server", server_url)
+    assert after.returncode == 0, after.stderr
+    assert json.loads(after.stdout)["persons"]
+    keyed = run_cli("image", str(image), "--server", guarded_server, "--api-key", "s3cret")
+    assert keyed.returncode == 0, keyed.stderr
+    # Given both before and after the subcommand, the one after wins.
+    assert run_cli("--server", "http://127.0.0.1:9", "image", str(image), "--server", server_url).returncode == 0
