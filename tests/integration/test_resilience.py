@@ -203,14 +203,15 @@ def test_the_largest_requests_at_once_stay_under_the_memory_bound_the_readme_sta
             with httpx.Client(timeout=300) as client:
                 return client.post(f"{url}/v1/frames", params=params, content=body, headers={"Content-Type": content_type}).status_code
 
-        with ThreadPoolExecutor(connections) as pool:
-            codes = list(pool.map(post, range(connections)))
-        grown = rss_mib(process.pid, "VmHWM") - idle
-        settled = rss_mib(process.pid) - idle
+        marks = []
+        for _ in range(2):  # the same burst twice: the second must find the memory the first left
+            with ThreadPoolExecutor(connections) as pool:
+                codes = list(pool.map(post, range(connections)))
+            assert set(codes) <= {200, 503}, codes  # 503: uvicorn's answer past max_connections
+            marks.append(rss_mib(process.pid, "VmHWM") - idle)
     finally:
         stop(process)
-    assert set(codes) <= {200, 503}, codes  # 503: uvicorn's answer past max_connections, which healthchecks may take
     frames_at_once = load_settings([]).max_concurrent_frames
     bound = frames_at_once * FRAME_MIB + connections * 3 * max(len(b) for b, _ in bodies) / 2**20
-    assert grown <= bound, f"{grown:.0f} MiB above idle; the README's bound is {bound:.0f} MiB"
-    assert settled < 100, f"the server stayed {settled:.0f} MiB above idle once the requests were answered"
+    assert max(marks) <= bound, f"{marks} MiB above idle; the README's bound is {bound:.0f} MiB"
+    assert marks[1] - marks[0] < 60, f"the high-water mark rose again on the same burst: {marks} MiB above idle"
