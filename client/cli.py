@@ -2,7 +2,7 @@
 
     facing-client image frame.jpg                           # prints the JSON answer
     facing-client image frame.jpg --annotate out.jpg        # and draws it
-    facing-client stream vtest.avi --out annotated.mp4      # streams at the video's rate, writes an annotated video
+    facing-client stream vtest.avi --out annotated.webm     # streams at the video's rate, writes an annotated video
     facing-client stream --camera 0 --max-frames 300
 
 The server is ``--server`` (or FACING_SERVER, default http://127.0.0.1:8000), the API key
@@ -120,11 +120,23 @@ def run_stream(args: argparse.Namespace) -> int:
     return 0
 
 
+def video_writer(out: Path, fps: float, size: tuple[int, int]) -> cv2.VideoWriter:
+    """A writer that browsers can play where the format allows: WebM with VP9 for ``.webm``; for other
+    names H.264 where this OpenCV has an encoder, else MPEG-4 Part 2 (``mp4v``: VLC and ffplay play
+    it, browsers do not)."""
+    codecs = ["VP90"] if out.suffix.lower() == ".webm" else ["avc1", "mp4v"]
+    for codec in codecs:
+        writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*codec), fps, size)
+        if writer.isOpened():
+            return writer
+    raise ValueError(f"OpenCV cannot write {out.name}: none of {codecs} encodes here")
+
+
 def write_annotated(sent: list[bytes], results: dict[int, StreamResult], fps: float, out: Path) -> None:
     """Each sent frame with the newest answer the client had for it: its own, or the last before it
     (what a robot acting on the stream would have known)."""
     first = decode(sent[0])
-    writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*"mp4v"), fps, (first.shape[1], first.shape[0]))
+    writer = video_writer(out, fps, (first.shape[1], first.shape[0]))
     latest: StreamResult | None = None
     for frame_id, jpeg in enumerate(tqdm(sent, unit="frame", desc="writing", leave=False)):
         latest = results.get(frame_id, latest)

@@ -6,6 +6,7 @@ WebSocket and draws the answers. The test waits for answers and overlays and sav
 
 from __future__ import annotations
 
+import base64
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
@@ -132,3 +133,33 @@ def test_the_api_docs_render_without_internet(browser: Browser, server_url: str)
         assert page.locator(".opblock").count() >= 5
     finally:
         page.close()
+
+
+def test_the_clients_annotated_webm_plays_in_the_browser(browser: Browser, tmp_path: Path) -> None:
+    from client.cli import video_writer
+
+    out = tmp_path / "annotated.webm"
+    writer = video_writer(out, 7.0, (320, 240))
+    capture = cv2.VideoCapture(str(pets.default_video_path()))
+    for _ in range(14):
+        writer.write(cv2.resize(capture.read()[1], (320, 240)))
+    capture.release()
+    writer.release()
+    page = browser.new_page()
+    try:
+        page.set_content(
+            f'<video id="v" muted preload="auto" src="data:video/webm;base64,{base64.b64encode(out.read_bytes()).decode()}"></video>'
+        )
+        size = page.evaluate(
+            """() => new Promise((done, fail) => {
+                 const video = document.getElementById("v");
+                 const answer = () => done([video.videoWidth, video.videoHeight, video.duration, video.error && video.error.code]);
+                 if (video.readyState >= 1 || video.error) return answer();  // loaded before this ran
+                 video.onloadedmetadata = answer;
+                 video.onerror = () => fail(new Error("the browser cannot play it: " + video.error.code));
+                 setTimeout(() => fail(new Error("no frame in 20 s")), 20000);
+               })"""
+        )
+    finally:
+        page.close()
+    assert size[:2] == [320, 240] and size[2] > 1.5

@@ -142,15 +142,21 @@ def test_the_cli_classifies_an_image_and_draws_it(server_url: str, tmp_path: Pat
     assert drawn.shape == (576, 768, 3) and np.abs(drawn.astype(int) - frame_rgb().astype(int)).mean() > 0.1
 
 
-def test_the_cli_streams_a_video_into_an_annotated_video(server_url: str, tmp_path: Path, video_path: Path) -> None:
-    out = tmp_path / "annotated.mp4"
+@pytest.mark.parametrize("suffix", [".webm", ".mp4"])
+def test_the_cli_streams_a_video_into_an_annotated_video(server_url: str, tmp_path: Path, video_path: Path, suffix: str) -> None:
+    out = tmp_path / f"annotated{suffix}"
     result = run_cli("--server", server_url, "stream", str(video_path), "--max-frames", "14", "--out", str(out))
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout.strip().splitlines()[-1])
     assert summary["frames_sent"] == 14 and summary["answered"] >= 5
+    if suffix == ".webm":  # EBML, the container browsers play (tests/e2e plays one in Chromium)
+        assert out.read_bytes()[:4] == b"\x1a\x45\xdf\xa3" and b"webm" in out.read_bytes()[:64]
     capture = cv2.VideoCapture(str(out))
-    assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 14 and capture.read()[0]
+    frames = 0
+    while capture.read()[0]:
+        frames += 1
     capture.release()
+    assert frames == 14
 
 
 def test_the_cli_says_what_is_wrong(server_url: str, guarded_server: str, tmp_path: Path) -> None:
