@@ -120,11 +120,12 @@ def test_hostile_boxes_are_refused_or_served_and_memory_stays_bounded(server: tu
     assert grown < 50, f"the server's memory high-water mark rose by {grown:.0f} MiB"
 
 
-class FailingOnOddWidths(HogDetector):
-    """A real HOG detector with an injected fault: frames of odd width raise an error nobody expects."""
+class FailingOnOddHeights(HogDetector):
+    """A real HOG detector with an injected fault: frames of odd height raise an error nobody expects
+    (height, since a stream that detects in vertical strips cuts the width, never the height)."""
 
     def detect(self, image: np.ndarray) -> Detections:
-        if image.shape[1] % 2:
+        if image.shape[0] % 2:
             raise ZeroDivisionError("an injected fault")
         return super().detect(image)
 
@@ -132,7 +133,7 @@ class FailingOnOddWidths(HogDetector):
 @pytest.fixture(scope="module")
 def faulty_server() -> Iterator[str]:
     settings = load_settings([])
-    detectors = {**build_detectors(settings), "hog": FailingOnOddWidths()}
+    detectors = {**build_detectors(settings), "hog": FailingOnOddHeights()}
     with serve_in_thread(create_app(settings, detectors=detectors)) as url:
         yield url
 
@@ -144,9 +145,12 @@ def internal_errors(url: str, where: str) -> float:
 
 
 def test_a_frame_that_fails_is_answered_with_an_error_and_the_stream_goes_on(faulty_server: str) -> None:
-    good, bad = encode(frame_rgb()[:480, :640]), encode(frame_rgb()[:480, :641])
+    good, bad = encode(frame_rgb()[:480, :640]), encode(frame_rgb()[:481, :640])
     before = internal_errors(faulty_server, "stream")
     with connect(ws_url(faulty_server), max_size=None) as ws:
+        # A budget HOG cannot meet: after the first frame the stream detects in strips, as a busy machine's would.
+        ws.send(json.dumps({"type": "config", "budget_ms": 20}))
+        assert json.loads(ws.recv(timeout=30))["type"] == "config"
         answers = replay(ws, (good, bad, good, bad, bad, good))
     assert [a["frame_id"] for a in answers] == list(range(6))
     assert [a["type"] for a in answers] == ["result", "error", "result", "error", "error", "result"]
@@ -159,7 +163,7 @@ def test_a_frame_that_fails_is_answered_with_an_error_and_the_stream_goes_on(fau
 def test_a_request_that_fails_is_a_counted_500_and_the_server_keeps_serving(faulty_server: str) -> None:
     before = internal_errors(faulty_server, "rest")
     with httpx.Client(base_url=faulty_server, timeout=60) as client:
-        failed = client.post("/v1/frames", content=encode(frame_rgb()[:480, :641]), headers={"Content-Type": "image/jpeg"})
+        failed = client.post("/v1/frames", content=encode(frame_rgb()[:481, :640]), headers={"Content-Type": "image/jpeg"})
         assert failed.status_code == 500 and failed.json()["error"]["code"] == "internal_error"
         served = client.post("/v1/frames", content=encode(frame_rgb()[:480, :640]), headers={"Content-Type": "image/jpeg"})
         assert served.status_code == 200
