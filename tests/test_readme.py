@@ -1,4 +1,4 @@
-"""The README's configuration table lists every setting, with its flag and variable."""
+"""The README as a user reads it: every setting in its table, the limits it states (its examples: tests/integration)."""
 
 from __future__ import annotations
 
