@@ -11,7 +11,7 @@ from pydantic import ValidationError
 from service.app import build_map_store, create_app
 from service.classifier import OrientationClassifier
 from service.detectors import build_detectors
-from service.errors import ModelLoadError
+from service.errors import ModelLoadError, validation_message
 from service.logs import configure_logging
 from service.settings import Settings, load_settings
 
@@ -36,8 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         settings: Settings = load_settings(argv)
     except ValidationError as exc:
-        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors())
-        print(f"facing: bad settings: {problems}", file=sys.stderr)
+        print(f"facing: bad settings: {validation_message(exc.errors(), 'settings')}", file=sys.stderr)
         return 2
     configure_logging(settings.log_level, settings.log_format)
     bound_the_heap()

@@ -118,7 +118,7 @@ def parse_camera(text: str) -> CameraModel:
     try:
         return CameraModel.model_validate_json(text)
     except ValidationError as exc:
-        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'camera'}: {e['msg']}" for e in exc.errors())
+        problems = errors.validation_message(exc.errors(), "camera")
         raise errors.InvalidRequest(f"camera must be a JSON object with fx, fy, cx, cy, height_m and pitch_rad: {problems}") from exc
 
 
@@ -246,8 +246,7 @@ def create_app(
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
-        details = "; ".join(f"{'.'.join(str(p) for p in e.get('loc', ()))}: {e.get('msg')}" for e in exc.errors())
-        return error_response(422, "invalid_request", details or "the request is invalid")
+        return error_response(422, "invalid_request", errors.validation_message(exc.errors(), "request"))
 
     @app.exception_handler(StarletteHTTPException)
     async def http_error(_: Request, exc: StarletteHTTPException) -> JSONResponse:

@@ -6,6 +6,9 @@ The HTTP layer (``service/app.py``) turns each into a status code and the JSON b
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
+from typing import Any
+
 
 class FacingError(Exception):
     """Base class: ``code`` is a stable machine-readable name, the message is for people."""
@@ -47,3 +50,10 @@ class NotFound(FacingError):
 
 class ModelLoadError(Exception):
     """The model file cannot serve: raised at start, never per request."""
+
+
+def validation_message(problems: Iterable[Mapping[str, Any]], whole: str = "body") -> str:
+    """Pydantic's errors (``ValidationError.errors()``, FastAPI's too) as one line a person reads:
+    ``where: what; where: what``, with ``whole`` naming the thing itself where the error has no place."""
+    text = "; ".join(f"{'.'.join(str(p) for p in e.get('loc', ())) or whole}: {e.get('msg')}" for e in problems)
+    return text or f"the {whole} is invalid"

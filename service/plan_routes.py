@@ -124,15 +124,11 @@ async def read_json(request: Request, limit: int) -> Any:
         raise errors.InvalidRequest(f"the body is not JSON: {exc}") from exc
 
 
-def validation_message(exc: ValidationError) -> str:
-    return "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'body'}: {e['msg']}" for e in exc.errors())
-
-
 async def parse_plan(request: Request, limit: int) -> PlanIn:
     try:
         return PlanIn.model_validate(await read_json(request, limit))
     except ValidationError as exc:
-        raise errors.InvalidRequest(validation_message(exc)) from exc
+        raise errors.InvalidRequest(errors.validation_message(exc.errors())) from exc
 
 
 def component(model: type[BaseModel]) -> dict[str, str]:
@@ -218,7 +214,7 @@ def build_router() -> APIRouter:
                 try:
                     message = MapIn.model_validate(await read_json(request, runtime.settings.max_request_bytes))
                 except ValidationError as exc:
-                    raise errors.InvalidRequest(validation_message(exc)) from exc
+                    raise errors.InvalidRequest(errors.validation_message(exc.errors())) from exc
                 grid = grid_from_message(message.model_dump(), store.max_cells)
             else:
                 raise errors.UnsupportedMediaType(
@@ -277,7 +273,9 @@ def parse_robot(text: str) -> RobotPoseIn:
     try:
         return RobotPoseIn.model_validate_json(text)
     except ValidationError as exc:
-        raise errors.InvalidRequest(f"robot must be a JSON object with x, y and yaw (map frame): {validation_message(exc)}") from exc
+        raise errors.InvalidRequest(
+            f"robot must be a JSON object with x, y and yaw (map frame): {errors.validation_message(exc.errors(), 'robot')}"
+        ) from exc
 
 
 def add_goals(frame: FrameOut, robot: RobotPoseIn, map_id: str | None, store: MapStore, robot_radius_m: float) -> None:

@@ -36,12 +36,12 @@ from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from model.orientation import angle_to_class
 from service import strips
-from service.errors import FacingError
+from service.errors import FacingError, validation_message
 from service.geometry import CameraModel
 from service.imaging import decode_image
 from service.metrics import Metrics
 from service.pipeline import FrameAnalysis, analyse_frame
-from service.plan_routes import add_goals, validation_message
+from service.plan_routes import add_goals
 from service.plan_schemas import RobotPoseIn
 from service.schemas import FrameOut
 from service.tracking import WALKING_WEIGHT, Tracker
@@ -203,7 +203,9 @@ class StreamSession:
                 try:
                     robot = RobotPoseIn.model_validate(control["robot"])
                 except ValidationError as exc:
-                    await self.send_error("invalid_control", f"robot must be {{x, y, yaw}} in the map frame: {validation_message(exc)}")
+                    await self.send_error(
+                        "invalid_control", f"robot must be {{x, y, yaw}} in the map frame: {validation_message(exc.errors(), 'robot')}"
+                    )
                     return
             self.header = FrameHeader(frame_id, None if timestamp is None else float(timestamp), robot)
         elif kind == "config":
@@ -222,8 +224,7 @@ class StreamSession:
                 try:
                     self.camera = None if control["camera"] is None else CameraModel.model_validate(control["camera"])
                 except ValidationError as exc:
-                    first = exc.errors()[0]
-                    await self.send_error("invalid_control", f"camera {'.'.join(str(p) for p in first['loc'])}: {first['msg']}")
+                    await self.send_error("invalid_control", f"camera: {validation_message(exc.errors(), 'camera')}")
                     return
             if "walking_fusion" in control:
                 if not isinstance(control["walking_fusion"], bool):
@@ -234,7 +235,9 @@ class StreamSession:
                 try:
                     self.robot = None if control["robot"] is None else RobotPoseIn.model_validate(control["robot"])
                 except ValidationError as exc:
-                    await self.send_error("invalid_control", f"robot must be {{x, y, yaw}} in the map frame: {validation_message(exc)}")
+                    await self.send_error(
+                        "invalid_control", f"robot must be {{x, y, yaw}} in the map frame: {validation_message(exc.errors(), 'robot')}"
+                    )
                     return
             if "map_id" in control:
                 map_id = control["map_id"]

@@ -35,3 +35,18 @@ def test_out_of_range_values_are_refused() -> None:
         Settings(port=70000)
     with pytest.raises(ValidationError):
         Settings(detector="yolo")  # type: ignore[arg-type]
+
+
+def test_every_validation_error_reads_as_one_line_with_where_and_what() -> None:
+    from pydantic import ValidationError
+
+    from service.errors import validation_message
+    from service.geometry import CameraModel
+
+    try:
+        CameraModel.model_validate({"fx": -1, "fy": "x"})
+    except ValidationError as exc:
+        message = validation_message(exc.errors(), "camera")
+    assert message.startswith("fx: ") and "; fy: " in message and "cx: Field required" in message
+    assert validation_message([{"loc": (), "msg": "Input should be an object"}], "camera") == "camera: Input should be an object"
+    assert validation_message([], "request") == "the request is invalid"
