@@ -5,7 +5,7 @@
     python -m bench --memory-minutes 1       # a quicker run
 
 Writes ``docs/benchmarks.md`` and ``docs/benchmarks.json`` with the machine's details. The
-server runs as a real ``python -m service`` on loopback, and the bare pipeline runs in this
+server runs as a real ``python -m facing.service`` on loopback, and the bare pipeline runs in this
 process on the same frames in the same run, so the service's overhead is a ratio.
 """
 
@@ -29,15 +29,15 @@ import httpx
 import numpy as np
 
 from bench import tracking
+from bench.box_calibration import detection_f1
 from bench.memory import stream_memory
 from bench.orientation import bench_orientation
-from model import pets
-from service.box_calibration import detection_f1
-from service.classifier import OrientationClassifier
-from service.detectors import build_detectors
-from service.imaging import decode_image
-from service.pipeline import analyse_frame
-from service.settings import load_settings
+from facing.core.classifier import OrientationClassifier
+from facing.model import pets
+from facing.service.detectors import build_detectors
+from facing.service.imaging import decode_image
+from facing.service.perception import Perceiver
+from facing.service.settings import load_settings
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -111,7 +111,7 @@ def start_server() -> tuple[subprocess.Popen[bytes], str]:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    process = subprocess.Popen([sys.executable, "-m", "service", "--port", str(port), "--log-level", "warning"], cwd=REPO)
+    process = subprocess.Popen([sys.executable, "-m", "facing.service", "--port", str(port), "--log-level", "warning"], cwd=REPO)
     url = f"http://127.0.0.1:{port}"
     for _ in range(600):
         try:
@@ -129,7 +129,7 @@ def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, An
     machine's load fall on both alike), then REST at concurrency 4 and 16."""
     settings = load_settings([])
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
-    detector = build_detectors(settings)[settings.detector]
+    perceiver = Perceiver.configured(settings, classifier, build_detectors(settings)[settings.detector])
     bare: list[float] = []
     served: list[float] = []
     rows: list[dict[str, Any]] = []
@@ -143,7 +143,7 @@ def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, An
 
         for i in range(requests):
             started = time.perf_counter()
-            analyse_frame(decode_image(jpegs[i % len(jpegs)], settings.max_pixels), classifier, detector)
+            perceiver.perceive(decode_image(jpegs[i % len(jpegs)], settings.max_pixels))
             bare.append((time.perf_counter() - started) * 1000)
             served.append(post(i))
         for what, times in (("bare pipeline (decode + detect + classify, in process)", bare), ("POST /v1/frames over loopback", served)):
@@ -416,7 +416,7 @@ def main(argv: list[str] | None = None) -> None:
     print(json.dumps(orientation_rows, indent=1))
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
     all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
-    tracked = tracking.replay(all_frames, classifier, build_detectors(settings)[settings.detector])
+    tracked = tracking.replay(all_frames, Perceiver.configured(settings, classifier, build_detectors(settings)[settings.detector]))
     del all_frames
     tracking_report = {
         "identity": tracking.identity_metrics(tracked, gt),

@@ -29,20 +29,20 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from model.metrics import class_distance
-from model.orientation import angle_to_class, wrap_deg
-from service.boxes import iou_matrix
-from service.classifier import OrientationClassifier
-from service.detector import Detector
-from service.detectors import build_detector
-from service.geometry import CameraModel, person_position
-from service.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
-from service.keypoint_orientation import REFINED_KAPPA
-from service.pipeline import analyse_frame
-from service.plan_image import draw_plan
-from service.planner import Pose2D, person_in_map, plan
-from service.second_look import Sighting, fuse_sightings, second_viewpoint
-from service.settings import Settings, load_settings
+from facing.core.classifier import OrientationClassifier
+from facing.core.metrics import class_distance
+from facing.core.orientation import angle_to_class, wrap_deg
+from facing.service.boxes import iou_matrix
+from facing.service.detector import Detector
+from facing.service.detectors import build_detector
+from facing.service.geometry import CameraModel
+from facing.service.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
+from facing.service.keypoint_orientation import REFINED_KAPPA
+from facing.service.perception import Perceiver, Surroundings
+from facing.service.plan_image import draw_plan
+from facing.service.planner import Pose2D, person_in_map, plan
+from facing.service.second_look import Sighting, fuse_sightings, second_viewpoint
+from facing.service.settings import Settings, load_settings
 
 REPO = Path(__file__).resolve().parents[1]
 WIDTH, HEIGHT = 640, 480
@@ -174,19 +174,19 @@ class Scene:
     """The synthetic-people renderer set up for a robot's 640×480 camera."""
 
     def __init__(self) -> None:
-        from model.synth.body import body_model
-        from model.synth.generate import load_backgrounds
-        from model.synth.render import Renderer
+        from facing.model.synth.body import body_model
+        from facing.model.synth.generate import load_backgrounds
+        from facing.model.synth.render import Renderer
 
         self.body = body_model()
         self.renderer = Renderer(WIDTH, HEIGHT, self.body.faces, int(self.body.model.template_vertices.shape[0]))
         self.backgrounds = [cv2.resize(b, (WIDTH, HEIGHT), interpolation=cv2.INTER_AREA) for b in load_backgrounds()]
 
     def person(self, rng: np.random.Generator) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        from model.synth.appearance import vertex_colours
-        from model.synth.generate import sample_phenotypes
-        from model.synth.poses import sample_pose
-        from model.synth.style import DEFAULT_STYLE, STYLES
+        from facing.model.synth.appearance import vertex_colours
+        from facing.model.synth.generate import sample_phenotypes
+        from facing.model.synth.poses import sample_pose
+        from facing.model.synth.style import DEFAULT_STYLE, STYLES
 
         style = STYLES[DEFAULT_STYLE]
         name, pose = sample_pose(rng, style)
@@ -202,7 +202,7 @@ class Scene:
     ) -> NDArray[np.uint8]:
         """RGBA from the robot's camera. The body faces −y in its own frame; the camera and the
         home's furniture are placed in that frame."""
-        from model.synth.camera import Camera
+        from facing.model.synth.camera import Camera
 
         turn = -(person.yaw + math.pi / 2)  # map frame → body frame (its facing −y is the person's yaw)
         c, s = math.cos(turn), math.sin(turn)
@@ -273,7 +273,7 @@ def box_of(mask: NDArray[np.bool_]) -> NDArray[np.float64] | None:
 
 def room_prop(box: Box, local: Any, yaw_deg: float) -> Any:
     """A box of the home as a renderer prop in the person's body frame (the floor a thin slab under z = 0)."""
-    from model.synth.render import Prop
+    from facing.model.synth.render import Prop
 
     centre = local((box.x0 + box.x1) / 2, (box.y0 + box.y1) / 2)
     height = box.height if box.height > 0 else 0.02
@@ -297,37 +297,35 @@ class Look:
 
 
 @dataclass(frozen=True)
-class Perception:
-    """What a robot sees with: the service's classifier and detector, and the keypoints' weight;
-    and whether it looks a second time from beside its first view before it plans."""
+class Sight:
+    """What a robot sees with: the service's perception path (classifier, detector, the keypoints'
+    weight); and whether it looks a second time from beside its first view before it plans."""
 
     name: str
-    classifier: OrientationClassifier
-    detector: Detector
-    keypoint_kappa: float
+    perceiver: Perceiver
     second_look: bool = False
 
 
-def look(shot: Shot, robot: Pose2D, perception: Perception) -> Look:
+def look(shot: Shot, robot: Pose2D, sight: Sight) -> Look:
     """Run the service's pipeline on the robot's view.
 
     A detection is the person where it overlaps their true box (the body rendered alone) at
     IoU ≥ 0.5, as detection benchmarks count; of several, the robot acts on the most confident.
     Boxes on furniture are not the person, whatever class they get."""
     image, truth = shot.image, shot.person_box
-    analysis = analyse_frame(image, perception.classifier, perception.detector, keypoint_kappa=perception.keypoint_kappa)
-    boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
+    perception = sight.perceiver.perceive(image, Surroundings(camera=CAMERA))
+    boxes = np.array([seen.person.box for seen in perception.persons], dtype=np.float64).reshape(-1, 4)
     overlaps = iou_matrix(boxes, truth[None]) if truth is not None else np.zeros((len(boxes), 1))
-    candidates = [p for p, overlap in zip(analysis.persons, overlaps[:, 0]) if overlap >= 0.5]
+    candidates = [seen for seen, overlap in zip(perception.persons, overlaps[:, 0]) if overlap >= 0.5]
     if not candidates:
         return Look(image, None, None)
-    seen = max(candidates, key=lambda p: p.score or 0.0)
-    theta_estimate = seen.orientation.continuous_deg
-    probabilities = np.array(seen.orientation.probabilities, dtype=np.float64)
-    located = person_position(CAMERA, seen.box, theta_estimate)
-    if located is None:
+    seen = max(candidates, key=lambda s: s.person.score or 0.0)
+    theta_estimate = seen.person.orientation.continuous_deg
+    probabilities = np.array(seen.person.orientation.probabilities, dtype=np.float64)
+    if seen.position is None:
         return Look(image, theta_estimate, None, probabilities)
-    return Look(image, theta_estimate, person_in_map(robot, located["x"], located["y"], located["facing_yaw"]), probabilities)
+    located = seen.position
+    return Look(image, theta_estimate, person_in_map(robot, located.x, located.y, located.facing_yaw), probabilities)
 
 
 def is_face_on(theta_deg: float) -> bool:
@@ -338,7 +336,7 @@ def drive(grid: OccupancyGrid, start: Pose2D, goal: tuple[float, float]) -> list
     return shortest_path(grid, grid.to_cell(start.x, start.y), grid.to_cell(*goal))
 
 
-def run_trial(trial: Trial, scene: Scene, grid: OccupancyGrid, perception: Perception, rng: np.random.Generator) -> dict[str, Any]:
+def run_trial(trial: Trial, scene: Scene, grid: OccupancyGrid, sight: Sight, rng: np.random.Generator) -> dict[str, Any]:
     """One trial: look (twice, for a robot that does: from the second viewpoint the planner
     offers, then fusing both sightings), plan, drive, look again. A robot that finds no one, or
     gets no goal, stays where it is and keeps the view it has there."""
@@ -352,7 +350,7 @@ def run_trial(trial: Trial, scene: Scene, grid: OccupancyGrid, perception: Perce
 
     shot = scene.observe(body, trial.person, trial.robot, background)
     outcome["visible_fraction"] = round(shot.visible_fraction, 3)
-    seen = look(shot, trial.robot, perception)
+    seen = look(shot, trial.robot, sight)
     first = seen.sighting(trial.robot)
     if seen.theta_estimate is None or seen.estimate is None or first is None:
         return {**outcome, "face_after": outcome["face_before"], "result": "missed detection", "images": (seen.image, None, None)}
@@ -360,12 +358,12 @@ def run_trial(trial: Trial, scene: Scene, grid: OccupancyGrid, perception: Perce
     outcome["class_error"] = int(class_distance(angle_to_class(seen.theta_estimate), angle_to_class(theta_before)))
     outcome["position_error_m"] = round(math.hypot(seen.estimate.x - trial.person.x, seen.estimate.y - trial.person.y), 3)
     here, estimate, legs = trial.robot, seen.estimate, []
-    viewpoint = second_viewpoint(grid, (estimate.x, estimate.y), here, ROBOT_RADIUS_M) if perception.second_look else None
+    viewpoint = second_viewpoint(grid, (estimate.x, estimate.y), here, ROBOT_RADIUS_M) if sight.second_look else None
     leg = drive(grid, here, (viewpoint.x, viewpoint.y)) if viewpoint else None
     outcome["second_look"] = leg is not None
     if viewpoint is not None and leg is not None:
         here, legs = viewpoint, [leg]
-        again = look(scene.observe(body, trial.person, here, background), here, perception).sighting(here)
+        again = look(scene.observe(body, trial.person, here, background), here, sight).sighting(here)
         if again is not None:
             (x, y), facing, _ = fuse_sightings([first, again])
             estimate = Pose2D(x, y, facing)
@@ -406,7 +404,7 @@ def planning_speed(repeats: int = 50) -> dict[str, float]:
     """Milliseconds to plan on a 400×400 grid, in a warm process as a running server is: the
     first plan on a new map (which finds its free regions; median over new maps) and the median
     of later ones (a stored map keeps them)."""
-    from service.grid import open_floor
+    from facing.service.grid import open_floor
 
     rng = np.random.default_rng(0)
 
@@ -589,7 +587,7 @@ every goal it gave was reachable along a collision-free path, and none was insid
     )
 
 
-def perceptions(settings: Settings, names: list[str]) -> list[Perception]:
+def perceptions(settings: Settings, names: list[str]) -> list[Sight]:
     """The robots to compare, by name: MoveNet with each person's keypoints found again on their
     own crop and weighed in (``FACING_DETECTOR=movenet FACING_MOVENET_REFINE_PEOPLE=2
     FACING_KEYPOINT_KAPPA=6``), looking twice (the plan's ``second_look``) or once; the same at
@@ -598,38 +596,30 @@ def perceptions(settings: Settings, names: list[str]) -> list[Perception]:
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
     movenet = build_detector(settings.model_copy(update={"detector": "movenet"}))
     refining = build_detector(settings.model_copy(update={"detector": "movenet", **ROBOT_MOVENET}))
+
+    def sight(name: str, detector: Detector, kappa: float, second_look: bool = False) -> Sight:
+        return Sight(name, Perceiver(classifier, detector, kappa, ROBOT_RADIUS_M), second_look)
+
+    refined = f"MoveNet, keypoints refined on each person's crop (κ = {REFINED_KAPPA:g})"
     made = {
-        "movenet": Perception(
-            f"MoveNet, keypoints refined on each person's crop (κ = {REFINED_KAPPA:g}), two looks",
-            classifier,
-            refining,
-            REFINED_KAPPA,
-            second_look=True,
+        "movenet": sight(f"{refined}, two looks", refining, REFINED_KAPPA, second_look=True),
+        "movenet-one-look": sight(f"{refined}, one look", refining, REFINED_KAPPA),
+        "movenet-kappa2": sight(
+            f"MoveNet, keypoints refined on each person's crop (κ = {settings.keypoint_kappa:g})", refining, settings.keypoint_kappa
         ),
-        "movenet-one-look": Perception(
-            f"MoveNet, keypoints refined on each person's crop (κ = {REFINED_KAPPA:g}), one look", classifier, refining, REFINED_KAPPA
+        "movenet-frame": sight(
+            f"MoveNet, keypoints of the whole frame (κ = {settings.keypoint_kappa:g})", movenet, settings.keypoint_kappa
         ),
-        "movenet-kappa2": Perception(
-            f"MoveNet, keypoints refined on each person's crop (κ = {settings.keypoint_kappa:g})",
-            classifier,
-            refining,
-            settings.keypoint_kappa,
-        ),
-        "movenet-frame": Perception(
-            f"MoveNet, keypoints of the whole frame (κ = {settings.keypoint_kappa:g})", classifier, movenet, settings.keypoint_kappa
-        ),
-        "movenet-boxes": Perception("MoveNet, boxes alone (κ = 0)", classifier, movenet, 0.0),
-        "hog": Perception(
-            "HOG at close range", classifier, build_detector(settings.model_copy(update={"detector": "hog", **INDOOR_HOG})), 0.0
-        ),
+        "movenet-boxes": sight("MoveNet, boxes alone (κ = 0)", movenet, 0.0),
+        "hog": sight("HOG at close range", build_detector(settings.model_copy(update={"detector": "hog", **INDOOR_HOG})), 0.0),
     }
     return [made[name] for name in names]
 
 
-def run_trials(trials: int, seed: int, scene: Scene, grid: OccupancyGrid, perception: Perception) -> list[dict[str, Any]]:
+def run_trials(trials: int, seed: int, scene: Scene, grid: OccupancyGrid, sight: Sight) -> list[dict[str, Any]]:
     """The same people, places and views for every perception with the same seed."""
     rng = np.random.default_rng(seed)
-    return [run_trial(sample_trial(grid, rng), scene, grid, perception, rng) for _ in tqdm(range(trials), desc=perception.name)]
+    return [run_trial(sample_trial(grid, rng), scene, grid, sight, rng) for _ in tqdm(range(trials), desc=sight.name)]
 
 
 COMPARED = (

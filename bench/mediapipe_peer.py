@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from model.orientation import optical_to_z_up, theta_from_joints  # noqa: E402
+from facing.core.orientation import optical_to_z_up, theta_from_joints  # noqa: E402
 
 LEFT_SHOULDER, RIGHT_SHOULDER, LEFT_HIP, RIGHT_HIP = 11, 12, 23, 24
 CAMERA_Z_UP = np.array([-10.0, 0.0, 0.0])  # the camera, 10 m in front along −z (optical) of the hips

@@ -19,14 +19,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bench.tracking import angle_scores
-from model import pets
-from model.dataset import build_crop_set
-from model.metrics import orientation_metrics
-from service.boxes import match_boxes
-from service.classifier import OrientationClassifier
-from service.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA, fuse, keypoint_theta
-from service.movenet import MoveNetDetector, centred_person
-from service.settings import BUNDLED_MOVENET
+from facing.core.classifier import OrientationClassifier
+from facing.core.metrics import orientation_metrics
+from facing.model import pets
+from facing.model.dataset import build_crop_set
+from facing.service.boxes import match_boxes
+from facing.service.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA, fuse, keypoint_theta
+from facing.service.movenet import MoveNetDetector, centred_person
+from facing.service.settings import BUNDLED_MOVENET
 
 REPO = Path(__file__).resolve().parents[1]
 PASSES = 7  # timed passes of the CNN over the val crops
@@ -163,7 +163,7 @@ def movenet_rows(labels: pets.Labels, probabilities: NDArray[np.floating], kappa
 
 
 def hog_svm_rows() -> list[dict[str, Any]]:
-    from model.baselines import run_baselines
+    from facing.model.baselines import run_baselines
 
     with tempfile.TemporaryDirectory() as out:
         evaluations = run_baselines(Path(out))

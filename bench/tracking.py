@@ -16,14 +16,12 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from model import pets
-from model.metrics import class_distance
-from model.orientation import angle_to_class, circular_difference_deg
-from service.boxes import iou_matrix
-from service.classifier import OrientationClassifier
-from service.detector import Detector
-from service.pipeline import analyse_frame
-from service.tracking import Tracker
+from facing.core.metrics import class_distance
+from facing.core.orientation import angle_to_class, circular_difference_deg
+from facing.model import pets
+from facing.service.boxes import iou_matrix
+from facing.service.perception import Perceiver
+from facing.service.tracking import Tracker
 
 PETS_FPS = 7.0
 
@@ -38,15 +36,13 @@ class TrackedFrame:
     fused_deg: NDArray[np.float64]
 
 
-def replay(
-    frames: dict[int, NDArray[np.uint8]], classifier: OrientationClassifier, detector: Detector, fps: float = PETS_FPS
-) -> list[TrackedFrame]:
+def replay(frames: dict[int, NDArray[np.uint8]], perceiver: Perceiver, fps: float = PETS_FPS) -> list[TrackedFrame]:
     tracker = Tracker()
     out = []
     for number in tqdm(sorted(frames), desc="tracking", unit="frame", leave=False):
-        analysis = analyse_frame(frames[number], classifier, detector)
-        boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
-        raw = np.array([p.orientation.continuous_deg for p in analysis.persons], dtype=np.float64)
+        persons = [seen.person for seen in perceiver.perceive(frames[number]).persons]
+        boxes = np.array([p.box for p in persons], dtype=np.float64).reshape(-1, 4)
+        raw = np.array([p.orientation.continuous_deg for p in persons], dtype=np.float64)
         tracked = tracker.update(boxes, raw, number / fps)
         out.append(
             TrackedFrame(

@@ -1,8 +1,8 @@
 """Python client for the Facing service: REST and WebSocket, sync and async. Imports neither the service nor the model."""
 
-from client.rest import AsyncFacingClient, FacingClient, FacingClientError
-from client.results import FrameResult, Goal, Orientation, Person, PlanResult, Pose, Position, StreamResult
-from client.stream import AsyncFacingStream, FacingStream
+from facing.client.rest import AsyncFacingClient, FacingClient, FacingClientError
+from facing.client.results import FrameResult, Goal, Orientation, Person, PlanResult, Pose, Position, StreamResult
+from facing.client.stream import AsyncFacingStream, FacingStream
 
 __all__ = [
     "AsyncFacingClient",

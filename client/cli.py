@@ -24,10 +24,10 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from client.draw import draw_persons
-from client.rest import FacingClient, FacingClientError
-from client.results import StreamResult
-from client.stream import FacingStream
+from facing.client.draw import draw_persons
+from facing.client.rest import FacingClient, FacingClientError
+from facing.client.results import StreamResult
+from facing.client.stream import FacingStream
 
 
 def decode(jpeg: bytes) -> NDArray[np.uint8]:

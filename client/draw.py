@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from client.results import Person
+from facing.client.results import Person
 
 # The limbs drawn between keypoints (COCO names), where both ends are sure enough.
 BONES = [
@@ -46,7 +46,7 @@ def draw_persons(frame: NDArray[np.uint8], persons: Sequence[Person], latency_ms
         centre = (x + w // 2, y + h // 3)
         length = max(12, int(0.6 * w + 8))
         cv2.arrowedLine(out, centre, (int(centre[0] + length * dx), int(centre[1] + length * dy)), colour, 2, tipLength=0.35)
-        label = f"{'#' + str(person.track_id) + ' ' if person.track_id is not None else ''}{theta:.0f}° c{person.orientation.class_index}"
+        label = f"{'#' + str(person.track_id) + ' ' if person.track_id is not None else ''}{theta:.0f}° c{person.orientation.class_}"
         cv2.putText(out, label.replace("°", ""), (x, max(12, y - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv2.LINE_AA)
     if latency_ms is not None:
         cv2.putText(out, f"{latency_ms:.0f} ms", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 2, cv2.LINE_AA)

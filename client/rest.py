@@ -12,7 +12,7 @@ from typing import Any
 
 import httpx
 
-from client.results import FrameResult, Orientation, PlanResult
+from facing.client.results import FrameResult, Orientation, PlanResult
 
 ImageInput = bytes | str | Path
 
@@ -158,8 +158,8 @@ class FacingClient:
         grid: dict[str, Any] | None = None,
         sightings: Sequence[dict[str, Any]] | None = None,
     ) -> PlanResult:
-        """Where to stand to see the person's face (``person``: x, y and facing_yaw, orientation_class
-        or angle_deg; or, with ``person`` None, ``sightings`` such as ``Person.sighting`` makes)."""
+        """Where to stand to see the person's face (``person``: x, y and facing_yaw, class
+        or continuous_deg; or, with ``person`` None, ``sightings`` such as ``Person.sighting`` makes)."""
         return PlanResult.from_json(self._call("POST", "/v1/plan", **_Requests.plan(person, robot, map_id, grid, sightings)))
 
     def put_map(self, map_id: str, grid: dict[str, Any]) -> dict[str, Any]:

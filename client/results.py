@@ -9,15 +9,18 @@ from typing import Any
 
 @dataclass(frozen=True)
 class Orientation:
-    class_index: int  # 0…7, class k centred on 45k degrees (θ of orientation.md)
-    angle_deg: float  # the class centre
+    class_: int  # the class k, centred on 45k degrees (θ of orientation.md; the JSON's "class")
+    class_centre_deg: float
     continuous_deg: float
     probabilities: tuple[float, ...]
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> Orientation:
         return cls(
-            int(data["class"]), float(data["angle_deg"]), float(data["continuous_deg"]), tuple(float(p) for p in data["probabilities"])
+            int(data["class"]),
+            float(data["class_centre_deg"]),
+            float(data["continuous_deg"]),
+            tuple(float(p) for p in data["probabilities"]),
         )
 
 

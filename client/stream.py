@@ -2,24 +2,29 @@
 
 The server keeps only the latest unprocessed frame, so a sender may go as fast as its camera;
 results come back for the frames that were processed (``dropped`` counts the rest).
+
+The messages are the server's (``docs/stream-protocol.md``); ``stream_protocol.schema.json``, beside
+this module, is their JSON Schema, generated from the server's models and tested against them.
 """
 
 from __future__ import annotations
 
+import enum
 import json
 import queue
 import threading
 from collections.abc import AsyncIterator, Iterator
 from contextlib import ExitStack
-from typing import Any
+from importlib import resources
+from typing import Any, Literal
 
 from websockets.asyncio.client import ClientConnection as AsyncConnection
 from websockets.asyncio.client import connect as async_connect
 from websockets.exceptions import ConnectionClosed, InvalidStatus, InvalidURI
 from websockets.sync.client import ClientConnection, connect
 
-from client.rest import FacingClientError, auth_headers
-from client.results import StreamResult
+from facing.client.rest import FacingClientError, auth_headers
+from facing.client.results import StreamResult
 
 
 def stream_url(base_url: str) -> str:
@@ -39,6 +44,45 @@ def frame_header(frame_id: int | None, timestamp: float | None, robot: dict[str,
     if robot is not None:
         header["robot"] = robot
     return json.dumps(header) if len(header) > 1 else None
+
+
+class Unchanged(enum.Enum):
+    """A config field left out: it keeps its value (None, for ``camera``, ``robot`` and ``map_id``, clears it)."""
+
+    UNCHANGED = "unchanged"
+
+
+UNCHANGED = Unchanged.UNCHANGED
+
+
+def config_message(
+    *,
+    budget_ms: float | None = None,
+    detector: str | None = None,
+    detect_every: int | Literal["auto"] | None = None,
+    camera: dict[str, float] | None | Unchanged = UNCHANGED,
+    walking_fusion: bool | None = None,
+    robot: dict[str, float] | None | Unchanged = UNCHANGED,
+    map_id: str | None | Unchanged = UNCHANGED,
+) -> str:
+    """A ``config`` message with the fields given; None leaves ``budget_ms``, ``detector``,
+    ``detect_every`` and ``walking_fusion`` out, and sets ``camera``, ``robot`` and ``map_id`` to none."""
+    fields: dict[str, Any] = {
+        "budget_ms": budget_ms,
+        "detector": detector,
+        "detect_every": detect_every,
+        "walking_fusion": walking_fusion,
+    }
+    message: dict[str, Any] = {"type": "config", **{key: value for key, value in fields.items() if value is not None}}
+    for key, given in (("camera", camera), ("robot", robot), ("map_id", map_id)):
+        if given is not UNCHANGED:
+            message[key] = given
+    return json.dumps(message)
+
+
+def stream_protocol_schema() -> dict[str, Any]:
+    """The JSON Schema of the stream's text messages, both ways (``$defs``: ``ClientMessage``, ``ServerMessage``)."""
+    return dict(json.loads(resources.files("facing.client").joinpath("stream_protocol.schema.json").read_text(encoding="utf-8")))
 
 
 def parse_message(text: str | bytes) -> StreamResult | dict[str, Any]:
@@ -90,10 +134,31 @@ class FacingStream:
                 self.closed_reason = f"{self._ws.close_code} {self._ws.close_reason}"
             self.messages.put(None)
 
-    def configure(self, timeout_s: float = 10.0, **config: Any) -> dict[str, Any]:
-        """Send a config message (budget_ms, detector, camera, robot, map_id, walking_fusion, detect_every)
-        and wait for the server's answer: the stream's whole configuration."""
-        self._ws.send(json.dumps({"type": "config", **config}))
+    def configure(
+        self,
+        timeout_s: float = 10.0,
+        *,
+        budget_ms: float | None = None,
+        detector: str | None = None,
+        detect_every: int | Literal["auto"] | None = None,
+        camera: dict[str, float] | None | Unchanged = UNCHANGED,
+        walking_fusion: bool | None = None,
+        robot: dict[str, float] | None | Unchanged = UNCHANGED,
+        map_id: str | None | Unchanged = UNCHANGED,
+    ) -> dict[str, Any]:
+        """Change the fields given (see ``config_message``) and wait for the server's answer: the
+        stream's whole configuration. A refusal raises ``FacingClientError`` and changes nothing."""
+        self._ws.send(
+            config_message(
+                budget_ms=budget_ms,
+                detector=detector,
+                detect_every=detect_every,
+                camera=camera,
+                walking_fusion=walking_fusion,
+                robot=robot,
+                map_id=map_id,
+            )
+        )
         while True:
             message = self.messages.get(timeout=timeout_s)
             if message is None:
@@ -152,8 +217,29 @@ class AsyncFacingStream:
             raise FacingClientError("the stream is not open: use 'async with'")
         return self._ws
 
-    async def configure(self, **config: Any) -> dict[str, Any]:
-        await self.ws.send(json.dumps({"type": "config", **config}))
+    async def configure(
+        self,
+        *,
+        budget_ms: float | None = None,
+        detector: str | None = None,
+        detect_every: int | Literal["auto"] | None = None,
+        camera: dict[str, float] | None | Unchanged = UNCHANGED,
+        walking_fusion: bool | None = None,
+        robot: dict[str, float] | None | Unchanged = UNCHANGED,
+        map_id: str | None | Unchanged = UNCHANGED,
+    ) -> dict[str, Any]:
+        """As ``FacingStream.configure``."""
+        await self.ws.send(
+            config_message(
+                budget_ms=budget_ms,
+                detector=detector,
+                detect_every=detect_every,
+                camera=camera,
+                walking_fusion=walking_fusion,
+                robot=robot,
+                map_id=map_id,
+            )
+        )
         async for text in self.ws:
             message = parse_message(text)
             if isinstance(message, dict) and message.get("type") == "config":

@@ -14,6 +14,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 
 WORKDIR /opt/facing
 COPY pyproject.toml README.md ./
+COPY facing ./facing
+COPY core ./core
 COPY model ./model
 COPY service ./service
 COPY client ./client
@@ -25,5 +27,5 @@ WORKDIR /srv
 USER 10001
 EXPOSE 8000
 HEALTHCHECK --interval=10s --timeout=3s --start-period=30s --retries=3 \
-    CMD ["python", "-m", "service.healthcheck"]
-CMD ["python", "-m", "service"]
+    CMD ["python", "-m", "facing.service.healthcheck"]
+CMD ["python", "-m", "facing.service"]

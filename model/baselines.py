@@ -17,11 +17,11 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from model.config import ModelConfig
-from model.dataset import build_crop_set
-from model.evaluate import METRICS_HEADER, Evaluation, evaluate_probabilities, metrics_row, write_report
-from model.orientation import mirror_class
-from model.pets import load_labels, split_labels
+from facing.core.config import ModelConfig
+from facing.core.orientation import mirror_class
+from facing.model.dataset import build_crop_set
+from facing.model.evaluate import METRICS_HEADER, Evaluation, evaluate_probabilities, metrics_row, write_report
+from facing.model.pets import load_labels, split_labels
 
 # HOG on the crop upsampled to 64×64: 8-pixel cells, 16-pixel blocks, 9 orientation bins (Dalal & Triggs).
 HOG = cv2.HOGDescriptor((64, 64), (16, 16), (8, 8), (8, 8), 9)

@@ -13,11 +13,11 @@ import importlib
 import sys
 
 COMMANDS = {
-    "synth": "model.synth.generate",
-    "train": "model.train",
-    "export": "model.export",
-    "eval": "model.evaluate",
-    "baselines": "model.baselines",
+    "synth": "facing.model.synth.generate",
+    "train": "facing.model.train",
+    "export": "facing.model.export",
+    "eval": "facing.model.evaluate",
+    "baselines": "facing.model.baselines",
 }
 
 

@@ -15,9 +15,9 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from model.config import ModelConfig
-from model.crop import cut_crop
-from model.pets import Labels, default_video_path, read_frames
+from facing.core.config import ModelConfig
+from facing.core.crop import cut_crop
+from facing.model.pets import Labels, default_video_path, read_frames
 
 
 @dataclass(frozen=True)

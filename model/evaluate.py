@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,11 +20,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from model.config import ModelConfig
-from model.crop import to_network_input
-from model.dataset import CropSet, build_crop_set
-from model.metrics import confusion_matrix, orientation_metrics
-from model.pets import load_labels, split_labels
+from facing.core.classifier import OrientationClassifier
+from facing.core.crop import to_network_input
+from facing.core.metrics import confusion_matrix, orientation_metrics
+from facing.model.dataset import CropSet, build_crop_set
+from facing.model.pets import load_labels, split_labels
 
 CLASS_NAMES = [f"{45 * k}°" for k in range(8)]
 
@@ -47,15 +48,12 @@ def evaluate_probabilities(name: str, probabilities: NDArray[np.floating], crops
 def model_probabilities(path: Path, split: str = "val") -> tuple[NDArray[np.float32], CropSet]:
     """Probabilities of an ONNX file (ONNX Runtime) or a checkpoint (torch) on a PETS split."""
     if path.suffix == ".onnx":
-        import onnxruntime as ort
-
-        session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-        config = ModelConfig.from_json(session.get_modelmeta().custom_metadata_map["facing.config"])
-        crops = build_crop_set(split_labels(load_labels(), split), config)  # type: ignore[arg-type]
-        inputs = to_network_input(crops.images, config)
-        return np.asarray(session.run(None, {session.get_inputs()[0].name: inputs})[0], dtype=np.float32), crops
-    from model.net import load_checkpoint
-    from model.train import predict_probabilities
+        # The service's own classifier: what the evaluation measures is what the service runs.
+        classifier = OrientationClassifier.load(path, threads=os.cpu_count() or 1)
+        crops = build_crop_set(split_labels(load_labels(), split), classifier.config)  # type: ignore[arg-type]
+        return classifier.classify(crops.images), crops
+    from facing.model.net import load_checkpoint
+    from facing.model.train import predict_probabilities
 
     net, config, _ = load_checkpoint(path)
     crops = build_crop_set(split_labels(load_labels(), split), config)  # type: ignore[arg-type]

@@ -1,6 +1,6 @@
 """Export a training checkpoint to the ONNX model the service loads, and write its card.
 
-    python -m model.export runs/paper/checkpoint.pt --out model/bundled
+    python -m facing.model.export runs/paper/checkpoint.pt --out model/bundled
 
 The ONNX graph takes ``input`` (N × 3 × S × S float32, normalised as the model config says)
 and returns ``probabilities`` (N × 8, softmax included), with a dynamic batch axis. Its
@@ -24,11 +24,11 @@ import numpy as np
 import onnx
 import torch
 
-from model.config import METADATA_KEY, ModelConfig
-from model.evaluate import Evaluation, confusion_markdown, evaluate_probabilities, model_probabilities
-from model.metrics import class_distance
-from model.net import WithSoftmax, count_parameters, load_checkpoint
-from model.pets import VAL_PERSONS
+from facing.core.config import METADATA_KEY, ModelConfig
+from facing.core.metrics import class_distance
+from facing.model.evaluate import Evaluation, confusion_markdown, evaluate_probabilities, model_probabilities
+from facing.model.net import WithSoftmax, count_parameters, load_checkpoint
+from facing.model.pets import VAL_PERSONS
 
 OPSET = 17
 INPUT_NAME = "input"

@@ -3,7 +3,7 @@
 Both give a ``CropSet`` cut by the model config's crop policy, so the net sees user data
 exactly as it sees the service's detector crops. (PETS09-S2L1 lives in ``model.pets``;
 synthetic sets in ``model.synth.generate``; the paper's 3D-joint rule in
-``model.orientation.theta_from_joints``.)
+``facing.core.orientation.theta_from_joints``.)
 
 - Class folders: ``ROOT/<k>/*.png|jpg`` with k in 0…7, or ``ROOT/<degrees>/…`` with the class
   centre in degrees (``000``, ``045``, … ``315``). Each image is one person crop.
@@ -22,11 +22,11 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from model.config import ModelConfig
-from model.crop import cut_crop, cut_whole
-from model.dataset import CropSet
-from model.orientation import angle_to_class, class_to_angle, optical_to_z_up, theta_from_joints
-from model.pets import Labels, load_camera_centre, load_ground_truth, walking_labels
+from facing.core.config import ModelConfig
+from facing.core.crop import cut_crop, cut_whole
+from facing.core.orientation import angle_to_class, class_to_angle, optical_to_z_up, theta_from_joints
+from facing.model.dataset import CropSet
+from facing.model.pets import Labels, load_camera_centre, load_ground_truth, walking_labels
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg"}
 

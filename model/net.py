@@ -16,7 +16,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from model.config import ModelConfig
+from facing.core.config import ModelConfig
 
 
 def _lrn() -> nn.LocalResponseNorm:

@@ -16,7 +16,7 @@ from typing import Final, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from model.orientation import angle_to_class, theta_from_walking
+from facing.core.orientation import angle_to_class, theta_from_walking
 
 FPS: Final = 7.0
 RESERVED_PERSONS: Final = frozenset({1, 9, 13})

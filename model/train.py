@@ -5,7 +5,7 @@ persons (default) or a synthetic set (``--synth DIR`` from ``facing synth``); ``
 from another run's weights, which is how the paper's two steps go (pre-train on many
 synthetic people, fine-tune on real ones). A run writes to ``--out``: ``checkpoint.pt`` (the
 best step on val top-1), ``last.pt`` (for ``--resume``), ``history.json``,
-``learning_curve.png`` and ``metrics.json``. ``python -m model.export`` turns the checkpoint
+``learning_curve.png`` and ``metrics.json``. ``python -m facing.model.export`` turns the checkpoint
 into the ONNX model.
 
     facing train --out runs/real                                   # real people only
@@ -31,12 +31,12 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from model.config import ModelConfig
-from model.crop import to_network_input
-from model.dataset import CropSet, build_crop_set
-from model.metrics import orientation_metrics
-from model.net import build_net
-from model.pets import load_labels, split_labels
+from facing.core.config import ModelConfig
+from facing.core.crop import to_network_input
+from facing.core.metrics import orientation_metrics
+from facing.model.dataset import CropSet, build_crop_set
+from facing.model.net import build_net
+from facing.model.pets import load_labels, split_labels
 
 
 @dataclass
@@ -54,10 +54,12 @@ class TrainConfig:
     eval_every: int = 50  # steps between val evaluations; the best one is kept
     seed: int = 0  # fixes init, batches, jitter and augmentation
     threads: int = 2  # torch intra-op threads (these machines have two cores)
-    crop_mode: str = "stretch"  # model config: "stretch" or "square" crops (see model/config.py)
-    crop_context: float = 1.1  # model config: box sides scaled by this before cutting
-    input_size: int = 32  # model config: crops are input_size × input_size (the paper: 32)
-    normalisation: str = "per_image"  # model config: "fixed" mean/std or "per_image" standardisation
+    # The model config's own fields (facing.core.config.ModelConfig), with its defaults: they are
+    # stated there once, and the exported model carries them.
+    crop_mode: str = ModelConfig.crop_mode
+    crop_context: float = ModelConfig.crop_context
+    input_size: int = ModelConfig.input_size
+    normalisation: str = ModelConfig.normalisation
     # Degrees: targets spread over the classes near the true angle (see circular_targets); 0 is
     # the paper's one-hot cross-entropy. Chosen on the val persons from 12, 20, 30 and 45 (docs/training.md).
     label_sigma: float = 30.0
@@ -192,7 +194,7 @@ def model_config_for(cfg: TrainConfig) -> ModelConfig:
 
 def training_set(cfg: TrainConfig, model_config: ModelConfig) -> tuple[CropSet, dict[str, Any]]:
     if cfg.synth:
-        from model.synth.generate import load_synthetic
+        from facing.model.synth.generate import load_synthetic
 
         directory = Path(cfg.synth)
         made_with = ModelConfig.from_json(json.dumps(json.loads((directory / "config.json").read_text())["model_config"]))

@@ -1,4 +1,4 @@
-"""``python -m service``: check the settings and the model, then serve on uvicorn."""
+"""``python -m facing.service``: check the settings and the model, then serve on uvicorn."""
 
 from __future__ import annotations
 
@@ -8,12 +8,13 @@ import sys
 import uvicorn
 from pydantic import ValidationError
 
-from service.app import build_map_store, create_app
-from service.classifier import OrientationClassifier
-from service.detectors import build_detectors
-from service.errors import ModelLoadError, validation_message
-from service.logs import configure_logging
-from service.settings import Settings, load_settings
+from facing.core.classifier import ModelLoadError, OrientationClassifier
+from facing.service.detectors import build_detectors
+from facing.service.errors import validation_message
+from facing.service.http.app import create_app
+from facing.service.logs import configure_logging
+from facing.service.maps import MapStore
+from facing.service.settings import Settings, load_settings
 
 
 def bound_the_heap() -> None:
@@ -44,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         # Opened here, before the port is bound, so a broken model fails the start loudly.
         classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
         detectors = build_detectors(settings)
-        maps = build_map_store(settings)
+        maps = MapStore.configured(settings)
     except (ModelLoadError, ValueError, OSError) as exc:  # MapError is a ValueError
         print(f"facing: {exc}", file=sys.stderr)
         return 2

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
-from service.errors import InvalidBoxes
+from facing.service.errors import InvalidBoxes
 
 # A box side may be at most this many times the image's longer side: a person close to the camera
 # is cut by the frame's edges, but no person in the frame is four frames tall. Larger boxes are a

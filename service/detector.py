@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Literal, Protocol, get_args
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from service.boxes import BoxCalibration, clip_boxes
+from facing.service.boxes import BoxCalibration, clip_boxes
 
 
 @dataclass(frozen=True)
@@ -31,6 +31,11 @@ class Detections:
 
     def __len__(self) -> int:
         return int(self.boxes.shape[0])
+
+
+# Every detector the service can offer, by the name settings, requests and streams use.
+DetectorName = Literal["hog", "haar", "movenet", "yolo"]
+DETECTOR_NAMES: tuple[DetectorName, ...] = get_args(DetectorName)
 
 
 class Detector(Protocol):

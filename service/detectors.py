@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from service.boxes import BoxCalibration
-from service.detector import Detector, HaarDetector, HogDetector, WithinSide
-from service.movenet import MoveNetDetector
-from service.settings import Settings
-from service.yolo import YoloDetector
+from facing.service.boxes import BoxCalibration
+from facing.service.detector import DETECTOR_NAMES, Detector, HaarDetector, HogDetector, WithinSide
+from facing.service.movenet import MoveNetDetector
+from facing.service.settings import Settings
+from facing.service.yolo import YoloDetector
 
 
 def build_detectors(settings: Settings) -> dict[str, Detector]:
@@ -37,6 +37,7 @@ def build_detectors(settings: Settings) -> dict[str, Detector]:
         detectors["yolo"] = YoloDetector(
             settings.yolo_model_path, score_threshold=settings.yolo_score_threshold, nms_iou=settings.nms_iou, threads=settings.onnx_threads
         )
+    assert set(detectors) <= set(DETECTOR_NAMES), "a detector is registered without a DetectorName"
     return {name: WithinSide(detector, settings.detection_max_side) for name, detector in detectors.items()}
 
 

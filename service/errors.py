@@ -1,6 +1,6 @@
 """What can be wrong with a request, as plain exceptions the core raises.
 
-The HTTP layer (``service/app.py``) turns each into a status code and the JSON body
+The HTTP layer (``service/http/errors.py``) turns each into a status code and the JSON body
 ``{"error": {"code": ..., "message": ...}}``; nothing below it knows about HTTP.
 """
 
@@ -48,8 +48,8 @@ class NotFound(FacingError):
     code = "not_found"
 
 
-class ModelLoadError(Exception):
-    """The model file cannot serve: raised at start, never per request."""
+class NotReady(FacingError):
+    code = "not_ready"
 
 
 def validation_message(problems: Iterable[Mapping[str, Any]], whole: str = "body") -> str:

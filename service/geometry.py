@@ -8,12 +8,13 @@ forward and pitched down by ``pitch_rad``; a box's bottom centre is the person's
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, Field
 
-from model.orientation import wrap_deg
+from facing.core.orientation import wrap_deg
 
 
 class CameraModel(BaseModel):
@@ -54,7 +55,17 @@ def project_ground(camera: CameraModel, x: float, y: float) -> tuple[float, floa
     return float(camera.fx * optical[0] / optical[2] + camera.cx), float(camera.fy * optical[1] / optical[2] + camera.cy)
 
 
-def person_position(camera: CameraModel, box: tuple[float, float, float, float], theta_deg: float) -> dict[str, float] | None:
+@dataclass(frozen=True)
+class FloorPosition:
+    """A person on the floor in the robot's base frame (REP-103: x forward, y left)."""
+
+    x: float
+    y: float
+    range_m: float
+    facing_yaw: float  # where the person faces, radians counter-clockwise from +x, in (−π, π]
+
+
+def person_position(camera: CameraModel, box: tuple[float, float, float, float], theta_deg: float) -> FloorPosition | None:
     """A person's floor position, range and facing yaw in the base frame, from their box's foot
     point and their θ (orientation.md: the facing yaw is the bearing from person to camera plus θ)."""
     x, y, w, h = box
@@ -66,4 +77,4 @@ def person_position(camera: CameraModel, box: tuple[float, float, float, float],
     facing = math.radians(float(wrap_deg(math.degrees(bearing_to_camera) + theta_deg)))
     if facing > math.pi:
         facing -= 2 * math.pi
-    return {"x": round(px, 3), "y": round(py, 3), "range_m": round(math.hypot(px, py), 3), "facing_yaw": round(facing, 4)}
+    return FloorPosition(round(px, 3), round(py, 3), round(math.hypot(px, py), 3), round(facing, 4))

@@ -1,4 +1,4 @@
-"""``python -m service.healthcheck``: exit 0 when the local server answers /readyz with 200.
+"""``python -m facing.service.healthcheck``: exit 0 when the local server answers /readyz with 200.
 
 Container HEALTHCHECKs call it, so the port comes from the same settings as the server's.
 """
@@ -9,7 +9,7 @@ import sys
 import urllib.error
 import urllib.request
 
-from service.settings import Settings
+from facing.service.settings import Settings
 
 
 def main() -> int:

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, UnidentifiedImageError
 
-from service.errors import EmptyBody, ImageTooLarge, InvalidImage, UnsupportedMediaType
+from facing.service.errors import EmptyBody, ImageTooLarge, InvalidImage, UnsupportedMediaType
 
 JPEG_MAGIC = b"\xff\xd8\xff"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -53,7 +53,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from model.orientation import wrap_deg
+from facing.core.orientation import wrap_deg
 
 SPREAD_PER_COS = 0.8126
 NOSE_PER_SIN = 0.2121

@@ -24,9 +24,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from service.boxes import BoxCalibration
-from service.detector import Detections, clip_to_frame, non_maximum_suppression
-from service.onnx_sessions import cpu_session
+from facing.core.onnx_sessions import cpu_session
+from facing.service.boxes import BoxCalibration
+from facing.service.detector import Detections, clip_to_frame, non_maximum_suppression
 
 KEYPOINT_NAMES = (
     "nose",

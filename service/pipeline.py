@@ -13,17 +13,17 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from model.crop import cut_crops
-from model.orientation import angle_from_probabilities, class_to_angle
-from service.classifier import OrientationClassifier
-from service.detector import Detector
-from service.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
+from facing.core.classifier import OrientationClassifier
+from facing.core.crop import cut_crops
+from facing.core.orientation import angle_from_probabilities, class_to_angle
+from facing.service.detector import Detector
+from facing.service.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
 
 
 @dataclass(frozen=True)
 class Orientation:
-    class_index: int  # 0…7, class k centred on 45k degrees
-    angle_deg: float  # the class centre
+    class_: int  # the class k, centred on 45k degrees (the JSON's "class")
+    class_centre_deg: float
     continuous_deg: float  # circular mean of the class centres weighted by the probabilities
     probabilities: tuple[float, ...]
     keypoint_deg: float | None = None  # θ from the keypoints alone, where they were weighed in

@@ -9,8 +9,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from service.grid import OccupancyGrid
-from service.planner import Plan, Pose2D
+from facing.service.grid import OccupancyGrid
+from facing.service.planner import Plan, Pose2D
 
 SCALE = 4  # image pixels per map cell, at most; big maps are cropped around the scene
 

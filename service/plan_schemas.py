@@ -8,30 +8,43 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from service.planner import Candidate, Plan, Pose2D, quaternion_from_yaw
+from facing.core.orientation import NUM_CLASSES, class_to_angle
+from facing.service.planner import Candidate, Plan, Pose2D, quaternion_from_yaw
 
 
 class PersonPoseIn(BaseModel):
     x: float = Field(description="metres, map frame", allow_inf_nan=False)
     y: float = Field(description="metres, map frame", allow_inf_nan=False)
     facing_yaw: float | None = Field(None, description="where the person faces, radians in the map frame", allow_inf_nan=False)
-    orientation_class: int | None = Field(None, ge=0, le=7, description="or: the class the robot observed from its pose")
-    angle_deg: float | None = Field(None, description="or: the θ (degrees) the robot observed from its pose", allow_inf_nan=False)
+    class_: int | None = Field(None, alias="class", ge=0, le=NUM_CLASSES - 1, description="or: the class the robot observed from its pose")
+    continuous_deg: float | None = Field(None, description="or: the θ (degrees) the robot observed from its pose", allow_inf_nan=False)
+
+    model_config = ConfigDict(populate_by_name=True)
 
     @model_validator(mode="after")
     def _one_facing(self) -> PersonPoseIn:
-        given = [v is not None for v in (self.facing_yaw, self.orientation_class, self.angle_deg)]
+        given = [v is not None for v in (self.facing_yaw, self.class_, self.continuous_deg)]
         if sum(given) != 1:
-            raise ValueError("give exactly one of facing_yaw, orientation_class or angle_deg")
+            raise ValueError("give exactly one of facing_yaw, class or continuous_deg")
         return self
+
+    @property
+    def observed_deg(self) -> float | None:
+        """θ as the robot observed it: the continuous one, or the class's centre."""
+        if self.class_ is not None:
+            return float(class_to_angle(self.class_))
+        return self.continuous_deg
 
 
 class RobotPoseIn(BaseModel):
     x: float = Field(description="metres, map frame", allow_inf_nan=False)
     y: float = Field(description="metres, map frame", allow_inf_nan=False)
     yaw: float = Field(0.0, description="radians, map frame", allow_inf_nan=False)
+
+    def pose(self) -> Pose2D:
+        return Pose2D(self.x, self.y, self.yaw)
 
 
 class SightingIn(BaseModel):

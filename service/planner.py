@@ -28,8 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model.orientation import angle_to_class, wrap_deg
-from service.grid import OccupancyGrid, line_of_sight, robot_region
+from facing.core.orientation import angle_to_class, wrap_deg
+from facing.service.grid import OccupancyGrid, line_of_sight, robot_region
 
 ORIENTATION_MULTIPLIER = {0: 10.0, 1: 1.0, 7: 1.0, 2: 0.1, 6: 0.1, 3: 0.01, 5: 0.01, 4: 0.001}  # the paper's Table IV
 RADIUS_MULTIPLIER = {0.5: 0.5, 1.0: 0.8, 1.5: 0.8, 2.0: 1.0}  # the paper's Table V

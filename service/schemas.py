@@ -2,24 +2,31 @@
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import asdict
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from service.geometry import CameraModel, person_position
-from service.movenet import KEYPOINT_NAMES
-from service.pipeline import FrameAnalysis, Orientation, Person
-from service.plan_schemas import GoalOut, PoseOut
+from facing.core.orientation import angle_to_class
+from facing.service.movenet import KEYPOINT_NAMES
+from facing.service.perception import Perception, SeenPerson
+from facing.service.pipeline import Orientation
+from facing.service.plan_schemas import GoalOut, PoseOut
+from facing.service.tracking import TrackedPerson
 
 
 class OrientationOut(BaseModel):
     model_config = ConfigDict(populate_by_name=True)
 
-    class_: int = Field(alias="class", ge=0, le=7, description="orientation class k: θ in [45k − 22.5°, 45k + 22.5°)")
-    angle_deg: float = Field(description="the class centre, 45k degrees")
+    class_: int = Field(
+        alias="class",
+        ge=0,
+        description="orientation class k: θ in [45k − 22.5°, 45k + 22.5°) for the 8 classes of the bundled model (GET /v1/model: config.class_centres_deg)",
+    )
+    class_centre_deg: float = Field(description="the class centre, 45k degrees")
     continuous_deg: float = Field(description="circular mean of the class centres weighted by the probabilities, [0, 360)")
     probabilities: list[float] = Field(
-        min_length=8, max_length=8, description="over the 8 classes: the net's softmax, with the keypoint θ weighed in where there is one"
+        min_length=1, description="one per class of the served model: the net's softmax, with the keypoint θ weighed in where there is one"
     )
     keypoint_deg: float | None = Field(
         None, description="θ from the shoulders, hips and nose alone (detector 'movenet'); null without them or with keypoint_kappa 0"
@@ -55,8 +62,8 @@ class PersonOut(BaseModel):
 
 def orientation_out(o: Orientation) -> OrientationOut:
     return OrientationOut(
-        class_=o.class_index,
-        angle_deg=o.angle_deg,
+        class_=o.class_,
+        class_centre_deg=o.class_centre_deg,
         continuous_deg=o.continuous_deg,
         probabilities=list(o.probabilities),
         keypoint_deg=o.keypoint_deg,
@@ -73,30 +80,74 @@ class ImageOut(BaseModel):
     height: int
 
 
+def person_out(seen: SeenPerson) -> PersonOut:
+    p = seen.person
+    return PersonOut(
+        box=list(p.box),
+        score=p.score,
+        orientation=orientation_out(p.orientation),
+        keypoints=None if p.keypoints is None else {name: list(k) for name, k in zip(KEYPOINT_NAMES, p.keypoints)},
+        position=None if seen.position is None else PositionOut(**asdict(seen.position)),
+        goal=None if seen.goal is None else GoalOut.from_candidate(seen.goal),
+        second_look=None if seen.second_look is None else PoseOut.from_pose(seen.second_look),
+    )
+
+
 class FrameOut(BaseModel):
     persons: list[PersonOut]
     image: ImageOut
     timings_ms: dict[str, float] = Field(description="decode, detect, classify and total, in milliseconds")
 
     @classmethod
-    def from_analysis(cls, analysis: FrameAnalysis, camera: CameraModel | None = None) -> FrameOut:
-        def position(p: Person) -> PositionOut | None:
-            located = person_position(camera, p.box, p.orientation.continuous_deg) if camera else None
-            return PositionOut(**located) if located else None
-
+    def from_perception(cls, perception: Perception) -> FrameOut:
         return cls(
-            persons=[
-                PersonOut(
-                    box=list(p.box),
-                    score=p.score,
-                    orientation=orientation_out(p.orientation),
-                    keypoints=None if p.keypoints is None else {name: list(k) for name, k in zip(KEYPOINT_NAMES, p.keypoints)},
-                    position=position(p),
-                )
-                for p in analysis.persons
-            ],
-            image=ImageOut(width=analysis.width, height=analysis.height),
-            timings_ms={k: round(v, 3) for k, v in analysis.timings_ms.items()},
+            persons=[person_out(seen) for seen in perception.persons],
+            image=ImageOut(width=perception.width, height=perception.height),
+            timings_ms={k: round(v, 3) for k, v in perception.timings_ms.items()},
+        )
+
+
+class AngleOut(BaseModel):
+    """A continuous θ and the class it falls in."""
+
+    model_config = ConfigDict(populate_by_name=True)
+    continuous_deg: float = Field(description="θ in [0, 360)")
+    class_: int = Field(alias="class", ge=0, le=7, description="the class θ falls in")
+
+    @classmethod
+    def of(cls, theta_deg: float) -> AngleOut:
+        return cls(continuous_deg=theta_deg, class_=int(angle_to_class(theta_deg)))
+
+
+class WalkingOut(BaseModel):
+    continuous_deg: float = Field(description="θ of the walking direction, [0, 360)")
+    speed: float
+    speed_unit: Literal["m/s", "heights/s"] = Field(description="m/s on the floor with a camera model, else box heights per second")
+
+
+class TrackedPersonOut(PersonOut):
+    """A person in a stream's answer: as in /v1/frames, plus their track."""
+
+    track_id: int = Field(description="the same person keeps the same id while the track lives")
+    smoothed: AngleOut = Field(description="the net's θ smoothed over the track")
+    walking: WalkingOut | None = Field(description="the walking direction, while the person walks")
+    fused: AngleOut = Field(description="smoothed θ leaning toward the walking direction by how fast the person walks")
+    still_s: float = Field(description="seconds since the person last moved")
+
+    @classmethod
+    def from_track(cls, seen: SeenPerson, tracked: TrackedPerson) -> TrackedPersonOut:
+        walking = (
+            None
+            if tracked.walking_deg is None
+            else WalkingOut(continuous_deg=tracked.walking_deg, speed=tracked.speed, speed_unit=tracked.speed_unit)
+        )
+        return cls(
+            **person_out(seen).model_dump(by_alias=True),
+            track_id=tracked.track_id,
+            smoothed=AngleOut.of(tracked.smoothed_deg),
+            walking=walking,
+            fused=AngleOut.of(tracked.fused_deg),
+            still_s=tracked.still_s,
         )
 
 

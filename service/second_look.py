@@ -22,9 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from model.orientation import angle_from_probabilities
-from service.grid import OccupancyGrid, line_of_sight, robot_region
-from service.planner import Pose2D
+from facing.core.orientation import angle_from_probabilities
+from facing.service.grid import OccupancyGrid, line_of_sight, robot_region
+from facing.service.planner import Pose2D
 
 # Tried in this order; the first reachable one in sight wins. 45° first: far enough round for the
 # view to differ, near enough for the same side of the person to show. On the simulated home's

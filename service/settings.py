@@ -9,60 +9,40 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr, field_validator, model_validator
+from pydantic import BaseModel, Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from service.geometry import CameraModel
+from facing.service.detector import DetectorName
+from facing.service.geometry import CameraModel
+from facing.service.keypoint_orientation import DEFAULT_KAPPA
 
 BUNDLED_MODEL = Path(__file__).resolve().parents[1] / "model" / "bundled" / "orientation.onnx"
 BUNDLED_MOVENET = BUNDLED_MODEL.with_name("movenet-multipose.onnx")
 
 
-class Settings(BaseSettings):
-    """Facing: which way each person in a frame faces."""
-
-    model_config = SettingsConfigDict(env_prefix="FACING_", cli_kebab_case=True, cli_prog_name="python -m service", extra="ignore")
+class ServerSettings(BaseModel):
+    """Where it listens, who may call it, the orientation model and the logs."""
 
     host: str = Field("127.0.0.1", description="address to listen on (0.0.0.0 in a container)")
     port: int = Field(8000, ge=0, le=65535, description="TCP port (0 picks a free one)")
     model_path: Path = Field(BUNDLED_MODEL, description="exported ONNX orientation model")
-    detector: Literal["hog", "haar", "yolo", "movenet"] = Field("hog", description="person detector used when a request gives no boxes")
-    yolo_model_path: Path | None = Field(None, description="a YOLO model in the Ultralytics ONNX export format; enables detector 'yolo'")
-    yolo_score_threshold: float = Field(0.25, ge=0.0, le=1.0, description="YOLO: lowest person score kept")
-    movenet_model_path: Path = Field(BUNDLED_MOVENET, description="MoveNet MultiPose ONNX model (people and keypoints); detector 'movenet'")
-    movenet_size: int = Field(256, ge=64, le=1024, multiple_of=32, description="MoveNet: the frame's long side at the network's input")
-    movenet_score_threshold: float = Field(0.2, ge=0.0, le=1.0, description="MoveNet: lowest person score kept")
-    movenet_refine_people: int = Field(
-        0,
-        ge=0,
-        le=6,
-        description="MoveNet: how many of the tallest people get their keypoints again from a crop of their own (one pass each)",
-    )
-    keypoint_kappa: float = Field(
-        2.0,
-        ge=0.0,
-        le=50.0,
-        description="how strongly keypoint θ (detector 'movenet') is weighed into the net's probabilities; 0: not at all",
-    )
-    hog_upscale: float = Field(1.5, gt=0.5, le=4.0, description="frame scale before HOG (its window holds a person 96 px tall)")
-    hog_scale_step: float = Field(1.2, gt=1.0, le=2.0, description="HOG pyramid: scale between levels")
-    hog_levels: int = Field(
-        5, ge=1, le=64, description="HOG pyramid: levels from the upscaled frame down (5 × 1.2 from 1.5×: people 64–140 px)"
-    )
-    hog_grayscale: bool = Field(True, description="HOG on the grey image: the same F1 on PETS, about a fifth faster")
-    hog_hit_threshold: float = Field(
-        -0.4, description="HOG SVM margin a window needs to count as a person (below 0 wins back recall the coarser pyramid loses)"
-    )
-    # Fitted on PETS09-S2L1's train persons by `python -m service.box_calibration`: HOG's boxes
-    # shrunk to tight person boxes lift its F1 at IoU 0.5 from 0.08 to 0.87 on that sequence (every 4th frame).
-    hog_box_calibration: tuple[float, float, float, float] = Field(
-        (-0.0004, -0.0114, 0.5445, 0.7573), description="HOG box → person box: centre shift dx, dy and scale w, h (fractions of the box)"
-    )
-    # Fitted the same way (`python -m service.box_calibration --detector haar`): F1 0.26 → 0.58.
-    haar_box_calibration: tuple[float, float, float, float] = Field(
-        (0.0375, 0.0211, 0.6021, 0.8579), description="Haar box → person box: centre shift dx, dy and scale w, h"
-    )
-    nms_iou: float = Field(0.4, gt=0.0, le=1.0, description="non-maximum suppression overlap for detections")
+    onnx_threads: int = Field(1, ge=0, description="ONNX Runtime intra-op threads per call (0: one per core)")
+    api_key: SecretStr | None = Field(None, description="if set, every route but /healthz and /readyz needs 'Authorization: Bearer KEY'")
+    cors_origins: list[str] = Field(default_factory=list, description="origins allowed to call the API from a browser (JSON list)")
+    log_format: Literal["text", "json"] = Field("text", description="log lines as text, or one JSON object per line")
+    log_level: Literal["critical", "error", "warning", "info", "debug"] = Field("info", description="log level")
+
+    @field_validator("model_path")
+    @classmethod
+    def _model_file_exists(cls, path: Path | None) -> Path | None:
+        if path is not None and not path.is_file():
+            raise ValueError(f"model file {path} does not exist")
+        return path
+
+
+class LimitSettings(BaseModel):
+    """What one request, one frame and the whole server may cost (README, "Limits")."""
+
     max_request_bytes: int = Field(10 * 1024 * 1024, gt=0, description="largest request body accepted")
     max_pixels: int = Field(4096 * 4096, gt=0, description="largest decoded image (width × height); stops decompression bombs")
     max_boxes: int = Field(256, gt=0, description="most boxes one request may give")
@@ -78,6 +58,71 @@ class Settings(BaseSettings):
         le=8192,
         description="frames longer than this are shrunk for the detector (its boxes scaled back); crops stay full-size",
     )
+
+
+class DetectorSettings(BaseModel):
+    """The person detectors: which one by default, and each one's knobs."""
+
+    detector: DetectorName = Field("hog", description="person detector used when a request gives no boxes")
+    nms_iou: float = Field(0.4, gt=0.0, le=1.0, description="non-maximum suppression overlap for detections")
+    hog_upscale: float = Field(1.5, gt=0.5, le=4.0, description="frame scale before HOG (its window holds a person 96 px tall)")
+    hog_scale_step: float = Field(1.2, gt=1.0, le=2.0, description="HOG pyramid: scale between levels")
+    hog_levels: int = Field(
+        5, ge=1, le=64, description="HOG pyramid: levels from the upscaled frame down (5 × 1.2 from 1.5×: people 64–140 px)"
+    )
+    hog_grayscale: bool = Field(True, description="HOG on the grey image: the same F1 on PETS, about a fifth faster")
+    hog_hit_threshold: float = Field(
+        -0.4, description="HOG SVM margin a window needs to count as a person (below 0 wins back recall the coarser pyramid loses)"
+    )
+    # Fitted on PETS09-S2L1's train persons by `python -m bench.box_calibration`: HOG's boxes
+    # shrunk to tight person boxes lift its F1 at IoU 0.5 from 0.08 to 0.87 on that sequence (every 4th frame).
+    hog_box_calibration: tuple[float, float, float, float] = Field(
+        (-0.0004, -0.0114, 0.5445, 0.7573), description="HOG box → person box: centre shift dx, dy and scale w, h (fractions of the box)"
+    )
+    # Fitted the same way (`python -m bench.box_calibration --detector haar`): F1 0.26 → 0.58.
+    haar_box_calibration: tuple[float, float, float, float] = Field(
+        (0.0375, 0.0211, 0.6021, 0.8579), description="Haar box → person box: centre shift dx, dy and scale w, h"
+    )
+    movenet_model_path: Path = Field(BUNDLED_MOVENET, description="MoveNet MultiPose ONNX model (people and keypoints); detector 'movenet'")
+    movenet_size: int = Field(256, ge=64, le=1024, multiple_of=32, description="MoveNet: the frame's long side at the network's input")
+    movenet_score_threshold: float = Field(0.2, ge=0.0, le=1.0, description="MoveNet: lowest person score kept")
+    movenet_refine_people: int = Field(
+        0,
+        ge=0,
+        le=6,
+        description="MoveNet: how many of the tallest people get their keypoints again from a crop of their own (one pass each)",
+    )
+    yolo_model_path: Path | None = Field(None, description="a YOLO model in the Ultralytics ONNX export format; enables detector 'yolo'")
+    yolo_score_threshold: float = Field(0.25, ge=0.0, le=1.0, description="YOLO: lowest person score kept")
+
+    @field_validator("yolo_model_path", "movenet_model_path")
+    @classmethod
+    def _detector_file_exists(cls, path: Path | None) -> Path | None:
+        if path is not None and not path.is_file():
+            raise ValueError(f"model file {path} does not exist")
+        return path
+
+    @model_validator(mode="after")
+    def _yolo_needs_a_model(self) -> DetectorSettings:
+        if self.detector == "yolo" and self.yolo_model_path is None:
+            raise ValueError("detector 'yolo' needs yolo_model_path (--yolo-model-path or FACING_YOLO_MODEL_PATH)")
+        return self
+
+
+class KeypointSettings(BaseModel):
+    """How body keypoints weigh into the net's answer."""
+
+    keypoint_kappa: float = Field(
+        DEFAULT_KAPPA,
+        ge=0.0,
+        le=50.0,
+        description="how strongly keypoint θ (detector 'movenet') is weighed into the net's probabilities; 0: not at all",
+    )
+
+
+class PlannerSettings(BaseModel):
+    """Where people stand and where the robot should go: the camera, the robot, the maps."""
+
     camera: CameraModel | None = Field(
         None,
         description="default camera model (JSON: fx, fy, cx, cy, height_m, pitch_rad) for floor positions; requests may give their own",
@@ -86,23 +131,6 @@ class Settings(BaseSettings):
     maps_dir: Path | None = Field(None, description="planner: map_server YAML files loaded at start, each by its file stem as map id")
     max_maps: int = Field(32, gt=0, description="planner: most maps stored at once")
     max_map_cells: int = Field(4096 * 4096, gt=0, description="planner: largest map, width × height cells")
-    max_streams: int = Field(4, gt=0, description="most WebSocket streams served at once; more are refused")
-    max_stream_fps: float = Field(30.0, gt=0, description="frames per second a stream may send; faster frames are dropped and counted")
-    stream_budget_ms: float = Field(
-        150.0, gt=0, description="default latency budget of a stream: frames older than this when their turn comes are dropped"
-    )
-    api_key: SecretStr | None = Field(None, description="if set, every route but /healthz and /readyz needs 'Authorization: Bearer KEY'")
-    cors_origins: list[str] = Field(default_factory=list, description="origins allowed to call the API from a browser (JSON list)")
-    onnx_threads: int = Field(1, ge=0, description="ONNX Runtime intra-op threads per call (0: one per core)")
-    log_format: Literal["text", "json"] = Field("text", description="log lines as text, or one JSON object per line")
-    log_level: Literal["critical", "error", "warning", "info", "debug"] = Field("info", description="log level")
-
-    @field_validator("model_path", "yolo_model_path", "movenet_model_path")
-    @classmethod
-    def _model_file_exists(cls, path: Path | None) -> Path | None:
-        if path is not None and not path.is_file():
-            raise ValueError(f"model file {path} does not exist")
-        return path
 
     @field_validator("maps_dir")
     @classmethod
@@ -111,11 +139,25 @@ class Settings(BaseSettings):
             raise ValueError(f"maps directory {path} does not exist")
         return path
 
-    @model_validator(mode="after")
-    def _yolo_needs_a_model(self) -> Settings:
-        if self.detector == "yolo" and self.yolo_model_path is None:
-            raise ValueError("detector 'yolo' needs yolo_model_path (--yolo-model-path or FACING_YOLO_MODEL_PATH)")
-        return self
+
+class StreamSettings(BaseModel):
+    """The WebSocket streams."""
+
+    max_streams: int = Field(4, gt=0, description="most WebSocket streams served at once; more are refused")
+    max_stream_fps: float = Field(30.0, gt=0, description="frames per second a stream may send; faster frames are dropped and counted")
+    stream_budget_ms: float = Field(
+        150.0, gt=0, description="default latency budget of a stream: frames older than this when their turn comes are dropped"
+    )
+
+
+# Fields are listed base by base from the last: the server's first, as --help shows them.
+class Settings(StreamSettings, PlannerSettings, KeypointSettings, DetectorSettings, LimitSettings, ServerSettings, BaseSettings):
+    """Facing: which way each person in a frame faces.
+
+    One object, grouped by concern: each group is a base class, so code that needs one concern
+    can ask for that group alone, while flags and ``FACING_*`` variables keep their flat names."""
+
+    model_config = SettingsConfigDict(env_prefix="FACING_", cli_kebab_case=True, cli_prog_name="python -m facing.service", extra="ignore")
 
 
 def load_settings(argv: list[str] | None = None) -> Settings:

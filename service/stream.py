@@ -4,25 +4,16 @@ Latest frame wins: the stream holds at most one frame waiting to be processed, s
 come faster than the pipeline runs, the older waiting frame is dropped and counted; nothing
 queues without bound, and a client that never reads only blocks its own answers.
 
-Messages from the client: a binary message is a frame (JPEG or PNG), numbered from 0 in arrival
-order unless a text header ``{"type": "frame", "frame_id": N, "timestamp": T}`` just before it
-gave its id and capture time (seconds); ``{"type": "config", "budget_ms": B, "detector": "hog"|"haar"|"movenet"|"yolo", "camera": {...},
-"walking_fusion": true|false}`` sets the latency budget that answers are judged against, the detector, the camera model
-that gives floor positions (and walking speeds in m/s), whether the fused orientation leans toward the walking direction, and ``detect_every`` (N: detect on the whole of every N-th frame and classify the tracks' predicted
-boxes in between; "auto", the default: detect on every frame, in one of 2 or 3 vertical strips in
-turn when a whole frame would cost more than half the budget, see ``service.strips``; each answer
-says ``detected`` and ``detection``: "full", "strip k/n" or "none"); the server answers with the
-stream's whole configuration. Every answer is a JSON text message with at least
-``frame_id``, ``persons`` (as in ``/v1/frames``, plus ``track_id``), ``age_ms`` (receipt to
-answer) and ``dropped``; errors are ``{"type": "error", "error": {"code", "message"}, ...}``,
-among them a ``rate_limited`` refusal for each frame above the stream's frame-rate limit.
+The messages (binary frames, frame headers and config messages in; config acknowledgements,
+results and errors out) are typed in ``service/protocol.py`` and described in
+``docs/stream-protocol.md``; this module holds the session: the waiting slot, the tracks, and the
+checks of a config message that need the server's state (its detectors, its stored maps).
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import logging
 import time
 from dataclasses import dataclass
@@ -31,37 +22,33 @@ from typing import Any
 import anyio
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import ValidationError
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
-from model.orientation import angle_to_class
-from service import strips
-from service.errors import FacingError, validation_message
-from service.geometry import CameraModel
-from service.imaging import decode_image
-from service.metrics import Metrics
-from service.pipeline import FrameAnalysis, analyse_frame
-from service.plan_routes import add_goals
-from service.plan_schemas import RobotPoseIn
-from service.schemas import FrameOut
-from service.tracking import WALKING_WEIGHT, Tracker
+from facing.service import strips
+from facing.service.errors import FacingError
+from facing.service.geometry import CameraModel
+from facing.service.imaging import decode_image
+from facing.service.metrics import Metrics
+from facing.service.perception import Surroundings
+from facing.service.pipeline import FrameAnalysis, analyse_frame
+from facing.service.plan_schemas import RobotPoseIn
+from facing.service.protocol import (
+    ConfigAck,
+    ConfigMessage,
+    FrameHeaderMessage,
+    InvalidMessage,
+    StreamError,
+    StreamResult,
+    parse_client_message,
+)
+from facing.service.runtime import Runtime
+from facing.service.schemas import ErrorBody, FrameOut, TrackedPersonOut
+from facing.service.tracking import WALKING_WEIGHT, Tracker
 
 log = logging.getLogger("facing")
 # A server fault ends a stream with this close code only where the stream itself cannot go on;
 # a frame that fails is answered with an error and the next frame is processed.
 INTERNAL_ERROR_CLOSE = 1011
-# Capture times are seconds on the client's clock (Unix time is about 1.8e9 now): larger ones are a
-# client's mistake, and they lose the precision that a frame's spacing needs.
-MAX_TIMESTAMP_S = 1e10
-
-
-@dataclass(frozen=True)
-class FrameHeader:
-    """A checked ``{"type": "frame", ...}`` message, waiting for the binary frame it describes."""
-
-    frame_id: int | None = None  # None: numbered by arrival
-    timestamp: float | None = None
-    robot: RobotPoseIn | None = None
 
 
 @dataclass
@@ -74,7 +61,7 @@ class PendingFrame:
 
 
 class StreamSession:
-    def __init__(self, websocket: WebSocket, runtime: Any, metrics: Metrics) -> None:
+    def __init__(self, websocket: WebSocket, runtime: Runtime, metrics: Metrics) -> None:
         self.websocket = websocket
         self.runtime = runtime
         self.metrics = metrics
@@ -93,7 +80,7 @@ class StreamSession:
         self.pending: PendingFrame | None = None
         self.wake = asyncio.Event()
         self.send_lock = asyncio.Lock()
-        self.header: FrameHeader | None = None
+        self.header: FrameHeaderMessage | None = None  # checked, waiting for the binary frame it describes
         self.binary_count = 0
         self.received = self.processed = self.dropped = self.rate_limited = 0
         self.last_accepted_s = -np.inf
@@ -126,12 +113,13 @@ class StreamSession:
         with contextlib.suppress(RuntimeError, ConnectionError, WebSocketDisconnect):  # the socket may be gone already
             await self.websocket.close(code=INTERNAL_ERROR_CLOSE, reason="the server failed; it has been logged")
 
-    async def send(self, message: dict[str, Any]) -> None:
+    async def send(self, message: ConfigAck | StreamError | StreamResult) -> None:
+        text = message.model_dump_json(by_alias=True)
         async with self.send_lock:
-            await self.websocket.send_text(json.dumps(message))
+            await self.websocket.send_text(text)
 
     async def send_error(self, code: str, message: str, frame_id: int | None = None) -> None:
-        await self.send({"type": "error", "frame_id": frame_id, "error": {"code": code, "message": message}})
+        await self.send(StreamError(frame_id=frame_id, error=ErrorBody(code=code, message=message)))
 
     async def receive_messages(self) -> None:
         while True:
@@ -160,7 +148,7 @@ class StreamSession:
     def accept_frame(self, data: bytes) -> int | None:
         """Take a frame into the waiting slot; the id of a frame refused for the rate limit, else None."""
         now = time.monotonic()
-        header, self.header = self.header or FrameHeader(), None
+        header, self.header = self.header or FrameHeaderMessage(type="frame"), None
         frame_id = header.frame_id if header.frame_id is not None else self.binary_count
         self.binary_count += 1
         self.received += 1
@@ -179,92 +167,55 @@ class StreamSession:
         return None
 
     async def handle_control(self, text: str) -> None:
+        """A frame header waits for its frame, silently; a config message is applied and answered
+        with the whole configuration. A message refused changes nothing and is answered with an error."""
         try:
-            control = json.loads(text)
-        except json.JSONDecodeError as exc:
-            await self.send_error("invalid_control", f"a text message must be a JSON object: {exc}")
-            return
-        if not isinstance(control, dict):
-            await self.send_error("invalid_control", "a text message must be a JSON object")
-            return
-        kind = control.get("type")
-        if kind == "frame":
-            frame_id, timestamp = control.get("frame_id"), control.get("timestamp")
-            if frame_id is not None and (not isinstance(frame_id, int) or isinstance(frame_id, bool)):
-                await self.send_error("invalid_control", "frame_id must be an integer")
+            message = parse_client_message(text)
+            if isinstance(message, FrameHeaderMessage):
+                self.header = message
                 return
-            if timestamp is not None and (
-                not isinstance(timestamp, (int, float)) or isinstance(timestamp, bool) or not abs(timestamp) <= MAX_TIMESTAMP_S
-            ):
-                await self.send_error("invalid_control", f"timestamp must be a number of seconds within ±{MAX_TIMESTAMP_S:g}")
-                return
-            robot = None
-            if control.get("robot") is not None:
-                try:
-                    robot = RobotPoseIn.model_validate(control["robot"])
-                except ValidationError as exc:
-                    await self.send_error(
-                        "invalid_control", f"robot must be {{x, y, yaw}} in the map frame: {validation_message(exc.errors(), 'robot')}"
-                    )
-                    return
-            self.header = FrameHeader(frame_id, None if timestamp is None else float(timestamp), robot)
-        elif kind == "config":
-            if "detect_every" in control:
-                every = control["detect_every"]
-                if every != "auto" and (not isinstance(every, int) or isinstance(every, bool) or not 1 <= every <= 100):
-                    await self.send_error("invalid_control", "detect_every must be 'auto' or an integer from 1 to 100")
-                    return
-                self.detect_every = None if every == "auto" else every
-            if "detector" in control:
-                if not isinstance(control["detector"], str) or control["detector"] not in self.runtime.detectors:
-                    await self.send_error("invalid_control", f"detector must be one of {sorted(self.runtime.detectors)}")
-                    return
-                self.detector = self.runtime.detectors[control["detector"]]
-            if "camera" in control:
-                try:
-                    self.camera = None if control["camera"] is None else CameraModel.model_validate(control["camera"])
-                except ValidationError as exc:
-                    await self.send_error("invalid_control", f"camera: {validation_message(exc.errors(), 'camera')}")
-                    return
-            if "walking_fusion" in control:
-                if not isinstance(control["walking_fusion"], bool):
-                    await self.send_error("invalid_control", "walking_fusion must be true or false")
-                    return
-                self.tracker.walking_weight = WALKING_WEIGHT if control["walking_fusion"] else 0.0
-            if "robot" in control:
-                try:
-                    self.robot = None if control["robot"] is None else RobotPoseIn.model_validate(control["robot"])
-                except ValidationError as exc:
-                    await self.send_error(
-                        "invalid_control", f"robot must be {{x, y, yaw}} in the map frame: {validation_message(exc.errors(), 'robot')}"
-                    )
-                    return
-            if "map_id" in control:
-                map_id = control["map_id"]
-                if map_id is not None and (not isinstance(map_id, str) or map_id not in self.runtime.maps.maps):
-                    await self.send_error("invalid_control", f"no stored map {map_id!r}: store it with PUT /v1/maps/{{id}}")
-                    return
-                self.map_id = map_id
-            budget = control.get("budget_ms")
-            if budget is not None:
-                if not isinstance(budget, (int, float)) or isinstance(budget, bool) or not 0 < budget <= 60_000:
-                    await self.send_error("invalid_control", "budget_ms must be a number of milliseconds in (0, 60000]")
-                    return
-                self.budget_ms = float(budget)
-            await self.send(
-                {
-                    "type": "config",
-                    "budget_ms": self.budget_ms,
-                    "detector": self.detector.name,
-                    "detect_every": self.detect_every or "auto",
-                    "camera": self.camera.model_dump() if self.camera else None,
-                    "walking_fusion": self.tracker.walking_weight > 0,
-                    "robot": self.robot.model_dump() if self.robot else None,
-                    "map_id": self.map_id,
-                }
-            )
-        else:
-            await self.send_error("invalid_control", f"unknown message type {kind!r}: use 'frame' or 'config'")
+            self.configure(message)
+        except InvalidMessage as exc:
+            await self.send_error(exc.code, str(exc))
+            return
+        await self.send(self.configuration())
+
+    def configure(self, config: ConfigMessage) -> None:
+        """The fields given, checked against the server's state first, then applied all together.
+
+        ``budget_ms``, ``detector``, ``detect_every`` and ``walking_fusion`` are None exactly when
+        left out; ``camera``, ``robot`` and ``map_id`` may be given as null (none), so for them the
+        fields given (``model_fields_set``) tell."""
+        given = config.model_fields_set
+        if config.detector is not None and config.detector not in self.runtime.detectors:
+            raise InvalidMessage(f"detector must be one of {sorted(self.runtime.detectors)}")
+        if config.map_id is not None and config.map_id not in self.runtime.maps.maps:
+            raise InvalidMessage(f"no stored map {config.map_id!r}: store it with PUT /v1/maps/{{id}}")
+        if config.budget_ms is not None:
+            self.budget_ms = config.budget_ms
+        if config.detector is not None:
+            self.detector = self.runtime.detectors[config.detector]
+        if config.detect_every is not None:
+            self.detect_every = None if config.detect_every == "auto" else config.detect_every
+        if config.walking_fusion is not None:
+            self.tracker.walking_weight = WALKING_WEIGHT if config.walking_fusion else 0.0
+        if "camera" in given:
+            self.camera = config.camera
+        if "robot" in given:
+            self.robot = config.robot
+        if "map_id" in given:
+            self.map_id = config.map_id
+
+    def configuration(self) -> ConfigAck:
+        return ConfigAck(
+            budget_ms=self.budget_ms,
+            detector=self.detector.name,
+            detect_every=self.detect_every or "auto",
+            camera=self.camera,
+            walking_fusion=self.tracker.walking_weight > 0,
+            robot=self.robot,
+            map_id=self.map_id,
+        )
 
     async def process_frames(self) -> None:
         while True:
@@ -283,8 +234,7 @@ class StreamSession:
                 continue
             self.processed += 1
             self.metrics.frames.labels(outcome="processed").inc()
-            answer.update(self.counters(frame))
-            await self.send(answer)
+            await self.send(StreamResult(**answer, **self.counters(frame)))
 
     async def report_internal_error(self, frame_id: int | None) -> None:
         """A failure nobody expected: logged with its traceback, counted, answered; the stream goes on."""
@@ -305,50 +255,44 @@ class StreamSession:
         }
 
     def process(self, frame: PendingFrame) -> dict[str, Any]:
+        """A frame's ``StreamResult`` but for the counters, which are taken as it is sent."""
         started = time.perf_counter()
         image = decode_image(frame.data, self.settings.max_pixels)
         decode_ms = (time.perf_counter() - started) * 1000
         when = frame.capture_timestamp if frame.capture_timestamp is not None else frame.received_s
         self.tracker.advance_clock(when)
         mode = self.detection_mode()
+        perceiver = self.runtime.perceiver.with_detector(self.detector)
+        robot = frame.robot or self.robot
+        surroundings = Surroundings(
+            self.camera, None if robot is None else robot.pose(), None if self.map_id is None else self.runtime.maps.get(self.map_id)
+        )
         if mode == "full":
-            analysis = analyse_frame(image, self.runtime.classifier, self.detector, keypoint_kappa=self.runtime.settings.keypoint_kappa)
-            self.full_frame_ms = analysis.timings_ms["detect"]
+            perception = perceiver.perceive(image, surroundings)
+            self.full_frame_ms = perception.timings_ms["detect"]
             self.frames_since_detection = 0
         elif mode == "strips":
-            analysis = self.analyse_strip(image, when)
+            perception = perceiver.locate(self.analyse_strip(image, when), surroundings)
             self.frames_since_detection = 0
         else:
             carried = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0])
-            analysis = analyse_frame(image, self.runtime.classifier, self.detector, carried)
+            perception = perceiver.perceive(image, surroundings, carried)
             self.frames_since_detection += 1
-        analysis.timings_ms = {"decode": decode_ms, **analysis.timings_ms, "total": (time.perf_counter() - started) * 1000}
-        self.metrics.observe_timings(analysis.timings_ms)
-        self.metrics.persons.inc(len(analysis.persons))
-        frame_out = FrameOut.from_analysis(analysis, self.camera)
-        robot = frame.robot or self.robot
-        if robot is not None:
-            add_goals(frame_out, robot, self.map_id, self.runtime.maps, self.settings.robot_radius_m)
-        body = frame_out.model_dump(by_alias=True)
-        boxes = np.array([p.box for p in analysis.persons], dtype=np.float64).reshape(-1, 4)
-        angles = np.array([p.orientation.continuous_deg for p in analysis.persons], dtype=np.float64)
-        for person, tracked in zip(body["persons"], self.tracker.update(boxes, angles, when, self.camera)):
-            person["track_id"] = tracked.track_id
-            person["smoothed"] = {"continuous_deg": tracked.smoothed_deg, "class": int(angle_to_class(tracked.smoothed_deg))}
-            person["walking"] = (
-                None
-                if tracked.walking_deg is None
-                else {"continuous_deg": tracked.walking_deg, "speed": tracked.speed, "speed_unit": tracked.speed_unit}
-            )
-            person["fused"] = {"continuous_deg": tracked.fused_deg, "class": int(angle_to_class(tracked.fused_deg))}
-            person["still_s"] = tracked.still_s
+        perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
+        self.metrics.observe_timings(perception.timings_ms)
+        self.metrics.persons.inc(len(perception.persons))
+        boxes = np.array([seen.person.box for seen in perception.persons], dtype=np.float64).reshape(-1, 4)
+        angles = np.array([seen.person.orientation.continuous_deg for seen in perception.persons], dtype=np.float64)
+        tracks = self.tracker.update(boxes, angles, when, self.camera)
+        frame_out = FrameOut.from_perception(perception)
         return {
-            "type": "result",
             "frame_id": frame.frame_id,
             "capture_timestamp": frame.capture_timestamp,
             "detected": mode != "none",
             "detection": self.last_detection if mode != "none" else "none",
-            **body,
+            "persons": [TrackedPersonOut.from_track(seen, tracked) for seen, tracked in zip(perception.persons, tracks)],
+            "image": frame_out.image,
+            "timings_ms": frame_out.timings_ms,
         }
 
     def detection_mode(self) -> str:

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from service.boxes import iou_matrix
-from service.detector import Detections, Detector
+from facing.service.boxes import iou_matrix
+from facing.service.detector import Detections, Detector
 
 MAX_STRIPS = 3
 

@@ -23,9 +23,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
-from service.boxes import clip_boxes, iou_matrix
-from service.geometry import CameraModel, ground_point
-from service.kalman import BoxKalman
+from facing.service.boxes import clip_boxes, iou_matrix
+from facing.service.geometry import CameraModel, ground_point
+from facing.service.kalman import BoxKalman
 
 
 @dataclass(frozen=True)

@@ -22,9 +22,9 @@ import numpy as np
 import onnxruntime as ort
 from numpy.typing import NDArray
 
-from service.boxes import BoxCalibration
-from service.detector import Detections, clip_to_frame, non_maximum_suppression
-from service.onnx_sessions import cpu_session
+from facing.core.onnx_sessions import cpu_session
+from facing.service.boxes import BoxCalibration
+from facing.service.detector import Detections, clip_to_frame, non_maximum_suppression
 
 LETTERBOX_GREY = 114
 

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from model.pets import default_data_dir, default_video_path
+from facing.model.pets import default_data_dir, default_video_path
 
 REPO = Path(__file__).resolve().parents[1]
 BUNDLED_MODEL = REPO / "model" / "bundled" / "orientation.onnx"

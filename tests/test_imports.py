@@ -1,57 +1,98 @@
-"""The import graph of the tree: no circle, and the arrows one way (HTTP → core, bench → core, never back).
+"""The import graph of the tree: no circle, and the arrows one way.
 
-Function-level imports count too: an import inside a function is an arrow all the same.
+HTTP → perception, tracking, planning → core; training → core; the benchmarks → anything but
+HTTP; core → nothing of ours. Function-level imports count too: an import inside a function is an
+arrow all the same.
 """
 
 from __future__ import annotations
 
 import ast
+from collections.abc import Iterator
 from pathlib import Path
 
 import networkx as nx
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("model", "service", "client", "bench")
+# Import root → the folder it lives in (facing/ holds links to the card's folders).
+ROOTS = {"facing.core": "core", "facing.model": "model", "facing.service": "service", "facing.client": "client", "bench": "bench"}
 # The HTTP and WebSocket layer: only the entry point may import it.
-HTTP = {"service.app", "service.stream", "service.plan_routes", "service.__main__"}
+HTTP_PREFIXES = ("facing.service.http", "facing.service.__main__", "facing.service.stream")
+GENERIC = {"core", "model", "service", "client"}
 
 
-def module_name(path: Path) -> str:
-    name = ".".join(path.relative_to(REPO).with_suffix("").parts)
-    return name.removesuffix(".__init__")
+def module_files() -> dict[str, Path]:
+    files = {}
+    for root, folder in ROOTS.items():
+        for path in (REPO / folder).rglob("*.py"):
+            name = ".".join((root, *path.relative_to(REPO / folder).with_suffix("").parts))
+            files[name.removesuffix(".__init__")] = path
+    return files
+
+
+def imports_of(path: Path) -> Iterator[str]:
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            yield node.module
+            yield from (f"{node.module}.{alias.name}" for alias in node.names)
+        elif isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
 
 
 def import_graph() -> nx.DiGraph:
-    files = {module_name(p): p for package in PACKAGES for p in (REPO / package).rglob("*.py")}
+    files = module_files()
     graph = nx.DiGraph()
     graph.add_nodes_from(files)
     for name, path in files.items():
-        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
-            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                targets = [node.module, *(f"{node.module}.{alias.name}" for alias in node.names)]
-            elif isinstance(node, ast.Import):
-                targets = [alias.name for alias in node.names]
-            else:
-                continue
-            graph.add_edges_from((name, target) for target in targets if target in files and target != name)
+        graph.add_edges_from((name, target) for target in imports_of(path) if target in files and target != name)
     return graph
+
+
+def is_http(name: str) -> bool:
+    return name.startswith(HTTP_PREFIXES)
 
 
 def test_the_import_graph_has_no_circle() -> None:
     graph = import_graph()
-    assert graph.number_of_nodes() > 50  # the walk found the tree
+    assert graph.number_of_nodes() > 60 and graph.number_of_edges() > 100  # the walk found the tree
     circles = [sorted(c) for c in nx.strongly_connected_components(graph) if len(c) > 1]
     assert not circles, f"import circles: {circles}"
 
 
 def test_nothing_below_the_http_layer_imports_it() -> None:
     graph = import_graph()
-    arrows = [(a, b) for a, b in graph.edges if b in HTTP and a not in HTTP]
+    assert any(is_http(n) for n in graph)
+    arrows = [(a, b) for a, b in graph.edges if is_http(b) and not is_http(a)]
     assert not arrows, f"arrows into the HTTP layer from below it: {arrows}"
+
+
+def test_the_core_imports_nothing_of_ours_and_no_torch() -> None:
+    files = module_files()
+    core = {n: p for n, p in files.items() if n.startswith("facing.core")}
+    assert len(core) >= 6
+    arrows = [
+        (n, t)
+        for n, p in core.items()
+        for t in imports_of(p)
+        if t.split(".")[0] in {"torch", "bench"} or t.startswith(("facing.service", "facing.model", "facing.client"))
+    ]
+    assert not arrows, f"the core reaches out of itself: {arrows}"
 
 
 def test_the_service_never_imports_training_code() -> None:
     graph = import_graph()
-    training = {n for n in graph if n.startswith("model.") and n not in {"model.config", "model.orientation", "model.crop", "model.pets"}}
-    upward = [(a, b) for a, b in graph.edges if a.startswith("service.") and b in training]
+    upward = [(a, b) for a, b in graph.edges if a.startswith("facing.service") and b.startswith("facing.model")]
     assert not upward, f"the service imports training code (torch): {upward}"
+
+
+def test_the_client_stands_alone() -> None:
+    graph = import_graph()
+    outward = [(a, b) for a, b in graph.edges if a.startswith("facing.client") and not b.startswith("facing.client")]
+    assert not outward, f"the client imports the server side: {outward}"
+
+
+def test_every_import_of_ours_is_namespaced() -> None:
+    """A bare ``import service`` works from the repository root only, and would load a second copy."""
+    sources = [*module_files().values(), *(REPO / "tests").rglob("*.py")]
+    bare = [(str(p.relative_to(REPO)), t) for p in sources for t in imports_of(p) if t.split(".")[0] in GENERIC]
+    assert not bare, f"imports without the facing root: {bare}"

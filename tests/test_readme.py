@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from service.settings import Settings
+from facing.service.settings import Settings
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -17,9 +17,9 @@ def test_every_setting_is_in_the_readme_table() -> None:
 
 
 def test_readme_states_the_limits_the_code_enforces() -> None:
-    from service.boxes import MAX_BOX_SCALE
-    from service.stream import MAX_TIMESTAMP_S
-    from service.tracking import BACKWARD_TOLERANCE_S, MAX_GAP_S
+    from facing.service.boxes import MAX_BOX_SCALE
+    from facing.service.protocol import MAX_TIMESTAMP_S
+    from facing.service.tracking import BACKWARD_TOLERANCE_S, MAX_GAP_S
 
     text = " ".join(README.read_text().split())
     assert f"at most {MAX_BOX_SCALE} times the image's longer side ({MAX_BOX_SCALE * 768} px on a 768×576 frame)" in text

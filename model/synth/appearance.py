@@ -11,8 +11,8 @@ import colorsys
 import numpy as np
 from numpy.typing import NDArray
 
-from model.synth.body import REGIONS, BodyModel
-from model.synth.style import PeopleStyle
+from facing.model.synth.body import REGIONS, BodyModel
+from facing.model.synth.style import PeopleStyle
 
 SKIN_TONES = (
     np.array(

@@ -2,7 +2,7 @@
 
 The person stands at the origin facing −y (z up). A camera at azimuth φ (counter-clockwise
 from +x, seen from above) and elevation ε looks at the person's middle; the label is θ of
-``model.orientation`` computed from the camera's ground position, so it cannot drift from the
+``facing.core.orientation`` computed from the camera's ground position, so it cannot drift from the
 convention.
 """
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from model.orientation import theta_from_facing
+from facing.core.orientation import theta_from_facing
 
 FACING = np.array([0.0, -1.0])  # the rest body's facing on the ground plane
 

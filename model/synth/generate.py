@@ -5,7 +5,7 @@
 
 Each sample is independent and seeded by (seed, index), so a data set is the same whatever
 the number of worker processes. The crop is cut from the rendered frame exactly as the
-service cuts it from a detector box (``model.crop.cut_crop`` with the model config), from the
+service cuts it from a detector box (``facing.core.crop.cut_crop`` with the model config), from the
 person's tight box jittered as detector boxes are (``model.dataset.jitter_boxes``).
 Output: ``crops.npz`` (images, labels, theta_deg), ``manifest.csv`` with one PNG per crop
 under ``images/``, ``config.json``, and a contact sheet per class under ``sheets/``.
@@ -27,13 +27,13 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from model.config import ModelConfig
-from model.crop import cut_crop
-from model.dataset import CropSet, jitter_boxes
-from model.orientation import angle_to_class
-from model.pets import VIDEO_PATH
-from model.synth.render import Prop
-from model.synth.style import DEFAULT_STYLE, STYLES, PeopleStyle
+from facing.core.config import ModelConfig
+from facing.core.crop import cut_crop
+from facing.core.orientation import angle_to_class
+from facing.model.dataset import CropSet, jitter_boxes
+from facing.model.pets import VIDEO_PATH
+from facing.model.synth.render import Prop
+from facing.model.synth.style import DEFAULT_STYLE, STYLES, PeopleStyle
 
 BACKGROUND_DIR = VIDEO_PATH.parent  # opencv-doc's sample data, beside vtest.avi
 # Real photographs that Debian's opencv-doc ships (rooms, desks, buildings, streets, objects);
@@ -105,7 +105,7 @@ def degrade(frame: NDArray[np.uint8], rng: np.random.Generator) -> NDArray[np.ui
 
 
 def prop_colour(rng: np.random.Generator, scale: float = 1.0) -> tuple[float, float, float]:
-    from model.synth.appearance import clothing_colour
+    from facing.model.synth.appearance import clothing_colour
 
     r, g, b = (float(c) * scale for c in clothing_colour(rng))
     return r, g, b
@@ -150,8 +150,8 @@ class Generator:
     """Per-process state: the body model and the EGL renderer."""
 
     def __init__(self, config: ModelConfig, style: PeopleStyle) -> None:
-        from model.synth.body import body_model
-        from model.synth.render import Renderer
+        from facing.model.synth.body import body_model
+        from facing.model.synth.render import Renderer
 
         self.config = config
         self.style = style
@@ -160,9 +160,9 @@ class Generator:
         self.backgrounds = load_backgrounds()
 
     def make(self, seed: int, indices: list[int]) -> list[Sample]:
-        from model.synth.appearance import vertex_colours
-        from model.synth.camera import sample_camera
-        from model.synth.poses import sample_pose
+        from facing.model.synth.appearance import vertex_colours
+        from facing.model.synth.camera import sample_camera
+        from facing.model.synth.poses import sample_pose
 
         rngs = [np.random.default_rng([seed, i]) for i in indices]
         phenotypes = np.stack([sample_phenotypes(r, self.body.phenotype_labels) for r in rngs])

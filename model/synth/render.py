@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from model.synth.camera import Camera
+from facing.model.synth.camera import Camera
 
 VERTEX_SHADER = """
 #version 330

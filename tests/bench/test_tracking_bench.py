@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 
 from bench.tracking import TrackedFrame, identity_metrics, orientation_of_tracked
-from model.pets import GroundTruth, Labels
+from facing.model.pets import GroundTruth, Labels
 
 BOXES = np.array([[0.0, 0.0, 30.0, 80.0], [200.0, 0.0, 30.0, 80.0]])
 
@@ -57,7 +57,7 @@ def test_angle_scores_count_classes_and_errors() -> None:
 
 def test_square_crops_for_the_pose_peer_are_square_and_fixed_size() -> None:
     from bench.orientation import PEER_SIZE, square_crops
-    from model import pets
+    from facing.model import pets
 
     labels = pets.split_labels(pets.load_labels(), "val")
     crops = square_crops(labels.select(np.arange(len(labels)) < 3))
@@ -66,7 +66,7 @@ def test_square_crops_for_the_pose_peer_are_square_and_fixed_size() -> None:
 
 def test_movenet_keypoints_follow_the_walking_labels_of_val_persons() -> None:
     from bench.orientation import fused, keypoints_in_crops, keypoints_in_frames
-    from model import pets
+    from facing.model import pets
 
     labels = pets.split_labels(pets.load_labels(), "val")
     some = labels.select(np.arange(len(labels)) % 40 == 0)  # 18 boxes across the three val persons

@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from client.draw import arrow_vector, draw_persons
-from client.results import Orientation, Person
+from facing.client.draw import arrow_vector, draw_persons
+from facing.client.results import Orientation, Person
 
 
 @pytest.mark.parametrize(("theta", "vector"), [(0.0, (0.0, 1.0)), (90.0, (1.0, 0.0)), (180.0, (0.0, -1.0)), (270.0, (-1.0, 0.0))])

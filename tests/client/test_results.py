@@ -1,6 +1,6 @@
 from __future__ import annotations
 
-from client import FrameResult
+from facing.client import FrameResult
 
 
 def test_results_parse_the_servers_json() -> None:
@@ -9,7 +9,12 @@ def test_results_parse_the_servers_json() -> None:
             {
                 "box": [1.0, 2.0, 3.0, 4.0],
                 "score": None,
-                "orientation": {"class": 2, "angle_deg": 90.0, "continuous_deg": 88.5, "probabilities": [0.0, 0.1, 0.8, 0.1, 0, 0, 0, 0]},
+                "orientation": {
+                    "class": 2,
+                    "class_centre_deg": 90.0,
+                    "continuous_deg": 88.5,
+                    "probabilities": [0.0, 0.1, 0.8, 0.1, 0, 0, 0, 0],
+                },
             }
         ],
         "image": {"width": 64, "height": 48},
@@ -19,16 +24,16 @@ def test_results_parse_the_servers_json() -> None:
     assert result.width == 64 and result.height == 48
     person = result.persons[0]
     assert person.box == (1.0, 2.0, 3.0, 4.0) and person.score is None
-    assert person.orientation.class_index == 2 and person.orientation.continuous_deg == 88.5
+    assert person.orientation.class_ == 2 and person.orientation.continuous_deg == 88.5
 
 
 def test_stream_results_carry_tracks_goals_and_counters() -> None:
-    from client import StreamResult
+    from facing.client import StreamResult
 
     person = {
         "box": [10.0, 20.0, 30.0, 80.0],
         "score": 1.5,
-        "orientation": {"class": 0, "angle_deg": 0.0, "continuous_deg": 3.0, "probabilities": [0.9] + [0.1 / 7] * 7},
+        "orientation": {"class": 0, "class_centre_deg": 0.0, "continuous_deg": 3.0, "probabilities": [0.9] + [0.1 / 7] * 7},
         "position": {"frame_id": "base_link", "x": 3.0, "y": 0.5, "range_m": 3.04, "facing_yaw": 3.0},
         "goal": {
             "frame_id": "map",

@@ -20,10 +20,10 @@ def test_hadolint_passes() -> None:
 def test_the_image_runs_the_service_as_non_root_with_a_readiness_healthcheck() -> None:
     text = DOCKERFILE.read_text()
     assert "ARG BASE_IMAGE=" in text and "FROM ${BASE_IMAGE}" in text
-    assert "USER 10001" in text and "HEALTHCHECK" in text and "service.healthcheck" in text
+    assert "USER 10001" in text and "HEALTHCHECK" in text and "facing.service.healthcheck" in text
     instructions = [line for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
     assert not any("torch" in line or "[train" in line for line in instructions)  # runtime dependencies only
-    assert 'CMD ["python", "-m", "service"]' in text
+    assert 'CMD ["python", "-m", "facing.service"]' in text
 
 
 def test_the_kubernetes_manifests_validate() -> None:

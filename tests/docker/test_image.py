@@ -9,7 +9,7 @@ podman's image store between runs.
 from __future__ import annotations
 
 import os
-import resource
+import re
 import shutil
 import subprocess
 import tempfile
@@ -22,6 +22,7 @@ import pytest
 
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import free_port
+from tests.test_readme import README
 
 pytestmark = pytest.mark.slow
 REPO = Path(__file__).resolve().parents[2]
@@ -29,6 +30,7 @@ BASE = "localhost/facing-base:bookworm"
 IMAGE = "localhost/facing:test"
 CA_BUNDLE = "/etc/ssl/certs/ca-certificates.crt"  # HTTPS goes through a re-signing proxy here
 PODMAN = ["podman", "--cgroup-manager=cgroupfs", "--events-backend=file"]
+ROOTFS = "/var/tmp/facing-rootfs"  # where the README makes the base's root file system
 
 
 def podman(*args: str, timeout: float = 600, check: bool = True) -> subprocess.CompletedProcess[str]:
@@ -38,71 +40,70 @@ def podman(*args: str, timeout: float = 600, check: bool = True) -> subprocess.C
     return result
 
 
+def readme_podman_commands() -> list[str]:
+    """The README's podman block, one command per item (continuation lines joined)."""
+    text = README.read_text()
+    docker = text[text.index("\n## Docker\n") :]
+    block = re.findall(r"```sh\n(.*?)```", docker[: docker.index("\n## ", 10)], re.DOTALL)[1]
+    commands = block.replace("\\\n", " ").splitlines()
+    return [" ".join(c.split()) for c in commands if c.strip()]
+
+
+def as_written(command: str, *changes: tuple[str, str]) -> str:
+    """``command`` with each (old, new) change made; a change that does not apply fails, so the
+    README cannot drift from what runs here."""
+    for old, new in changes:
+        assert old in command, f"the README's command no longer has {old!r}: {command}"
+        command = command.replace(old, new)
+    return command.replace("podman --cgroup-manager=cgroupfs", " ".join(PODMAN))
+
+
+def sh(command: str, timeout: float) -> None:
+    done = subprocess.run(["bash", "-euo", "pipefail", "-c", command], cwd=REPO, capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, f"{command}\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}"
+
+
+def test_the_readme_gives_the_four_podman_steps() -> None:
+    steps = readme_podman_commands()
+    assert [s.split()[0] for s in steps] == ["debootstrap", "tar", "podman", "podman"]
+    assert " build " in steps[2] and " run " in steps[3]
+
+
 def ensure_base() -> None:
+    """The README's first two steps, with the root file system in a temporary folder."""
     if podman("image", "exists", BASE, check=False).returncode == 0:
         return
+    debootstrap, tar = readme_podman_commands()[:2]
     with tempfile.TemporaryDirectory(dir="/var/tmp") as work:
-        rootfs = Path(work) / "rootfs"
-        subprocess.run(
-            [
-                "debootstrap",
-                "--variant=minbase",
-                "--include=python3,python3-pip,python-is-python3,ca-certificates,passwd",
-                "bookworm",
-                str(rootfs),
-                "http://deb.debian.org/debian",
-            ],
-            check=True,
-            capture_output=True,
-            timeout=900,
-        )
-        tar = subprocess.Popen(["tar", "-C", str(rootfs), "-c", "."], stdout=subprocess.PIPE)
-        # Debian's pip refuses to install into the system Python unless told; python:3.11-slim has no such rule.
-        subprocess.run(
-            [*PODMAN, "import", "--change", "ENV PIP_BREAK_SYSTEM_PACKAGES=1", "-", BASE],
-            stdin=tar.stdout,
-            check=True,
-            capture_output=True,
-            timeout=600,
-        )
-        tar.wait()
+        rootfs = (ROOTFS, f"{work}/rootfs")
+        sh(as_written(debootstrap, rootfs), timeout=900)
+        sh(as_written(tar, rootfs), timeout=600)  # tags the base as BASE
 
 
 @pytest.fixture(scope="module")
 def image() -> str:
+    """The README's build step as written, tagged for the test (and given the CA bundle here)."""
     for tool in ("podman", "runc", "debootstrap"):
         assert shutil.which(tool), f"{tool} is missing: apt-get install -y podman runc debootstrap (the README's test command does it)"
     ensure_base()
-    build = [
-        "build",
-        "--format",
-        "docker",
-        "--isolation",
-        "chroot",
-        "--build-arg",
-        f"BASE_IMAGE={BASE}",
-        "-f",
-        "docker/Dockerfile",
-        "-t",
-        IMAGE,
-    ]
-    if os.path.exists(CA_BUNDLE):
-        build += ["-v", f"{CA_BUNDLE}:{CA_BUNDLE}:ro"]
-    subprocess.run([*PODMAN, *build, str(REPO)], check=True, capture_output=True, text=True, timeout=1200)
+    ca = f" -v {CA_BUNDLE}:{CA_BUNDLE}:ro" if os.path.exists(CA_BUNDLE) else ""
+    build = readme_podman_commands()[2]
+    sh(as_written(build, (" -t facing .", f" -t {IMAGE}{ca} .")), timeout=1200)
     return IMAGE
 
 
 @pytest.fixture
 def container(image: str) -> Iterator[str]:
+    """The README's run step as written, detached, named and on a free loopback port."""
     port = free_port()
-    nofile = min(1024, resource.getrlimit(resource.RLIMIT_NOFILE)[1])
     name = f"facing-test-{port}"
-    podman(
-        "run", "-d", "--name", name, "--runtime", "runc", "--no-healthcheck",
-        "--ulimit", f"nofile={nofile}:{nofile}", "--ulimit", "nproc=1024:1024",
-        "-e", "FACING_LOG_FORMAT=json", "-p", f"127.0.0.1:{port}:8000", image,
-    )  # fmt: skip
+    run = as_written(
+        readme_podman_commands()[3],
+        (" run --rm ", f" run -d --name {name} --no-healthcheck -e FACING_LOG_FORMAT=json "),
+        (" -p 8000:8000 facing", f" -p 127.0.0.1:{port}:8000 {image}"),
+    )
     try:
+        sh(run, timeout=120)
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
             try:
@@ -124,7 +125,7 @@ def test_the_container_serves_a_frame_and_passes_its_healthcheck(container: str)
     assert response.status_code == 200, response.text
     persons = response.json()["persons"]
     assert len(persons) >= 3 and all(p["orientation"]["class"] in range(8) for p in persons)
-    assert podman("exec", name, "python", "-m", "service.healthcheck", check=False).returncode == 0
+    assert podman("exec", name, "python", "-m", "facing.service.healthcheck", check=False).returncode == 0
     assert podman("exec", name, "id", "-u").stdout.strip() == "10001"
     no_torch = podman("exec", name, "python", "-c", "import importlib.util as u; print(u.find_spec('torch') is None)")
     assert no_torch.stdout.strip() == "True"

@@ -15,7 +15,7 @@ import cv2
 import pytest
 from playwright.sync_api import Browser, sync_playwright
 
-from model import pets
+from facing.model import pets
 
 pytestmark = pytest.mark.slow
 REPO = Path(__file__).resolve().parents[2]
@@ -136,7 +136,7 @@ def test_the_api_docs_render_without_internet(browser: Browser, server_url: str)
 
 
 def test_the_clients_annotated_webm_plays_in_the_browser(browser: Browser, tmp_path: Path) -> None:
-    from client.cli import video_writer
+    from facing.client.cli import video_writer
 
     out = tmp_path / "annotated.webm"
     writer = video_writer(out, 7.0, (320, 240))

@@ -1,4 +1,4 @@
-"""A real ``python -m service`` on loopback, started once for the integration tests."""
+"""A real ``python -m facing.service`` on loopback, started once for the integration tests."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ def start_server(
     port = free_port()
     log = open(log_path, "wb") if log_path else subprocess.DEVNULL  # noqa: SIM115 - closed with the process
     process = subprocess.Popen(
-        [sys.executable, "-m", "service", "--host", "127.0.0.1", "--port", str(port), *extra_args],
+        [sys.executable, "-m", "facing.service", "--host", "127.0.0.1", "--port", str(port), *extra_args],
         cwd=REPO,
         env={**os.environ, **(env or {})},
         stdout=log,

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from client import FacingClient, FacingClientError, Person
+from facing.client import FacingClient, FacingClientError, Person
 from tests.frames import FRAME as FRAME_FIRST
 from tests.frames import encode, frame_rgb, gt_boxes
 
@@ -31,7 +31,7 @@ def test_the_client_classifies_a_frame_with_and_without_boxes(server_url: str) -
         boxes = gt_boxes()[:2].tolist()
         given = client.classify_frame(jpeg, boxes=boxes)
         assert [list(p.box) for p in given.persons] == [[round(v, 2) for v in b] for b in boxes]
-        assert all(0 <= p.orientation.class_index < 8 for p in given.persons)
+        assert all(0 <= p.orientation.class_ < 8 for p in given.persons)
 
 
 def test_a_persons_sighting_plans_as_what_the_robot_saw_and_offers_a_second_look(server_url: str) -> None:
@@ -43,7 +43,7 @@ def test_a_persons_sighting_plans_as_what_the_robot_saw_and_offers_a_second_look
         sighting = person.sighting(robot)
         fused = client.plan(None, robot, sightings=[sighting])
         # One sighting fuses to what the robot saw: its continuous θ from that pose.
-        seen = client.plan({"x": sighting["x"], "y": sighting["y"], "angle_deg": person.orientation.continuous_deg}, robot)
+        seen = client.plan({"x": sighting["x"], "y": sighting["y"], "continuous_deg": person.orientation.continuous_deg}, robot)
         assert fused.facing_yaw == pytest.approx(seen.facing_yaw, abs=1e-3)
         assert fused.person is not None and fused.person["x"] == pytest.approx(sighting["x"], abs=1e-3)
         # The frame's own goal, planned in the service from the same look, is the plan's.
@@ -87,7 +87,7 @@ def test_an_unreachable_server_is_a_clear_error() -> None:
 def test_the_async_client_does_frames_crops_and_plans(server_url: str) -> None:
     import asyncio
 
-    from client import AsyncFacingClient
+    from facing.client import AsyncFacingClient
 
     jpeg = encode(frame_rgb())
     crop = encode(frame_rgb()[180:260, 370:410])
@@ -104,7 +104,7 @@ def test_the_async_client_does_frames_crops_and_plans(server_url: str) -> None:
 
 
 def test_the_stream_client_gets_tracked_results(server_url: str) -> None:
-    from client import FacingStream
+    from facing.client import FacingStream
 
     with FacingStream(server_url) as stream:
         assert stream.configure(budget_ms=500)["budget_ms"] == 500
@@ -117,7 +117,7 @@ def test_the_stream_client_gets_tracked_results(server_url: str) -> None:
 
 
 def test_the_stream_client_says_when_the_key_is_wrong(guarded_server: str) -> None:
-    from client import FacingStream
+    from facing.client import FacingStream
 
     with FacingStream(guarded_server, api_key="wrong") as stream:
         assert list(stream.results(timeout_s=3)) == []
@@ -125,7 +125,7 @@ def test_the_stream_client_says_when_the_key_is_wrong(guarded_server: str) -> No
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "client", *args], capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, "-m", "facing.client", *args], capture_output=True, text=True, timeout=300)
 
 
 def test_the_cli_classifies_an_image_and_draws_it(server_url: str, tmp_path: Path) -> None:

@@ -22,7 +22,7 @@ def check_person(person: dict[str, object]) -> None:
     orientation = person["orientation"]
     assert isinstance(orientation, dict)
     assert orientation["class"] in range(8)
-    assert orientation["angle_deg"] == 45 * orientation["class"]
+    assert orientation["class_centre_deg"] == 45 * orientation["class"]
     assert 0 <= orientation["continuous_deg"] < 360
     probabilities = orientation["probabilities"]
     assert len(probabilities) == 8 and abs(sum(probabilities) - 1) < 1e-3
@@ -163,11 +163,13 @@ def test_the_container_healthcheck_reports_readiness(server_url: str) -> None:
     import sys
 
     port = server_url.rsplit(":", 1)[1]
-    ready = subprocess.run([sys.executable, "-m", "service.healthcheck"], env={**os.environ, "FACING_PORT": port}, timeout=30)
+    ready = subprocess.run([sys.executable, "-m", "facing.service.healthcheck"], env={**os.environ, "FACING_PORT": port}, timeout=30)
     assert ready.returncode == 0
     from tests.integration.conftest import free_port
 
-    down = subprocess.run([sys.executable, "-m", "service.healthcheck"], env={**os.environ, "FACING_PORT": str(free_port())}, timeout=30)
+    down = subprocess.run(
+        [sys.executable, "-m", "facing.service.healthcheck"], env={**os.environ, "FACING_PORT": str(free_port())}, timeout=30
+    )
     assert down.returncode == 1
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from service.grid import OCCUPIED, OccupancyGrid, save_map_server
+from facing.service.grid import OCCUPIED, OccupancyGrid, save_map_server
 
 pytestmark = pytest.mark.slow
 
@@ -44,7 +44,7 @@ def test_on_open_floor_the_goal_is_in_front_of_the_person(http: httpx.Client) ->
 
 def test_the_class_the_robot_saw_gives_the_facing(http: httpx.Client) -> None:
     # The robot saw the person's back (class 4): they face away from it, along +x.
-    body = http.post("/v1/plan", json={"person": {"x": 2.0, "y": 0.0, "orientation_class": 4}, "robot": ROBOT}).json()
+    body = http.post("/v1/plan", json={"person": {"x": 2.0, "y": 0.0, "class": 4}, "robot": ROBOT}).json()
     assert body["facing_yaw"] == pytest.approx(0.0, abs=1e-6) and body["goal"]["x"] > 2.4
 
 
@@ -117,8 +117,8 @@ def test_sightings_from_two_poses_are_fused_and_a_second_look_is_offered(http: h
     ("body", "status", "fragment"),
     [
         ({"person": {"x": 1, "y": 0}, "robot": ROBOT}, 400, "exactly one of"),
-        ({"person": {"x": 1, "y": 0, "facing_yaw": 0, "orientation_class": 1}, "robot": ROBOT}, 400, "exactly one of"),
-        ({"person": {"x": 1, "y": 0, "orientation_class": 9}, "robot": ROBOT}, 400, "orientation_class"),
+        ({"person": {"x": 1, "y": 0, "facing_yaw": 0, "class": 1}, "robot": ROBOT}, 400, "exactly one of"),
+        ({"person": {"x": 1, "y": 0, "class": 9}, "robot": ROBOT}, 400, "class"),
         ({"person": PERSON_AWAY, "robot": ROBOT, "map_id": "a", "map": walled_map()}, 400, "not both"),
         ({"person": PERSON_AWAY, "robot": ROBOT, "map": {**walled_map(), "data": [0, 1]}}, 400, "width × height"),
         ({"person": PERSON_AWAY, "robot": ROBOT, "bearings": 4}, 400, "bearings"),

@@ -22,10 +22,10 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
 from bench.memory import rss_mib
-from service.app import create_app
-from service.detector import Detections, HogDetector
-from service.detectors import build_detectors
-from service.settings import load_settings
+from facing.service.detector import Detections, HogDetector
+from facing.service.detectors import build_detectors
+from facing.service.http.app import create_app
+from facing.service.settings import load_settings
 from tests.frames import encode, frame_rgb, video_jpegs
 from tests.integration.conftest import serve_in_thread, start_server, stop, wait_ready
 

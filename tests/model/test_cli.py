@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import pytest
 
-from model.cli import COMMANDS, main
+from facing.model.cli import COMMANDS, main
 
 
 def test_help_lists_every_command(capsys: pytest.CaptureFixture[str]) -> None:

@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from model.baselines import hog_features
-from model.dataset import CropSet
-from model.evaluate import evaluate_probabilities, model_probabilities, write_report
+from facing.model.baselines import hog_features
+from facing.model.dataset import CropSet
+from facing.model.evaluate import evaluate_probabilities, model_probabilities, write_report
 from tests.conftest import BUNDLED_MODEL
 
 

@@ -9,9 +9,9 @@ import numpy as np
 import onnxruntime as ort
 import torch
 
-from model.config import METADATA_KEY, ModelConfig
-from model.export import INPUT_NAME, OUTPUT_NAME, export_onnx
-from model.net import PaperNet
+from facing.core.config import METADATA_KEY, ModelConfig
+from facing.model.export import INPUT_NAME, OUTPUT_NAME, export_onnx
+from facing.model.net import PaperNet
 
 
 def test_onnx_runtime_matches_torch_on_fresh_random_inputs(tmp_path: Path) -> None:

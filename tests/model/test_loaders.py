@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from model.config import ModelConfig
-from model.loaders import folder_class, load_class_folders, load_manifest
+from facing.core.config import ModelConfig
+from facing.model.loaders import folder_class, load_class_folders, load_manifest
 
 
 def write_image(path: Path, shape: tuple[int, int] = (80, 40), value: int = 100) -> None:
@@ -50,7 +50,7 @@ def test_manifests_without_labels_are_refused(tmp_path: Path) -> None:
 
 
 def test_mot_tracks_with_a_camera_position_give_walking_labels(tmp_path: Path) -> None:
-    from model.loaders import load_mot_labels
+    from facing.model.loaders import load_mot_labels
 
     # One person walking along −y at 1 m/s, 10 m in front of a camera at the origin looking
     # along +x: across the view to the image-right, so θ = 90°.
@@ -65,15 +65,15 @@ def test_mot_tracks_with_a_camera_position_give_walking_labels(tmp_path: Path) -
 
 
 def test_pets_is_one_case_of_the_mot_loader(pets_dir: Path) -> None:
-    from model import pets
-    from model.loaders import load_mot_labels
+    from facing.model import pets
+    from facing.model.loaders import load_mot_labels
 
     generic = load_mot_labels(pets_dir / "gt.txt", calibration=pets_dir / "calibration_View_001.xml", excluded=pets.RESERVED_PERSONS)
     np.testing.assert_array_equal(generic.label, pets.load_labels(pets_dir).label)
 
 
 def test_joint_manifests_follow_the_papers_rule(tmp_path: Path) -> None:
-    from model.loaders import load_joint_manifest
+    from facing.model.loaders import load_joint_manifest
 
     write_image(tmp_path / "p.png")
     header = "path,neck_x,neck_y,neck_z,right_hip_x,right_hip_y,right_hip_z,left_hip_x,left_hip_y,left_hip_z"

@@ -2,8 +2,8 @@ from __future__ import annotations
 
 import torch
 
-from model.config import ModelConfig
-from model.net import PaperNet, count_parameters
+from facing.core.config import ModelConfig
+from facing.model.net import PaperNet, count_parameters
 
 
 def test_the_paper_net_has_its_parameter_count() -> None:

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from model import pets
-from model.orientation import angle_to_class
+from facing.core.orientation import angle_to_class
+from facing.model import pets
 
 # The dataset README's reference labelling, classes 0°, 45°, … 315°.
 README_COUNTS = {

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from model.orientation import circular_difference_deg
-from model.synth.camera import Camera, sample_camera
+from facing.core.orientation import circular_difference_deg
+from facing.model.synth.camera import Camera, sample_camera
 
 
 def camera_at(theta_deg: float, distance: float = 4.0, elevation_deg: float = 10.0) -> Camera:
@@ -56,8 +56,8 @@ def test_sampled_cameras_cover_the_circle_and_frame_the_person() -> None:
 
 @pytest.mark.slow
 def test_generated_people_are_deterministic_and_rendered(tmp_path: Path) -> None:
-    from model.config import ModelConfig
-    from model.synth.generate import contact_sheets, generate
+    from facing.core.config import ModelConfig
+    from facing.model.synth.generate import contact_sheets, generate
 
     config = ModelConfig()
     first, poses = generate(20, seed=3, config=config, workers=1)
@@ -78,10 +78,10 @@ def test_natural_people_stand_with_their_feet_about_hip_width_apart(style_name: 
     """The rest body's legs splay (feet 34 cm apart under hips 20 cm apart); people do not stand
     or walk like that, and HOG, trained on real people, misses the inverted V. The first style
     keeps the splay, so the bundled model's data set can be made again."""
-    from model.synth.body import body_model
-    from model.synth.generate import sample_phenotypes
-    from model.synth.poses import sample_pose
-    from model.synth.style import STYLES
+    from facing.model.synth.body import body_model
+    from facing.model.synth.generate import sample_phenotypes
+    from facing.model.synth.poses import sample_pose
+    from facing.model.synth.style import STYLES
 
     body = body_model()
     rng = np.random.default_rng(0)

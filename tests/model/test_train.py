@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from model.export import export
-from model.train import parse_args, train
-from service.classifier import OrientationClassifier
+from facing.core.classifier import OrientationClassifier
+from facing.model.export import export
+from facing.model.train import parse_args, train
 
 pytestmark = pytest.mark.slow
 
@@ -66,8 +66,8 @@ def test_a_stopped_run_resumes_where_it_stopped(tmp_path: Path, pets_dir: Path, 
 
 
 def test_pretraining_on_synthetic_people_then_fine_tuning_on_real(tmp_path: Path, pets_dir: Path, video_path: Path) -> None:
-    from model.config import ModelConfig
-    from model.synth.generate import generate, save
+    from facing.core.config import ModelConfig
+    from facing.model.synth.generate import generate, save
 
     config = ModelConfig()
     crops, poses = generate(32, seed=1, config=config, workers=1, style="first")
@@ -121,7 +121,7 @@ def test_pretraining_on_synthetic_people_then_fine_tuning_on_real(tmp_path: Path
 def test_circular_targets_peak_at_the_true_class_and_wrap_round_the_circle() -> None:
     import torch
 
-    from model.train import circular_targets
+    from facing.model.train import circular_targets
 
     centres = torch.arange(8, dtype=torch.float32) * 45.0
     targets = circular_targets(torch.tensor([0.0, 350.0, 40.0, 180.0]), centres, sigma_deg=20.0)
@@ -136,8 +136,8 @@ def test_circular_targets_peak_at_the_true_class_and_wrap_round_the_circle() -> 
 def test_mirroring_maps_the_continuous_angle_with_the_class() -> None:
     import torch
 
-    from model.orientation import angle_to_class, mirror_angle
-    from model.train import augment
+    from facing.core.orientation import angle_to_class, mirror_angle
+    from facing.model.train import augment
 
     theta = torch.tensor([10.0, 100.0, 200.0, 300.0] * 16)
     labels = torch.from_numpy(angle_to_class(theta.numpy()))
@@ -165,7 +165,7 @@ def test_an_input_size_the_net_cannot_halve_twice_is_refused(tmp_path: Path) -> 
 def test_erasing_blanks_one_rectangle_of_the_stated_size() -> None:
     import torch
 
-    from model.train import erase_rectangles
+    from facing.model.train import erase_rectangles
 
     images = torch.randn(100, 3, 32, 32, generator=torch.Generator().manual_seed(1)) + 10.0  # no pixel is 0 before
     erased = erase_rectangles(images, torch.Generator().manual_seed(0), probability=1.0)

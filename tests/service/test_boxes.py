@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from service.boxes import MAX_BOX_SCALE, clip_boxes, parse_boxes
-from service.errors import InvalidBoxes
+from facing.service.boxes import MAX_BOX_SCALE, clip_boxes, parse_boxes
+from facing.service.errors import InvalidBoxes
 
 
 def test_boxes_parse_in_order() -> None:

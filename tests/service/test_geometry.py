@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from service.geometry import CameraModel, ground_point, person_position, project_ground
+from facing.service.geometry import CameraModel, ground_point, person_position, project_ground
 
 CAMERA = CameraModel(fx=525.0, fy=525.0, cx=320.0, cy=240.0, height_m=1.2, pitch_rad=math.radians(15))
 
@@ -37,12 +37,12 @@ def test_projecting_a_floor_point_and_back_is_the_identity(x: float, y: float) -
 def test_a_person_facing_the_camera_faces_back_at_the_robot() -> None:
     u, v = project_ground(CAMERA, 3.0, 0.0)
     position = person_position(CAMERA, (u - 20, v - 150, 40, 150), theta_deg=0.0)
-    assert position is not None and position["range_m"] == pytest.approx(3.0, abs=1e-3)
-    assert abs(abs(position["facing_yaw"]) - math.pi) < 1e-3  # facing −x, towards the robot
+    assert position is not None and position.range_m == pytest.approx(3.0, abs=1e-3)
+    assert abs(abs(position.facing_yaw) - math.pi) < 1e-3  # facing −x, towards the robot
 
 
 def test_a_person_facing_image_right_faces_the_robots_right() -> None:
     u, v = project_ground(CAMERA, 3.0, 0.0)
     position = person_position(CAMERA, (u - 20, v - 150, 40, 150), theta_deg=90.0)
     # Bearing person → camera is π; +90° counter-clockwise gives −π/2: towards −y, the robot's right.
-    assert position is not None and position["facing_yaw"] == pytest.approx(-math.pi / 2, abs=1e-3)
+    assert position is not None and position.facing_yaw == pytest.approx(-math.pi / 2, abs=1e-3)

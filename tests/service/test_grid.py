@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from service.grid import (
+from facing.service.grid import (
     OCCUPIED,
     UNKNOWN,
     MapError,

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from service.errors import EmptyBody, ImageTooLarge, InvalidImage, UnsupportedMediaType
-from service.imaging import decode_image
+from facing.service.errors import EmptyBody, ImageTooLarge, InvalidImage, UnsupportedMediaType
+from facing.service.imaging import decode_image
 
 
 def encode(array: np.ndarray, fmt: str) -> bytes:

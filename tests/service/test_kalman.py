@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from service.kalman import BoxKalman
+from facing.service.kalman import BoxKalman
 
 
 def test_the_filter_learns_a_constant_velocity_from_noisy_boxes() -> None:

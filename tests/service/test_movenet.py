@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from service.boxes import match_boxes
-from service.movenet import KEYPOINT, MoveNetDetector, decode_output, padded_input
-from service.settings import BUNDLED_MOVENET
+from facing.service.boxes import match_boxes
+from facing.service.movenet import KEYPOINT, MoveNetDetector, decode_output, padded_input
+from facing.service.settings import BUNDLED_MOVENET
 from tests.frames import frame_rgb, gt_boxes
 
 
@@ -75,14 +75,14 @@ def test_bad_sizes_and_files_are_refused(tmp_path: Path) -> None:
     junk.write_bytes(b"not a model")
     with pytest.raises(ValueError, match="not a loadable ONNX model"):
         MoveNetDetector(junk)
-    from service.settings import BUNDLED_MODEL
+    from facing.service.settings import BUNDLED_MODEL
 
     with pytest.raises(ValueError, match="not a MoveNet MultiPose model"):
         MoveNetDetector(BUNDLED_MODEL)  # the orientation net: float input, 8 outputs
 
 
 def test_keypoints_found_in_a_strip_come_back_in_frame_pixels(movenet: MoveNetDetector) -> None:
-    from service.strips import detect_in_strip, strip
+    from facing.service.strips import detect_in_strip, strip
 
     frame = frame_rgb()
     region = strip(frame.shape[1], 1, 2, overlap=80.0)  # the right half and a margin

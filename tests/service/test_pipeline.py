@@ -11,16 +11,16 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from model import pets
-from model.crop import MAX_REGION_SCALE
-from model.metrics import orientation_metrics
-from service.boxes import parse_boxes
-from service.classifier import MAX_BATCH, OrientationClassifier
-from service.detector import HogDetector
-from service.detectors import build_detector
-from service.errors import InvalidBoxes, ModelLoadError
-from service.pipeline import analyse_frame
-from service.settings import BUNDLED_MODEL, load_settings
+from facing.core.classifier import MAX_BATCH, ModelLoadError, OrientationClassifier
+from facing.core.crop import MAX_REGION_SCALE
+from facing.core.metrics import orientation_metrics
+from facing.model import pets
+from facing.service.boxes import parse_boxes
+from facing.service.detector import HogDetector
+from facing.service.detectors import build_detector
+from facing.service.errors import InvalidBoxes
+from facing.service.pipeline import analyse_frame
+from facing.service.settings import BUNDLED_MODEL, load_settings
 from tests.frames import frame_rgb, gt_boxes, iou
 
 
@@ -95,8 +95,8 @@ def test_the_haar_detector_finds_someone_in_a_real_frame(video_path: Path) -> No
 
 @pytest.mark.parametrize("grayscale", [True, False])
 def test_hog_finds_the_walking_people_on_grey_and_on_colour(grayscale: bool) -> None:
-    from service.boxes import BoxCalibration, match_boxes
-    from service.settings import Settings
+    from facing.service.boxes import BoxCalibration, match_boxes
+    from facing.service.settings import Settings
     from tests.frames import frame_rgb, gt_boxes
 
     calibration = BoxCalibration(*Settings().hog_box_calibration)
@@ -106,9 +106,9 @@ def test_hog_finds_the_walking_people_on_grey_and_on_colour(grayscale: bool) -> 
 
 
 def test_keypoints_are_weighed_in_only_where_the_detector_gives_them(classifier: OrientationClassifier, video_path: Path) -> None:
-    from service.keypoint_orientation import fuse
-    from service.movenet import MoveNetDetector
-    from service.settings import BUNDLED_MOVENET
+    from facing.service.keypoint_orientation import fuse
+    from facing.service.movenet import MoveNetDetector
+    from facing.service.settings import BUNDLED_MOVENET
 
     movenet = MoveNetDetector(BUNDLED_MOVENET, size=512)
     fused = analyse_frame(frame_rgb(), classifier, movenet)

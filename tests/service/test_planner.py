@@ -6,8 +6,8 @@ import time
 import numpy as np
 import pytest
 
-from service.grid import OCCUPIED, OccupancyGrid, open_floor, reachable_from
-from service.planner import (
+from facing.service.grid import OCCUPIED, OccupancyGrid, open_floor, reachable_from
+from facing.service.planner import (
     ORIENTATION_MULTIPLIER,
     RADIUS_MULTIPLIER,
     Pose2D,

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from service.grid import OCCUPIED, OccupancyGrid, line_of_sight, open_floor, robot_region
-from service.planner import Pose2D
-from service.second_look import Sighting, fuse_sightings, rotate_probabilities, second_viewpoint
+from facing.service.grid import OCCUPIED, OccupancyGrid, line_of_sight, open_floor, robot_region
+from facing.service.planner import Pose2D
+from facing.service.second_look import Sighting, fuse_sightings, rotate_probabilities, second_viewpoint
 
 
 def one_hot(k: int) -> np.ndarray:

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from service.settings import BUNDLED_MODEL, Settings, load_settings
+from facing.service.settings import BUNDLED_MODEL, Settings, load_settings
 
 
 def test_defaults_serve_the_bundled_model() -> None:
@@ -40,8 +40,8 @@ def test_out_of_range_values_are_refused() -> None:
 def test_every_validation_error_reads_as_one_line_with_where_and_what() -> None:
     from pydantic import ValidationError
 
-    from service.errors import validation_message
-    from service.geometry import CameraModel
+    from facing.service.errors import validation_message
+    from facing.service.geometry import CameraModel
 
     try:
         CameraModel.model_validate({"fx": -1, "fy": "x"})

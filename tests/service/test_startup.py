@@ -1,7 +1,8 @@
-"""How ``python -m service`` starts and refuses to start."""
+"""How ``python -m facing.service`` starts and refuses to start."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -10,7 +11,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def run_service(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "service", *args], cwd=REPO, capture_output=True, text=True, timeout=60)
+    return subprocess.run([sys.executable, "-m", "facing.service", *args], cwd=REPO, capture_output=True, text=True, timeout=60)
 
 
 def test_a_missing_model_stops_the_start_with_a_clear_message(tmp_path: Path) -> None:
@@ -32,21 +33,31 @@ def test_bad_settings_stop_the_start(tmp_path: Path) -> None:
     assert result.returncode != 0 and "port" in result.stderr.lower()
 
 
-def test_the_service_and_the_client_never_import_torch() -> None:
-    code = (
-        "import sys, service.__main__, service.app, client\n"
-        "bad = [m for m in ('torch', 'model.net', 'model.train') if m in sys.modules]\n"
-        "assert not bad, bad\n"
-        "assert not any(m == 'service' or m.startswith('service.') for m in sys.modules if m.startswith('client')), 'client imports service'\n"
-    )
-    result = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60)
+def imported_after(statement: str) -> set[str]:
+    """The modules a fresh interpreter holds after ``statement``, run outside the repository so
+    that only the installed package can be imported."""
+    code = f"import sys, json\n{statement}\nprint(json.dumps(sorted(sys.modules)))"
+    result = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
+    return set(json.loads(result.stdout))
+
+
+def test_the_service_never_imports_torch_or_training_code() -> None:
+    modules = imported_after("import facing.service.__main__, facing.service.http.app")
+    assert "facing.service.http.app" in modules  # the probe sees what was imported
+    assert not {m for m in modules if m == "torch" or m.startswith(("torch.", "facing.model"))}
 
 
 def test_the_client_imports_without_the_server_side() -> None:
-    code = "import sys, client\nbad = [m for m in ('service', 'model', 'onnxruntime', 'torch', 'cv2') if m in sys.modules]\nassert not bad, bad\n"
-    result = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60)
-    assert result.returncode == 0, result.stderr
+    modules = imported_after("import facing.client")
+    assert "facing.client.rest" in modules
+    assert not {m for m in modules if m.startswith(("facing.service", "facing.model", "facing.core", "onnxruntime", "torch", "cv2"))}
+
+
+def test_nothing_generic_is_importable_from_the_installed_package() -> None:
+    for name in ("service", "model", "client", "core"):
+        code = f"import importlib.util, sys; sys.exit(importlib.util.find_spec({name!r}) is not None)"
+        assert subprocess.run([sys.executable, "-c", code], cwd="/", timeout=60).returncode == 0, f"'import {name}' works outside the clone"
 
 
 def test_the_yolo_detector_needs_its_model(tmp_path: Path) -> None:

@@ -2,8 +2,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from service.detector import Detections
-from service.strips import carried_over, detect_in_strip, overlap_for, strip, strip_count
+from facing.service.detector import Detections
+from facing.service.strips import carried_over, detect_in_strip, overlap_for, strip, strip_count
 
 
 def test_strips_are_needed_only_past_half_the_budget() -> None:
@@ -26,7 +26,7 @@ class FixedDetector:
     name = "fixed"
 
     def __init__(self, boxes: list[list[float]]) -> None:
-        from service.boxes import BoxCalibration
+        from facing.service.boxes import BoxCalibration
 
         self.calibration = BoxCalibration()
         self.boxes = np.array(boxes, dtype=np.float64).reshape(-1, 4)

@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from service.geometry import CameraModel, project_ground
-from service.tracking import Tracker, walking_theta_deg
+from facing.service.geometry import CameraModel, project_ground
+from facing.service.tracking import Tracker, walking_theta_deg
 
 BOX = [100.0, 50.0, 30.0, 80.0]
 

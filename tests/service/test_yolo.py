@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from service.yolo import YoloDetector, letterbox
+from facing.service.yolo import YoloDetector, letterbox
 from tests.yolo_model import build_tiny_yolo
 
 # In the 640×640 input of a 640×480 frame (scale 1, 80 px of grey above and below):

@@ -1,7 +1,7 @@
 """The ONNX orientation classifier: crops in, class probabilities out (no torch).
 
 The session is created once at start (``OrientationClassifier.load``) and injected into the
-app; the preprocessing comes from the model's own metadata (``model.config.ModelConfig``).
+app; the preprocessing comes from the model's own metadata (``facing.core.config.ModelConfig``).
 """
 
 from __future__ import annotations
@@ -14,14 +14,17 @@ import numpy as np
 import onnxruntime as ort
 from numpy.typing import NDArray
 
-from model.config import METADATA_KEY, ModelConfig
-from model.crop import to_network_input
-from service.errors import ModelLoadError
-from service.onnx_sessions import cpu_session
+from facing.core.config import METADATA_KEY, ModelConfig
+from facing.core.crop import to_network_input
+from facing.core.onnx_sessions import cpu_session
 
 # ONNX Runtime's arena keeps the largest batch it has ever run: a request of 256 boxes grew the
 # server by 100 MiB for good. 32 crops a run cost the same per crop (docs/benchmarks.md).
 MAX_BATCH = 32
+
+
+class ModelLoadError(Exception):
+    """The model file cannot serve: raised at start, never per request."""
 
 
 class OrientationClassifier:
@@ -41,7 +44,7 @@ class OrientationClassifier:
             raise ModelLoadError(f"cannot load ONNX model {path}: {exc.__cause__}") from exc
         metadata = dict(session.get_modelmeta().custom_metadata_map)
         if METADATA_KEY not in metadata:
-            raise ModelLoadError(f"{path} has no '{METADATA_KEY}' metadata: export it with python -m model.export")
+            raise ModelLoadError(f"{path} has no '{METADATA_KEY}' metadata: export it with python -m facing.model.export")
         try:
             config = ModelConfig.from_json(metadata[METADATA_KEY])
         except (ValueError, TypeError) as exc:

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from model.metrics import class_distance, confusion_matrix, orientation_metrics
+from facing.core.metrics import class_distance, confusion_matrix, orientation_metrics
 
 
 def test_class_distance_goes_the_short_way_round() -> None:

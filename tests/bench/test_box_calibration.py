@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from service.box_calibration import detection_f1, fit_box_calibration
-from service.boxes import BoxCalibration, iou_matrix, match_boxes
+from bench.box_calibration import detection_f1, fit_box_calibration
+from facing.service.boxes import BoxCalibration, iou_matrix, match_boxes
 
 
 def test_identity_calibration_changes_nothing() -> None:

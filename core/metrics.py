@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from model.orientation import NUM_CLASSES, angle_from_probabilities, circular_difference_deg, class_to_angle
+from facing.core.orientation import NUM_CLASSES, angle_from_probabilities, circular_difference_deg, class_to_angle
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from model.config import ModelConfig
+from facing.core.config import ModelConfig
 
 Image = NDArray[np.uint8]  # H × W × 3, RGB
 

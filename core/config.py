@@ -10,7 +10,7 @@ import json
 from dataclasses import asdict, dataclass, field
 from typing import Literal
 
-from model.orientation import class_centres_deg
+from facing.core.orientation import class_centres_deg
 
 CropMode = Literal["square", "stretch"]
 Normalisation = Literal["fixed", "per_image"]

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from model.config import ModelConfig
-from model.crop import MAX_REGION_SCALE, crop_region, cut_crop, cut_crops, to_network_input
+from facing.core.config import ModelConfig
+from facing.core.crop import MAX_REGION_SCALE, crop_region, cut_crop, cut_crops, to_network_input
 
 
 def gradient_image(height: int = 120, width: int = 160) -> np.ndarray:

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from model import orientation as o
+from facing.core import orientation as o
 
 angles = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False, allow_infinity=False)
 classes = st.integers(min_value=0, max_value=7)

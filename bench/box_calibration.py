@@ -5,8 +5,8 @@ than ground-truth boxes (and than the crops the net was trained on). A calibrati
 each detected box to the box a person really fills: a centre shift and a width and height
 scale, as fractions of the detected box, fitted as medians over matched pairs.
 
-    python -m service.box_calibration                    # fits HOG on PETS09-S2L1's train persons
-    python -m service.box_calibration --detector haar    # the same for the Haar cascade
+    python -m bench.box_calibration                    # fits HOG on PETS09-S2L1's train persons
+    python -m bench.box_calibration --detector haar    # the same for the Haar cascade
 """
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ from dataclasses import asdict
 import numpy as np
 from numpy.typing import NDArray
 
-from service.boxes import BoxCalibration, match_boxes
+from facing.service.boxes import BoxCalibration, match_boxes
+from facing.service.detector import DETECTOR_NAMES
 
 
 def fit_box_calibration(pairs: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> BoxCalibration:
@@ -50,13 +51,13 @@ def detection_f1(detected: list[NDArray[np.float64]], truth: list[NDArray[np.flo
 
 
 def main(argv: list[str] | None = None) -> None:
-    from model import pets
-    from service.detectors import build_detectors
-    from service.settings import load_settings
+    from facing.model import pets
+    from facing.service.detectors import build_detectors
+    from facing.service.settings import load_settings
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame")
-    parser.add_argument("--detector", choices=["hog", "haar", "movenet"], default="hog")
+    parser.add_argument("--detector", choices=[n for n in DETECTOR_NAMES if n != "yolo"], default="hog")  # yolo needs a model of your own
     args = parser.parse_args(argv)
 
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")

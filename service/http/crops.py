@@ -1,0 +1,47 @@
+"""``POST /v1/crops``: pre-cut person crops in, one orientation each out."""
+
+from __future__ import annotations
+
+import time
+from typing import Annotated
+
+import anyio
+import numpy as np
+from fastapi import APIRouter, Depends, File
+
+from facing.core.crop import cut_whole
+from facing.service import errors
+from facing.service.http.deps import Accepts, MetricsDep, RuntimeDep
+from facing.service.imaging import decode_image
+from facing.service.pipeline import orientations_from_probabilities
+from facing.service.schemas import CropsOut, error_responses, orientation_out
+
+router = APIRouter(tags=["orientation"])
+
+crops_media = Accepts({"multipart/form-data"}, "send multipart/form-data with one 'images' field per crop")
+
+
+@router.post("/v1/crops", response_model=CropsOut, responses=error_responses(400, 413, 415, 422))
+async def post_crops(
+    runtime: RuntimeDep,
+    metrics: MetricsDep,
+    _: Annotated[str, Depends(crops_media)],
+    images: Annotated[list[bytes], File(description="one JPEG or PNG per crop, in order")],
+) -> CropsOut:
+    """Many pre-cut person crops (multipart fields ``images``), one orientation each, in order."""
+    started = time.perf_counter()
+    limit = runtime.settings.max_boxes
+    if len(images) > limit:
+        raise errors.InvalidRequest(f"{len(images)} crops given; at most {limit} per request")
+    classifier = runtime.classifier
+
+    def run() -> CropsOut:
+        decoded = [decode_image(data, runtime.settings.max_pixels) for data in images]
+        probabilities = classifier.classify(np.stack([cut_whole(image, classifier.config) for image in decoded]))
+        orientations = orientations_from_probabilities(probabilities)
+        metrics.persons.inc(len(orientations))
+        return CropsOut(
+            crops=[orientation_out(o) for o in orientations], timings_ms={"total": round((time.perf_counter() - started) * 1000, 3)}
+        )
+
+    return await anyio.to_thread.run_sync(run, limiter=runtime.frame_slots)
