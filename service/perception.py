@@ -8,7 +8,6 @@ and the place to look again first. The HTTP schemas only convert what this retur
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -18,7 +17,7 @@ from facing.core.classifier import OrientationClassifier
 from facing.service.detector import Detector
 from facing.service.geometry import CameraModel, FloorPosition, person_position
 from facing.service.grid import OccupancyGrid, open_floor
-from facing.service.pipeline import FrameAnalysis, Person, analyse_frame
+from facing.service.pipeline import KnownBoxes, Person, analyse_frame
 from facing.service.planner import Candidate, Pose2D, person_in_map, plan
 from facing.service.second_look import second_viewpoint
 from facing.service.settings import Settings
@@ -73,19 +72,11 @@ class Perceiver:
         self,
         image: NDArray[np.uint8],
         surroundings: Surroundings = Surroundings(),
-        boxes: NDArray[np.float64] | None = None,
-        scores: list[float | None] | None = None,
-        keypoints: Sequence[NDArray[np.float64] | None] | None = None,
-        keypoint_kappa: float | None = None,
+        known: KnownBoxes | None = None,
     ) -> Perception:
-        """Every person in ``image`` (RGB). With ``boxes`` the detector is skipped and exactly those
-        are classified, in order (with their ``scores`` and ``keypoints`` where a detector gave them)."""
-        kappa = self.keypoint_kappa if keypoint_kappa is None else keypoint_kappa
-        analysis = analyse_frame(image, self.classifier, self.detector, boxes, scores, kappa, keypoints)
-        return self.locate(analysis, surroundings)
-
-    def locate(self, analysis: FrameAnalysis, surroundings: Surroundings) -> Perception:
-        """The floor position, goal and second look of every person ``analysis`` found."""
+        """Every person in ``image`` (RGB). With ``known`` boxes the detector is skipped and exactly
+        those are classified, in order."""
+        analysis = analyse_frame(image, self.classifier, self.detector, known, self.keypoint_kappa)
         persons = [self.place(person, surroundings) for person in analysis.persons]
         return Perception(persons, analysis.width, analysis.height, dict(analysis.timings_ms))
 

@@ -70,34 +70,41 @@ def weigh_in_keypoints(
     return fused, degs
 
 
+@dataclass(frozen=True)
+class KnownBoxes:
+    """Boxes to classify instead of detecting: a client's (no scores), or ones a detector found
+    earlier (a strip's, with the tracks carried over beside them)."""
+
+    boxes: NDArray[np.float64]  # N × 4, [x, y, w, h] pixels
+    scores: Sequence[float | None] | None = None  # None: no score for any
+    keypoints: Sequence[NDArray[np.float64] | None] | None = None  # 17 × (x, y, score) where a detector gave them
+
+
 def analyse_frame(
     image: NDArray[np.uint8],
     classifier: OrientationClassifier,
     detector: Detector,
-    boxes: NDArray[np.float64] | None = None,
-    scores: list[float | None] | None = None,
+    known: KnownBoxes | None = None,
     keypoint_kappa: float = DEFAULT_KAPPA,
-    keypoints: Sequence[NDArray[np.float64] | None] | None = None,
 ) -> FrameAnalysis:
     """Every person in ``image`` (RGB) with their orientation.
 
-    With ``boxes`` the detector is skipped and exactly those boxes are classified, in order
-    (with their ``scores`` and ``keypoints``, where some came from a detector). Where the detector
-    gives keypoints, their θ is weighed into the net's probabilities with concentration
+    With ``known`` boxes the detector is skipped and exactly those are classified, in order.
+    Where there are keypoints, their θ is weighed into the net's probabilities with concentration
     ``keypoint_kappa`` (0: not).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
-    if boxes is None:
+    if known is None:
         detections = detector.detect(image)
-        boxes, scores = detections.boxes, [float(s) for s in detections.scores]
-        found = detections.keypoints
-        per_person: list[NDArray[np.float64] | None] = [None] * len(boxes) if found is None else list(found)
+        found = None if detections.keypoints is None else list(detections.keypoints)
+        known = KnownBoxes(detections.boxes, [float(s) for s in detections.scores], found)
         timings["detect"] = (time.perf_counter() - start) * 1000
     else:
-        scores = list(scores) if scores is not None else [None] * len(boxes)
-        per_person = [None] * len(boxes) if keypoints is None else list(keypoints)
         timings["detect"] = 0.0
+    boxes = known.boxes
+    scores = list(known.scores) if known.scores is not None else [None] * len(boxes)
+    per_person = [None] * len(boxes) if known.keypoints is None else list(known.keypoints)
     t_classify = time.perf_counter()
     crops = cut_crops(image, boxes, classifier.config)
     probabilities, keypoint_degs = weigh_in_keypoints(classifier.classify(crops), per_person, keypoint_kappa)

@@ -15,6 +15,7 @@ from facing.service.detector import Detector
 from facing.service.detectors import build_detectors
 from facing.service.maps import MapStore
 from facing.service.perception import Perceiver
+from facing.service.pipeline import KnownBoxes
 from facing.service.settings import Settings
 
 
@@ -58,4 +59,4 @@ def warm_up(runtime: Runtime) -> None:
     """One real pass through detector and net, so the first client does not pay for it."""
     blank = np.full((256, 128, 3), 127, dtype=np.uint8)
     runtime.perceiver.perceive(blank)
-    runtime.perceiver.perceive(blank, boxes=np.array([[32.0, 32.0, 64.0, 160.0]]))
+    runtime.perceiver.perceive(blank, known=KnownBoxes(np.array([[32.0, 32.0, 64.0, 160.0]])))

@@ -30,7 +30,7 @@ from facing.service.geometry import CameraModel
 from facing.service.imaging import decode_image
 from facing.service.metrics import Metrics
 from facing.service.perception import Surroundings
-from facing.service.pipeline import FrameAnalysis, analyse_frame
+from facing.service.pipeline import KnownBoxes
 from facing.service.plan_schemas import RobotPoseIn
 from facing.service.protocol import (
     ConfigAck,
@@ -272,11 +272,13 @@ class StreamSession:
             self.full_frame_ms = perception.timings_ms["detect"]
             self.frames_since_detection = 0
         elif mode == "strips":
-            perception = perceiver.locate(self.analyse_strip(image, when), surroundings)
+            known, detect_ms = self.detect_in_strip(image, when)
+            perception = perceiver.perceive(image, surroundings, known)
+            perception.timings_ms["detect"] = detect_ms
             self.frames_since_detection = 0
         else:
             carried = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0])
-            perception = perceiver.perceive(image, surroundings, carried)
+            perception = perceiver.perceive(image, surroundings, KnownBoxes(carried))
             self.frames_since_detection += 1
         perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
         self.metrics.observe_timings(perception.timings_ms)
@@ -313,8 +315,9 @@ class StreamSession:
             return "full"
         return "strips"
 
-    def analyse_strip(self, image: NDArray[np.uint8], when: float) -> FrameAnalysis:
-        """Detect in the next strip; carry the tracks elsewhere over on their predicted boxes."""
+    def detect_in_strip(self, image: NDArray[np.uint8], when: float) -> tuple[KnownBoxes, float]:
+        """Detect in the next strip; carry the tracks elsewhere over on their predicted boxes. The
+        boxes to classify, and what detecting cost (ms)."""
         started = time.perf_counter()
         predicted = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0])
         count = strips.strip_count(self.full_frame_ms, self.budget_ms)
@@ -328,9 +331,5 @@ class StreamSession:
         boxes = np.concatenate([found.boxes, carried]) if len(carried) else found.boxes
         scores: list[float | None] = [round(float(v), 4) for v in found.scores] + [None] * len(carried)
         keypoints = None if found.keypoints is None else [*found.keypoints, *[None] * len(carried)]
-        analysis = analyse_frame(
-            image, self.runtime.classifier, self.detector, boxes, scores, self.runtime.settings.keypoint_kappa, keypoints
-        )
-        analysis.timings_ms["detect"] = detect_ms
         self.last_detection = region.label
-        return analysis
+        return KnownBoxes(boxes, scores, keypoints), detect_ms

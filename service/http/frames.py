@@ -15,6 +15,7 @@ from facing.service.geometry import CameraModel
 from facing.service.http.deps import Accepts, MetricsDep, RuntimeDep
 from facing.service.imaging import IMAGE_TYPES, decode_image
 from facing.service.perception import Surroundings
+from facing.service.pipeline import KnownBoxes
 from facing.service.plan_schemas import RobotPoseIn
 from facing.service.schemas import FrameOut, error_responses
 
@@ -97,7 +98,7 @@ async def post_frame(
         height, width = pixels.shape[:2]
         given = None if boxes_text is None else parse_boxes(boxes_text, width, height, settings.max_boxes)
         surroundings = Surroundings(camera_model, None if robot_pose is None else robot_pose.pose(), grid)
-        perception = runtime.perceiver.perceive(pixels, surroundings, given)
+        perception = runtime.perceiver.perceive(pixels, surroundings, None if given is None else KnownBoxes(given))
         perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
         metrics.observe_timings(perception.timings_ms)
         metrics.persons.inc(len(perception.persons))

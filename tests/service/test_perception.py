@@ -12,7 +12,7 @@ from facing.service.detector import HogDetector
 from facing.service.geometry import CameraModel, person_position
 from facing.service.grid import OccupancyGrid, open_floor
 from facing.service.perception import Perceiver, Surroundings
-from facing.service.pipeline import analyse_frame
+from facing.service.pipeline import KnownBoxes, analyse_frame
 from facing.service.planner import Pose2D, person_in_map, plan
 from facing.service.second_look import second_viewpoint
 from facing.service.settings import BUNDLED_MODEL, load_settings
@@ -29,17 +29,17 @@ def perceiver() -> Perceiver:
 
 
 def test_pixels_alone_give_people_and_orientations_as_the_pipeline_does(perceiver: Perceiver, video_path: Path) -> None:
-    perception = perceiver.perceive(frame_rgb(), boxes=gt_boxes())
-    alone = analyse_frame(frame_rgb(), perceiver.classifier, perceiver.detector, gt_boxes(), keypoint_kappa=perceiver.keypoint_kappa)
+    perception = perceiver.perceive(frame_rgb(), known=KnownBoxes(gt_boxes()))
+    alone = analyse_frame(frame_rgb(), perceiver.classifier, perceiver.detector, KnownBoxes(gt_boxes()), perceiver.keypoint_kappa)
     assert [seen.person for seen in perception.persons] == alone.persons
     assert all(seen.position is None and seen.goal is None and seen.second_look is None for seen in perception.persons)
     assert (perception.width, perception.height) == (frame_rgb().shape[1], frame_rgb().shape[0])
 
 
 def test_a_camera_adds_floor_positions_and_a_robot_pose_adds_goals(perceiver: Perceiver, video_path: Path) -> None:
-    located = perceiver.perceive(frame_rgb(), Surroundings(camera=CAMERA), gt_boxes())
+    located = perceiver.perceive(frame_rgb(), Surroundings(camera=CAMERA), KnownBoxes(gt_boxes()))
     assert all(seen.position is not None and seen.in_map is None and seen.goal is None for seen in located.persons)
-    planned = perceiver.perceive(frame_rgb(), Surroundings(camera=CAMERA, robot=ROBOT), gt_boxes())
+    planned = perceiver.perceive(frame_rgb(), Surroundings(camera=CAMERA, robot=ROBOT), KnownBoxes(gt_boxes()))
     assert planned.persons and any(seen.goal is not None for seen in planned.persons)
     for seen in planned.persons:
         position = person_position(CAMERA, seen.person.box, seen.person.orientation.continuous_deg)
@@ -52,7 +52,7 @@ def test_a_camera_adds_floor_positions_and_a_robot_pose_adds_goals(perceiver: Pe
 
 def test_a_stored_map_is_planned_on(perceiver: Perceiver, video_path: Path) -> None:
     grid = OccupancyGrid(0.05, (-20.0, -20.0, 0.0), np.zeros((800, 800), dtype=np.int8))
-    planned = perceiver.perceive(frame_rgb(), Surroundings(CAMERA, ROBOT, grid), gt_boxes())
+    planned = perceiver.perceive(frame_rgb(), Surroundings(CAMERA, ROBOT, grid), KnownBoxes(gt_boxes()))
     for seen in planned.persons:
         assert seen.in_map is not None
         assert seen.goal == plan(seen.in_map, ROBOT, grid, perceiver.robot_radius_m).goal

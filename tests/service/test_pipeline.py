@@ -19,7 +19,7 @@ from facing.service.boxes import parse_boxes
 from facing.service.detector import HogDetector
 from facing.service.detectors import build_detector
 from facing.service.errors import InvalidBoxes
-from facing.service.pipeline import analyse_frame
+from facing.service.pipeline import KnownBoxes, analyse_frame
 from facing.service.settings import BUNDLED_MODEL, load_settings
 from tests.frames import frame_rgb, gt_boxes, iou
 
@@ -31,7 +31,7 @@ def classifier() -> OrientationClassifier:
 
 def test_given_boxes_skip_detection_and_keep_their_order(classifier: OrientationClassifier, video_path: Path) -> None:
     boxes = gt_boxes()
-    analysis = analyse_frame(frame_rgb(), classifier, HogDetector(), boxes=boxes[::-1])
+    analysis = analyse_frame(frame_rgb(), classifier, HogDetector(), KnownBoxes(boxes[::-1]))
     assert [p.box for p in analysis.persons] == [tuple(round(float(v), 2) for v in b) for b in boxes[::-1]]
     assert all(p.score is None for p in analysis.persons)
     assert analysis.timings_ms["detect"] == 0.0
@@ -60,7 +60,7 @@ def test_the_pipeline_reproduces_the_model_cards_val_metrics(classifier: Orienta
     probabilities = np.zeros((len(val), 8))
     for frame in np.unique(val.frame):
         rows = np.flatnonzero(val.frame == frame)
-        analysis = analyse_frame(frames[int(frame)], classifier, HogDetector(), boxes=val.box[rows])
+        analysis = analyse_frame(frames[int(frame)], classifier, HogDetector(), KnownBoxes(val.box[rows]))
         probabilities[rows] = [p.orientation.probabilities for p in analysis.persons]
     measured = orientation_metrics(probabilities, val.label, val.theta_deg)
     card = json.loads(classifier.metadata["facing.metrics"])["val"]
@@ -114,7 +114,7 @@ def test_keypoints_are_weighed_in_only_where_the_detector_gives_them(classifier:
     fused = analyse_frame(frame_rgb(), classifier, movenet)
     alone = analyse_frame(frame_rgb(), classifier, movenet, keypoint_kappa=0.0)
     boxes = np.array([p.box for p in fused.persons])
-    given = analyse_frame(frame_rgb(), classifier, movenet, boxes=boxes)
+    given = analyse_frame(frame_rgb(), classifier, movenet, KnownBoxes(boxes))
     assert len(fused.persons) >= 4
     for f, a, g in zip(fused.persons, alone.persons, given.persons):
         assert f.keypoints is not None and len(f.keypoints) == 17 and g.keypoints is None
@@ -145,7 +145,7 @@ def test_any_finite_boxes_are_refused_or_classified_within_a_memory_bound(
         except InvalidBoxes as refused:
             assert str(refused).startswith("box ")  # it says which box and why
             return
-        analysis = analyse_frame(image, classifier, HogDetector(), boxes=given_boxes)
+        analysis = analyse_frame(image, classifier, HogDetector(), KnownBoxes(given_boxes))
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
@@ -159,7 +159,7 @@ def test_boxes_at_the_limits_of_what_is_accepted_give_a_crop(classifier: Orienta
     # The largest accepted, a sliver of a pixel inside, one over a corner, one reaching in from far away.
     image = frame_rgb()
     given_boxes = parse_boxes(json.dumps([box]), image.shape[1], image.shape[0], max_boxes=8)
-    assert len(analyse_frame(image, classifier, HogDetector(), boxes=given_boxes).persons) == 1
+    assert len(analyse_frame(image, classifier, HogDetector(), KnownBoxes(given_boxes)).persons) == 1
 
 
 def test_many_crops_are_classified_in_bounded_batches_with_the_same_answers(classifier: OrientationClassifier) -> None:
