@@ -52,3 +52,71 @@ def test_the_curl_examples_run_as_written_and_answer_as_the_readme_shows(server_
         assert len(answers) == block.count("curl ")
         for body in answers:
             assert "error" not in body and (body.get("persons") or body.get("crops")), body
+
+
+def make_frame(cwd: Path, url: str) -> None:
+    """frame.jpg as the README's first example makes it."""
+    run_example(blocks(section("Classify a frame with curl"), "sh")[0].split("\ncurl")[0], url, cwd)
+
+
+def run_python(code: str, url: str, cwd: Path) -> str:
+    """A README Python block as a user runs it, against the test's server."""
+    script = code.replace("http://127.0.0.1:8000", url).replace("ws://127.0.0.1:8000", url.replace("http://", "ws://"))
+    done = subprocess.run([sys.executable, "-c", script], cwd=cwd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, f"{script}\n{done.stderr[-3000:]}"
+    return done.stdout
+
+
+def test_the_websocket_example_runs_and_prints_tracks(server_url: str, tmp_path: Path) -> None:
+    (code,) = blocks(section("Video over a WebSocket"), "python")
+    lines = run_python(code, server_url, tmp_path).splitlines()
+    assert len(lines) == 20 and [int(line.split()[0]) for line in lines] == list(range(20))
+    assert "[(" in lines[-1]  # the tracks' ids, fused θ and still time of the last frame
+
+
+def test_the_planner_example_answers_as_the_readme_shows(server_url: str, tmp_path: Path) -> None:
+    text = section("Where to stand: the repositioning planner")
+    shell, samples = blocks(text, "sh"), blocks(text, "json")
+    answer = json.loads(run_example(shell[0], server_url, tmp_path))
+    shown = json.loads(samples[0].replace('["… 64 of them …"]', "[]"))
+    assert set(shown) == set(answer)
+    assert answer["goal"] == shown["goal"] and answer["second_look"] == shown["second_look"] and len(answer["candidates"]) == 64
+
+
+def test_the_look_twice_example_runs_on_a_stored_map(server_url: str, tmp_path: Path) -> None:
+    """The README's fragment, given what it takes from the text around it: a client, a camera, a
+    robot, a frame of people sent with both, and a stored map called 'home'."""
+    (fragment,) = blocks(section("Where to stand: the repositioning planner"), "python")
+    make_frame(tmp_path, server_url)
+    prelude = (
+        "from facing.client import FacingClient\n"
+        "facing = FacingClient('http://127.0.0.1:8000')\n"
+        "camera = {'fx': 800.0, 'fy': 800.0, 'cx': 384.0, 'cy': 288.0, 'height_m': 7.0, 'pitch_rad': 0.6}\n"
+        "robot = {'x': 0.0, 'y': 0.0, 'yaw': 0.0}\n"
+        "facing.put_map('home', {'resolution': 0.1, 'width': 300, 'height': 300, 'origin': [-15.0, -15.0, 0.0], 'data': [0] * 90000})\n"
+        "jpeg = open('frame.jpg', 'rb').read()\n"
+        "frame = facing.classify_frame(jpeg, camera=camera, robot=robot, map_id='home')\n"
+    )
+    output = run_python(prelude + fragment + "print(plan.goal is not None, look is not None)\n", server_url, tmp_path)
+    assert output.split() == ["True", "True"]
+
+
+def test_the_client_example_runs_as_written(server_url: str, tmp_path: Path) -> None:
+    (code,) = blocks(section("Python client and CLI"), "python")
+    make_frame(tmp_path, server_url)
+    lines = run_python(code, server_url, tmp_path).splitlines()
+    assert len(lines) >= 3 and "Goal" in "".join(lines)  # persons, the plan's goal, the stream's answer
+
+
+def test_the_cli_examples_run_where_the_machine_allows(server_url: str, tmp_path: Path) -> None:
+    """The image line as written, the video line on its first 30 frames; the camera line needs a
+    camera, which these machines lack."""
+    (shell,) = blocks(section("Python client and CLI"), "sh")
+    image, video, camera = shell.strip().splitlines()
+    assert "--camera 0" in camera
+    make_frame(tmp_path, server_url)
+    cli = f"FACING_SERVER={server_url} {Path(sys.executable).with_name('facing-client')}"
+    answer = json.loads(run_example(image.replace(".venv/bin/facing-client", cli), server_url, tmp_path))
+    assert answer["persons"] and (tmp_path / "frame-drawn.jpg").stat().st_size > 0
+    run_example(video.replace(".venv/bin/facing-client stream", f"{cli} stream --max-frames 30"), server_url, tmp_path)
+    assert (tmp_path / "annotated.webm").stat().st_size > 0
