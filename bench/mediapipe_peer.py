@@ -5,7 +5,7 @@ this file with another interpreter (``--mediapipe-python``) on crops it saved:
 
     /path/to/mediapipe-venv/bin/python bench/mediapipe_peer.py crops.npz answers.json
 
-It needs only numpy and mediapipe (and this repository's ``model/orientation.py``, pure numpy).
+It needs only numpy and mediapipe (and this repository's ``core/orientation.py``, pure numpy).
 θ follows orientation.md's joint rule: the torso normal from the neck (the shoulders' midpoint)
 and the hips of the world landmarks, which share the camera's axes (x right, y down, z away),
 turned into a z-up frame with the camera in front of the person.
