@@ -25,6 +25,8 @@ def module_files() -> dict[str, Path]:
     files = {}
     for root, folder in ROOTS.items():
         for path in (REPO / folder).rglob("*.py"):
+            if "build" in path.relative_to(REPO).parts:  # pip's copy when a test installs the client
+                continue
             name = ".".join((root, *path.relative_to(REPO / folder).with_suffix("").parts))
             files[name.removesuffix(".__init__")] = path
     return files

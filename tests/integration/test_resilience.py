@@ -39,11 +39,14 @@ def ws_url(http_url: str) -> str:
 
 def replay(ws: ClientConnection, jpegs: tuple[bytes, ...], fps: float = FPS) -> list[dict[str, Any]]:
     """Send the frames at ``fps`` with their video timestamps, each once the last one is answered
-    (so none is dropped for being late); every answer, in order."""
+    (so none is dropped for being late) and never sooner than 1/fps after the last (a client that
+    fell behind and caught up in a burst would be refused, rightly, for exceeding the server's
+    frame-rate limit); every answer, in order."""
     answers = []
-    started = time.monotonic()
+    last_sent = -np.inf
     for i, jpeg in enumerate(jpegs):
-        time.sleep(max(0.0, started + i / fps - time.monotonic()))
+        time.sleep(max(0.0, last_sent + 1 / fps - time.monotonic()))
+        last_sent = time.monotonic()
         ws.send(json.dumps({"type": "frame", "frame_id": i, "timestamp": i / fps}))
         ws.send(jpeg)
         answers.append(json.loads(ws.recv(timeout=30)))
