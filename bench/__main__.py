@@ -343,7 +343,7 @@ Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpu
 {f"Made by `{report['stream_command']}` on {report['stream_date']}. " if "stream_command" in report else ""}Where a whole
 frame's HOG costs more than half the 150 ms budget (at 1280×720; at 768×576 when the machine is busy), the stream
 detects in strips (`strips_share`) and carries the tracks elsewhere on their predicted boxes, while people walk out of
-the view. `rate_limited` counts frames refused above the 30 fps limit (a client at exactly 30 fps meets it with jitter);
+the view. `rate_limited` counts frames refused above the 30 fps limit (a token bucket of 10 frames);
 `errors` counts every other error answer.
 
 {table(report["stream"])}

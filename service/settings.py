@@ -144,7 +144,12 @@ class StreamSettings(BaseModel):
     """The WebSocket streams."""
 
     max_streams: int = Field(4, gt=0, description="most WebSocket streams served at once; more are refused")
-    max_stream_fps: float = Field(30.0, gt=0, description="frames per second a stream may send; faster frames are dropped and counted")
+    max_stream_fps: float = Field(
+        30.0, gt=0, description="frames per second a stream may send on average; frames above it are refused and counted"
+    )
+    max_stream_burst: int = Field(
+        10, ge=1, description="frames a stream may send at once, above max_stream_fps, before the rate limit refuses them"
+    )
     stream_budget_ms: float = Field(
         150.0, gt=0, description="default latency budget of a stream: frames older than this when their turn comes are dropped"
     )

@@ -41,6 +41,7 @@ from facing.service.protocol import (
     StreamResult,
     parse_client_message,
 )
+from facing.service.rate_limit import FrameRateLimit
 from facing.service.runtime import Runtime
 from facing.service.schemas import ErrorBody, FrameOut, TrackedPersonOut
 from facing.service.tracking import WALKING_WEIGHT, Tracker
@@ -83,7 +84,7 @@ class StreamSession:
         self.header: FrameHeaderMessage | None = None  # checked, waiting for the binary frame it describes
         self.binary_count = 0
         self.received = self.processed = self.dropped = self.rate_limited = 0
-        self.last_accepted_s = -np.inf
+        self.rate_limit = FrameRateLimit(self.settings.max_stream_fps, self.settings.max_stream_burst)
 
     async def run(self) -> None:
         """Serve until the client goes; a client that vanishes mid-send ends the stream quietly.
@@ -153,12 +154,11 @@ class StreamSession:
         self.binary_count += 1
         self.received += 1
         self.metrics.frames.labels(outcome="received").inc()
-        if now - self.last_accepted_s < 1.0 / self.settings.max_stream_fps:
+        if not self.rate_limit.admit(now):
             self.rate_limited += 1
             self.dropped += 1
             self.metrics.frames.labels(outcome="dropped").inc()
             return frame_id
-        self.last_accepted_s = now
         if self.pending is not None:  # latest frame wins
             self.dropped += 1
             self.metrics.frames.labels(outcome="dropped").inc()

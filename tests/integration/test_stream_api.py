@@ -11,6 +11,7 @@ import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
+from facing.service.settings import Settings
 from tests.frames import encode, frame_rgb, gt_boxes
 from tests.integration.conftest import start_server, stop, wait_ready
 
@@ -75,15 +76,16 @@ def test_frames_sent_faster_than_processed_are_dropped_latest_wins(server_url: s
 
 def test_frames_over_the_rate_limit_are_dropped_and_counted(server_url: str, video_path: object) -> None:
     jpeg = frames(video_path, 1)[0]
+    burst = Settings().max_stream_burst
     with connect(ws_url(server_url), max_size=None) as ws:
-        for _ in range(5):  # at once: far above the default 30 frames per second
+        for _ in range(burst + 5):  # at once: the bucket's burst goes through, the rest far above 30 per second
             ws.send(jpeg)
         messages = [receive_json(ws)]
         while messages[-1]["type"] != "result":
             messages.append(receive_json(ws))
     refusals = [m for m in messages if m["type"] == "error"]
     assert len(refusals) >= 3 and all(m["error"]["code"] == "rate_limited" for m in refusals)  # type: ignore[index]
-    assert messages[-1]["rate_limited"] == len(refusals) and messages[-1]["frame_id"] == 0
+    assert messages[-1]["rate_limited"] == len(refusals) and messages[-1]["frame_id"] in range(burst)
 
 
 def test_bad_messages_get_errors_and_the_stream_goes_on(server_url: str, video_path: object) -> None:
