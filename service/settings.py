@@ -18,6 +18,7 @@ from facing.service.keypoint_orientation import DEFAULT_KAPPA
 
 BUNDLED_MODEL = Path(__file__).resolve().parents[1] / "model" / "bundled" / "orientation.onnx"
 BUNDLED_MOVENET = BUNDLED_MODEL.with_name("movenet-multipose.onnx")
+BUNDLED_BLAZEPOSE = BUNDLED_MODEL.with_name("blazepose-full.onnx")
 
 
 class ServerSettings(BaseModel):

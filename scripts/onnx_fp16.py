@@ -1,9 +1,9 @@
 """Store an ONNX model's float weights as float16 where that loses nothing, and cast them back.
 
-MoveNet's TensorFlow.js weights were published in float16, so every float32 weight that tf2onnx
-writes is exactly a float16 value: stored as float16 behind a Cast node, the file halves and the
+MoveNet's TensorFlow.js weights and BlazePose's TFLite weights were published in float16, so
+every float32 weight that tf2onnx writes is exactly a float16 value: stored as float16 behind a Cast node, the file halves and the
 network is the same (ONNX Runtime folds the casts when it opens the session). A weight that a
-float16 would change stays float32. Usage: ``python movenet_fp16.py MODEL.onnx`` (rewritten in place).
+float16 would change stays float32. Usage: ``python onnx_fp16.py MODEL.onnx`` (rewritten in place).
 """
 
 import sys
