@@ -17,7 +17,8 @@ from facing.core.classifier import OrientationClassifier
 from facing.service.detector import Detector
 from facing.service.geometry import CameraModel, FloorPosition, person_position
 from facing.service.grid import OccupancyGrid, open_floor
-from facing.service.pipeline import KnownBoxes, Person, analyse_frame
+from facing.service.landmarks import BodyLandmarker
+from facing.service.pipeline import KnownBoxes, LandmarkPass, Person, analyse_frame
 from facing.service.planner import Candidate, Pose2D, person_in_map, plan
 from facing.service.second_look import second_viewpoint
 from facing.service.settings import Settings
@@ -53,17 +54,24 @@ class Perception:
 
 @dataclass(frozen=True)
 class Perceiver:
-    """The net, a detector and the planner's robot radius: what perceiving a frame takes."""
+    """The net, a detector, the landmarks and the planner's robot radius: what perceiving a frame takes."""
 
     classifier: OrientationClassifier
     detector: Detector
     keypoint_kappa: float
     robot_radius_m: float
+    landmarks: LandmarkPass | None = None
 
     @classmethod
-    def configured(cls, settings: Settings, classifier: OrientationClassifier, detector: Detector) -> Perceiver:
-        """The path as the service's settings configure it."""
-        return cls(classifier, detector, settings.keypoint_kappa, settings.robot_radius_m)
+    def configured(
+        cls, settings: Settings, classifier: OrientationClassifier, detector: Detector, landmarker: BodyLandmarker | None = None
+    ) -> Perceiver:
+        """The path as the service's settings configure it; landmarks where ``landmark_people`` asks
+        for them and a landmarker is given."""
+        landmarks = None
+        if landmarker is not None and settings.landmark_people > 0:
+            landmarks = LandmarkPass(landmarker, settings.landmark_people, settings.landmark_refine)
+        return cls(classifier, detector, settings.keypoint_kappa, settings.robot_radius_m, landmarks)
 
     def with_detector(self, detector: Detector) -> Perceiver:
         return replace(self, detector=detector)
@@ -76,7 +84,7 @@ class Perceiver:
     ) -> Perception:
         """Every person in ``image`` (RGB). With ``known`` boxes the detector is skipped and exactly
         those are classified, in order."""
-        analysis = analyse_frame(image, self.classifier, self.detector, known, self.keypoint_kappa)
+        analysis = analyse_frame(image, self.classifier, self.detector, known, self.keypoint_kappa, self.landmarks)
         persons = [self.place(person, surroundings) for person in analysis.persons]
         return Perception(persons, analysis.width, analysis.height, dict(analysis.timings_ms))
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +19,10 @@ from facing.core.crop import cut_crops
 from facing.core.orientation import angle_from_probabilities, class_to_angle
 from facing.service.detector import Detector
 from facing.service.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
+from facing.service.landmark_orientation import fuse_landmarks, net_is_weighed_in
+from facing.service.landmarks import BodyLandmarker, BodyLandmarks
+
+Source = Literal["net", "keypoints", "landmarks"]
 
 
 @dataclass(frozen=True)
@@ -27,6 +32,9 @@ class Orientation:
     continuous_deg: float  # circular mean of the class centres weighted by the probabilities
     probabilities: tuple[float, ...]
     keypoint_deg: float | None = None  # θ from the keypoints alone, where they were weighed in
+    landmark_deg: float | None = None  # θ from the 3D landmarks alone, where they were weighed in
+    landmark_confidence: float | None = None
+    sources: tuple[Source, ...] = ("net",)  # what the probabilities weigh
 
 
 @dataclass(frozen=True)
@@ -45,29 +53,53 @@ class FrameAnalysis:
     timings_ms: dict[str, float] = field(default_factory=dict)
 
 
-def orientations_from_probabilities(
-    probabilities: NDArray[np.floating], keypoint_degs: list[float | None] | None = None
-) -> list[Orientation]:
-    classes = np.argmax(probabilities, axis=1)
-    continuous = angle_from_probabilities(probabilities) if len(probabilities) else np.zeros(0)
-    degs = keypoint_degs or [None] * len(probabilities)
-    return [
-        Orientation(
-            int(k), float(class_to_angle(k)), round(float(c), 2), tuple(round(float(p), 6) for p in row), None if d is None else round(d, 2)
-        )
-        for k, c, row, d in zip(classes, continuous, probabilities, degs)
-    ]
+@dataclass(frozen=True)
+class LandmarkPass:
+    """3D landmarks for the ``people`` tallest people of each frame (the nearest, for a robot);
+    the rest keep the net's answer (in a stream, their tracks carry what they were last seen as)."""
+
+    landmarker: BodyLandmarker
+    people: int
+    refine: bool = False  # a second pass on the region the first pass's landmarks give
 
 
-def weigh_in_keypoints(
-    probabilities: NDArray[np.floating], keypoints: Sequence[NDArray[np.float64] | None], kappa: float
-) -> tuple[NDArray[np.floating], list[float | None]]:
-    """The net's probabilities fused with each person's keypoint θ, where there is one."""
-    if kappa <= 0:
-        return probabilities, [None] * len(probabilities)
-    degs = [None if k is None else keypoint_theta(k) for k in keypoints]
-    fused = np.array([p if d is None else fuse(p, d, kappa) for p, d in zip(probabilities, degs)]).reshape(probabilities.shape)
-    return fused, degs
+def tallest(boxes: NDArray[np.floating], count: int) -> list[int]:
+    """Indexes of the ``count`` tallest boxes, tallest first; the earlier box first among equals."""
+    heights = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)[:, 3]
+    return [int(i) for i in np.argsort(-heights, kind="stable")[: max(count, 0)]]
+
+
+def fused_orientation(
+    net: NDArray[np.floating], height_px: float, keypoint_deg: float | None, keypoint_kappa: float, landmarks: BodyLandmarks | None
+) -> Orientation:
+    """One person's orientation from every source there is for them.
+
+    The net counts unless the landmarks answer for someone taller than it knows
+    (``landmark_orientation``); the keypoints' and the landmarks' likelihoods multiply in."""
+    sources: list[Source] = []
+    seen = landmarks is not None and landmarks.theta_deg is not None
+    if not seen or net_is_weighed_in(height_px):
+        probabilities = np.asarray(net, dtype=np.float64)
+        sources.append("net")
+    else:
+        probabilities = np.full(len(net), 1.0 / len(net))
+    if keypoint_deg is not None and keypoint_kappa > 0:
+        probabilities = fuse(probabilities, keypoint_deg, keypoint_kappa)
+        sources.append("keypoints")
+    if landmarks is not None and landmarks.theta_deg is not None:
+        probabilities = fuse_landmarks(probabilities, landmarks.theta_deg, landmarks.confidence, height_px)
+        sources.append("landmarks")
+    k = int(np.argmax(probabilities))
+    return Orientation(
+        class_=k,
+        class_centre_deg=float(class_to_angle(k)),
+        continuous_deg=round(float(angle_from_probabilities(probabilities)), 2),
+        probabilities=tuple(round(float(p), 6) for p in probabilities),
+        keypoint_deg=None if keypoint_deg is None or keypoint_kappa <= 0 else round(keypoint_deg, 2),
+        landmark_deg=None if landmarks is None or landmarks.theta_deg is None else round(landmarks.theta_deg, 2),
+        landmark_confidence=None if landmarks is None else round(landmarks.confidence, 4),
+        sources=tuple(sources),
+    )
 
 
 @dataclass(frozen=True)
@@ -86,12 +118,13 @@ def analyse_frame(
     detector: Detector,
     known: KnownBoxes | None = None,
     keypoint_kappa: float = DEFAULT_KAPPA,
+    landmarks: LandmarkPass | None = None,
 ) -> FrameAnalysis:
     """Every person in ``image`` (RGB) with their orientation.
 
     With ``known`` boxes the detector is skipped and exactly those are classified, in order.
     Where there are keypoints, their θ is weighed into the net's probabilities with concentration
-    ``keypoint_kappa`` (0: not).
+    ``keypoint_kappa`` (0: not); with a ``landmarks`` pass, the tallest people's 3D landmarks too.
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -106,10 +139,15 @@ def analyse_frame(
     scores = list(known.scores) if known.scores is not None else [None] * len(boxes)
     per_person = [None] * len(boxes) if known.keypoints is None else list(known.keypoints)
     t_classify = time.perf_counter()
-    crops = cut_crops(image, boxes, classifier.config)
-    probabilities, keypoint_degs = weigh_in_keypoints(classifier.classify(crops), per_person, keypoint_kappa)
-    orientations = orientations_from_probabilities(probabilities, keypoint_degs)
+    net = classifier.classify(cut_crops(image, boxes, classifier.config))
     timings["classify"] = (time.perf_counter() - t_classify) * 1000
+    read: dict[int, BodyLandmarks] = {}
+    if landmarks is not None:
+        t_landmarks = time.perf_counter()
+        read = {i: landmarks.landmarker.landmarks(image, boxes[i], landmarks.refine) for i in tallest(boxes, landmarks.people)}
+        timings["landmarks"] = (time.perf_counter() - t_landmarks) * 1000
+    keypoint_degs = [None if k is None or keypoint_kappa <= 0 else keypoint_theta(k) for k in per_person]
+    orientations = [fused_orientation(net[i], float(boxes[i][3]), keypoint_degs[i], keypoint_kappa, read.get(i)) for i in range(len(boxes))]
     rounded_keypoints = [None if person is None else tuple(tuple(round(float(v), 3) for v in k) for k in person) for person in per_person]
     persons = [
         Person(tuple(round(float(v), 2) for v in box), None if s is None else round(s, 4), o, k)  # type: ignore[arg-type]

@@ -190,7 +190,7 @@ class StreamResult(BaseModel):
     detection: str = Field(pattern=r"^(full|none|strip [0-9]+/[0-9]+)$", description="'full', 'strip k/n' or 'none'")
     persons: list[TrackedPersonOut]
     image: ImageOut
-    timings_ms: dict[str, float] = Field(description="decode, detect, classify and total, in milliseconds")
+    timings_ms: dict[str, float] = Field(description="decode, detect, classify, landmarks (where read) and total, in milliseconds")
     age_ms: float = Field(description="from the frame's arrival to this answer")
     late: bool = Field(description="age_ms above budget_ms")
     budget_ms: float

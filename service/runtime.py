@@ -13,6 +13,7 @@ import numpy as np
 from facing.core.classifier import OrientationClassifier
 from facing.service.detector import Detector
 from facing.service.detectors import build_detectors
+from facing.service.landmarks import BodyLandmarker
 from facing.service.maps import MapStore
 from facing.service.perception import Perceiver
 from facing.service.pipeline import KnownBoxes
@@ -44,12 +45,13 @@ def build_runtime(
     model = classifier or OrientationClassifier.load(settings.model_path, settings.onnx_threads)
     detectors = detectors or build_detectors(settings)
     detector = detectors[settings.detector]
+    landmarker = BodyLandmarker.load(settings.landmark_model_path, settings.onnx_threads) if settings.landmark_people > 0 else None
     return Runtime(
         settings=settings,
         classifier=model,
         detector=detector,
         detectors=detectors,
-        perceiver=Perceiver.configured(settings, model, detector),
+        perceiver=Perceiver.configured(settings, model, detector, landmarker),
         maps=maps or MapStore.configured(settings),
         frame_slots=anyio.CapacityLimiter(settings.max_concurrent_frames),
     )

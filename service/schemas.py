@@ -10,7 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from facing.core.orientation import angle_to_class
 from facing.service.movenet import KEYPOINT_NAMES
 from facing.service.perception import Perception, SeenPerson
-from facing.service.pipeline import Orientation
+from facing.service.pipeline import Orientation, Source
 from facing.service.plan_schemas import GoalOut, PoseOut
 from facing.service.tracking import TrackedPerson
 
@@ -26,10 +26,20 @@ class OrientationOut(BaseModel):
     class_centre_deg: float = Field(description="the class centre, 45k degrees")
     continuous_deg: float = Field(description="circular mean of the class centres weighted by the probabilities, [0, 360)")
     probabilities: list[float] = Field(
-        min_length=1, description="one per class of the served model: the net's softmax, with the keypoint θ weighed in where there is one"
+        min_length=1,
+        description="one per class of the served model: the net's softmax, with the keypoints' and landmarks' θ weighed in where there are any",
     )
     keypoint_deg: float | None = Field(
         None, description="θ from the shoulders, hips and nose alone (detector 'movenet'); null without them or with keypoint_kappa 0"
+    )
+    landmark_deg: float | None = Field(
+        None, description="θ from the 3D body landmarks alone (landmark_people > 0, for the tallest people); null where none were read"
+    )
+    landmark_confidence: float | None = Field(
+        None, ge=0, le=1, description="how far landmark_deg can be trusted: the person's presence × the shoulders' visibility"
+    )
+    sources: list[Source] = Field(
+        description="what the probabilities weigh: the net (left out for people taller than it knows where landmarks answer), keypoints, landmarks"
     )
 
 
@@ -67,6 +77,9 @@ def orientation_out(o: Orientation) -> OrientationOut:
         continuous_deg=o.continuous_deg,
         probabilities=list(o.probabilities),
         keypoint_deg=o.keypoint_deg,
+        landmark_deg=o.landmark_deg,
+        landmark_confidence=o.landmark_confidence,
+        sources=list(o.sources),
     )
 
 
@@ -96,7 +109,7 @@ def person_out(seen: SeenPerson) -> PersonOut:
 class FrameOut(BaseModel):
     persons: list[PersonOut]
     image: ImageOut
-    timings_ms: dict[str, float] = Field(description="decode, detect, classify and total, in milliseconds")
+    timings_ms: dict[str, float] = Field(description="decode, detect, classify, landmarks (where read) and total, in milliseconds")
 
     @classmethod
     def from_perception(cls, perception: Perception) -> FrameOut:

@@ -121,6 +121,28 @@ class KeypointSettings(BaseModel):
     )
 
 
+class LandmarkSettings(BaseModel):
+    """3D body landmarks (BlazePose GHUM) and their θ, fused into the orientation."""
+
+    landmark_people: int = Field(
+        0,
+        ge=0,
+        le=32,
+        description="how many of the tallest people in each frame (or crops) get 3D body landmarks, fused into the orientation; 0: none",
+    )
+    landmark_model_path: Path = Field(BUNDLED_BLAZEPOSE, description="BlazePose GHUM landmark ONNX model (scripts/convert_blazepose)")
+    landmark_refine: bool = Field(
+        False, description="landmarks: a second pass on the region the first pass's landmarks give (MediaPipe's tracking), twice the cost"
+    )
+
+    @field_validator("landmark_model_path")
+    @classmethod
+    def _landmark_file_exists(cls, path: Path) -> Path:
+        if not path.is_file():
+            raise ValueError(f"model file {path} does not exist")
+        return path
+
+
 class PlannerSettings(BaseModel):
     """Where people stand and where the robot should go: the camera, the robot, the maps."""
 
@@ -157,7 +179,9 @@ class StreamSettings(BaseModel):
 
 
 # Fields are listed base by base from the last: the server's first, as --help shows them.
-class Settings(StreamSettings, PlannerSettings, KeypointSettings, DetectorSettings, LimitSettings, ServerSettings, BaseSettings):
+class Settings(
+    StreamSettings, PlannerSettings, LandmarkSettings, KeypointSettings, DetectorSettings, LimitSettings, ServerSettings, BaseSettings
+):
     """Facing: which way each person in a frame faces.
 
     One object, grouped by concern: each group is a base class, so code that needs one concern

@@ -13,7 +13,7 @@ from facing.core.crop import cut_whole
 from facing.service import errors
 from facing.service.http.deps import Accepts, MetricsDep, RuntimeDep
 from facing.service.imaging import decode_image
-from facing.service.pipeline import orientations_from_probabilities
+from facing.service.pipeline import fused_orientation, tallest
 from facing.service.schemas import CropsOut, error_responses, orientation_out
 
 router = APIRouter(tags=["orientation"])
@@ -38,7 +38,13 @@ async def post_crops(
     def run() -> CropsOut:
         decoded = [decode_image(data, runtime.settings.max_pixels) for data in images]
         probabilities = classifier.classify(np.stack([cut_whole(image, classifier.config) for image in decoded]))
-        orientations = orientations_from_probabilities(probabilities)
+        # Each crop is one person, the whole crop their box: the tallest get landmarks, as in a frame.
+        whole = np.array([[0.0, 0.0, image.shape[1], image.shape[0]] for image in decoded])
+        landmarks = runtime.perceiver.landmarks
+        found = {}
+        if landmarks is not None:
+            found = {i: landmarks.landmarker.landmarks(decoded[i], whole[i], landmarks.refine) for i in tallest(whole, landmarks.people)}
+        orientations = [fused_orientation(p, float(whole[i][3]), None, 0.0, found.get(i)) for i, p in enumerate(probabilities)]
         metrics.persons.inc(len(orientations))
         return CropsOut(
             crops=[orientation_out(o) for o in orientations], timings_ms={"total": round((time.perf_counter() - started) * 1000, 3)}

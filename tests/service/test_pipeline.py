@@ -19,8 +19,9 @@ from facing.service.boxes import parse_boxes
 from facing.service.detector import HogDetector
 from facing.service.detectors import build_detector
 from facing.service.errors import InvalidBoxes
-from facing.service.pipeline import KnownBoxes, analyse_frame
-from facing.service.settings import BUNDLED_MODEL, load_settings
+from facing.service.landmarks import BodyLandmarker
+from facing.service.pipeline import KnownBoxes, LandmarkPass, analyse_frame, tallest
+from facing.service.settings import BUNDLED_BLAZEPOSE, BUNDLED_MODEL, load_settings
 from tests.frames import frame_rgb, gt_boxes, iou
 
 
@@ -170,3 +171,56 @@ def test_many_crops_are_classified_in_bounded_batches_with_the_same_answers(clas
     assert together.shape == (len(crops), 8)
     np.testing.assert_allclose(together, one_by_one, atol=1e-6)
     assert classifier.classify(crops[:0]).shape == (0, 8)
+
+
+@given(heights=st.lists(st.floats(1.0, 900.0), max_size=12), count=st.integers(0, 14))
+def test_the_tallest_people_are_picked_tallest_first(heights: list[float], count: int) -> None:
+    boxes = np.array([[0.0, 0.0, 10.0, h] for h in heights]).reshape(-1, 4)
+    picked = tallest(boxes, count)
+    assert len(picked) == min(count, len(heights)) and len(set(picked)) == len(picked)
+    assert [heights[i] for i in picked] == sorted((heights[i] for i in picked), reverse=True)
+    left_out = set(range(len(heights))) - set(picked)
+    assert all(heights[i] <= min(heights[j] for j in picked) for i in left_out) if picked else True
+
+
+@pytest.fixture(scope="module")
+def landmarker() -> BodyLandmarker:
+    return BodyLandmarker.load(BUNDLED_BLAZEPOSE)
+
+
+def test_given_boxes_get_landmarks_for_the_tallest_and_the_net_for_the_rest(
+    classifier: OrientationClassifier, landmarker: BodyLandmarker, video_path: Path
+) -> None:
+    boxes = gt_boxes()
+    analysis = analyse_frame(frame_rgb(), classifier, HogDetector(), KnownBoxes(boxes), landmarks=LandmarkPass(landmarker, 2))
+    read = set(tallest(boxes, 2))
+    for i, person in enumerate(analysis.persons):
+        orientation = person.orientation
+        if i in read:
+            assert orientation.landmark_deg is not None and 0 <= orientation.landmark_deg < 360
+            assert orientation.landmark_confidence is not None and 0 <= orientation.landmark_confidence <= 1
+            # PETS people are under the net's size limit: both count.
+            assert orientation.sources == ("net", "landmarks")
+        else:
+            assert orientation.landmark_deg is None and orientation.sources == ("net",)
+        assert abs(sum(orientation.probabilities) - 1) < 1e-4
+    assert analysis.timings_ms["landmarks"] > 0
+    alone = analyse_frame(frame_rgb(), classifier, HogDetector(), KnownBoxes(boxes))
+    assert "landmarks" not in alone.timings_ms
+    for i in set(range(len(boxes))) - read:  # the people without landmarks answer as without the pass
+        assert analysis.persons[i].orientation == alone.persons[i].orientation
+
+
+def test_a_person_taller_than_the_net_knows_is_answered_by_the_landmarks(
+    classifier: OrientationClassifier, landmarker: BodyLandmarker, video_path: Path
+) -> None:
+    # A PETS person scaled up fourfold: 300 px and more, as a person near a robot.
+    x, y, w, h = gt_boxes()[0]
+    frame = frame_rgb()
+    crop = frame[int(y) - 10 : int(y + h) + 10, int(x) - 10 : int(x + w) + 10]
+    large = np.ascontiguousarray(np.kron(crop, np.ones((4, 4, 1), dtype=np.uint8)))
+    box = np.array([[40.0, 40.0, w * 4, h * 4]])
+    person = analyse_frame(large, classifier, HogDetector(), KnownBoxes(box), landmarks=LandmarkPass(landmarker, 1)).persons[0]
+    assert person.orientation.sources == ("landmarks",)
+    assert person.orientation.landmark_deg is not None
+    assert person.orientation.class_ == int(np.argmax(person.orientation.probabilities))

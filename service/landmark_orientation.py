@@ -1,0 +1,75 @@
+"""The 3D landmarks' θ weighed into the net's class probabilities, by how far each can be trusted.
+
+BlazePose's torso θ (``service.landmarks``) is an observation with an error that depends on how
+large the person is in the frame and how sure the model is of the shoulders. Its likelihood
+given class k is a mixture: a von Mises around the class centre, the same around the front-back
+mirror (180° − 45°k: a model that takes a back for a front keeps the side and swaps the depth),
+and a floor for landmarks that are simply wrong:
+
+    L(k) = (1 − f − u) · exp(κ (cos(θ_L − 45°k) − 1)) + f · exp(κ (cos(θ_L − (180° − 45°k)) − 1)) + u
+    κ = KAPPA_MAX · c · h² / (h² + HEIGHT_HALF_PX²),   f = FLIP_MAX / (1 + (h / FLIP_HALF_PX)²)
+
+for the landmarks' confidence c and the person's box height h in pixels: a 70 px pedestrian gets
+κ ≈ 6 with a one-in-six chance of a flip, a 300 px person κ ≈ 11 and 1 %. The parameters are the
+landmarks' own errors, fitted by maximum likelihood on the 2,064 boxes of the PETS train persons
+(``python -m facing.model.fit_landmarks``, which says how well).
+
+The net is weighed in only where it knows the people: up to ``NET_MAX_HEIGHT_PX``, the 95th
+percentile of the train persons' heights. Above, its 32 × 32 crop has thrown away what the
+landmarks see, and it is close to chance (on the eye-level dev set, 24.6 % top-1, 18 % recall of
+the people who face the camera), so where the landmarks answer for a person that tall, the net's
+probabilities are left out. Chosen on the eye-level dev set between four variants with the fitted
+likelihood (top-1 / within one class / continuous MAE): the net always weighed in, 57.5 % / 84.9 % /
+38.1°; tempered by (119 px / h)², 68.2 / 92.7 / 24.1°; this rule, 70.9 / 95.0 / 20.1°; the landmarks
+alone, 70.4 / 95.0 / 20.0°. On the PETS val persons, where nearly everyone is under the limit, the
+rule and the net always weighed in read the same (66.7 % and 66.4 % top-1, 95.0 % within one),
+and the landmarks alone 63.7 %.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+# Fitted by `python -m facing.model.fit_landmarks` on the PETS train persons (2026-12-17).
+KAPPA_MAX = 11.36
+HEIGHT_HALF_PX = 63.1
+FLIP_MAX = 0.918
+FLIP_HALF_PX = 32.7
+FLOOR = 0.082
+NET_MAX_HEIGHT_PX = 118.7
+CLASS_CENTRES_RAD = np.radians(np.arange(8) * 45.0)
+
+
+def landmark_kappa(confidence: float, height_px: float) -> float:
+    """How concentrated the landmarks' θ is around the truth for this person."""
+    h2 = max(float(height_px), 0.0) ** 2
+    return float(KAPPA_MAX * max(0.0, min(1.0, confidence)) * h2 / (h2 + HEIGHT_HALF_PX**2))
+
+
+def landmark_flip(height_px: float) -> float:
+    """How likely the landmarks swap front and back for a person this tall."""
+    return float(FLIP_MAX / (1.0 + (max(float(height_px), 0.0) / FLIP_HALF_PX) ** 2))
+
+
+def landmark_likelihood(theta_deg: float, confidence: float, height_px: float) -> NDArray[np.float64]:
+    """L(k) of the module's docstring, for the eight classes."""
+    kappa, flip = landmark_kappa(confidence, height_px), landmark_flip(height_px)
+    observed = math.radians(theta_deg)
+    straight = np.exp(kappa * (np.cos(observed - CLASS_CENTRES_RAD) - 1.0))
+    mirrored = np.exp(kappa * (np.cos(observed - (math.pi - CLASS_CENTRES_RAD)) - 1.0))
+    return np.asarray((1.0 - flip - FLOOR) * straight + flip * mirrored + FLOOR, dtype=np.float64)
+
+
+def net_is_weighed_in(height_px: float) -> bool:
+    """Whether the net's probabilities count beside the landmarks for a person this tall."""
+    return float(height_px) <= NET_MAX_HEIGHT_PX
+
+
+def fuse_landmarks(probabilities: NDArray[np.floating], theta_deg: float, confidence: float, height_px: float) -> NDArray[np.float64]:
+    """Class probabilities (the net's where ``net_is_weighed_in``, with any keypoints weighed in;
+    else uniform, with the keypoints) times the landmarks' likelihood, renormalised."""
+    weighed = np.asarray(probabilities, dtype=np.float64) * landmark_likelihood(theta_deg, confidence, height_px)
+    return np.asarray(weighed / weighed.sum(), dtype=np.float64)

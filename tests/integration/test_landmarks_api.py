@@ -1,0 +1,83 @@
+"""3D landmarks on every route of a real server started with the robot's landmark setting:
+detector boxes, client-given boxes, crops and the stream."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from websockets.sync.client import connect
+
+from facing.service.pipeline import tallest
+from tests.frames import encode, frame_rgb, gt_boxes
+from tests.integration.conftest import start_server, stop, wait_ready
+
+pytestmark = pytest.mark.slow
+LANDMARK_PEOPLE = 2
+
+
+@pytest.fixture(scope="module")
+def landmark_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    log_path = tmp_path_factory.mktemp("landmarks") / "server.log"
+    process, url = start_server(["--detector", "movenet"], env={"FACING_LANDMARK_PEOPLE": str(LANDMARK_PEOPLE)}, log_path=log_path)
+    try:
+        wait_ready(process, url)
+        yield url
+    finally:
+        stop(process)
+        assert "Traceback" not in log_path.read_text()
+
+
+def with_landmarks(persons: list[dict[str, object]]) -> list[int]:
+    return [i for i, p in enumerate(persons) if p["orientation"]["landmark_deg"] is not None]  # type: ignore[index]
+
+
+def test_given_boxes_get_landmarks_for_the_tallest(landmark_server: str, video_path: Path) -> None:
+    boxes = gt_boxes()
+    response = httpx.post(
+        f"{landmark_server}/v1/frames",
+        params={"boxes": json.dumps(boxes.tolist())},
+        content=encode(frame_rgb()),
+        headers={"Content-Type": "image/jpeg"},
+        timeout=30,
+    )
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert set(with_landmarks(body["persons"])) == set(tallest(boxes, LANDMARK_PEOPLE))
+    for i in with_landmarks(body["persons"]):
+        orientation = body["persons"][i]["orientation"]
+        assert "landmarks" in orientation["sources"] and 0 <= orientation["landmark_confidence"] <= 1
+    assert body["timings_ms"]["landmarks"] > 0
+
+
+def test_detected_people_get_landmarks_beside_their_keypoints(landmark_server: str, video_path: Path) -> None:
+    body = httpx.post(
+        f"{landmark_server}/v1/frames", content=encode(frame_rgb()), headers={"Content-Type": "image/jpeg"}, timeout=30
+    ).json()
+    read = with_landmarks(body["persons"])
+    assert len(read) == min(LANDMARK_PEOPLE, len(body["persons"])) > 0
+    heights = [p["box"][3] for p in body["persons"]]
+    assert min(heights[i] for i in read) >= max((h for i, h in enumerate(heights) if i not in read), default=0)
+    assert any("keypoints" in body["persons"][i]["orientation"]["sources"] for i in read)
+
+
+def test_crops_get_landmarks(landmark_server: str, video_path: Path) -> None:
+    frame = frame_rgb()
+    crops = []
+    for x, y, w, h in gt_boxes()[:3]:
+        crops.append(encode(frame[int(y) : int(y + h), int(x) : int(x + w)]))
+    files = [("images", (f"crop{i}.jpg", data, "image/jpeg")) for i, data in enumerate(crops)]
+    body = httpx.post(f"{landmark_server}/v1/crops", files=files, timeout=30).json()
+    assert len(body["crops"]) == 3
+    assert len([c for c in body["crops"] if c["landmark_deg"] is not None]) == LANDMARK_PEOPLE
+
+
+def test_a_stream_carries_landmarks(landmark_server: str, video_path: Path) -> None:
+    with connect(landmark_server.replace("http://", "ws://") + "/v1/stream", max_size=None) as ws:
+        ws.send(encode(frame_rgb()))
+        answer = json.loads(ws.recv(timeout=30))
+    assert answer["type"] == "result", answer
+    assert len(with_landmarks(answer["persons"])) == min(LANDMARK_PEOPLE, len(answer["persons"]))
