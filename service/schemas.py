@@ -93,17 +93,26 @@ class ImageOut(BaseModel):
     height: int
 
 
-def person_out(seen: SeenPerson) -> PersonOut:
+def person_fields(seen: SeenPerson) -> dict[str, Any]:
+    """A ``PersonOut``'s fields, built once, for it and for the stream's ``TrackedPersonOut``."""
     p = seen.person
-    return PersonOut(
-        box=list(p.box),
-        score=p.score,
-        orientation=orientation_out(p.orientation),
-        keypoints=None if p.keypoints is None else {name: list(k) for name, k in zip(KEYPOINT_NAMES, p.keypoints)},
-        position=None if seen.position is None else PositionOut(**asdict(seen.position)),
-        goal=None if seen.goal is None else GoalOut.from_candidate(seen.goal),
-        second_look=None if seen.second_look is None else PoseOut.from_pose(seen.second_look),
-    )
+    return {
+        "box": list(p.box),
+        "score": p.score,
+        "orientation": orientation_out(p.orientation),
+        "keypoints": None if p.keypoints is None else {name: list(k) for name, k in zip(KEYPOINT_NAMES, p.keypoints)},
+        "position": None if seen.position is None else PositionOut(**asdict(seen.position)),
+        "goal": None if seen.goal is None else GoalOut.from_candidate(seen.goal),
+        "second_look": None if seen.second_look is None else PoseOut.from_pose(seen.second_look),
+    }
+
+
+def person_out(seen: SeenPerson) -> PersonOut:
+    return PersonOut(**person_fields(seen))
+
+
+def rounded_timings(timings_ms: dict[str, float]) -> dict[str, float]:
+    return {k: round(v, 3) for k, v in timings_ms.items()}
 
 
 class FrameOut(BaseModel):
@@ -116,7 +125,7 @@ class FrameOut(BaseModel):
         return cls(
             persons=[person_out(seen) for seen in perception.persons],
             image=ImageOut(width=perception.width, height=perception.height),
-            timings_ms={k: round(v, 3) for k, v in perception.timings_ms.items()},
+            timings_ms=rounded_timings(perception.timings_ms),
         )
 
 
@@ -155,7 +164,7 @@ class TrackedPersonOut(PersonOut):
             else WalkingOut(continuous_deg=tracked.walking_deg, speed=tracked.speed, speed_unit=tracked.speed_unit)
         )
         return cls(
-            **person_out(seen).model_dump(by_alias=True),
+            **person_fields(seen),
             track_id=tracked.track_id,
             smoothed=AngleOut.of(tracked.smoothed_deg),
             walking=walking,

@@ -43,7 +43,7 @@ from facing.service.protocol import (
 )
 from facing.service.rate_limit import FrameRateLimit
 from facing.service.runtime import Runtime
-from facing.service.schemas import ErrorBody, FrameOut, TrackedPersonOut
+from facing.service.schemas import ErrorBody, ImageOut, TrackedPersonOut, rounded_timings
 from facing.service.tracking import WALKING_WEIGHT, Tracker
 
 log = logging.getLogger("facing")
@@ -286,15 +286,14 @@ class StreamSession:
         boxes = np.array([seen.person.box for seen in perception.persons], dtype=np.float64).reshape(-1, 4)
         angles = np.array([seen.person.orientation.continuous_deg for seen in perception.persons], dtype=np.float64)
         tracks = self.tracker.update(boxes, angles, when, self.camera)
-        frame_out = FrameOut.from_perception(perception)
         return {
             "frame_id": frame.frame_id,
             "capture_timestamp": frame.capture_timestamp,
             "detected": mode != "none",
             "detection": self.last_detection if mode != "none" else "none",
             "persons": [TrackedPersonOut.from_track(seen, tracked) for seen, tracked in zip(perception.persons, tracks)],
-            "image": frame_out.image,
-            "timings_ms": frame_out.timings_ms,
+            "image": ImageOut(width=perception.width, height=perception.height),
+            "timings_ms": rounded_timings(perception.timings_ms),
         }
 
     def detection_mode(self) -> str:
