@@ -4,7 +4,9 @@ server (detection, orientation, tracking) and compare it with ``docs/benchmarks.
     python -m bench.verify                      # about 15 minutes on 2 cores; exit 1 on a difference
 
 Timings are left out: they are this machine's load, not the code's. The MediaPipe peer is left out
-unless ``--mediapipe-python`` names its venv, as for ``python -m bench``.
+unless ``--mediapipe-python`` names its venv, as for ``python -m bench``. The eye-level table
+(``python -m bench --only eyelevel``) is not rerun here, so it is not compared: only the parts
+measured are.
 """
 
 from __future__ import annotations

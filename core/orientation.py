@@ -122,3 +122,25 @@ def optical_to_z_up(points_optical: ArrayLike) -> FloatArray:
     """Camera optical frame (x right, y down, z forward) → z-up frame: (x, y, z) → (z, −x, −y)."""
     p = np.asarray(points_optical, dtype=np.float64)
     return np.stack([p[..., 2], -p[..., 0], -p[..., 1]], axis=-1)
+
+
+# BlazePose's (MediaPipe Pose's) 33-landmark topology: the shoulders.
+BLAZEPOSE_SHOULDERS: Final = (11, 12)  # left, right
+# θ from world landmarks is taken with the camera straight in front of the person along the
+# optical axis, as the model saw them: 10 m along −z (optical) from the hips, in the z-up frame.
+CAMERA_AHEAD_Z_UP: Final = np.array([-10.0, 0.0, 0.0])
+
+
+def shoulder_theta(world_optical: ArrayLike) -> float | None:
+    """θ in degrees, [0, 360), from 33 BlazePose world landmarks in the camera's optical axes
+    (x right, y down, z away): the ground-plane normal of the shoulder line, with the camera
+    straight in front (``CAMERA_AHEAD_Z_UP``); None where the shoulders coincide on the ground plane."""
+    left, right = BLAZEPOSE_SHOULDERS
+    z_up = optical_to_z_up(world_optical)
+    across = z_up[right] - z_up[left]
+    if float(np.hypot(across[0], across[1])) < 1e-3:
+        return None
+    # up × (left → right shoulder) points where the chest faces (z up, right-handed).
+    facing = np.cross(np.array([0.0, 0.0, 1.0]), across)
+    shoulders = (z_up[left] + z_up[right]) / 2
+    return float(theta_from_facing(shoulders[:2], facing[:2], CAMERA_AHEAD_Z_UP[:2]))

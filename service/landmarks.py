@@ -32,18 +32,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facing.core.onnx_sessions import cpu_session
-from facing.core.orientation import optical_to_z_up, theta_from_facing
+from facing.core.orientation import BLAZEPOSE_SHOULDERS, shoulder_theta
 
 INPUT_SIZE = 256
 BOX_SCALE = 1.25  # the region's side in the person box's longer side, MediaPipe's growth of its own rects
 ROI_SCALE = 1.25  # MediaPipe's growth of the circle its alignment landmarks span
 BODY_LANDMARKS = 33
-LEFT_SHOULDER, RIGHT_SHOULDER = 11, 12
-SHOULDERS = (LEFT_SHOULDER, RIGHT_SHOULDER)
+LEFT_SHOULDER, RIGHT_SHOULDER = BLAZEPOSE_SHOULDERS
+SHOULDERS = BLAZEPOSE_SHOULDERS
 HIP_CENTRE, BODY_REACH = 33, 34  # the alignment landmarks
-# θ is taken with the camera straight in front of the region along the optical axis, as the
-# model saw it: 10 m along −z (optical) from the hips, in the z-up frame.
-CAMERA_Z_UP = np.array([-10.0, 0.0, 0.0])
 LANDMARKS_OUTPUT, PRESENCE_OUTPUT, WORLD_OUTPUT = "Identity", "Identity_1", "Identity_4"
 
 
@@ -102,7 +99,7 @@ class BodyLandmarks:
     world: NDArray[np.float64]  # 33 × 3 metres, hips at the origin, the camera's axes (x right, y down, z away)
     visibility: NDArray[np.float64]  # 33, the probability that each landmark is seen, not hidden
     presence: float  # the probability that a person is in the region at all
-    theta_deg: float | None  # orientation.md's joints rule on the world landmarks; None for a degenerate torso
+    theta_deg: float | None  # the shoulder line's θ (torso_theta); None where the shoulders coincide
     confidence: float  # presence × the shoulders' lesser visibility: how far θ can be trusted
 
 
@@ -116,14 +113,7 @@ def torso_theta(world: NDArray[np.floating]) -> float | None:
     persons the rule reads θ 41.0 % top-1 and the shoulder line 50.5 %; blends of the two lie
     between (70 % shoulders: 49.8 %). The shoulders are also what a labeller judges the torso by.
     """
-    z_up = optical_to_z_up(np.asarray(world, dtype=np.float64))
-    across = z_up[RIGHT_SHOULDER] - z_up[LEFT_SHOULDER]
-    if float(np.hypot(across[0], across[1])) < 1e-3:
-        return None
-    # up × (left → right shoulder) points where the chest faces (z up, right-handed).
-    facing = np.cross(np.array([0.0, 0.0, 1.0]), across)
-    shoulders = (z_up[LEFT_SHOULDER] + z_up[RIGHT_SHOULDER]) / 2
-    return float(theta_from_facing(shoulders[:2], facing[:2], CAMERA_Z_UP[:2]))
+    return shoulder_theta(world)  # in core.orientation, pure numpy: MediaPipe's peer reads θ by it too
 
 
 class BodyLandmarker:

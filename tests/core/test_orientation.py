@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -132,3 +133,32 @@ def test_walking_towards_the_camera_gives_0_degrees() -> None:
 
 def test_optical_to_z_up() -> None:
     np.testing.assert_allclose(o.optical_to_z_up([1.0, 2.0, 3.0]), [3.0, -1.0, -2.0])
+
+
+def shoulders_only(left: tuple[float, float, float], right: tuple[float, float, float]) -> np.ndarray:
+    """33 BlazePose world landmarks (optical frame: x right, y down, z away), all zero but the shoulders."""
+    world = np.zeros((33, 3))
+    world[list(o.BLAZEPOSE_SHOULDERS)] = [left, right]
+    return world
+
+
+@pytest.mark.parametrize(
+    ("left", "right", "expected"),
+    [
+        ((0.2, -0.5, 0.0), (-0.2, -0.5, 0.0), 0.0),  # facing the camera: their left shoulder at +x
+        ((0.0, -0.5, 0.2), (0.0, -0.5, -0.2), 90.0),  # facing image-right: their left shoulder away
+        ((-0.2, -0.5, 0.0), (0.2, -0.5, 0.0), 180.0),  # back to the camera
+        ((0.0, -0.5, -0.2), (0.0, -0.5, 0.2), 270.0),  # facing image-left
+    ],
+)
+def test_the_shoulder_line_gives_the_torso_theta(
+    left: tuple[float, float, float], right: tuple[float, float, float], expected: float
+) -> None:
+    theta = o.shoulder_theta(shoulders_only(left, right))
+    assert theta is not None and 0.0 <= theta < 360.0
+    assert abs(float(o.circular_difference_deg(theta, expected))) < 1e-6
+
+
+def test_coincident_shoulders_give_no_theta() -> None:
+    assert o.shoulder_theta(shoulders_only((0.1, -0.5, 0.3), (0.1, -0.5, 0.3))) is None
+    assert o.shoulder_theta(shoulders_only((0.0, -0.6, 0.0), (0.0, -0.4, 0.0))) is None  # one above the other: no ground-plane line

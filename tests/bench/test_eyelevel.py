@@ -1,0 +1,172 @@
+"""bench.eyelevel: the measures on hand-made answers, and the routes on a few dev-set persons."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bench.eyelevel import (
+    SERVED_ROUTE,
+    WITH_KEYPOINTS_ROUTE,
+    Models,
+    Persons,
+    classes_and_angles,
+    classes_of_orientations,
+    classes_of_thetas,
+    conclusions,
+    default_dir,
+    landmark_readings,
+    load_images,
+    load_persons,
+    net_probabilities,
+    row,
+    scores,
+    served_notes,
+    served_orientations,
+    targets,
+)
+from bench.mediapipe_peer import joints_theta
+from facing.core.orientation import shoulder_theta
+from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX
+from facing.service.pipeline import Orientation, fused_orientation
+
+
+def test_unanswered_persons_count_as_wrong_and_the_error_is_over_the_answered() -> None:
+    label = np.array([0, 0, 1, 4])
+    theta = np.array([0.0, 10.0, 45.0, 180.0])
+    sure = np.array([True, True, False, True])
+    predicted = np.array([0, -1, 2, 4])  # the second person has no answer
+    angles = np.array([5.0, np.nan, 90.0, 170.0])
+    s = scores(predicted, angles, label, theta, sure)
+    assert s.answered == 0.75
+    assert s.top1 == 0.5
+    assert s.within_one_class == 0.75  # class 2 for a 1 is one class away
+    assert s.recall[[0, 1, 4]].tolist() == [0.5, 0.0, 1.0]
+    assert np.isnan(s.recall[[2, 3, 5, 6, 7]]).all()  # no persons of those classes
+    assert s.balanced_accuracy == 0.5
+    assert s.mae_deg == 20.0  # (5 + 45 + 10) / 3
+    assert s.top1_sure == pytest.approx(2 / 3)
+    formatted = row("r", s, 1.234)
+    assert formatted["recall per class 0…7 (%)"] == "50 0 – – 100 – – –"
+    assert formatted["top-1 (sure labels)"] == 0.667 and formatted["ms per person"] == 1.23
+
+
+def test_angles_wrap_and_classes_follow_orientation_md() -> None:
+    classes, angles = classes_of_thetas([350.0, None, 22.5, 100.0])
+    assert classes.tolist() == [0, -1, 1, 2]
+    assert np.isnan(angles[1]) and angles[[0, 2, 3]].tolist() == [350.0, 22.5, 100.0]
+    s = scores(classes, angles, np.array([0, 0, 1, 2]), np.array([10.0, 0.0, 30.0, 90.0]), np.ones(4, dtype=bool))
+    assert s.mae_deg == pytest.approx(20.0 / 3 + 7.5 / 3 + 10.0 / 3)  # 350 against 10 is 20° apart
+    assert s.top1 == 0.75 and s.within_one_class == 0.75
+
+    one_hot = np.eye(8)[[2, 6]]
+    classes, angles = classes_and_angles(one_hot)
+    assert classes.tolist() == [2, 6] and angles == pytest.approx([90.0, 270.0])
+
+
+def orientation(k: int, sources: tuple[str, ...] = ("net",)) -> Orientation:
+    return Orientation(k, 45.0 * k, 45.0 * k, tuple(float(i == k) for i in range(8)), sources=sources)  # type: ignore[arg-type]
+
+
+def test_served_answers_are_scored_by_their_class_and_continuous_angle() -> None:
+    classes, angles = classes_of_orientations([orientation(2), orientation(7)])
+    assert classes.tolist() == [2, 7] and angles.tolist() == [90.0, 315.0]
+
+
+def test_the_notes_count_what_limits_the_chosen_route() -> None:
+    persons = Persons(
+        ("a", "a", "b", "b"),
+        np.array([[0, 0, 50, 100], [0, 0, 80, 300], [0, 0, 60, 200], [0, 0, 40, 90]], dtype=np.float64),
+        np.array([0.0, 60.0, 180.0, 15.0]),
+        np.array([0, 1, 4, 0]),
+        np.array([True, True, False, True]),
+    )
+    answers = [orientation(0), orientation(2, ("landmarks",)), orientation(0, ("landmarks",)), orientation(1)]
+    notes = served_notes(persons, answers)
+    assert notes["taller_than_net_max"] == int(np.sum(persons.box[:, 3] > NET_MAX_HEIGHT_PX)) == 2
+    assert notes["net_left_out"] == 2
+    assert (notes["sure"], notes["top1_sure"], notes["unsure"], notes["top1_unsure"]) == (3, 0.333, 1, 0.0)
+    assert notes["near_boundary"] == 2  # 60° and 15° lie within 15° of a class boundary; 0° and 180° do not
+    assert (notes["errors"], notes["errors_one_class"], notes["errors_one_class_near_boundary"]) == (3, 2, 2)
+    assert (notes["errors_front_back"], notes["errors_unsure"]) == (1, 1)
+    assert notes["confusions"][0] == {"label": 4, "read_as": 0, "persons": 1}
+    made = {
+        "route": SERVED_ROUTE,
+        "top-1 (all)": 0.25,
+        "within one class (all)": 0.75,
+        "MAE continuous (°, answered)": 50.0,
+    }
+    prose = " ".join(conclusions(notes, [made]).split())  # wrapped at spaces
+    assert SERVED_ROUTE in prose and f"{NET_MAX_HEIGHT_PX:g} px" in prose and "0.333" in prose and "25%" in prose
+    assert conclusions(notes, []) == ""
+
+
+def test_the_peers_rules_read_an_upright_body_alike() -> None:
+    world = np.zeros((33, 3))  # optical frame; facing image-right: their left side away from the camera
+    world[[11, 12, 23, 24]] = [(0.0, -0.5, 0.2), (0.0, -0.5, -0.2), (0.0, 0.0, 0.12), (0.0, 0.0, -0.12)]
+    assert joints_theta(world) == pytest.approx(90.0)
+    theta = shoulder_theta(world)
+    assert theta is not None and theta == pytest.approx(90.0)
+
+
+def test_targets_are_checked_for_each_judged_fused_route() -> None:
+    def made(route: str, top1: float, within: float, mae: float) -> dict[str, object]:
+        return {"route": route, "top-1 (all)": top1, "within one class (all)": within, "MAE continuous (°, answered)": mae}
+
+    rows = [
+        made(SERVED_ROUTE, 0.8, 0.94, 20.0),
+        made("fused: something else", 0.9, 0.99, 10.0),  # not judged
+        made("MediaPipe Pose 0.10.14 heavy (…; world landmarks → θ by orientation.md's joints rule)", 0.7, 0.9, 30.0),
+        made("MediaPipe Pose 0.10.14 heavy (…; world landmarks → θ by the shoulder line, as ours)", 0.8, 0.9, 30.0),
+    ]
+    found = targets(rows)
+    met = {(t["route"], t["target"]): t["met"] for t in found}
+    assert met == {
+        (SERVED_ROUTE, "top-1 (all)"): "yes",
+        (SERVED_ROUTE, "within one class (all)"): "**no**",
+        (SERVED_ROUTE, "MAE continuous"): "yes",
+        (SERVED_ROUTE, "top-1 (all) against MediaPipe heavy's (its better rule)"): "**no**",  # equal is not above
+    }
+    assert found[-1]["measured"] == "0.8 against 0.8 (shoulder line)"
+    assert targets(rows[:1])[-1]["met"] == "–"  # MediaPipe not run
+    assert {t["route"] for t in targets([*rows, made(WITH_KEYPOINTS_ROUTE, 0.7, 0.96, 19.0)])} == {SERVED_ROUTE, WITH_KEYPOINTS_ROUTE}
+
+
+@pytest.mark.slow
+def test_the_net_and_the_landmarks_answer_for_a_few_dev_set_persons() -> None:
+    directory = default_dir()
+    if not (directory / "labels.csv").is_file():
+        pytest.skip(f"the eye-level dev set is not in {directory} (FACING_EYELEVEL_DIR)")
+    everyone = load_persons(directory)
+    assert len(everyone) == 179 and everyone.sure.sum() == 125
+    persons = everyone.subset(np.linspace(0, len(everyone) - 1, 6).round().astype(np.int64))
+    images = load_images(directory, persons.image)
+
+    models = Models.bundled()
+    probabilities, net_ms = net_probabilities(persons, images, models.classifier)
+    assert probabilities.shape == (6, 8) and np.allclose(probabilities.sum(axis=1), 1.0, atol=1e-4)
+    assert (probabilities >= 0).all() and net_ms > 0
+
+    landmarks, landmark_ms = landmark_readings(persons, images, models.landmarker)
+    thetas = [found.theta_deg for found in landmarks]
+    assert len(thetas) == 6 and landmark_ms > 0
+    assert all(t is None or 0.0 <= t < 360.0 for t in thetas)
+    assert all(0.0 <= found.confidence <= 1.0 for found in landmarks)
+
+    # The served path answers what fused_orientation makes of the same net and landmarks.
+    served, served_ms = served_orientations(persons, images, models)
+    assert len(served) == 6 and served_ms > 0
+    for i, answer in enumerate(served):
+        expected = fused_orientation(probabilities[i], float(persons.box[i, 3]), None, 0.0, landmarks[i])
+        assert answer.class_ == expected.class_ and answer.sources == expected.sources
+        assert answer.continuous_deg == pytest.approx(expected.continuous_deg, abs=0.05)
+
+    for s in (
+        scores(*classes_and_angles(probabilities), persons.label, persons.theta_deg, persons.sure),
+        scores(*classes_of_thetas(thetas), persons.label, persons.theta_deg, persons.sure),
+        scores(*classes_of_orientations(served), persons.label, persons.theta_deg, persons.sure),
+    ):
+        assert 0.0 <= s.top1 <= s.within_one_class <= 1.0 and 0.0 <= s.balanced_accuracy <= 1.0
+        assert math.isnan(s.mae_deg) or 0.0 <= s.mae_deg <= 180.0
