@@ -41,6 +41,9 @@ DETECTOR_NAMES: tuple[DetectorName, ...] = get_args(DetectorName)
 class Detector(Protocol):
     name: str
     calibration: BoxCalibration  # detector box → tight person box
+    # Whether a part of the frame costs less than the whole: true for HOG's and Haar's windows
+    # over the pixels, false for a network that scales any input to its own size (MoveNet, YOLO).
+    cost_follows_area: bool
 
     def detect(self, image: NDArray[np.uint8]) -> Detections: ...
 
@@ -78,6 +81,7 @@ class WithinSide:
         self.inner = inner
         self.max_side = max_side
         self.name = inner.name
+        self.cost_follows_area = inner.cost_follows_area
 
     @property
     def calibration(self) -> BoxCalibration:
@@ -104,6 +108,7 @@ class HogDetector:
     """OpenCV's default HOG + linear SVM people detector on an upscaled frame, plus NMS."""
 
     name = "hog"
+    cost_follows_area = True
 
     def __init__(
         self,
@@ -160,6 +165,7 @@ class HaarDetector:
     """OpenCV's Haar cascade for full bodies (Viola–Jones): fast and weak, a second opinion."""
 
     name = "haar"
+    cost_follows_area = True
 
     def __init__(
         self, upscale: float = 1.0, min_neighbours: int = 2, nms_iou: float = 0.4, calibration: BoxCalibration | None = None

@@ -90,6 +90,7 @@ class MoveNetDetector:
     """People and their keypoints from the bundled MoveNet MultiPose model, on ONNX Runtime."""
 
     name = "movenet"
+    cost_follows_area = False
 
     def __init__(
         self,

@@ -76,6 +76,12 @@ class Perceiver:
     def with_detector(self, detector: Detector) -> Perceiver:
         return replace(self, detector=detector)
 
+    def with_landmark_share(self, per_frame: int, turn: int) -> Perceiver:
+        """The same path with a stream's share of the landmarks this frame (``pipeline.landmark_turn``)."""
+        if self.landmarks is None:
+            return self
+        return replace(self, landmarks=replace(self.landmarks, per_frame=per_frame, turn=turn))
+
     def perceive(
         self,
         image: NDArray[np.uint8],

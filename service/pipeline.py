@@ -61,12 +61,42 @@ class LandmarkPass:
     landmarker: BodyLandmarker
     people: int
     refine: bool = False  # a second pass on the region the first pass's landmarks give
+    per_frame: int | None = None  # a stream's share: this many of the ``people`` a frame, in turn (None: all)
+    turn: int = 0  # which of them this frame, counted in frames
+
+    def chosen(self, boxes: NDArray[np.floating]) -> list[int]:
+        return landmark_turn(boxes, self.people, self.per_frame, self.turn)
 
 
 def tallest(boxes: NDArray[np.floating], count: int) -> list[int]:
     """Indexes of the ``count`` tallest boxes, tallest first; the earlier box first among equals."""
     heights = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)[:, 3]
     return [int(i) for i in np.argsort(-heights, kind="stable")[: max(count, 0)]]
+
+
+def landmark_share(budget_ms: float, rest_of_frame_ms: float, per_person_ms: float | None, people: int) -> int:
+    """How many people a stream's frame can afford landmarks for: half of what its budget leaves
+    after the rest of the frame (decoding, detection, the net), at least one, at most ``people``.
+    Half, so that a frame's cost stays clear of both its budget and the frames' spacing when the
+    machine's load moves; before a first reading (``per_person_ms`` None), all of them."""
+    if people <= 0:
+        return 0
+    if per_person_ms is None or per_person_ms <= 0:
+        return people
+    affordable = int(0.5 * max(budget_ms - rest_of_frame_ms, 0.0) // per_person_ms)
+    return max(1, min(people, affordable))
+
+
+def landmark_turn(boxes: NDArray[np.floating], people: int, per_frame: int | None, turn: int) -> list[int]:
+    """Which people get landmarks this frame: the ``people`` tallest, or where a stream can afford
+    only ``per_frame`` of them, that many in turn, so that each of the tallest is read every
+    ceil(people / per_frame) frames and their tracks carry their θ in between."""
+    candidates = tallest(boxes, people)
+    if per_frame is None or per_frame >= len(candidates):
+        return candidates
+    share = max(per_frame, 1)
+    start = (turn * share) % len(candidates)
+    return [candidates[(start + k) % len(candidates)] for k in range(share)]
 
 
 def fused_orientation(
@@ -144,7 +174,7 @@ def analyse_frame(
     read: dict[int, BodyLandmarks] = {}
     if landmarks is not None:
         t_landmarks = time.perf_counter()
-        read = {i: landmarks.landmarker.landmarks(image, boxes[i], landmarks.refine) for i in tallest(boxes, landmarks.people)}
+        read = {i: landmarks.landmarker.landmarks(image, boxes[i], landmarks.refine) for i in landmarks.chosen(boxes)}
         timings["landmarks"] = (time.perf_counter() - t_landmarks) * 1000
     keypoint_degs = [None if k is None or keypoint_kappa <= 0 else keypoint_theta(k) for k in per_person]
     orientations = [fused_orientation(net[i], float(boxes[i][3]), keypoint_degs[i], keypoint_kappa, read.get(i)) for i in range(len(boxes))]

@@ -7,7 +7,7 @@ the object is built, so a bad value stops the server at start with a message, no
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -178,6 +178,14 @@ class StreamSettings(BaseModel):
     )
 
 
+# An eye-level robot's settings (README, "Eye level"): MoveNet finds people large, close and
+# sitting; at 384 px and score 0.1 it finds 161 of the eye-level dev set's 179 (256 px at 0.2: 135)
+# with precision 0.95 on PETS (0.1 beats 0.2 on PETS's F1 at every size); the three tallest people,
+# a robot's nearest, get 3D landmarks. `python -m bench --only robot` measures it.
+ROBOT_PRESET: dict[str, Any] = {"detector": "movenet", "movenet_size": 384, "movenet_score_threshold": 0.1, "landmark_people": 3}
+PRESETS: dict[str, dict[str, Any]] = {"robot": ROBOT_PRESET}
+
+
 # Fields are listed base by base from the last: the server's first, as --help shows them.
 class Settings(
     StreamSettings, PlannerSettings, LandmarkSettings, KeypointSettings, DetectorSettings, LimitSettings, ServerSettings, BaseSettings
@@ -188,6 +196,21 @@ class Settings(
     can ask for that group alone, while flags and ``FACING_*`` variables keep their flat names."""
 
     model_config = SettingsConfigDict(env_prefix="FACING_", cli_kebab_case=True, cli_prog_name="python -m facing.service", extra="ignore")
+
+    preset: Literal["robot"] | None = Field(
+        None,
+        description="robot: an eye-level robot's settings in one (ROBOT_PRESET: MoveNet at 384 px, score 0.1, 3D landmarks for the 3 tallest); settings given explicitly still win",
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_preset(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or data.get("preset") is None:
+            return data
+        preset = PRESETS.get(str(data["preset"]))
+        if preset is None:
+            return data  # the field's own check names the choices
+        return {**preset, **data}
 
 
 def load_settings(argv: list[str] | None = None) -> Settings:

@@ -29,8 +29,8 @@ from facing.service.errors import FacingError
 from facing.service.geometry import CameraModel
 from facing.service.imaging import decode_image
 from facing.service.metrics import Metrics
-from facing.service.perception import Surroundings
-from facing.service.pipeline import KnownBoxes
+from facing.service.perception import Perception, Surroundings
+from facing.service.pipeline import KnownBoxes, landmark_share
 from facing.service.plan_schemas import RobotPoseIn
 from facing.service.protocol import (
     ConfigAck,
@@ -84,6 +84,8 @@ class StreamSession:
         self.header: FrameHeaderMessage | None = None  # checked, waiting for the binary frame it describes
         self.binary_count = 0
         self.received = self.processed = self.dropped = self.rate_limited = 0
+        self.landmark_ms_per_person: float | None = None  # the landmarks' cost per person, smoothed over frames
+        self.rest_of_frame_ms = 0.0  # the last frame's cost but for the landmarks
         self.rate_limit = FrameRateLimit(self.settings.max_stream_fps, self.settings.max_stream_burst)
 
     async def run(self) -> None:
@@ -263,6 +265,9 @@ class StreamSession:
         self.tracker.advance_clock(when)
         mode = self.detection_mode()
         perceiver = self.runtime.perceiver.with_detector(self.detector)
+        if perceiver.landmarks is not None:
+            share = landmark_share(self.budget_ms, self.rest_of_frame_ms, self.landmark_ms_per_person, perceiver.landmarks.people)
+            perceiver = perceiver.with_landmark_share(share, self.processed)
         robot = frame.robot or self.robot
         surroundings = Surroundings(
             self.camera, None if robot is None else robot.pose(), None if self.map_id is None else self.runtime.maps.get(self.map_id)
@@ -281,6 +286,7 @@ class StreamSession:
             perception = perceiver.perceive(image, surroundings, KnownBoxes(carried))
             self.frames_since_detection += 1
         perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
+        self.note_landmark_cost(perception)
         self.metrics.observe_timings(perception.timings_ms)
         self.metrics.persons.inc(len(perception.persons))
         boxes = np.array([seen.person.box for seen in perception.persons], dtype=np.float64).reshape(-1, 4)
@@ -296,11 +302,22 @@ class StreamSession:
             "timings_ms": rounded_timings(perception.timings_ms),
         }
 
+    def note_landmark_cost(self, perception: Perception) -> None:
+        """Keep what the landmarks cost a person, and what the rest of a frame costs, for the next share."""
+        landmarks_ms = perception.timings_ms.get("landmarks", 0.0)
+        self.rest_of_frame_ms = perception.timings_ms["total"] - landmarks_ms
+        read = sum(seen.person.orientation.landmark_confidence is not None for seen in perception.persons)
+        if read:
+            per_person = landmarks_ms / read
+            previous = self.landmark_ms_per_person
+            self.landmark_ms_per_person = per_person if previous is None else 0.7 * previous + 0.3 * per_person
+
     def detection_mode(self) -> str:
         """'full' (detect on the whole frame), 'strips' (on one strip of it) or 'none' (classify the
         tracks' predicted boxes). With ``detect_every`` N: the whole frame every N-th frame. With
         'auto': every frame, on the whole of it while that costs at most half the budget, else on
-        one of 2 or 3 strips in turn (``service.strips``), so no answer waits for a whole frame."""
+        one of 2 or 3 strips in turn (``service.strips``), so no answer waits for a whole frame;
+        for a detector whose cost does not follow the area, the whole frame every 2nd or 3rd frame."""
         if not self.tracker.tracks:
             self.last_detection = "full"
             return "full"
@@ -309,9 +326,17 @@ class StreamSession:
                 self.last_detection = "full"
                 return "full"
             return "none"
-        if strips.strip_count(self.full_frame_ms, self.budget_ms) == 1:
+        count = strips.strip_count(self.full_frame_ms, self.budget_ms)
+        if count == 1:
             self.last_detection = "full"
             return "full"
+        if not self.detector.cost_follows_area:
+            # A strip costs a network that scales every input to its own size what the whole frame
+            # does: detect the whole frame every count-th frame instead, the tracks carrying the rest.
+            if self.frames_since_detection + 1 >= count:
+                self.last_detection = "full"
+                return "full"
+            return "none"
         return "strips"
 
     def detect_in_strip(self, image: NDArray[np.uint8], when: float) -> tuple[KnownBoxes, float]:

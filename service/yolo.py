@@ -95,6 +95,7 @@ class YoloDetector:
     """People from a user's Ultralytics YOLO ONNX model, on ONNX Runtime."""
 
     name = "yolo"
+    cost_follows_area = False
 
     def __init__(
         self,

@@ -22,7 +22,9 @@ LANDMARK_PEOPLE = 2
 @pytest.fixture(scope="module")
 def landmark_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     log_path = tmp_path_factory.mktemp("landmarks") / "server.log"
-    process, url = start_server(["--detector", "movenet"], env={"FACING_LANDMARK_PEOPLE": str(LANDMARK_PEOPLE)}, log_path=log_path)
+    process, url = start_server(
+        ["--detector", "movenet", "--movenet-size", "512"], env={"FACING_LANDMARK_PEOPLE": str(LANDMARK_PEOPLE)}, log_path=log_path
+    )
     try:
         wait_ready(process, url)
         yield url
@@ -81,3 +83,36 @@ def test_a_stream_carries_landmarks(landmark_server: str, video_path: Path) -> N
         answer = json.loads(ws.recv(timeout=30))
     assert answer["type"] == "result", answer
     assert len(with_landmarks(answer["persons"])) == min(LANDMARK_PEOPLE, len(answer["persons"]))
+
+
+def test_a_stream_short_of_budget_reads_one_person_a_frame_in_turn(landmark_server: str, video_path: Path) -> None:
+    answers = []
+    with connect(landmark_server.replace("http://", "ws://") + "/v1/stream", max_size=None) as ws:
+        # A budget the frame's detection alone nearly spends: half of what is left affords one person.
+        ws.send(json.dumps({"type": "config", "budget_ms": 40}))
+        assert json.loads(ws.recv(timeout=30))["budget_ms"] == 40
+        for frame in range(100, 104):
+            ws.send(encode(frame_rgb(frame)))
+            answers.append(json.loads(ws.recv(timeout=30)))
+    assert all(a["type"] == "result" for a in answers), answers
+    read = [len(with_landmarks(a["persons"])) for a in answers]
+    assert read[0] == min(LANDMARK_PEOPLE, len(answers[0]["persons"]))  # nothing measured yet: all of them
+    assert read[1:] == [1, 1, 1]
+
+
+def test_a_tight_budget_with_movenet_detects_the_whole_frame_every_few_frames_not_strips(landmark_server: str, video_path: Path) -> None:
+    # MoveNet scales any input to its own size, so a strip would cost it what the frame does.
+    answers = []
+    with connect(landmark_server.replace("http://", "ws://") + "/v1/stream", max_size=None) as ws:
+        ws.send(json.dumps({"type": "config", "budget_ms": 30}))
+        json.loads(ws.recv(timeout=30))
+        for frame in range(100, 108):
+            ws.send(encode(frame_rgb(frame)))
+            answers.append(json.loads(ws.recv(timeout=30)))
+    detections = [a["detection"] for a in answers]
+    assert not any(d.startswith("strip") for d in detections), detections
+    assert detections[0] == "full" and "none" in detections[1:] and "full" in detections[1:], detections
+    assert answers[0]["persons"]
+    for before, after in zip(answers, answers[1:]):
+        if after["detection"] == "none":  # the tracks carry the people between detections
+            assert len(after["persons"]) == len(before["persons"])

@@ -20,7 +20,7 @@ from facing.service.detector import HogDetector
 from facing.service.detectors import build_detector
 from facing.service.errors import InvalidBoxes
 from facing.service.landmarks import BodyLandmarker
-from facing.service.pipeline import KnownBoxes, LandmarkPass, analyse_frame, tallest
+from facing.service.pipeline import KnownBoxes, LandmarkPass, analyse_frame, landmark_share, landmark_turn, tallest
 from facing.service.settings import BUNDLED_BLAZEPOSE, BUNDLED_MODEL, load_settings
 from tests.frames import frame_rgb, gt_boxes, iou
 
@@ -224,3 +224,45 @@ def test_a_person_taller_than_the_net_knows_is_answered_by_the_landmarks(
     assert person.orientation.sources == ("landmarks",)
     assert person.orientation.landmark_deg is not None
     assert person.orientation.class_ == int(np.argmax(person.orientation.probabilities))
+
+
+@given(
+    budget=st.floats(10.0, 500.0),
+    rest=st.floats(0.0, 600.0),
+    per_person=st.one_of(st.none(), st.floats(1.0, 200.0)),
+    people=st.integers(0, 8),
+)
+def test_a_streams_landmark_share_fits_half_of_what_the_budget_leaves(
+    budget: float, rest: float, per_person: float | None, people: int
+) -> None:
+    share = landmark_share(budget, rest, per_person, people)
+    if people == 0:
+        assert share == 0
+        return
+    assert 1 <= share <= people
+    if per_person is None:
+        assert share == people  # nothing measured yet: read them all once
+    elif share > 1:
+        assert share * per_person <= 0.5 * (budget - rest) + 1e-9
+
+
+def test_the_share_grows_as_the_budget_allows_and_never_leaves_the_tallest_unread() -> None:
+    assert landmark_share(150.0, 100.0, 20.0, 3) == 1  # half of 50 ms: one person
+    assert landmark_share(150.0, 30.0, 20.0, 3) == 3
+    assert landmark_share(150.0, 400.0, 20.0, 3) == 1  # over budget already: still the tallest one
+
+
+@given(heights=st.lists(st.floats(1.0, 900.0), min_size=1, max_size=10), people=st.integers(1, 6), per_frame=st.integers(1, 6))
+def test_in_turn_every_one_of_the_tallest_is_read_within_ceil_people_over_share_frames(
+    heights: list[float], people: int, per_frame: int
+) -> None:
+    boxes = np.array([[0.0, 0.0, 10.0, h] for h in heights])
+    candidates = tallest(boxes, people)
+    frames = -(-len(candidates) // per_frame)
+    read: set[int] = set()
+    for turn in range(frames):
+        chosen = landmark_turn(boxes, people, per_frame, turn)
+        assert len(chosen) == min(per_frame, len(candidates)) and set(chosen) <= set(candidates)
+        read |= set(chosen)
+    assert read == set(candidates)
+    assert landmark_turn(boxes, people, None, 5) == candidates

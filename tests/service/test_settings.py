@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from facing.service.settings import BUNDLED_MODEL, Settings, load_settings
+from facing.service.settings import BUNDLED_MODEL, ROBOT_PRESET, Settings, load_settings
 
 
 def test_defaults_serve_the_bundled_model() -> None:
@@ -50,3 +50,19 @@ def test_every_validation_error_reads_as_one_line_with_where_and_what() -> None:
     assert message.startswith("fx: ") and "; fy: " in message and "cx: Field required" in message
     assert validation_message([{"loc": (), "msg": "Input should be an object"}], "camera") == "camera: Input should be an object"
     assert validation_message([], "request") == "the request is invalid"
+
+
+def test_the_robot_preset_sets_the_eye_level_settings_and_explicit_ones_win(monkeypatch: pytest.MonkeyPatch) -> None:
+    robot = load_settings(["--preset", "robot"])
+    assert {name: getattr(robot, name) for name in ROBOT_PRESET} == ROBOT_PRESET
+    assert load_settings(["--preset", "robot", "--movenet-size", "512"]).movenet_size == 512
+    monkeypatch.setenv("FACING_PRESET", "robot")
+    monkeypatch.setenv("FACING_LANDMARK_PEOPLE", "1")
+    from_env = load_settings([])
+    assert from_env.detector == "movenet" and from_env.landmark_people == 1
+    assert load_settings(["--landmark-people", "2"]).landmark_people == 2  # a flag over the environment's preset
+
+
+def test_an_unknown_preset_is_refused_with_the_choices() -> None:
+    with pytest.raises(ValidationError, match="robot"):
+        load_settings(["--preset", "drone"])

@@ -24,6 +24,7 @@ class FixedDetector:
     """Finds the same boxes (in its input's pixels) in any image: enough to test the bookkeeping."""
 
     name = "fixed"
+    cost_follows_area = True
 
     def __init__(self, boxes: list[list[float]]) -> None:
         from facing.service.boxes import BoxCalibration
