@@ -3,6 +3,9 @@
     python -m bench                          # every 4th frame for detection, a 10-minute memory stream: ~20 minutes
     python -m bench --every 1                # detection on all 795 frames
     python -m bench --memory-minutes 1       # a quicker run
+    python -m bench --only eyelevel          # the eye-level dev set's orientation table alone
+    python -m bench --only robot             # the robot's settings without boxes: people found, latency
+    python -m bench --only orientation       # the PETS val persons' orientation table alone
 
 Writes ``docs/benchmarks.md`` and ``docs/benchmarks.json`` with the machine's details. The
 server runs as a real ``python -m facing.service`` on loopback, and the bare pipeline runs in this
@@ -16,9 +19,6 @@ import json
 import os
 import platform
 import statistics
-import subprocess
-import sys
-import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -28,10 +28,11 @@ import cv2
 import httpx
 import numpy as np
 
-from bench import tracking
+from bench import eyelevel, robot, tracking
 from bench.box_calibration import detection_f1
 from bench.memory import stream_memory
 from bench.orientation import bench_orientation
+from bench.serving import bench_stream, percentile, start_server
 from facing.core.classifier import OrientationClassifier
 from facing.model import pets
 from facing.service.detectors import build_detectors
@@ -40,10 +41,6 @@ from facing.service.perception import Perceiver
 from facing.service.settings import load_settings
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def percentile(values: list[float], q: float) -> float:
-    return float(np.percentile(np.asarray(values), q)) if values else float("nan")
 
 
 def machine() -> dict[str, Any]:
@@ -105,25 +102,6 @@ def bench_classifier(model_path: Path, repeats: int = 200) -> list[dict[str, Any
     return rows
 
 
-def start_server() -> tuple[subprocess.Popen[bytes], str]:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    process = subprocess.Popen([sys.executable, "-m", "facing.service", "--port", str(port), "--log-level", "warning"], cwd=REPO)
-    url = f"http://127.0.0.1:{port}"
-    for _ in range(600):
-        try:
-            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                return process, url
-        except httpx.TransportError:
-            pass
-        time.sleep(0.1)
-    process.kill()
-    raise RuntimeError("the server did not become ready")
-
-
 def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, Any]]:
     """The bare pipeline and one REST client, interleaved call by call (so drifts in the shared
     machine's load fall on both alike), then REST at concurrency 4 and 16."""
@@ -183,52 +161,6 @@ def stream_jpegs(frames: dict[int, np.ndarray], size: tuple[int, int], count: in
     chosen = [frames[f] for f in sorted(frames)[:count]]
     resized = [f if f.shape[1::-1] == size else cv2.resize(f, size, interpolation=cv2.INTER_AREA) for f in chosen]
     return [cv2.imencode(".jpg", cv2.cvtColor(f, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for f in resized]
-
-
-def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float, size: tuple[int, int]) -> dict[str, Any]:
-    from websockets.sync.client import connect
-
-    answers: list[dict[str, Any]] = []
-    failures: list[str] = []
-    with connect(url.replace("http", "ws") + "/v1/stream", max_size=None) as ws:
-
-        def read() -> None:
-            try:
-                while True:
-                    message = json.loads(ws.recv(timeout=5))
-                    if message.get("type") == "result":
-                        answers.append(message)
-                    elif message.get("error", {}).get("code") != "rate_limited":  # refusals above max_stream_fps are counted apart
-                        failures.append(str(message.get("error")))
-            except TimeoutError:  # the stream ends by falling silent
-                return
-            except Exception as exc:  # noqa: BLE001 - a stream that dies is counted, not raised
-                failures.append(f"stream ended: {exc!r}")
-
-        reader = threading.Thread(target=read)
-        reader.start()
-        count = int(fps * seconds)
-        started = time.perf_counter()
-        for i in range(count):
-            time.sleep(max(0.0, started + i / fps - time.perf_counter()))
-            ws.send(json.dumps({"type": "frame", "frame_id": i, "timestamp": i / fps}))
-            ws.send(jpegs[i % len(jpegs)])
-        reader.join()
-    ages = [a["age_ms"] for a in answers]
-    last = answers[-1] if answers else {}
-    return {
-        "resolution": f"{size[0]}×{size[1]}",
-        "fps": fps,
-        "frames_sent": count,
-        "answered": len(answers),
-        "dropped": last.get("dropped"),
-        "rate_limited": last.get("rate_limited"),
-        "errors": len(failures),
-        "detected_share": round(float(np.mean([a["detected"] for a in answers])), 3) if answers else None,
-        "strips_share": round(float(np.mean([a["detection"].startswith("strip") for a in answers])), 3) if answers else None,
-        "age_p50_ms": round(percentile(ages, 50), 1),
-        "age_p95_ms": round(percentile(ages, 95), 1),
-    }
 
 
 def bench_streams(url: str, frames: dict[int, np.ndarray], seconds: float) -> list[dict[str, Any]]:
@@ -328,9 +260,9 @@ Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpu
 
 ## Orientation on the PETS val persons (3, 11, 19; 681 labelled boxes), side by side
 
-{table(report.get("orientation", []))}
+{f"Made by `{report['orientation_command']}` on {report['orientation_date']}." + chr(10) + chr(10) if "orientation_command" in report else ""}{table(report.get("orientation", []))}
 
-## Person detection on PETS09-S2L1 ({"all" if report["every"] == 1 else f"every {report['every']}th frame,"} {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
+{eyelevel.markdown(report, table)}{robot.markdown(report, table)}## Person detection on PETS09-S2L1 ({"all" if report["every"] == 1 else f"every {report['every']}th frame,"} {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
 
 {table(report["detection"])}
 
@@ -385,6 +317,41 @@ def update_stream_table(out: Path, seconds: float) -> None:
     print(markdown(report))
 
 
+def update_eyelevel_table(out: Path, mediapipe_python: str | None) -> None:
+    """Measure the eye-level table again and write it into the last full report."""
+    report = json.loads((out / "benchmarks.json").read_text())
+    report.update(eyelevel.bench_eyelevel(mediapipe_python))  # its rows and the notes under them
+    report["eyelevel_command"] = "python -m bench --only eyelevel" + (f" --mediapipe-python {mediapipe_python}" if mediapipe_python else "")
+    report["eyelevel_date"] = time.strftime("%Y-%m-%d")
+    (out / "benchmarks.json").write_text(json.dumps(report, indent=1))
+    (out / "benchmarks.md").write_text(markdown(report))
+    print(markdown(report))
+
+
+def update_orientation_table(out: Path, mediapipe_python: str | None) -> None:
+    """Measure the PETS val orientation table again and write it into the last full report."""
+    report = json.loads((out / "benchmarks.json").read_text())
+    report["orientation"] = bench_orientation(load_settings([]).model_path, mediapipe_python)
+    report["orientation_command"] = "python -m bench --only orientation" + (
+        f" --mediapipe-python {mediapipe_python}" if mediapipe_python else ""
+    )
+    report["orientation_date"] = time.strftime("%Y-%m-%d")
+    (out / "benchmarks.json").write_text(json.dumps(report, indent=1))
+    (out / "benchmarks.md").write_text(markdown(report))
+    print(markdown(report))
+
+
+def update_robot_table(out: Path) -> None:
+    """Measure the robot's table again and write it into the last full report."""
+    report = json.loads((out / "benchmarks.json").read_text())
+    report["robot"] = robot.bench_robot()
+    report["robot_command"] = "python -m bench --only robot"
+    report["robot_date"] = time.strftime("%Y-%m-%d")
+    (out / "benchmarks.json").write_text(json.dumps(report, indent=1))
+    (out / "benchmarks.md").write_text(markdown(report))
+    print(markdown(report))
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame for detection")
@@ -394,13 +361,24 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--memory-minutes", type=float, default=10.0, help="length of the memory stream")
     parser.add_argument("--out", type=Path, default=REPO / "docs")
     parser.add_argument("--render-only", action="store_true", help="rewrite benchmarks.md from benchmarks.json, measuring nothing")
-    parser.add_argument("--only", choices=["stream"], help="measure this table alone and update it in benchmarks.json")
+    parser.add_argument(
+        "--only", choices=["stream", "eyelevel", "robot", "orientation"], help="measure this table alone and update it in benchmarks.json"
+    )
     args = parser.parse_args(argv)
     if args.render_only:
         (args.out / "benchmarks.md").write_text(markdown(json.loads((args.out / "benchmarks.json").read_text())))
         return
     if args.only == "stream":
         update_stream_table(args.out, args.stream_seconds)
+        return
+    if args.only == "eyelevel":
+        update_eyelevel_table(args.out, args.mediapipe_python)
+        return
+    if args.only == "robot":
+        update_robot_table(args.out)
+        return
+    if args.only == "orientation":
+        update_orientation_table(args.out, args.mediapipe_python)
         return
 
     data_dir = pets.default_data_dir()
@@ -414,6 +392,9 @@ def main(argv: list[str] | None = None) -> None:
     print(json.dumps(classifier_rows, indent=1))
     orientation_rows = bench_orientation(settings.model_path, args.mediapipe_python)
     print(json.dumps(orientation_rows, indent=1))
+    eyelevel_report = eyelevel.bench_eyelevel(args.mediapipe_python)
+    print(json.dumps(eyelevel_report, indent=1))
+    robot_report = robot.bench_robot()
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
     all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
     tracked = tracking.replay(all_frames, Perceiver.configured(settings, classifier, build_detectors(settings)[settings.detector]))
@@ -448,6 +429,10 @@ def main(argv: list[str] | None = None) -> None:
         "model": {"path": str(settings.model_path), "test_time_mirror": classifier.config.test_time_mirror},
         "classifier": classifier_rows,
         "orientation": orientation_rows,
+        **eyelevel_report,
+        "robot": robot_report,
+        "robot_command": "python -m bench --only robot",
+        "robot_date": time.strftime("%Y-%m-%d"),
         "rest": rest,
         "stream": stream,
         "tracking_frames": len(tracked),

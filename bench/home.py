@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from bench.eyelevel import NET_ROUTE, SERVED_ROUTE
 from facing.core.classifier import OrientationClassifier
 from facing.core.metrics import class_distance
 from facing.core.orientation import angle_to_class, wrap_deg
@@ -467,6 +468,24 @@ def summarise(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def real_people_note() -> str:
+    """What this report's people are, and the eye-level dev set's real-people numbers beside them."""
+    recorded = json.loads((REPO / "docs" / "benchmarks.json").read_text()).get("eyelevel", [])
+    rows = {r["route"]: r for r in recorded}
+    net, served = rows.get(NET_ROUTE), rows.get(SERVED_ROUTE)
+    real = (
+        f"On real people near eye level (the eye-level dev set, `docs/benchmarks.md`) the net alone reads "
+        f"{net['top-1 (all)']:.1%} top-1 and the served net + 3D landmarks {served['top-1 (all)']:.1%}."
+        if net and served
+        else "The eye-level dev set's real-people numbers are in `docs/benchmarks.md`."
+    )
+    return (
+        "**Read these numbers as the renderer's.** The people here are rendered by the same `facing synth` "
+        "renderer that the orientation net is trained on, so they flatter the net: they prove the planner, the "
+        f"looks and the driving, not the net's eye on real people. {real}"
+    )
+
+
 def write_report(
     summary: dict[str, Any],
     comparison: list[dict[str, Any]],
@@ -503,6 +522,8 @@ def write_report(
     from_behind = [o for o in seen_but_failed if math.cos(math.radians(o["theta_before"])) < -0.5]
     (out / "home.md").write_text(
         f"""# The simulated home: repositioning to see the face
+
+{real_people_note()}
 
 Made by `{command}` in {seconds:.0f} s. The person is a synthetic body (the `facing synth`
 renderer) in a 10 × 8 m home map with three rooms and furniture; the robot's 640×480 camera

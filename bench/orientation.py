@@ -1,5 +1,5 @@
 """Orientation on the PETS val persons: our CNN, HOG + SVM, MoveNet's keypoints alone and fused
-with the CNN, and MediaPipe Pose's keypoint yaw.
+with the CNN, the 3D landmarks alone and fused as served, and MediaPipe Pose's keypoint yaw.
 
 All see the same 681 labelled boxes; each row gives its accuracy and its milliseconds per person
 on this machine. MediaPipe runs in its own interpreter (``bench/mediapipe_peer.py``).
@@ -25,8 +25,10 @@ from facing.model import pets
 from facing.model.dataset import build_crop_set
 from facing.service.boxes import match_boxes
 from facing.service.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA, fuse, keypoint_theta
+from facing.service.landmarks import BodyLandmarker
 from facing.service.movenet import MoveNetDetector, centred_person
-from facing.service.settings import BUNDLED_MOVENET
+from facing.service.pipeline import fused_orientation
+from facing.service.settings import BUNDLED_BLAZEPOSE, BUNDLED_MOVENET
 
 REPO = Path(__file__).resolve().parents[1]
 PASSES = 7  # timed passes of the CNN over the val crops
@@ -162,6 +164,48 @@ def movenet_rows(labels: pets.Labels, probabilities: NDArray[np.floating], kappa
     ]
 
 
+def landmark_rows(labels: pets.Labels, probabilities: NDArray[np.floating]) -> list[dict[str, Any]]:
+    """BlazePose's θ on each labelled box, alone and weighed in as the service weighs it in
+    (``pipeline.fused_orientation``), with and without MoveNet's whole-frame keypoints."""
+    landmarker = BodyLandmarker.load(BUNDLED_BLAZEPOSE, threads=1)
+    frames = pets.read_frames(pets.default_video_path(), {int(f) for f in labels.frame})
+    readings, times = [], []
+    for number, box in zip(labels.frame, labels.box):
+        started = time.perf_counter()
+        readings.append(landmarker.landmarks(frames[int(number)], box))
+        times.append((time.perf_counter() - started) * 1000)
+    # A person without a θ counts as wrong, half a turn away (as for MoveNet and MediaPipe).
+    alone = np.array([r.theta_deg if r.theta_deg is not None else (t + 180.0) % 360 for r, t in zip(readings, labels.theta_deg)])
+    heights = labels.box[:, 3].astype(float)
+    keypoints = keypoints_in_frames(labels)
+
+    def served(keypoint_degs: list[float | None], kappa: float) -> NDArray[np.float64]:
+        return np.array(
+            [fused_orientation(p, h, k, kappa, r).probabilities for p, h, k, r in zip(probabilities, heights, keypoint_degs, readings)]
+        )
+
+    return [
+        {
+            "method": "3D landmarks alone (bundled BlazePose full on each box; shoulder-line θ)",
+            "persons answered": f"{sum(r.theta_deg is not None for r in readings)} of {len(labels)}",
+            **angle_scores(alone, labels.theta_deg),
+            "ms per person": round(float(np.median(times)), 2),
+        },
+        {
+            "method": "fused, as served: Facing CNN + 3D landmarks (`--landmark-people`)",
+            "persons answered": f"{len(labels)} of {len(labels)}",
+            **metric_columns(served([None] * len(labels), 0.0), labels),
+            "ms per person": None,
+        },
+        {
+            "method": f"fused, as served: Facing CNN + MoveNet keypoints of whole frames at 512 (κ = {DEFAULT_KAPPA:g}) + 3D landmarks",
+            "persons answered": f"{len(labels)} of {len(labels)} ({sum(k is not None for k in keypoints)} with keypoints)",
+            **metric_columns(served(keypoints, DEFAULT_KAPPA), labels),
+            "ms per person": None,
+        },
+    ]
+
+
 def hog_svm_rows() -> list[dict[str, Any]]:
     from facing.model.baselines import run_baselines
 
@@ -201,7 +245,7 @@ def mediapipe_row(python: str, labels: pets.Labels) -> dict[str, Any]:
 def bench_orientation(model_path: Path, mediapipe_python: str | None) -> list[dict[str, Any]]:
     labels = pets.split_labels(pets.load_labels(), "val")
     cnn, probabilities = cnn_row(model_path, labels)
-    rows = [cnn, *hog_svm_rows(), *movenet_rows(labels, probabilities)]
+    rows = [cnn, *hog_svm_rows(), *movenet_rows(labels, probabilities), *landmark_rows(labels, probabilities)]
     if mediapipe_python:
         rows.append(mediapipe_row(mediapipe_python, labels))
         cnn, peer = rows[0], rows[-1]

@@ -100,5 +100,5 @@ def test_the_robot_weighs_its_refined_keypoints_at_their_own_kappa() -> None:
     assert robot.perceiver.keypoint_kappa == REFINED_KAPPA != DEFAULT_KAPPA == at_default.perceiver.keypoint_kappa
     movenets = [p.perceiver.detector.inner for p in (robot, at_default)]  # type: ignore[attr-defined]  # inside the service's frame-size bound
     assert [m.refine_people for m in movenets] == [2, 2]
-    # The recipe the README gives a robot is the one the simulated home runs.
+    # The recipe the README says the simulated home runs is the one it runs.
     assert ROBOT_ENV in (Path(__file__).resolve().parents[2] / "README.md").read_text()

@@ -1,0 +1,71 @@
+"""bench.robot: people found one to one, the robot's camera frames, and the section's verdicts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from bench import robot
+from bench.eyelevel import Persons, default_dir, load_images, load_persons
+from facing.model import pets
+from tests.frames import gt_boxes
+
+
+def persons_of(images: list[str], boxes: list[list[float]]) -> Persons:
+    n = len(images)
+    return Persons(tuple(images), np.array(boxes, dtype=np.float64), np.zeros(n), np.zeros(n, dtype=np.int64), np.ones(n, dtype=bool))
+
+
+def test_each_labelled_person_is_found_by_at_most_one_detection_and_only_in_their_image() -> None:
+    persons = persons_of(["a", "a", "b"], [[0, 0, 10, 20], [100, 0, 10, 20], [0, 0, 10, 20]])
+    detected = [np.array([[0, 0, 10, 20], [1, 0, 10, 20], [300, 0, 5, 5]], dtype=np.float64), np.zeros((0, 4))]
+    pairs = robot.found_people(detected, persons, ["a", "b"])
+    assert [t for _, t in pairs] == [0]  # the duplicate finds nobody else; image b's person is missed
+    loose = np.array([[0, 0, 10, 20]], dtype=np.float64) + np.array([[6, 0, 0, 0]])  # IoU 0.25 < 0.3
+    assert robot.found_people([loose, np.zeros((0, 4))], persons, ["a", "b"]) == []
+
+
+def test_a_frame_is_letterboxed_to_the_robots_camera() -> None:
+    tall = np.full((900, 300, 3), 200, dtype=np.uint8)
+    jpeg = robot.letterboxed(tall)
+    decoded = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+    assert decoded.shape == (480, 640, 3)
+    assert decoded[:, :200].max() < 20 and decoded[240, 320].min() > 180  # black sides, the picture in the middle
+
+
+def report(recall: float, p50: float, age: float, answered: str) -> dict[str, object]:
+    detection = [{"settings": robot.PRESET_ROW, "dev_recall": recall, "pets_precision": 0.95}]
+    latency = [
+        {"server": "--preset robot", "what": "POST", "p50_ms": p50},
+        {"server": "--preset robot", "what": "stream", "answered": answered, "age_p95_ms": age},
+    ]
+    return {"robot": {"detection": detection, "latency": latency, "three_person_images": 7}}
+
+
+def test_the_section_says_which_targets_are_met() -> None:
+    def table(rows: list[dict[str, object]]) -> str:
+        return str(len(rows))
+
+    good = robot.markdown(report(0.92, 120.0, 140.0, "140 of 140"), table)
+    assert "not met" not in good and good.count(": met") == 4
+    bad = robot.markdown(report(0.88, 160.0, 140.0, "139 of 140"), table)
+    assert "finds ≥ 90 % of the dev set's people: not met" in bad
+    assert "/v1/frames with three people ≤ 150 ms p50: not met" in bad
+    assert "answers every frame with p95 age ≤ 150 ms: not met" in bad  # one frame unanswered
+    assert robot.markdown({}, table) == ""
+
+
+@pytest.mark.slow
+def test_the_presets_row_on_a_few_dev_images_and_pets_frames(video_path: Path) -> None:
+    everyone = load_persons(default_dir())
+    first = list(dict.fromkeys(everyone.image))[:4]
+    persons = everyone.subset([i for i, name in enumerate(everyone.image) if name in first])
+    images = load_images(default_dir(), persons.image)
+    frames = pets.read_frames(pets.default_video_path(), {120, 128})
+    row = robot.config_row(robot.PRESET_ROW, {"preset": "robot"}, persons, images, frames, [gt_boxes(120), gt_boxes(128)])
+    assert row["settings"] == robot.PRESET_ROW
+    assert 0 < row["dev_recall"] <= 1 and 0 <= row["top1_of_found"] <= 1 and 0 <= row["pets_precision"] <= 1
+    assert row["dev_ms_per_image_p50"] > 0 and row["pets_ms_per_frame"] > 0
