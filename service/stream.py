@@ -85,7 +85,7 @@ class StreamSession:
         self.binary_count = 0
         self.received = self.processed = self.dropped = self.rate_limited = 0
         self.landmark_ms_per_person: float | None = None  # the landmarks' cost per person, smoothed over frames
-        self.rest_of_frame_ms = 0.0  # the last frame's cost but for the landmarks
+        self.rest_of_frame_ms = 0.0  # the last frame's cost but for its landmarks and its detection
         self.rate_limit = FrameRateLimit(self.settings.max_stream_fps, self.settings.max_stream_burst)
 
     async def run(self) -> None:
@@ -266,7 +266,7 @@ class StreamSession:
         mode = self.detection_mode()
         perceiver = self.runtime.perceiver.with_detector(self.detector)
         if perceiver.landmarks is not None:
-            share = landmark_share(self.budget_ms, self.rest_of_frame_ms, self.landmark_ms_per_person, perceiver.landmarks.people)
+            share = landmark_share(self.budget_ms, self.expected_cost_ms(mode), self.landmark_ms_per_person, perceiver.landmarks.people)
             perceiver = perceiver.with_landmark_share(share, self.processed)
         robot = frame.robot or self.robot
         surroundings = Surroundings(
@@ -302,10 +302,23 @@ class StreamSession:
             "timings_ms": rounded_timings(perception.timings_ms),
         }
 
+    def expected_cost_ms(self, mode: str) -> float:
+        """What this frame will cost but for its landmarks: the last frame's decoding and net, and
+        the detection this frame's mode runs (a whole frame, a strip, or none)."""
+        if mode == "full":
+            detect_ms = self.full_frame_ms
+        elif mode == "strips":
+            detect_ms = self.full_frame_ms / strips.strip_count(self.full_frame_ms, self.budget_ms)
+        else:
+            detect_ms = 0.0
+        return self.rest_of_frame_ms + detect_ms
+
     def note_landmark_cost(self, perception: Perception) -> None:
-        """Keep what the landmarks cost a person, and what the rest of a frame costs, for the next share."""
-        landmarks_ms = perception.timings_ms.get("landmarks", 0.0)
-        self.rest_of_frame_ms = perception.timings_ms["total"] - landmarks_ms
+        """Keep what the landmarks cost a person, and what a frame costs beside them and its
+        detection, for the next frame's share."""
+        timings = perception.timings_ms
+        landmarks_ms = timings.get("landmarks", 0.0)
+        self.rest_of_frame_ms = timings["total"] - landmarks_ms - timings.get("detect", 0.0)
         read = sum(seen.person.orientation.landmark_confidence is not None for seen in perception.persons)
         if read:
             per_person = landmarks_ms / read
