@@ -13,14 +13,26 @@ class Orientation:
     class_centre_deg: float
     continuous_deg: float
     probabilities: tuple[float, ...]
+    keypoint_deg: float | None = None  # θ from the 2D keypoints alone, where they were weighed in
+    landmark_deg: float | None = None  # θ from the 3D body landmarks alone (landmark_people > 0)
+    landmark_confidence: float | None = None
+    sources: tuple[str, ...] = ("net",)  # what the probabilities weigh: "net", "keypoints", "landmarks"
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> Orientation:
+        def optional(key: str) -> float | None:
+            value = data.get(key)  # a server from before the landmarks sends no such key
+            return None if value is None else float(value)
+
         return cls(
             int(data["class"]),
             float(data["class_centre_deg"]),
             float(data["continuous_deg"]),
             tuple(float(p) for p in data["probabilities"]),
+            optional("keypoint_deg"),
+            optional("landmark_deg"),
+            optional("landmark_confidence"),
+            tuple(str(s) for s in data.get("sources", ("net",))),
         )
 
 

@@ -66,3 +66,23 @@ def test_stream_results_carry_tracks_goals_and_counters() -> None:
     p = result.persons[0]
     assert p.track_id == 4 and p.best_deg == 7.0 and p.walking_deg is None and p.still_s == 2.5
     assert p.goal is not None and p.goal.quaternion == (0, 0, 0.247, 0.969) and p.position is not None and p.position.range_m == 3.04
+
+
+def test_an_orientation_says_its_landmarks_and_sources_and_an_older_answer_still_parses() -> None:
+    from facing.client.results import Orientation
+
+    landmarked = Orientation.from_json(
+        {
+            "class": 0,
+            "class_centre_deg": 0.0,
+            "continuous_deg": 4.5,
+            "probabilities": [0.9] + [0.1 / 7] * 7,
+            "keypoint_deg": None,
+            "landmark_deg": 3.2,
+            "landmark_confidence": 0.97,
+            "sources": ["landmarks"],
+        }
+    )
+    assert landmarked.landmark_deg == 3.2 and landmarked.landmark_confidence == 0.97 and landmarked.sources == ("landmarks",)
+    older = Orientation.from_json({"class": 1, "class_centre_deg": 45.0, "continuous_deg": 40.0, "probabilities": [0.125] * 8})
+    assert older.landmark_deg is None and older.keypoint_deg is None and older.sources == ("net",)
