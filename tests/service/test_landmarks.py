@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
@@ -208,3 +208,34 @@ def test_the_bundled_model_finds_a_real_pets_person_inside_their_region(pets_dir
     assert 0.2 < abs(found.world[[LEFT_SHOULDER, RIGHT_SHOULDER], 1].mean()) < 0.8  # shoulders some 50 cm above them
     refined = landmarker.landmarks(frame_rgb(), box, refine=True)
     assert refined.presence > 0.5 and abs(refined.region.rotation) < 0.3  # upright: the refined region is barely turned
+
+
+_ANY_BOX_LANDMARKER: list[BodyLandmarker] = []
+
+
+def any_box_landmarker() -> BodyLandmarker:
+    if not _ANY_BOX_LANDMARKER:
+        _ANY_BOX_LANDMARKER.append(BodyLandmarker.load(BUNDLED_BLAZEPOSE))
+    return _ANY_BOX_LANDMARKER[0]
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    x=st.floats(-3000.0, 767.0),
+    y=st.floats(-3000.0, 575.0),
+    w=st.floats(1.0, 4 * 768.0),
+    h=st.floats(1.0, 4 * 768.0),
+    refine=st.booleans(),
+)
+def test_any_box_a_client_may_give_reads_finite_landmarks_at_a_fixed_cost(x: float, y: float, w: float, h: float, refine: bool) -> None:
+    # What parse_boxes lets through: at least a pixel, at most 4× the long side, touching the frame.
+    if x + w <= 0 or y + h <= 0:
+        return
+    frame = frame_rgb()
+    found = any_box_landmarker().landmarks(frame, (x, y, w, h), refine=refine)
+    assert found.image_xy.shape == (33, 2) and found.world.shape == (33, 3)
+    assert np.all(np.isfinite(found.image_xy)) and np.all(np.isfinite(found.world))
+    assert 0.0 <= found.presence <= 1.0 and 0.0 <= found.confidence <= 1.0
+    assert found.theta_deg is None or 0.0 <= found.theta_deg < 360.0
+    # The region is always cut to the model's 256 × 256, whatever the box: no box costs more.
+    assert BodyLandmarker.input_tensor(frame, found.region).shape == (1, 256, 256, 3)
