@@ -73,3 +73,13 @@ def fuse_landmarks(probabilities: NDArray[np.floating], theta_deg: float, confid
     else uniform, with the keypoints) times the landmarks' likelihood, renormalised."""
     weighed = np.asarray(probabilities, dtype=np.float64) * landmark_likelihood(theta_deg, confidence, height_px)
     return np.asarray(weighed / weighed.sum(), dtype=np.float64)
+
+
+def track_weight(sources: tuple[str, ...], height_px: float, landmarks_on: bool) -> float:
+    """How far a stream's answer for this person should move their track's smoothed θ: not at all
+    where the landmarks are on but were not read for them this frame (a stream reads them in turn)
+    and the answer is the net's alone for someone taller than it knows; there it is near chance,
+    and the track carries what the landmarks last said. Fully otherwise."""
+    if landmarks_on and "landmarks" not in sources and "keypoints" not in sources and not net_is_weighed_in(height_px):
+        return 0.0
+    return 1.0

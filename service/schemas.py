@@ -151,7 +151,9 @@ class TrackedPersonOut(PersonOut):
     """A person in a stream's answer: as in /v1/frames, plus their track."""
 
     track_id: int = Field(description="the same person keeps the same id while the track lives")
-    smoothed: AngleOut = Field(description="the net's θ smoothed over the track")
+    smoothed: AngleOut = Field(
+        description="the orientation's θ smoothed over the track (an answer of the net alone for someone it is too tall for leaves it as it was while landmarks are on)"
+    )
     walking: WalkingOut | None = Field(description="the walking direction, while the person walks")
     fused: AngleOut = Field(description="smoothed θ leaning toward the walking direction by how fast the person walks")
     still_s: float = Field(description="seconds since the person last moved")

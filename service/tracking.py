@@ -156,10 +156,19 @@ class Tracker:
         return {int(r): self.tracks[int(c)] for r, c in zip(rows, cols) if overlap[r, c] >= self.min_iou}
 
     def update(
-        self, boxes: NDArray[np.float64], angles_deg: NDArray[np.float64], time_s: float, camera: CameraModel | None = None
+        self,
+        boxes: NDArray[np.float64],
+        angles_deg: NDArray[np.float64],
+        time_s: float,
+        camera: CameraModel | None = None,
+        weights: NDArray[np.float64] | None = None,
     ) -> list[TrackedPerson]:
-        """Match this frame's boxes to tracks; one answer per box, in the boxes' order."""
+        """Match this frame's boxes to tracks; one answer per box, in the boxes' order.
+
+        ``weights`` (0…1 per box, 1 if None) scale how far each answer moves its track's smoothed
+        θ: 0 keeps what the track carries (a new track still starts from the answer)."""
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        trust = np.ones(len(boxes)) if weights is None else np.clip(np.asarray(weights, dtype=np.float64), 0.0, 1.0)
         self.advance_clock(time_s)
         assigned = self._assign(boxes, time_s)
         answers = []
@@ -173,7 +182,8 @@ class Tracker:
             else:
                 track.filter.predict(time_s - track.last_time_s)
                 track.filter.update(box)
-                blended = (1 - self.smoothing) * track.heading + self.smoothing * observed
+                step = self.smoothing * float(trust[i])
+                blended = (1 - step) * track.heading + step * observed
                 norm = np.linalg.norm(blended)
                 track.heading = blended / norm if norm > 1e-9 else observed
                 track.last_time_s, track.misses = time_s, 0

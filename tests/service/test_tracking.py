@@ -135,3 +135,24 @@ def test_capture_jitter_keeps_the_tracks() -> None:
     first = walk(tracker, BOX, [35.0, 0.0, 0.0, 0.0], 1.0)[-1]
     last_box = [BOX[0] + 35.0, *BOX[1:]]
     assert tracker.update(np.array([last_box]), np.array([0.0]), 0.5)[0].track_id == first.track_id  # half a second back
+
+
+def test_an_answer_of_weight_zero_leaves_the_tracks_theta_as_it_was() -> None:
+    tracker = Tracker(smoothing=0.5)
+    box = np.array([[100.0, 100.0, 40.0, 200.0]])
+    tracker.update(box, np.array([10.0]), 0.0)
+    carried = tracker.update(box, np.array([200.0]), 0.1, weights=np.array([0.0]))[0]
+    assert carried.smoothed_deg == pytest.approx(10.0)
+    moved = tracker.update(box, np.array([50.0]), 0.2, weights=np.array([1.0]))[0]
+    assert moved.smoothed_deg == pytest.approx(30.0, abs=1.0)  # half way, as smoothing 0.5 asks
+
+
+def test_a_net_only_answer_for_a_tall_person_does_not_move_a_track_while_landmarks_are_on() -> None:
+    from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX, track_weight
+
+    tall, small = NET_MAX_HEIGHT_PX + 50, NET_MAX_HEIGHT_PX - 20
+    assert track_weight(("net",), tall, landmarks_on=True) == 0.0
+    assert track_weight(("net",), tall, landmarks_on=False) == 1.0  # without landmarks the net is all there is
+    assert track_weight(("net",), small, landmarks_on=True) == 1.0
+    assert track_weight(("landmarks",), tall, landmarks_on=True) == 1.0
+    assert track_weight(("net", "keypoints"), tall, landmarks_on=True) == 1.0
