@@ -29,6 +29,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import onnxruntime as ort
 from numpy.typing import NDArray
 
 from facing.core.onnx_sessions import cpu_session
@@ -38,8 +39,6 @@ INPUT_SIZE = 256
 BOX_SCALE = 1.25  # the region's side in the person box's longer side, MediaPipe's growth of its own rects
 ROI_SCALE = 1.25  # MediaPipe's growth of the circle its alignment landmarks span
 BODY_LANDMARKS = 33
-LEFT_SHOULDER, RIGHT_SHOULDER = BLAZEPOSE_SHOULDERS
-SHOULDERS = BLAZEPOSE_SHOULDERS
 HIP_CENTRE, BODY_REACH = 33, 34  # the alignment landmarks
 LANDMARKS_OUTPUT, PRESENCE_OUTPUT, WORLD_OUTPUT = "Identity", "Identity_1", "Identity_4"
 
@@ -117,10 +116,7 @@ def torso_theta(world: NDArray[np.floating]) -> float | None:
 
 
 class BodyLandmarker:
-    def __init__(self, session: object) -> None:
-        import onnxruntime as ort
-
-        assert isinstance(session, ort.InferenceSession)
+    def __init__(self, session: ort.InferenceSession) -> None:
         names = {output.name for output in session.get_outputs()}
         missing = {LANDMARKS_OUTPUT, PRESENCE_OUTPUT, WORLD_OUTPUT} - names
         inputs = session.get_inputs()
@@ -160,7 +156,7 @@ class BodyLandmarker:
         visibility = sigmoid(points[:BODY_LANDMARKS, 3])
         person = float(np.asarray(presence).reshape(-1)[0])
         theta = torso_theta(turned)
-        confidence = person * float(visibility[list(SHOULDERS)].min()) if theta is not None else 0.0
+        confidence = person * float(visibility[list(BLAZEPOSE_SHOULDERS)].min()) if theta is not None else 0.0
         found = BodyLandmarks(region, image_xy[:BODY_LANDMARKS], turned, visibility, person, theta, confidence)
         return found, image_xy
 

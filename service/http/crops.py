@@ -13,7 +13,7 @@ from facing.core.crop import cut_whole
 from facing.service import errors
 from facing.service.http.deps import Accepts, MetricsDep, RuntimeDep
 from facing.service.imaging import decode_image
-from facing.service.pipeline import fused_orientation, tallest
+from facing.service.pipeline import fused_orientation
 from facing.service.schemas import CropsOut, error_responses, orientation_out
 
 router = APIRouter(tags=["orientation"])
@@ -43,7 +43,7 @@ async def post_crops(
         landmarks = runtime.perceiver.landmarks
         found = {}
         if landmarks is not None:
-            found = {i: landmarks.landmarker.landmarks(decoded[i], whole[i], landmarks.refine) for i in tallest(whole, landmarks.people)}
+            found = {i: landmarks.landmarker.landmarks(decoded[i], whole[i], landmarks.refine) for i in landmarks.chosen(whole)}
         orientations = [fused_orientation(p, float(whole[i][3]), None, 0.0, found.get(i)) for i, p in enumerate(probabilities)]
         metrics.persons.inc(len(orientations))
         return CropsOut(
