@@ -123,9 +123,10 @@ def fused(probabilities: NDArray[np.floating], thetas: list[float | None], kappa
     return np.array([p if t is None else fuse(p, t, kappa) for p, t in zip(probabilities, thetas)])
 
 
-def movenet_rows(labels: pets.Labels, probabilities: NDArray[np.floating], kappa: float = DEFAULT_KAPPA) -> list[dict[str, Any]]:
+def movenet_rows(
+    labels: pets.Labels, probabilities: NDArray[np.floating], in_frames: list[float | None], kappa: float = DEFAULT_KAPPA
+) -> list[dict[str, Any]]:
     in_crops, ms = keypoints_in_crops(labels)
-    in_frames = keypoints_in_frames(labels)
     refined = keypoints_in_frames(labels, refine_people=6)
     answered = np.array([t is not None for t in in_crops])
     # A person MoveNet finds no keypoints for counts as wrong, half a turn away (as for MediaPipe).
@@ -164,7 +165,7 @@ def movenet_rows(labels: pets.Labels, probabilities: NDArray[np.floating], kappa
     ]
 
 
-def landmark_rows(labels: pets.Labels, probabilities: NDArray[np.floating]) -> list[dict[str, Any]]:
+def landmark_rows(labels: pets.Labels, probabilities: NDArray[np.floating], keypoints: list[float | None]) -> list[dict[str, Any]]:
     """BlazePose's θ on each labelled box, alone and weighed in as the service weighs it in
     (``pipeline.fused_orientation``), with and without MoveNet's whole-frame keypoints."""
     landmarker = BodyLandmarker.load(BUNDLED_BLAZEPOSE, threads=1)
@@ -177,7 +178,6 @@ def landmark_rows(labels: pets.Labels, probabilities: NDArray[np.floating]) -> l
     # A person without a θ counts as wrong, half a turn away (as for MoveNet and MediaPipe).
     alone = np.array([r.theta_deg if r.theta_deg is not None else (t + 180.0) % 360 for r, t in zip(readings, labels.theta_deg)])
     heights = labels.box[:, 3].astype(float)
-    keypoints = keypoints_in_frames(labels)
 
     def served(keypoint_degs: list[float | None], kappa: float) -> NDArray[np.float64]:
         return np.array(
@@ -245,7 +245,8 @@ def mediapipe_row(python: str, labels: pets.Labels) -> dict[str, Any]:
 def bench_orientation(model_path: Path, mediapipe_python: str | None) -> list[dict[str, Any]]:
     labels = pets.split_labels(pets.load_labels(), "val")
     cnn, probabilities = cnn_row(model_path, labels)
-    rows = [cnn, *hog_svm_rows(), *movenet_rows(labels, probabilities), *landmark_rows(labels, probabilities)]
+    in_frames = keypoints_in_frames(labels)  # the whole-frame keypoints, read once for both fusions
+    rows = [cnn, *hog_svm_rows(), *movenet_rows(labels, probabilities, in_frames), *landmark_rows(labels, probabilities, in_frames)]
     if mediapipe_python:
         rows.append(mediapipe_row(mediapipe_python, labels))
         cnn, peer = rows[0], rows[-1]
