@@ -6,6 +6,7 @@
     python -m bench --only eyelevel          # the eye-level dev set's orientation table alone
     python -m bench --only robot             # the robot's settings without boxes: people found, latency
     python -m bench --only orientation       # the PETS val persons' orientation table alone
+    python -m bench --only orientation --only eyelevel   # both orientation tables, from one run
 
 Writes ``docs/benchmarks.md`` and ``docs/benchmarks.json`` with the machine's details. The
 server runs as a real ``python -m facing.service`` on loopback, and the bare pipeline runs in this
@@ -19,6 +20,7 @@ import json
 import os
 import platform
 import statistics
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -299,54 +301,31 @@ honest measure of the net.
 """
 
 
-def update_stream_table(out: Path, seconds: float) -> None:
-    """Measure the stream table again and write it into the last full report."""
+def measure_table(name: str, report: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
+    """One table of the report measured again: the keys it replaces."""
+    if name == "stream":
+        gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
+        frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1, report["every"])))
+        process, url = start_server()
+        try:
+            return {"stream": bench_streams(url, frames, args.stream_seconds)}
+        finally:
+            process.terminate()
+            process.wait(timeout=30)
+    if name == "eyelevel":
+        return eyelevel.bench_eyelevel(args.mediapipe_python)  # its rows and the notes under them
+    if name == "orientation":
+        return {"orientation": bench_orientation(load_settings([]).model_path, args.mediapipe_python)}
+    return {"robot": robot.bench_robot()}
+
+
+def update_tables(out: Path, names: list[str], args: argparse.Namespace, command: str) -> None:
+    """Measure these tables again, in one run, and write them into the last full report."""
     report = json.loads((out / "benchmarks.json").read_text())
-    gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
-    frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1, report["every"])))
-    process, url = start_server()
-    try:
-        report["stream"] = bench_streams(url, frames, seconds)
-    finally:
-        process.terminate()
-        process.wait(timeout=30)
-    report["stream_command"] = "python -m bench --only stream" + (f" --stream-seconds {seconds:g}" if seconds != 12.0 else "")
-    report["stream_date"] = time.strftime("%Y-%m-%d")
-    (out / "benchmarks.json").write_text(json.dumps(report, indent=1))
-    (out / "benchmarks.md").write_text(markdown(report))
-    print(markdown(report))
-
-
-def update_eyelevel_table(out: Path, mediapipe_python: str | None) -> None:
-    """Measure the eye-level table again and write it into the last full report."""
-    report = json.loads((out / "benchmarks.json").read_text())
-    report.update(eyelevel.bench_eyelevel(mediapipe_python))  # its rows and the notes under them
-    report["eyelevel_command"] = "python -m bench --only eyelevel" + (f" --mediapipe-python {mediapipe_python}" if mediapipe_python else "")
-    report["eyelevel_date"] = time.strftime("%Y-%m-%d")
-    (out / "benchmarks.json").write_text(json.dumps(report, indent=1))
-    (out / "benchmarks.md").write_text(markdown(report))
-    print(markdown(report))
-
-
-def update_orientation_table(out: Path, mediapipe_python: str | None) -> None:
-    """Measure the PETS val orientation table again and write it into the last full report."""
-    report = json.loads((out / "benchmarks.json").read_text())
-    report["orientation"] = bench_orientation(load_settings([]).model_path, mediapipe_python)
-    report["orientation_command"] = "python -m bench --only orientation" + (
-        f" --mediapipe-python {mediapipe_python}" if mediapipe_python else ""
-    )
-    report["orientation_date"] = time.strftime("%Y-%m-%d")
-    (out / "benchmarks.json").write_text(json.dumps(report, indent=1))
-    (out / "benchmarks.md").write_text(markdown(report))
-    print(markdown(report))
-
-
-def update_robot_table(out: Path) -> None:
-    """Measure the robot's table again and write it into the last full report."""
-    report = json.loads((out / "benchmarks.json").read_text())
-    report["robot"] = robot.bench_robot()
-    report["robot_command"] = "python -m bench --only robot"
-    report["robot_date"] = time.strftime("%Y-%m-%d")
+    for name in names:
+        report.update(measure_table(name, report, args))
+        report[f"{name}_command"] = command
+        report[f"{name}_date"] = time.strftime("%Y-%m-%d")
     (out / "benchmarks.json").write_text(json.dumps(report, indent=1))
     (out / "benchmarks.md").write_text(markdown(report))
     print(markdown(report))
@@ -362,23 +341,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=REPO / "docs")
     parser.add_argument("--render-only", action="store_true", help="rewrite benchmarks.md from benchmarks.json, measuring nothing")
     parser.add_argument(
-        "--only", choices=["stream", "eyelevel", "robot", "orientation"], help="measure this table alone and update it in benchmarks.json"
+        "--only",
+        action="append",
+        choices=["stream", "eyelevel", "robot", "orientation"],
+        help="measure this table alone and update it in benchmarks.json (given more than once: those tables, in one run)",
     )
     args = parser.parse_args(argv)
     if args.render_only:
         (args.out / "benchmarks.md").write_text(markdown(json.loads((args.out / "benchmarks.json").read_text())))
         return
-    if args.only == "stream":
-        update_stream_table(args.out, args.stream_seconds)
-        return
-    if args.only == "eyelevel":
-        update_eyelevel_table(args.out, args.mediapipe_python)
-        return
-    if args.only == "robot":
-        update_robot_table(args.out)
-        return
-    if args.only == "orientation":
-        update_orientation_table(args.out, args.mediapipe_python)
+    if args.only:
+        given = list(sys.argv[1:] if argv is None else argv)
+        update_tables(args.out, list(dict.fromkeys(args.only)), args, " ".join(["python -m bench", *given]))
         return
 
     data_dir = pets.default_data_dir()
