@@ -13,13 +13,16 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     FACING_PORT=8000
 
 WORKDIR /opt/facing
-COPY pyproject.toml README.md ./
+COPY pyproject.toml README.md requirements-lock.txt ./
+COPY docker/pip-install.sh ./docker/
 COPY facing ./facing
 COPY core ./core
 COPY model ./model
 COPY service ./service
 COPY client ./client
-RUN pip install --no-cache-dir . \
+# Every version from the lock, the build's own setuptools included (pip's build environment reads
+# PIP_CONSTRAINT too); a failure ends with its cause.
+RUN PIP_CONSTRAINT=/opt/facing/requirements-lock.txt bash docker/pip-install.sh . \
     && useradd --system --uid 10001 --no-create-home facing
 
 # Run from an empty directory so the installed package, not the copied source, is imported.

@@ -202,7 +202,8 @@ class Tracker:
         if on_floor != track.on_floor:  # a camera came or went: old footprints are in other units
             track.footprints.clear()
             track.on_floor = on_floor
-        track.footprints.append((time_s, *(floor if floor is not None else (x + w / 2, y + h))))
+        foot_x, foot_y = floor if floor is not None else (float(x + w / 2), float(y + h))
+        track.footprints.append((time_s, foot_x, foot_y))
         velocity = track.foot_velocity(self.window_s)
         thresholds = FLOOR if on_floor else IMAGE
         speed = 0.0 if velocity is None else math.hypot(*velocity) / (1.0 if on_floor else max(h, 1.0))

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import inspect
+import re
+import subprocess
 from pathlib import Path
 
 from facing.service.settings import Settings
@@ -28,3 +31,36 @@ def test_readme_states_the_limits_the_code_enforces() -> None:
     from tests.integration.test_resilience import FRAME_MIB
 
     assert f"idle + `max_concurrent_frames` × {FRAME_MIB} MiB + `max_connections` × 3 × `max_request_bytes`" in text
+
+
+def usage_examples() -> str:
+    """The README's shell and Python blocks up to the training side's (which write under runs/ and data/)."""
+    text = README.read_text()
+    usage = text[: text.index("\n## The model and the training side\n")]
+    return "\n".join(re.findall(r"```(?:sh|python)\n(.*?)```", usage, re.DOTALL))
+
+
+def test_what_the_readme_examples_write_in_the_clone_is_ignored_by_git() -> None:
+    examples = usage_examples()
+    written = set(re.findall(r"imwrite\('([^']+)'", examples)) | set(re.findall(r"--(?:out|annotate) (\S+)", examples))
+    assert {"frame.jpg", "person1.png", "person2.jpg", "frame-drawn.jpg", "annotated.webm"} <= written, written
+    ignored = subprocess.run(["git", "check-ignore", *sorted(written)], cwd=README.parent, capture_output=True, text=True)
+    assert set(ignored.stdout.split()) == written, f"not in .gitignore: {written - set(ignored.stdout.split())}"
+
+
+def test_the_readme_lists_every_timing_a_frame_may_answer() -> None:
+    from facing.service.pipeline import analyse_frame
+
+    source = inspect.getsource(analyse_frame)
+    stages = set(re.findall(r'timings\["(\w+)"\]', source)) | {"decode", "total"}
+    assert "landmarks" in stages
+    (row,) = [line for line in README.read_text().splitlines() if line.startswith("| `timings_ms` |")]
+    assert set(re.findall(r"`(\w+)`", row)) - {"timings_ms", "landmark_people"} == stages, row
+
+
+def test_the_readme_gives_the_lock_refresh_command() -> None:
+    text = README.read_text()
+    assert "scripts/lock --upgrade " in text and "requirements-lock.txt" in text
+    for script in ("serve", "test"):
+        assert 'PIP_CONSTRAINT="$PWD/requirements-lock.txt"' in (README.parent / "scripts" / script).read_text()
+    assert "PIP_CONSTRAINT=/opt/facing/requirements-lock.txt" in (README.parent / "docker" / "Dockerfile").read_text()

@@ -8,7 +8,6 @@ podman's image store between runs.
 
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess
@@ -82,13 +81,13 @@ def ensure_base() -> None:
 
 @pytest.fixture(scope="module")
 def image() -> str:
-    """The README's build step as written, tagged for the test (and given the CA bundle here)."""
+    """The README's build step as written, tagged for the test."""
     for tool in ("podman", "runc", "debootstrap"):
         assert shutil.which(tool), f"{tool} is missing: apt-get install -y podman runc debootstrap (the README's test command does it)"
     ensure_base()
-    ca = f" -v {CA_BUNDLE}:{CA_BUNDLE}:ro" if os.path.exists(CA_BUNDLE) else ""
     build = readme_podman_commands()[2]
-    sh(as_written(build, (" -t facing .", f" -t {IMAGE}{ca} .")), timeout=1200)
+    assert f" -v {CA_BUNDLE}:{CA_BUNDLE}:ro " in build  # pip inside trusts what the host trusts, as written
+    sh(as_written(build, (" -t facing .", f" -t {IMAGE} .")), timeout=1200)
     return IMAGE
 
 
