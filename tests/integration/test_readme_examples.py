@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -26,6 +28,39 @@ def blocks(text: str, language: str) -> list[str]:
     return re.findall(rf"```{language}\n(.*?)```", text, re.DOTALL)
 
 
+# The README shows the numbers a frame gives, rounded as the server rounds them. The libraries the
+# lock allows may move the last digit (onnxruntime once moved a probability from 0.037958 to
+# 0.037959), so a number agrees within 0.1 % or 1e-4, whichever is larger: far below any change of
+# class, box or angle that a reader would notice, which still fails.
+REL_TOL, ABS_TOL = 1e-3, 1e-4
+
+
+def agrees(shown: Any, answer: Any) -> bool:
+    """``answer`` is what ``shown`` shows: the same keys, lengths, strings and classes, numbers within the tolerance."""
+    if isinstance(shown, dict):
+        return isinstance(answer, dict) and shown.keys() == answer.keys() and all(agrees(shown[k], answer[k]) for k in shown)
+    if isinstance(shown, list):
+        return isinstance(answer, list) and len(shown) == len(answer) and all(map(agrees, shown, answer))
+    if isinstance(shown, float) or (isinstance(answer, float) and isinstance(shown, int) and not isinstance(shown, bool)):
+        return (
+            isinstance(answer, int | float)
+            and not isinstance(answer, bool)
+            and math.isclose(shown, answer, rel_tol=REL_TOL, abs_tol=ABS_TOL)
+        )
+    return type(shown) is type(answer) and shown == answer
+
+
+def test_agreement_allows_the_last_digit_and_nothing_a_reader_would_see() -> None:
+    shown = {"class": 3, "probabilities": [0.037958, 0.42773], "box": [498.49, 212.77], "sources": ["net"], "goal": None}
+    assert agrees(shown, {**shown, "probabilities": [0.037959, 0.427731]})
+    assert not agrees(shown, {**shown, "class": 2})
+    assert not agrees(shown, {**shown, "probabilities": [0.0385, 0.42773]})
+    assert not agrees(shown, {**shown, "box": [499.5, 212.77]})
+    assert not agrees(shown, {**shown, "sources": ["net", "landmarks"]})
+    assert not agrees(shown, {**shown, "goal": {"x": 0.0}})
+    assert not agrees(shown, {k: v for k, v in shown.items() if k != "goal"})
+
+
 def run_example(block: str, url: str, cwd: Path) -> str:
     """A README shell block as a user runs it, against the test's server and this Python."""
     script = block.replace("http://127.0.0.1:8000", url).replace(".venv/bin/python", sys.executable)
@@ -42,7 +77,7 @@ def test_the_curl_examples_run_as_written_and_answer_as_the_readme_shows(server_
     # The sample shows some of the persons, every field of each, with the numbers this frame gives.
     assert set(shown) == set(answer) and shown["image"] == answer["image"]
     for person in shown["persons"]:
-        assert person in answer["persons"], person
+        assert any(agrees(person, found) for found in answer["persons"]), (person, answer["persons"])
     for block in shell[1:]:  # given boxes, crops: each runs, and each curl answers JSON without an error
         output, decoder, answers = run_example(block, server_url, tmp_path).strip(), json.JSONDecoder(), []
         while output:
@@ -80,7 +115,8 @@ def test_the_planner_example_answers_as_the_readme_shows(server_url: str, tmp_pa
     answer = json.loads(run_example(shell[0], server_url, tmp_path))
     shown = json.loads(samples[0].replace('["… 64 of them …"]', "[]"))
     assert set(shown) == set(answer)
-    assert answer["goal"] == shown["goal"] and answer["second_look"] == shown["second_look"] and len(answer["candidates"]) == 64
+    assert agrees(shown["goal"], answer["goal"]) and agrees(shown["second_look"], answer["second_look"]), answer
+    assert len(answer["candidates"]) == 64
 
 
 def test_the_look_twice_example_runs_on_a_stored_map(server_url: str, tmp_path: Path) -> None:
