@@ -83,8 +83,8 @@ def landmark_share(budget_ms: float, rest_of_frame_ms: float, per_person_ms: flo
         return 0
     if per_person_ms is None or per_person_ms <= 0:
         return people
-    affordable = int(0.5 * max(budget_ms - rest_of_frame_ms, 0.0) // per_person_ms)
-    return max(1, min(people, affordable))
+    affordable = 0.5 * max(budget_ms - rest_of_frame_ms, 0.0) / per_person_ms  # inf for a cost too small to divide by
+    return max(1, int(min(float(people), affordable)))
 
 
 def landmark_turn(boxes: NDArray[np.floating], people: int, per_frame: int | None, turn: int) -> list[int]:

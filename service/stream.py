@@ -30,8 +30,8 @@ from facing.service.geometry import CameraModel
 from facing.service.imaging import decode_image
 from facing.service.landmark_orientation import track_weight
 from facing.service.metrics import Metrics
-from facing.service.perception import Perception, Surroundings
-from facing.service.pipeline import KnownBoxes, landmark_share
+from facing.service.perception import Surroundings
+from facing.service.pipeline import KnownBoxes
 from facing.service.plan_schemas import RobotPoseIn
 from facing.service.protocol import (
     ConfigAck,
@@ -45,6 +45,7 @@ from facing.service.protocol import (
 from facing.service.rate_limit import FrameRateLimit
 from facing.service.runtime import Runtime
 from facing.service.schemas import ErrorBody, ImageOut, TrackedPersonOut, rounded_timings
+from facing.service.stream_budget import LandmarkBudget
 from facing.service.tracking import WALKING_WEIGHT, Tracker
 
 log = logging.getLogger("facing")
@@ -85,8 +86,7 @@ class StreamSession:
         self.header: FrameHeaderMessage | None = None  # checked, waiting for the binary frame it describes
         self.binary_count = 0
         self.received = self.processed = self.dropped = self.rate_limited = 0
-        self.landmark_ms_per_person: float | None = None  # the landmarks' cost per person, smoothed over frames
-        self.rest_of_frame_ms = 0.0  # the last frame's cost but for its landmarks and its detection
+        self.landmark_budget = LandmarkBudget(runtime.perceiver.landmarks.people if runtime.perceiver.landmarks else 0)
         self.rate_limit = FrameRateLimit(self.settings.max_stream_fps, self.settings.max_stream_burst)
 
     async def run(self) -> None:
@@ -267,7 +267,7 @@ class StreamSession:
         mode = self.detection_mode()
         perceiver = self.runtime.perceiver.with_detector(self.detector)
         if perceiver.landmarks is not None:
-            share = landmark_share(self.budget_ms, self.expected_cost_ms(mode), self.landmark_ms_per_person, perceiver.landmarks.people)
+            share = self.landmark_budget.share(self.budget_ms, self.expected_detect_ms(mode))
             perceiver = perceiver.with_landmark_share(share, self.processed)
         robot = frame.robot or self.robot
         surroundings = Surroundings(
@@ -287,7 +287,8 @@ class StreamSession:
             perception = perceiver.perceive(image, surroundings, KnownBoxes(carried))
             self.frames_since_detection += 1
         perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
-        self.note_landmark_cost(perception)
+        read = sum(seen.person.orientation.landmark_confidence is not None for seen in perception.persons)
+        self.landmark_budget.note(perception.timings_ms, read)
         self.metrics.observe_timings(perception.timings_ms)
         self.metrics.persons.inc(len(perception.persons))
         boxes = np.array([seen.person.box for seen in perception.persons], dtype=np.float64).reshape(-1, 4)
@@ -308,28 +309,13 @@ class StreamSession:
             "timings_ms": rounded_timings(perception.timings_ms),
         }
 
-    def expected_cost_ms(self, mode: str) -> float:
-        """What this frame will cost but for its landmarks: the last frame's decoding and net, and
-        the detection this frame's mode runs (a whole frame, a strip, or none)."""
+    def expected_detect_ms(self, mode: str) -> float:
+        """What this frame's detection will cost: a whole frame, a strip, or none."""
         if mode == "full":
-            detect_ms = self.full_frame_ms
-        elif mode == "strips":
-            detect_ms = self.full_frame_ms / strips.strip_count(self.full_frame_ms, self.budget_ms)
-        else:
-            detect_ms = 0.0
-        return self.rest_of_frame_ms + detect_ms
-
-    def note_landmark_cost(self, perception: Perception) -> None:
-        """Keep what the landmarks cost a person, and what a frame costs beside them and its
-        detection, for the next frame's share."""
-        timings = perception.timings_ms
-        landmarks_ms = timings.get("landmarks", 0.0)
-        self.rest_of_frame_ms = timings["total"] - landmarks_ms - timings.get("detect", 0.0)
-        read = sum(seen.person.orientation.landmark_confidence is not None for seen in perception.persons)
-        if read:
-            per_person = landmarks_ms / read
-            previous = self.landmark_ms_per_person
-            self.landmark_ms_per_person = per_person if previous is None else 0.7 * previous + 0.3 * per_person
+            return self.full_frame_ms
+        if mode == "strips":
+            return self.full_frame_ms / strips.strip_count(self.full_frame_ms, self.budget_ms)
+        return 0.0
 
     def detection_mode(self) -> str:
         """'full' (detect on the whole frame), 'strips' (on one strip of it) or 'none' (classify the

@@ -88,9 +88,11 @@ def test_a_stream_carries_landmarks(landmark_server: str, video_path: Path) -> N
 def test_a_stream_short_of_budget_reads_one_person_a_frame_in_turn(landmark_server: str, video_path: Path) -> None:
     answers = []
     with connect(landmark_server.replace("http://", "ws://") + "/v1/stream", max_size=None) as ws:
-        # A budget the frame's detection alone nearly spends: half of what is left affords one person.
-        ws.send(json.dumps({"type": "config", "budget_ms": 40}))
-        assert json.loads(ws.recv(timeout=30))["budget_ms"] == 40
+        # A budget that every frame overruns on any machine, however idle or fast: after the first
+        # frame's reading, the tallest person alone. (How the share follows a budget the frame only
+        # nearly spends is tested on given timings: tests/service/test_stream_budget.py.)
+        ws.send(json.dumps({"type": "config", "budget_ms": 1}))
+        assert json.loads(ws.recv(timeout=30))["budget_ms"] == 1
         for frame in range(100, 104):
             ws.send(encode(frame_rgb(frame)))
             answers.append(json.loads(ws.recv(timeout=30)))
@@ -116,3 +118,24 @@ def test_a_tight_budget_with_movenet_detects_the_whole_frame_every_few_frames_no
     for before, after in zip(answers, answers[1:]):
         if after["detection"] == "none":  # the tracks carry the people between detections
             assert len(after["persons"]) == len(before["persons"])
+
+
+def test_the_robot_preset_is_said_in_the_log_and_in_v1_model(tmp_path: Path) -> None:
+    from facing.service.settings import PRESETS
+
+    log_path = tmp_path / "server.log"
+    process, url = start_server(["--preset", "robot"], log_path=log_path)
+    try:
+        wait_ready(process, url)
+        serving = httpx.get(f"{url}/v1/model", timeout=30).json()["serving"]
+    finally:
+        stop(process)
+    robot = PRESETS["robot"]
+    assert serving["preset"] == "robot" and serving["detector"] == robot["detector"] == "centernet"
+    assert serving["landmark_people"] == robot["landmark_people"] > 0
+    assert f"serving with preset robot, detector centernet (of {', '.join(serving['detectors'])})" in log_path.read_text()
+
+
+def test_a_server_says_its_detector_and_landmark_pass_in_v1_model(landmark_server: str) -> None:
+    serving = httpx.get(f"{landmark_server}/v1/model", timeout=30).json()["serving"]
+    assert serving["preset"] is None and serving["detector"] == "movenet" and serving["landmark_people"] == LANDMARK_PEOPLE
