@@ -18,7 +18,9 @@ from facing.service.schemas import CropsOut, error_responses, orientation_out
 
 router = APIRouter(tags=["orientation"])
 
-crops_media = Accepts({"multipart/form-data"}, "send multipart/form-data with one 'images' field per crop")
+crops_media = Accepts(
+    {"multipart/form-data"}, send="multipart/form-data with one 'images' field per crop", curl="give each crop as -F images=@crop.jpg"
+)
 
 
 @router.post("/v1/crops", response_model=CropsOut, responses=error_responses(400, 413, 415, 422))

@@ -31,21 +31,45 @@ RuntimeDep = Annotated[Runtime, Depends(get_runtime)]
 MetricsDep = Annotated[Metrics, Depends(get_metrics)]
 
 
+# What curl sends with --data-binary unless given a Content-Type; no route takes it.
+FORM_URLENCODED = "application/x-www-form-urlencoded"
+
+
 def media_type(request: Request) -> str:
     """The Content-Type without its parameters, in lower case; '' when there is none."""
     return request.headers.get("content-type", "").split(";")[0].strip().lower()
 
 
 class Accepts:
-    """A dependency refusing a body of any other media type with 415 (``refusal`` may name the one
-    given as ``{content_type}``); it gives the media type to the route."""
+    """A dependency refusing a body of any other media type with 415, saying what to ``send``
+    (and, for what curl sends unless told, what to give ``curl``); it gives the media type to the route."""
 
-    def __init__(self, media_types: Collection[str], refusal: str) -> None:
+    def __init__(self, media_types: Collection[str], send: str, curl: str) -> None:
         self.media_types = frozenset(media_types)
-        self.refusal = refusal
+        self.send = send
+        self.curl = curl
 
     def __call__(self, request: Request) -> str:
         given = media_type(request)
         if given not in self.media_types:
-            raise errors.UnsupportedMediaType(self.refusal.format(content_type=given or "(none)"))
+            refusal = f"Content-Type {given or '(none)'} is not accepted: send {self.send}"
+            if given == FORM_URLENCODED:
+                refusal += f" (curl sends {FORM_URLENCODED} for --data-binary unless told otherwise: {self.curl})"
+            raise errors.UnsupportedMediaType(refusal)
         return given
+
+
+def media_refusal(request: Request) -> errors.UnsupportedMediaType | None:
+    """The 415 that the matched route's ``Accepts`` gives this request's media type, or None.
+
+    A body is parsed before any dependency runs, so a body of a type the route refuses (a JPEG
+    that curl labelled a form) fails to parse first; the error handlers ask this, so the client
+    hears what is wrong (the header) rather than what parsing made of it ("too many fields")."""
+    dependant = getattr(request.scope.get("route"), "dependant", None)
+    for dependency in getattr(dependant, "dependencies", []):
+        if isinstance(dependency.call, Accepts):
+            try:
+                dependency.call(request)
+            except errors.UnsupportedMediaType as refusal:
+                return refusal
+    return None

@@ -14,6 +14,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.formparsers import MultiPartException
 
 from facing.service import errors
+from facing.service.http.deps import media_refusal
 
 log = logging.getLogger("facing")
 
@@ -75,8 +76,10 @@ def unreadable_body(exc: StarletteHTTPException) -> errors.FacingError | None:
     return None
 
 
-async def http_error(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
     refusal = unreadable_body(exc)
+    if refusal is not None:  # a body of a media type the route refuses says so, not how it failed to parse
+        refusal = media_refusal(request) or refusal
     return facing_response(refusal) if refusal else error_response(exc.status_code, "http_error", str(exc.detail))
 
 

@@ -24,7 +24,8 @@ router = APIRouter(tags=["orientation"])
 MULTIPART = "multipart/form-data"
 frame_media = Accepts(
     {*IMAGE_TYPES, MULTIPART, "application/octet-stream"},
-    "Content-Type {content_type} is not accepted: send image/jpeg, image/png or multipart/form-data with an 'image' field",
+    send="image/jpeg, image/png or multipart/form-data with an 'image' field",
+    curl="add -H 'Content-Type: image/jpeg'",
 )
 BINARY = {"schema": {"type": "string", "format": "binary"}}
 # FastAPI documents the multipart form from the parameters; that the image may instead be the

@@ -19,7 +19,9 @@ router = APIRouter(tags=["planning"])
 
 MULTIPART = "multipart/form-data"
 map_media = Accepts(
-    {"application/json", "", MULTIPART}, "send application/json (nav_msgs/OccupancyGrid) or multipart/form-data with 'yaml' and 'image'"
+    {"application/json", "", MULTIPART},
+    send="application/json (nav_msgs/OccupancyGrid) or multipart/form-data with 'yaml' and 'image'",
+    curl="add -H 'Content-Type: application/json', or give the files as -F yaml=@map.yaml -F image=@map.pgm",
 )
 # FastAPI documents the multipart form (map_server's files) from the parameters; that the map may
 # instead be a JSON body, no parameter can say beside them, so its schema is placed here.

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+from pathlib import Path
 
 import httpx
 import numpy as np
@@ -137,6 +139,22 @@ def test_bad_input_gets_a_clear_4xx_and_the_server_keeps_serving(http: httpx.Cli
         assert good.status_code == 200, name
 
 
+def test_curl_without_a_content_type_is_told_which_header_to_send(server_url: str, jpeg: bytes, tmp_path: Path) -> None:
+    """``curl --data-binary @frame.jpg`` labels the JPEG a form: the answer names the header, not the form's faults."""
+    (tmp_path / "frame.jpg").write_bytes(jpeg)
+    done = subprocess.run(
+        ["curl", "-s", "-w", "\n%{http_code}", "--data-binary", "@frame.jpg", f"{server_url}/v1/frames"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    body, status = done.stdout.rsplit("\n", 1)
+    assert status == "415", body
+    message = json.loads(body)["error"]["message"]
+    assert "application/x-www-form-urlencoded" in message and "-H 'Content-Type: image/jpeg'" in message, message
+
+
 def test_unknown_routes_and_methods_get_json_errors(http: httpx.Client) -> None:
     missing = http.get("/v1/nothing")
     assert missing.status_code == 404 and missing.json()["error"]["code"] == "http_error"
@@ -146,6 +164,8 @@ def test_unknown_routes_and_methods_get_json_errors(http: httpx.Client) -> None:
 
 def test_model_endpoint_describes_the_bundled_model(http: httpx.Client) -> None:
     body = http.get("/v1/model").json()
+    assert body["serving"] == {"preset": None, "detector": "hog", "detectors": body["serving"]["detectors"], "landmark_people": 0}
+    assert "hog" in body["serving"]["detectors"]
     assert body["config"]["input_size"] == 32
     assert 0 < body["metrics"]["val"]["top1"] <= 1
     assert body["data"]["val_persons"] == [3, 11, 19]

@@ -57,3 +57,34 @@ def _small_jpeg() -> bytes:
     if "jpeg" not in _cache:
         _cache["jpeg"] = encode(frame_rgb()[:120, :160])
     return _cache["jpeg"]
+
+
+# Each route that reads a body, and media types it refuses: whatever the body holds, the answer is
+# the 415 naming the header, never what parsing the body as that type made of it ("too many fields").
+REFUSED_TYPES = {
+    "/v1/frames": ["application/x-www-form-urlencoded", "text/plain", "application/json"],
+    "/v1/crops": ["application/x-www-form-urlencoded", "image/jpeg", "application/json"],
+    "/v1/maps/garbage": ["application/x-www-form-urlencoded", "image/png", "text/plain"],
+}
+CURL_HINTS = {
+    "/v1/frames": "-H 'Content-Type: image/jpeg'",
+    "/v1/crops": "-F images=@",
+    "/v1/maps/garbage": "-H 'Content-Type: application/json'",
+}
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    route=st.sampled_from(sorted(REFUSED_TYPES)),
+    data=st.data(),
+    body=st.binary(min_size=1, max_size=4096) | st.just(b"a=1&" * 64) | st.builds(lambda: _small_jpeg()),
+)
+def test_a_body_of_a_refused_type_gets_415_whatever_it_holds(http: httpx.Client, route: str, data: st.DataObject, body: bytes) -> None:
+    content_type = data.draw(st.sampled_from(REFUSED_TYPES[route]))
+    method = http.put if route.startswith("/v1/maps/") else http.post
+    response = method(route, content=body, headers={"Content-Type": content_type})
+    assert response.status_code == 415, (route, content_type, response.text[:300])
+    message = response.json()["error"]["message"]
+    assert f"Content-Type {content_type} is not accepted" in message, message
+    if content_type == "application/x-www-form-urlencoded":
+        assert CURL_HINTS[route] in message, message
