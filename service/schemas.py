@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import asdict
 from typing import Any, Literal
 
@@ -12,6 +13,7 @@ from facing.service.movenet import KEYPOINT_NAMES
 from facing.service.perception import Perception, SeenPerson
 from facing.service.pipeline import Orientation, Source
 from facing.service.plan_schemas import GoalOut, PoseOut
+from facing.service.settings import Settings
 from facing.service.tracking import TrackedPerson
 
 
@@ -193,8 +195,29 @@ class StatusOut(BaseModel):
     status: str
 
 
+class ServingOut(BaseModel):
+    """What this server runs, beside the net: the settings a user most needs to see in force."""
+
+    preset: str | None = Field(description="the settings preset in force (--preset, FACING_PRESET), or null for none")
+    detector: str = Field(description="the detector for frames and streams that give no boxes (a stream may pick another)")
+    detectors: list[str] = Field(description="the detectors a stream's config may pick")
+    landmark_people: int = Field(description="how many of a frame's tallest people get 3D landmarks (0: the landmark pass is off)")
+
+    @classmethod
+    def of(cls, settings: Settings, detectors: Iterable[str]) -> ServingOut:
+        return cls(
+            preset=settings.preset, detector=settings.detector, detectors=sorted(detectors), landmark_people=settings.landmark_people
+        )
+
+    def describe(self) -> str:
+        """One line for the log."""
+        landmarks = f"3D landmarks for the {self.landmark_people} tallest" if self.landmark_people else "no landmark pass"
+        return f"preset {self.preset or '(none)'}, detector {self.detector} (of {', '.join(self.detectors)}), {landmarks}"
+
+
 class ModelOut(BaseModel):
     model_config = ConfigDict(extra="allow")
 
     path: str
+    serving: ServingOut
     config: dict[str, Any]

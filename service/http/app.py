@@ -23,6 +23,7 @@ from facing.service.http.middleware import BodyLimit, GuardAndCount
 from facing.service.maps import MapStore
 from facing.service.metrics import Metrics
 from facing.service.runtime import build_runtime, warm_up
+from facing.service.schemas import ServingOut
 from facing.service.settings import Settings
 
 log = logging.getLogger("facing")
@@ -48,6 +49,7 @@ def create_app(
         metrics.model.info({"path": str(settings.model_path), "version": runtime.classifier.metadata.get("facing.version", "unknown")})
         runtime.ready = True
         log.info("model %s loaded and warmed up; ready", settings.model_path)
+        log.info("serving with %s", ServingOut.of(settings, runtime.detectors).describe())
         yield
         runtime.ready = False
 

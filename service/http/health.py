@@ -7,7 +7,7 @@ from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from facing.service import errors
 from facing.service.http.deps import MetricsDep, RuntimeDep
-from facing.service.schemas import ModelOut, StatusOut, error_responses
+from facing.service.schemas import ModelOut, ServingOut, StatusOut, error_responses
 
 router = APIRouter()
 
@@ -28,8 +28,9 @@ async def readyz(runtime: RuntimeDep) -> StatusOut:
 
 @router.get("/v1/model", response_model=ModelOut, tags=["model"])
 async def model_info(runtime: RuntimeDep) -> ModelOut:
-    """The served model's configuration, data and val metrics, from its ONNX metadata."""
-    return ModelOut(path=str(runtime.settings.model_path), **runtime.classifier.describe())
+    """What is served: the preset, detector and landmark pass in force, and the net's configuration, data and val metrics (its ONNX metadata)."""
+    serving = ServingOut.of(runtime.settings, runtime.detectors)
+    return ModelOut(path=str(runtime.settings.model_path), serving=serving, **runtime.classifier.describe())
 
 
 @router.get("/metrics", tags=["observability"], response_class=Response)
