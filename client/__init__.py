@@ -2,7 +2,7 @@
 
 from facing.client.rest import AsyncFacingClient, FacingClient, FacingClientError
 from facing.client.results import FrameResult, Goal, Orientation, Person, PlanResult, Pose, Position, StreamResult
-from facing.client.stream import AsyncFacingStream, FacingStream
+from facing.client.stream import AsyncFacingStream, FacingStream, StreamClosed
 
 __all__ = [
     "AsyncFacingClient",
@@ -17,5 +17,6 @@ __all__ = [
     "PlanResult",
     "Pose",
     "Position",
+    "StreamClosed",
     "StreamResult",
 ]

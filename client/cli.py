@@ -15,8 +15,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import cv2
@@ -84,23 +88,25 @@ def run_stream(args: argparse.Namespace) -> int:
         if args.budget_ms:
             stream.configure(budget_ms=args.budget_ms)
         started = time.perf_counter()
-        progress = tqdm(total=total, unit="frame", desc="streaming")
-        while args.max_frames is None or len(sent) < args.max_frames:
-            ok, frame = capture.read()
-            if not ok:
-                break
-            time.sleep(max(0.0, started + len(sent) / fps - time.perf_counter()))  # the video's own rate
-            jpeg = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, 85])[1].tobytes()
-            stream.send_frame(jpeg, frame_id=len(sent), timestamp=len(sent) / fps)
-            sent.append(jpeg)
-            while not stream.messages.empty():
-                message = stream.messages.get_nowait()
-                if isinstance(message, StreamResult):
-                    results[message.frame_id] = message
-            last = results[max(results)] if results else None
-            progress.set_postfix(answered=len(results), dropped=last.dropped if last else 0, age_ms=f"{last.age_ms:.0f}" if last else "-")
-            progress.update(1)
-        progress.close()
+        # Closed before anything else is said, so that a refusal is the last line, not the bar.
+        with tqdm(total=total, unit="frame", desc="streaming") as progress:
+            while args.max_frames is None or len(sent) < args.max_frames:
+                ok, frame = capture.read()
+                if not ok:
+                    break
+                time.sleep(max(0.0, started + len(sent) / fps - time.perf_counter()))  # the video's own rate
+                jpeg = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, 85])[1].tobytes()
+                stream.send_frame(jpeg, frame_id=len(sent), timestamp=len(sent) / fps)
+                sent.append(jpeg)
+                while not stream.messages.empty():
+                    message = stream.messages.get_nowait()
+                    if isinstance(message, StreamResult):
+                        results[message.frame_id] = message
+                last = results[max(results)] if results else None
+                progress.set_postfix(
+                    answered=len(results), dropped=last.dropped if last else 0, age_ms=f"{last.age_ms:.0f}" if last else "-"
+                )
+                progress.update(1)
         for result in stream.results(timeout_s=max(2.0, 3 / fps)):
             results[result.frame_id] = result
             if result.frame_id == len(sent) - 1:
@@ -120,29 +126,59 @@ def run_stream(args: argparse.Namespace) -> int:
     return 0
 
 
-def video_writer(out: Path, fps: float, size: tuple[int, int]) -> cv2.VideoWriter:
-    """A writer that browsers can play where the format allows: WebM with VP9 for ``.webm``; for other
-    names H.264 where this OpenCV has an encoder, else MPEG-4 Part 2 (``mp4v``: VLC and ffplay play
-    it, browsers do not)."""
-    codecs = ["VP90"] if out.suffix.lower() == ".webm" else ["avc1", "mp4v"]
-    for codec in codecs:
-        writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*codec), fps, size)
+# OpenCV's FFmpeg writer prints this for every WebM: WebM stores no fourcc tag, so FFmpeg names the
+# codec by its id and falls back to tag 0. It is harmless, and printed by C++ straight to the
+# process's stderr, so it is held back there (``held_tag_note``).
+TAG_NOTE = re.compile(r"OpenCV: FFMPEG: (tag 0x[0-9a-f]+/'.{4}' is not supported with codec id|fallback to use tag)")
+
+
+@contextmanager
+def held_tag_note() -> Iterator[None]:
+    """Run the block with file descriptor 2 in a temporary file; pass on all it printed but ``TAG_NOTE``."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            held.seek(0)
+            for line in held.read().decode(errors="replace").splitlines():
+                if not TAG_NOTE.search(line):
+                    print(line, file=sys.stderr)
+
+
+def video_writer(out: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.VideoWriter, str]:
+    """A writer that browsers can play where the format allows, and the codec's name: WebM with VP8
+    for ``.webm`` (VP9 took 10 times as long: 0.5 s a 768 × 576 frame on this machine's CPU, so a
+    minute of video took longer to write than to stream); for other names H.264 where this OpenCV
+    has an encoder, else MPEG-4 Part 2 (``mp4v``: VLC and ffplay play it, browsers do not)."""
+    codecs = {"VP80": "WebM (VP8)"} if out.suffix.lower() == ".webm" else {"avc1": "MP4 (H.264)", "mp4v": "MP4 (MPEG-4 Part 2)"}
+    for codec, name in codecs.items():
+        with held_tag_note():
+            writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*codec), fps, size)
         if writer.isOpened():
-            return writer
-    raise ValueError(f"OpenCV cannot write {out.name}: none of {codecs} encodes here")
+            return writer, name
+    raise ValueError(f"OpenCV cannot write {out.name}: none of {list(codecs)} encodes here")
 
 
 def write_annotated(sent: list[bytes], results: dict[int, StreamResult], fps: float, out: Path) -> None:
     """Each sent frame with the newest answer the client had for it: its own, or the last before it
-    (what a robot acting on the stream would have known)."""
+    (what a robot acting on the stream would have known). Says what it writes, with progress."""
+    started = time.perf_counter()
     first = decode(sent[0])
-    writer = video_writer(out, fps, (first.shape[1], first.shape[0]))
+    writer, codec = video_writer(out, fps, (first.shape[1], first.shape[0]))
+    print(f"writing {out} ({len(sent)} frames, {codec})", file=sys.stderr)
     latest: StreamResult | None = None
-    for frame_id, jpeg in enumerate(tqdm(sent, unit="frame", desc="writing", leave=False)):
+    for frame_id, jpeg in enumerate(tqdm(sent, unit="frame", desc="writing")):
         latest = results.get(frame_id, latest)
         frame = decode(jpeg)
         writer.write(draw_persons(frame, latest.persons, latest.age_ms) if latest else frame)
     writer.release()
+    megabytes = out.stat().st_size / 1e6
+    print(f"wrote {out}: {len(sent)} frames, {megabytes:.1f} MB in {time.perf_counter() - started:.1f} s", file=sys.stderr)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -167,7 +203,7 @@ def parser() -> argparse.ArgumentParser:
     stream.add_argument("--fps", type=float, help="send rate (default: the video's)")
     stream.add_argument("--max-frames", type=int)
     stream.add_argument("--budget-ms", type=float, help="the stream's latency budget")
-    stream.add_argument("--out", help="write an annotated video (.mp4) here")
+    stream.add_argument("--out", help="write an annotated video here: .webm (VP8, browsers play it) or .mp4")
     return main_parser
 
 

@@ -20,11 +20,41 @@ from typing import Any, Literal
 
 from websockets.asyncio.client import ClientConnection as AsyncConnection
 from websockets.asyncio.client import connect as async_connect
-from websockets.exceptions import ConnectionClosed, InvalidStatus, InvalidURI
+from websockets.exceptions import ConnectionClosed, ConnectionClosedOK, InvalidStatus, InvalidURI
 from websockets.sync.client import ClientConnection, connect
 
 from facing.client.rest import FacingClientError, auth_headers
 from facing.client.results import StreamResult
+
+# What the server means by each close code it sends (docs/stream-protocol.md).
+CLOSE_MEANINGS = {
+    1008: "the server needs an API key",
+    1009: "a message was over the server's size limit, max_request_bytes",
+    1011: "the server failed and logged why",
+    1012: "the server is restarting",
+    1013: "the server streams as many clients as it may, max_streams: try again later",
+}
+
+
+class StreamClosed(FacingClientError):
+    """The server ended the stream: ``close_code`` and ``reason`` as it sent them, or None and ''
+    where the connection was lost before a close frame came (as when the server refuses a message
+    over its size limit while the client is still sending it, and TCP resets the socket)."""
+
+    def __init__(self, close_code: int | None, reason: str) -> None:
+        self.close_code = close_code
+        self.reason = reason
+        if close_code is None:
+            text = "the stream's connection was lost without a close frame (a message over the server's size limit is one cause)"
+        else:
+            meaning = CLOSE_MEANINGS.get(close_code)
+            text = f"the stream closed with {close_code}" + (f" ({meaning})" if meaning else "") + (f": {reason}" if reason else "")
+        super().__init__(text, code=None if close_code is None else f"close_{close_code}")
+
+    @classmethod
+    def of(cls, exc: ConnectionClosed | OSError) -> StreamClosed:
+        frame = exc.rcvd if isinstance(exc, ConnectionClosed) else None
+        return cls(frame.code, frame.reason) if frame is not None else cls(None, "")
 
 
 def stream_url(base_url: str) -> str:
@@ -109,7 +139,7 @@ class FacingStream:
         except (OSError, TimeoutError, InvalidStatus, InvalidURI) as exc:
             raise FacingClientError(f"cannot open the stream at {stream_url(base_url)}: {exc}") from exc
         self.messages: queue.Queue[StreamResult | dict[str, Any] | None] = queue.Queue()
-        self.closed_reason: str | None = None
+        self.closed: StreamClosed | None = None  # how the server ended the stream, where it did not end normally
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
@@ -123,16 +153,27 @@ class FacingStream:
         self._stack.close()
         self._reader.join(timeout=5)
 
+    @property
+    def closed_reason(self) -> str | None:
+        return None if self.closed is None else str(self.closed)
+
     def _read(self) -> None:
         try:
             while True:
                 self.messages.put(parse_message(self._ws.recv()))
-        except ConnectionClosed as exc:
-            self.closed_reason = f"{exc.rcvd.code} {exc.rcvd.reason}" if exc.rcvd else str(exc)
+        except ConnectionClosedOK:
+            pass
+        except (ConnectionClosed, OSError) as exc:
+            self.closed = StreamClosed.of(exc)
         finally:
-            if self._ws.close_code not in (None, 1000) and self.closed_reason is None:
-                self.closed_reason = f"{self._ws.close_code} {self._ws.close_reason}"
             self.messages.put(None)
+
+    def _closed_error(self, exc: ConnectionClosed | OSError | None = None) -> StreamClosed:
+        """What ended the stream: the reader's account if it has one (it reads the close frame)."""
+        self._reader.join(timeout=2)
+        if self.closed is not None:
+            return self.closed
+        return StreamClosed.of(exc) if exc is not None else StreamClosed(self._ws.close_code, self._ws.close_reason or "")
 
     def configure(
         self,
@@ -162,7 +203,7 @@ class FacingStream:
         while True:
             message = self.messages.get(timeout=timeout_s)
             if message is None:
-                raise FacingClientError(f"the stream closed: {self.closed_reason}")
+                raise self._closed_error()
             if isinstance(message, dict) and message.get("type") in ("config", "error"):
                 if message["type"] == "error":
                     raise FacingClientError(message["error"]["message"], code=message["error"]["code"])
@@ -176,17 +217,20 @@ class FacingStream:
             if header is not None:
                 self._ws.send(header)
             self._ws.send(image)
-        except ConnectionClosed as exc:
-            raise FacingClientError(f"the stream closed: {self.closed_reason or exc}") from exc
+        except (ConnectionClosed, OSError) as exc:
+            raise self._closed_error(exc) from None
 
     def results(self, timeout_s: float = 10.0) -> Iterator[StreamResult]:
-        """Results as they come, until the stream closes or none comes for ``timeout_s``; errors are skipped."""
+        """Results as they come, until the stream closes or none comes for ``timeout_s``; errors are
+        skipped. A stream the server ended other than normally raises ``StreamClosed``."""
         while True:
             try:
                 message = self.messages.get(timeout=timeout_s)
             except queue.Empty:
                 return
             if message is None:
+                if self.closed is not None:
+                    raise self.closed
                 return
             if isinstance(message, StreamResult):
                 yield message
@@ -240,24 +284,38 @@ class AsyncFacingStream:
                 map_id=map_id,
             )
         )
-        async for text in self.ws:
-            message = parse_message(text)
-            if isinstance(message, dict) and message.get("type") == "config":
-                return message
-            if isinstance(message, dict) and message.get("type") == "error":
-                raise FacingClientError(message["error"]["message"], code=message["error"]["code"])
+        try:
+            async for text in self.ws:
+                message = parse_message(text)
+                if isinstance(message, dict) and message.get("type") == "config":
+                    return message
+                if isinstance(message, dict) and message.get("type") == "error":
+                    raise FacingClientError(message["error"]["message"], code=message["error"]["code"])
+        except ConnectionClosedOK:
+            pass
+        except (ConnectionClosed, OSError) as exc:
+            raise StreamClosed.of(exc) from None
         raise FacingClientError("the stream closed before the config was answered")
 
     async def send_frame(
         self, image: bytes, frame_id: int | None = None, timestamp: float | None = None, robot: dict[str, float] | None = None
     ) -> None:
         header = frame_header(frame_id, timestamp, robot)
-        if header is not None:
-            await self.ws.send(header)
-        await self.ws.send(image)
+        try:
+            if header is not None:
+                await self.ws.send(header)
+            await self.ws.send(image)
+        except (ConnectionClosed, OSError) as exc:
+            raise StreamClosed.of(exc) from None
 
     async def __aiter__(self) -> AsyncIterator[StreamResult]:
-        async for text in self.ws:
-            message = parse_message(text)
-            if isinstance(message, StreamResult):
-                yield message
+        """Results until the stream closes; one the server ended other than normally raises ``StreamClosed``."""
+        try:
+            async for text in self.ws:
+                message = parse_message(text)
+                if isinstance(message, StreamResult):
+                    yield message
+        except ConnectionClosedOK:
+            return
+        except (ConnectionClosed, OSError) as exc:
+            raise StreamClosed.of(exc) from None

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 import math
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
@@ -18,6 +20,7 @@ from PIL import Image
 from facing.client import FacingClient, FacingClientError, Person
 from tests.frames import FRAME as FRAME_FIRST
 from tests.frames import encode, frame_rgb, gt_boxes
+from tests.integration.conftest import start_server, stop, wait_ready
 
 pytestmark = pytest.mark.slow
 
@@ -117,11 +120,63 @@ def test_the_stream_client_gets_tracked_results(server_url: str) -> None:
 
 
 def test_the_stream_client_says_when_the_key_is_wrong(guarded_server: str) -> None:
-    from facing.client import FacingStream
+    from facing.client import FacingStream, StreamClosed
 
-    with FacingStream(guarded_server, api_key="wrong") as stream:
-        assert list(stream.results(timeout_s=3)) == []
-        assert stream.closed_reason is not None and "1008" in stream.closed_reason
+    with FacingStream(guarded_server, api_key="wrong") as stream, pytest.raises(StreamClosed) as closed:
+        list(stream.results(timeout_s=3))
+    assert closed.value.close_code == 1008 and str(closed.value).startswith("the stream closed with 1008 (the server needs an API key)")
+
+
+@pytest.fixture(scope="module")
+def small_limit_server() -> Iterator[str]:
+    """A server that takes messages of at most 20 kB: a 768 × 576 JPEG (60–100 kB) is over it."""
+    process, url = start_server([], env={"FACING_MAX_REQUEST_BYTES": "20000"})
+    try:
+        wait_ready(process, url)
+        yield url
+    finally:
+        stop(process)
+
+
+def said_over_the_limit(closed: Exception) -> None:
+    """The server's close, 1009 with its reason; or where TCP reset the socket before the close
+    frame was read (tests/integration/test_stream_protocol.py says why), the likely cause."""
+    text = str(closed)
+    over_the_limit = "the stream closed with 1009 (a message was over the server's size limit, max_request_bytes): frame with"
+    assert over_the_limit in text or "the stream's connection was lost without a close frame" in text, text
+
+
+def test_the_stream_client_says_the_server_closed_for_an_oversize_message(small_limit_server: str) -> None:
+    from facing.client import FacingStream, StreamClosed
+
+    with pytest.raises(StreamClosed) as closed, FacingStream(small_limit_server) as stream:
+        stream.send_frame(b"\xff\xd8" + b"\0" * 200_000)
+        list(stream.results(timeout_s=10))
+        stream.send_frame(encode(frame_rgb()))  # if results() ended quietly, this send fails
+    assert closed.value.close_code in (1009, None)
+    said_over_the_limit(closed.value)
+
+
+def test_the_async_stream_client_says_the_server_closed_for_an_oversize_message(small_limit_server: str) -> None:
+    from facing.client import AsyncFacingStream, StreamClosed
+
+    async def oversize() -> None:
+        async with AsyncFacingStream(small_limit_server) as stream:
+            await stream.send_frame(b"\xff\xd8" + b"\0" * 200_000)
+            async for _ in stream:
+                pass
+            await stream.send_frame(encode(frame_rgb()))
+
+    with pytest.raises(StreamClosed) as closed:
+        asyncio.run(oversize())
+    said_over_the_limit(closed.value)
+
+
+def test_the_cli_says_the_server_closed_the_stream_without_a_traceback(small_limit_server: str, video_path: Path) -> None:
+    result = run_cli("--server", small_limit_server, "stream", str(video_path), "--max-frames", "5")
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr[-2000:]
+    said_over_the_limit(Exception(result.stderr.strip().splitlines()[-1]))
+    assert result.stderr.strip().splitlines()[-1].startswith("facing-client: the stream")
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
@@ -149,6 +204,9 @@ def test_the_cli_streams_a_video_into_an_annotated_video(server_url: str, tmp_pa
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout.strip().splitlines()[-1])
     assert summary["frames_sent"] == 14 and summary["answered"] >= 5
+    # It says that it writes the video, with progress, and OpenCV's note on WebM's tag is held back.
+    assert f"writing {out} (14 frames" in result.stderr and "writing: 100%" in result.stderr and f"wrote {out}: 14 frames" in result.stderr
+    assert "is not supported with codec id" not in result.stderr and "fallback to use tag" not in result.stderr
     if suffix == ".webm":  # EBML, the container browsers play (tests/e2e plays one in Chromium)
         assert out.read_bytes()[:4] == b"\x1a\x45\xdf\xa3" and b"webm" in out.read_bytes()[:64]
     capture = cv2.VideoCapture(str(out))
