@@ -65,6 +65,17 @@ def stop(process: subprocess.Popen[bytes]) -> None:
 
 
 @contextmanager
+def running_server(extra_args: list[str], env: dict[str, str] | None = None, log_path: Path | None = None) -> Iterator[str]:
+    """``python -m facing.service`` with these flags and environment, ready; stopped on leaving."""
+    process, url = start_server(extra_args, env, log_path)
+    try:
+        wait_ready(process, url)
+        yield url
+    finally:
+        stop(process)
+
+
+@contextmanager
 def serve_in_thread(app: FastAPI) -> Iterator[str]:
     """A real uvicorn server on loopback for an app built in this process (with what it was given)."""
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=free_port(), log_config=None, ws_per_message_deflate=False))
@@ -107,20 +118,12 @@ def http(server_url: str) -> Iterator[httpx.Client]:
 @pytest.fixture(scope="session")
 def guarded_server() -> Iterator[str]:
     """A server that needs the API key 's3cret' and serves one stream at a time."""
-    process, url = start_server([], env={"FACING_API_KEY": "s3cret", "FACING_MAX_STREAMS": "1"})
-    try:
-        wait_ready(process, url)
+    with running_server([], env={"FACING_API_KEY": "s3cret", "FACING_MAX_STREAMS": "1"}) as url:
         yield url
-    finally:
-        stop(process)
 
 
 @pytest.fixture(scope="session")
 def movenet_server() -> Iterator[str]:
     """A server that detects with the bundled MoveNet at 512 px, for PETS's small people."""
-    process, url = start_server(["--detector", "movenet", "--movenet-size", "512"])
-    try:
-        wait_ready(process, url)
+    with running_server(["--detector", "movenet", "--movenet-size", "512"]) as url:
         yield url
-    finally:
-        stop(process)

@@ -20,7 +20,7 @@ from PIL import Image
 from facing.client import FacingClient, FacingClientError, Person
 from tests.frames import FRAME as FRAME_FIRST
 from tests.frames import encode, frame_rgb, gt_boxes
-from tests.integration.conftest import start_server, stop, wait_ready
+from tests.integration.conftest import running_server
 
 pytestmark = pytest.mark.slow
 
@@ -130,12 +130,8 @@ def test_the_stream_client_says_when_the_key_is_wrong(guarded_server: str) -> No
 @pytest.fixture(scope="module")
 def small_limit_server() -> Iterator[str]:
     """A server that takes messages of at most 20 kB: a 768 × 576 JPEG (60–100 kB) is over it."""
-    process, url = start_server([], env={"FACING_MAX_REQUEST_BYTES": "20000"})
-    try:
-        wait_ready(process, url)
+    with running_server([], env={"FACING_MAX_REQUEST_BYTES": "20000"}) as url:
         yield url
-    finally:
-        stop(process)
 
 
 def said_over_the_limit(closed: Exception) -> None:

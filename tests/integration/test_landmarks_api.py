@@ -13,7 +13,7 @@ from websockets.sync.client import connect
 
 from facing.service.pipeline import tallest
 from tests.frames import encode, frame_rgb, gt_boxes
-from tests.integration.conftest import start_server, stop, wait_ready
+from tests.integration.conftest import running_server, start_server, stop, wait_ready
 
 pytestmark = pytest.mark.slow
 LANDMARK_PEOPLE = 2
@@ -124,12 +124,8 @@ def test_the_robot_preset_is_said_in_the_log_and_in_v1_model(tmp_path: Path) -> 
     from facing.service.settings import PRESETS
 
     log_path = tmp_path / "server.log"
-    process, url = start_server(["--preset", "robot"], log_path=log_path)
-    try:
-        wait_ready(process, url)
+    with running_server(["--preset", "robot"], log_path=log_path) as url:
         serving = httpx.get(f"{url}/v1/model", timeout=30).json()["serving"]
-    finally:
-        stop(process)
     robot = PRESETS["robot"]
     assert serving["preset"] == "robot" and serving["detector"] == robot["detector"] == "centernet"
     assert serving["landmark_people"] == robot["landmark_people"] > 0

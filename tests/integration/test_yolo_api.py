@@ -11,7 +11,7 @@ import pytest
 from websockets.sync.client import connect
 
 from tests.frames import encode
-from tests.integration.conftest import start_server, stop, wait_ready
+from tests.integration.conftest import running_server
 from tests.yolo_model import build_tiny_yolo
 
 pytestmark = pytest.mark.slow
@@ -22,12 +22,8 @@ def yolo_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     path = build_tiny_yolo(
         tmp_path_factory.mktemp("yolo") / "tiny.onnx", [(320.0, 320.0, 60.0, 180.0, 0, 0.9), (100.0, 300.0, 120.0, 80.0, 2, 0.95)]
     )
-    process, url = start_server(["--detector", "yolo", "--yolo-model-path", str(path)])
-    try:
-        wait_ready(process, url)
+    with running_server(["--detector", "yolo", "--yolo-model-path", str(path)]) as url:
         yield url
-    finally:
-        stop(process)
 
 
 def test_frames_are_detected_with_the_yolo_model(yolo_url: str) -> None:
