@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import math
 
 import numpy as np
@@ -140,7 +141,11 @@ def test_the_net_and_the_landmarks_answer_for_a_few_dev_set_persons() -> None:
     if not (directory / "labels.csv").is_file():
         pytest.skip(f"the eye-level dev set is not in {directory} (FACING_EYELEVEL_DIR)")
     everyone = load_persons(directory)
-    assert len(everyone) == 179 and everyone.sure.sum() == 125
+    # Every labelled row, as the CSV has them: the set grows (v1 had 179 people, v2 330), so the
+    # count is read from the file, not written here.
+    with (directory / "labels.csv").open(newline="") as labels:
+        rows = list(csv.DictReader(labels))
+    assert len(everyone) == len(rows) >= 179 and everyone.sure.sum() == sum(row["confidence"] == "sure" for row in rows)
     persons = everyone.subset(np.linspace(0, len(everyone) - 1, 6).round().astype(np.int64))
     images = load_images(directory, persons.image)
 
