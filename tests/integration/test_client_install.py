@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import venv
@@ -24,6 +25,8 @@ def test_the_client_installs_and_runs_without_the_server_side(tmp_path: Path, se
         capture_output=True,
         text=True,
         timeout=600,
+        # At the lock's versions, as everything else here installs: the test must not move with PyPI's day.
+        env={**os.environ, "PIP_CONSTRAINT": str(REPO / "requirements-lock.txt")},
     )
     assert install.returncode == 0, install.stderr[-2000:]
     installed = subprocess.run(
@@ -44,3 +47,7 @@ def test_the_client_installs_and_runs_without_the_server_side(tmp_path: Path, se
     assert result.returncode == 0, result.stderr
     assert '"persons"' in result.stdout
     assert sys.executable != str(python)
+    from importlib.metadata import version
+
+    for package in ("httpx", "websockets", "numpy", "opencv-python-headless", "tqdm"):  # the client's, from the lock
+        assert f"{package}=={version(package)}" in installed, package
