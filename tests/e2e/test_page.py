@@ -139,7 +139,7 @@ def test_the_clients_annotated_webm_plays_in_the_browser(browser: Browser, tmp_p
     from facing.client.cli import video_writer
 
     out = tmp_path / "annotated.webm"
-    writer = video_writer(out, 7.0, (320, 240))
+    writer, _ = video_writer(out, 7.0, (320, 240))
     capture = cv2.VideoCapture(str(pets.default_video_path()))
     for _ in range(14):
         writer.write(cv2.resize(capture.read()[1], (320, 240)))
