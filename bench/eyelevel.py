@@ -98,6 +98,7 @@ class Persons:
     theta_deg: NDArray[np.float64]
     label: NDArray[np.int64]  # class8
     sure: NDArray[np.bool_]
+    source: tuple[str, ...] = ()  # where each image came from (labels.csv's ``source``); empty where not known
 
     def __len__(self) -> int:
         return len(self.image)
@@ -105,7 +106,12 @@ class Persons:
     def subset(self, index: Sequence[int] | NDArray[np.int64]) -> Persons:
         chosen = np.asarray(index, dtype=np.int64)
         return Persons(
-            tuple(self.image[i] for i in chosen), self.box[chosen], self.theta_deg[chosen], self.label[chosen], self.sure[chosen]
+            tuple(self.image[i] for i in chosen),
+            self.box[chosen],
+            self.theta_deg[chosen],
+            self.label[chosen],
+            self.sure[chosen],
+            tuple(self.source[i] for i in chosen) if self.source else (),
         )
 
 
@@ -118,6 +124,7 @@ def load_persons(directory: Path) -> Persons:
         np.array([float(r["angle_deg"]) for r in rows], dtype=np.float64),
         np.array([int(r["class8"]) for r in rows], dtype=np.int64),
         np.array([r["confidence"] == "sure" for r in rows], dtype=np.bool_),
+        tuple(r.get("source") or "" for r in rows),
     )
     wrong = np.flatnonzero(angle_to_class(persons.theta_deg) != persons.label)
     if len(wrong):

@@ -24,7 +24,7 @@ file keeps only these (the segmentation mask and heatmaps are cut away: 15 ms in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -41,6 +41,17 @@ ROI_SCALE = 1.25  # MediaPipe's growth of the circle its alignment landmarks spa
 BODY_LANDMARKS = 33
 HIP_CENTRE, BODY_REACH = 33, 34  # the alignment landmarks
 LANDMARKS_OUTPUT, PRESENCE_OUTPUT, WORLD_OUTPUT = "Identity", "Identity_1", "Identity_4"
+# BlazePose's left/right landmark pairs (eyes, ears, mouth, then the body from the shoulders
+# down): a pass on a mirrored region reads the person's left side as their right.
+MIRROR_PAIRS = ((1, 4), (2, 5), (3, 6), (7, 8), (9, 10), *((k, k + 1) for k in range(11, 33, 2)))
+
+
+def mirror_index(count: int) -> list[int]:
+    """The landmark order that swaps each left landmark with its right one (the rest stay)."""
+    order = list(range(count))
+    for left, right in MIRROR_PAIRS:
+        order[left], order[right] = right, left
+    return order
 
 
 @dataclass(frozen=True)
@@ -133,21 +144,33 @@ class BodyLandmarker:
         return cls(cpu_session(path, threads))
 
     @staticmethod
-    def input_tensor(image: NDArray[np.uint8], region: Region) -> NDArray[np.float32]:
-        """The region of ``image`` (RGB) as the model takes it: 1 × 256 × 256 × 3 in [0, 1], zero outside the frame."""
+    def input_tensor(image: NDArray[np.uint8], region: Region, mirror: bool = False) -> NDArray[np.float32]:
+        """The region of ``image`` (RGB) as the model takes it: 1 × 256 × 256 × 3 in [0, 1], zero
+        outside the frame; flipped left–right with ``mirror``."""
         cut = cv2.warpAffine(
             image, region.to_input(), (INPUT_SIZE, INPUT_SIZE), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
         )
+        if mirror:
+            cut = cut[:, ::-1]
         return (cut.astype(np.float32) / 255.0)[None]
 
-    def run(self, image: NDArray[np.uint8], region: Region) -> tuple[BodyLandmarks, NDArray[np.float64]]:
-        """The landmarks in ``region``, and the 39 landmarks' frame pixels (the alignment ones included)."""
+    def run(self, image: NDArray[np.uint8], region: Region, mirror: bool = False) -> tuple[BodyLandmarks, NDArray[np.float64]]:
+        """The landmarks in ``region``, and the 39 landmarks' frame pixels (the alignment ones
+        included). With ``mirror`` the model sees the region flipped left–right, and what it
+        reads is flipped back (x, world x and left against right), so that the answer is in the
+        frame's own terms either way."""
         raw, presence, world = self.session.run(
-            [LANDMARKS_OUTPUT, PRESENCE_OUTPUT, WORLD_OUTPUT], {self.input_name: self.input_tensor(image, region)}
+            [LANDMARKS_OUTPUT, PRESENCE_OUTPUT, WORLD_OUTPUT], {self.input_name: self.input_tensor(image, region, mirror)}
         )
         points = np.asarray(raw, dtype=np.float64).reshape(-1, 5)
+        world_points = np.asarray(world, dtype=np.float64).reshape(-1, 3)
+        if mirror:
+            points = points[mirror_index(len(points))]
+            points[:, 0] = INPUT_SIZE - points[:, 0]
+            world_points = world_points[mirror_index(len(world_points))]
+            world_points[:, 0] = -world_points[:, 0]
         image_xy = region.to_frame(points[:, :2])
-        world_points = np.asarray(world, dtype=np.float64).reshape(-1, 3)[:BODY_LANDMARKS]
+        world_points = world_points[:BODY_LANDMARKS]
         # World landmarks come in the region's axes: turned back by its rotation they are the camera's.
         cos, sin = math.cos(region.rotation), math.sin(region.rotation)
         turned = world_points.copy()
@@ -161,11 +184,34 @@ class BodyLandmarker:
         return found, image_xy
 
     def landmarks(
-        self, image: NDArray[np.uint8], box: NDArray[np.floating] | tuple[float, float, float, float], refine: bool = False
+        self,
+        image: NDArray[np.uint8],
+        box: NDArray[np.floating] | tuple[float, float, float, float],
+        refine: bool = False,
+        mirror: bool = False,
     ) -> BodyLandmarks:
         """One person's landmarks from their box; with ``refine``, a second pass on the region the
-        first pass's alignment landmarks give, as MediaPipe tracks a person from frame to frame."""
+        first pass's alignment landmarks give, as MediaPipe tracks a person from frame to frame;
+        with ``mirror``, θ and its confidence also from a pass on the region flipped (``mirrored_mean``)."""
         found, all_xy = self.run(image, region_from_box(box))
         if refine and found.presence >= 0.5:
             found, _ = self.run(image, region_from_alignment(all_xy[HIP_CENTRE], all_xy[BODY_REACH]))
+        if mirror:
+            flipped, _ = self.run(image, found.region, mirror=True)
+            found = mirrored_mean(found, flipped)
         return found
+
+
+def mirrored_mean(straight: BodyLandmarks, flipped: BodyLandmarks) -> BodyLandmarks:
+    """The mirror test: the model's θ is not symmetric under a left–right flip of its input,
+    though the truth is, so the two readings (the flipped one already turned back) are averaged,
+    each weighted by its confidence; the confidence is their mean. A reading with no θ gives way
+    to the other. Everything but θ and confidence is the straight pass's."""
+    readings = [(t, c) for t, c in ((straight.theta_deg, straight.confidence), (flipped.theta_deg, flipped.confidence)) if t is not None]
+    if not readings:
+        return straight
+    weights = np.array([max(c, 1e-6) for _, c in readings])
+    angles = np.radians([t for t, _ in readings])
+    theta = math.degrees(math.atan2(float(weights @ np.sin(angles)), float(weights @ np.cos(angles)))) % 360.0
+    confidence = float(np.mean([c for _, c in readings])) if len(readings) == 2 else 0.5 * readings[0][1]
+    return replace(straight, theta_deg=theta, confidence=confidence)

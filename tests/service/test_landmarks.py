@@ -19,7 +19,10 @@ from facing.service.landmarks import (
     INPUT_SIZE,
     ROI_SCALE,
     BodyLandmarker,
+    BodyLandmarks,
     Region,
+    mirror_index,
+    mirrored_mean,
     region_from_alignment,
     region_from_box,
     torso_theta,
@@ -239,3 +242,44 @@ def test_any_box_a_client_may_give_reads_finite_landmarks_at_a_fixed_cost(x: flo
     assert found.theta_deg is None or 0.0 <= found.theta_deg < 360.0
     # The region is always cut to the model's 256 × 256, whatever the box: no box costs more.
     assert BodyLandmarker.input_tensor(frame, found.region).shape == (1, 256, 256, 3)
+
+
+def test_the_mirror_index_swaps_each_side_with_the_other_and_is_its_own_inverse() -> None:
+    order = mirror_index(39)
+    assert order[LEFT_SHOULDER] == RIGHT_SHOULDER and order[RIGHT_HIP] == LEFT_HIP and order[NOSE] == NOSE
+    assert [order[i] for i in order] == list(range(39)) and sorted(order) == list(range(39))
+    assert order[33:] == [33, 34, 35, 36, 37, 38]  # the alignment landmarks have no side
+
+
+def test_a_mirrored_pass_reads_the_flipped_frame_as_the_straight_pass_does(pets_dir: Path, video_path: Path) -> None:
+    # The model seeing the region flipped, turned back, must be what it reads of the frame flipped
+    # left-right, turned back: 360° − θ (orientation.md), left and right swapped, x mirrored.
+    labels = pets.split_labels(pets.load_labels(pets_dir), "train")
+    here = np.flatnonzero(labels.frame == FRAME)
+    frame = frame_rgb()
+    flipped_frame = np.ascontiguousarray(frame[:, ::-1])
+    landmarker = BodyLandmarker.load(BUNDLED_BLAZEPOSE)
+    for box in labels.box[here][:4]:
+        x, y, w, h = box
+        region = region_from_box(box)
+        mirrored, _ = landmarker.run(frame, region, mirror=True)
+        seen_flipped, _ = landmarker.run(flipped_frame, region_from_box((frame.shape[1] - x - w, y, w, h)))
+        assert mirrored.theta_deg is not None and seen_flipped.theta_deg is not None
+        assert abs(circular_difference_deg(mirrored.theta_deg, 360.0 - seen_flipped.theta_deg)) < 10.0
+        flipped_back_x = frame.shape[1] - 1 - seen_flipped.image_xy[:, 0]
+        # Not to the pixel: the model is not exactly symmetric, but a side swapped or x unmirrored is a box away.
+        assert np.median(np.abs(mirrored.image_xy[mirror_index(33), 0] - flipped_back_x)) < 0.04 * h
+        assert mirrored.confidence == pytest.approx(seen_flipped.confidence, abs=0.05)
+
+
+def test_the_mirror_test_averages_both_readings_by_their_confidence() -> None:
+    base = BodyLandmarks(region_from_box((0, 0, 10, 10)), np.zeros((33, 2)), np.zeros((33, 3)), np.ones(33), 1.0, 350.0, 0.8)
+    other = BodyLandmarks(base.region, base.image_xy, base.world, base.visibility, 1.0, 10.0, 0.8)
+    both = mirrored_mean(base, other)
+    assert both.theta_deg is not None and abs(circular_difference_deg(both.theta_deg, 0.0)) < 1e-6 and both.confidence == 0.8
+    leaning = mirrored_mean(base, BodyLandmarks(base.region, base.image_xy, base.world, base.visibility, 1.0, 50.0, 0.2))
+    assert leaning.theta_deg is not None and abs(circular_difference_deg(leaning.theta_deg, 350.0)) < 15.0  # the surer one weighs more
+    blind = BodyLandmarks(base.region, base.image_xy, base.world, base.visibility, 1.0, None, 0.0)
+    assert mirrored_mean(base, blind).theta_deg == 350.0 and mirrored_mean(base, blind).confidence == pytest.approx(0.4)
+    assert mirrored_mean(blind, blind) == blind
+    assert mirrored_mean(blind, base).image_xy is blind.image_xy  # all but θ and confidence are the straight pass's
