@@ -181,7 +181,10 @@ def landmark_rows(labels: pets.Labels, probabilities: NDArray[np.floating], keyp
 
     def served(keypoint_degs: list[float | None], kappa: float) -> NDArray[np.float64]:
         return np.array(
-            [fused_orientation(p, h, k, kappa, r).probabilities for p, h, k, r in zip(probabilities, heights, keypoint_degs, readings)]
+            [
+                fused_orientation(p, h, k, kappa, r, elevated=True).probabilities  # PETS's camera is 7 m up
+                for p, h, k, r in zip(probabilities, heights, keypoint_degs, readings)
+            ]
         )
 
     return [

@@ -14,16 +14,17 @@ for the landmarks' confidence c and the person's box height h in pixels: a 70 px
 landmarks' own errors, fitted by maximum likelihood on the 2,064 boxes of the PETS train persons
 (``python -m facing.model.fit_landmarks``, which says how well).
 
-The net is weighed in only where it knows the people: up to ``NET_MAX_HEIGHT_PX``, the 95th
-percentile of the train persons' heights. Above, its 32 × 32 crop has thrown away what the
-landmarks see, and it is close to chance (on the eye-level dev set, 24.6 % top-1, 18 % recall of
-the people who face the camera), so where the landmarks answer for a person that tall, the net's
-probabilities are left out. Chosen on the eye-level dev set between four variants with the fitted
-likelihood (top-1 / within one class / continuous MAE): the net always weighed in, 57.5 % / 84.9 % /
-38.1°; tempered by (119 px / h)², 68.2 / 92.7 / 24.1°; this rule, 70.9 / 95.0 / 20.1°; the landmarks
-alone, 70.4 / 95.0 / 20.0°. On the PETS val persons, where nearly everyone is under the limit, the
-rule and the net always weighed in read the same (66.7 % and 66.4 % top-1, 95.0 % within one),
-and the landmarks alone 63.7 %.
+The net is weighed in only where it knows the people: seen from above their heads, as on the
+PETS camera it was trained on (``elevated_view``: a camera model mounted at least
+``ELEVATED_CAMERA_M`` up), and up to ``NET_MAX_HEIGHT_PX``, the 95th percentile of the train
+persons' heights. Elsewhere, where the landmarks answer, the net's probabilities are left out:
+at eye level its 32 × 32 crop is near chance at every size (on the eye-level dev set's 330 people,
+19.7 % top-1 alone; 33 % of the 30 people ≤ 119 px), and weighing it in for small people, as an
+earlier rule did at every view, cost them (60.0 % against 66.7 % there, 31 % against 50 % on an
+independent set). ``docs/variants.md`` has the question as declared and measured: on the dev set
+the rule "landmarks decide wherever they answer" read 65.8 % top-1 against 65.2 % for the height
+rule alone, leave-one-source-out 65.2 % (25 of 26 folds chose it); on the PETS val persons, where
+the camera is 7 m up, the height rule reads 66.7 % against 63.7 %, so it is kept there.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from facing.service.geometry import CameraModel
+
 # Fitted by `python -m facing.model.fit_landmarks` on the PETS train persons (2026-12-17).
 KAPPA_MAX = 11.36
 HEIGHT_HALF_PX = 63.1
@@ -41,6 +44,9 @@ FLIP_HALF_PX = 32.7
 FLOOR = 0.082
 NET_MAX_HEIGHT_PX = 118.7
 CLASS_CENTRES_RAD = np.radians(np.arange(8) * 45.0)
+# Above people's heads (PETS's camera: 7 m) rather than a robot's (0.5–1.8 m): declared in
+# docs/variants.md before it was measured, not fitted.
+ELEVATED_CAMERA_M = 2.5
 
 
 def landmark_kappa(confidence: float, height_px: float) -> float:
@@ -63,9 +69,16 @@ def landmark_likelihood(theta_deg: float, confidence: float, height_px: float) -
     return np.asarray((1.0 - flip - FLOOR) * straight + flip * mirrored + FLOOR, dtype=np.float64)
 
 
-def net_is_weighed_in(height_px: float) -> bool:
-    """Whether the net's probabilities count beside the landmarks for a person this tall."""
-    return float(height_px) <= NET_MAX_HEIGHT_PX
+def elevated_view(camera: CameraModel | None) -> bool:
+    """Whether the camera sees people from above their heads, as the net's training camera did;
+    without a camera model, a robot's eye level is assumed."""
+    return camera is not None and camera.height_m >= ELEVATED_CAMERA_M
+
+
+def net_is_weighed_in(height_px: float, elevated: bool) -> bool:
+    """Whether the net's probabilities count beside the landmarks for a person this tall, in an
+    elevated view or not (the module's docstring)."""
+    return elevated and float(height_px) <= NET_MAX_HEIGHT_PX
 
 
 def fuse_landmarks(probabilities: NDArray[np.floating], theta_deg: float, confidence: float, height_px: float) -> NDArray[np.float64]:
@@ -75,11 +88,12 @@ def fuse_landmarks(probabilities: NDArray[np.floating], theta_deg: float, confid
     return np.asarray(weighed / weighed.sum(), dtype=np.float64)
 
 
-def track_weight(sources: tuple[str, ...], height_px: float, landmarks_on: bool) -> float:
+def track_weight(sources: tuple[str, ...], height_px: float, landmarks_on: bool, elevated: bool = False) -> float:
     """How far a stream's answer for this person should move their track's smoothed θ: not at all
     where the landmarks are on but were not read for them this frame (a stream reads them in turn)
-    and the answer is the net's alone for someone taller than it knows; there it is near chance,
-    and the track carries what the landmarks last said. Fully otherwise."""
-    if landmarks_on and "landmarks" not in sources and "keypoints" not in sources and not net_is_weighed_in(height_px):
+    and the answer is the net's alone where it would not have counted beside them (eye level, or
+    someone taller than it knows); there it is near chance, and the track carries what the
+    landmarks last said. Fully otherwise."""
+    if landmarks_on and "landmarks" not in sources and "keypoints" not in sources and not net_is_weighed_in(height_px, elevated):
         return 0.0
     return 1.0

@@ -17,6 +17,7 @@ from facing.core.classifier import OrientationClassifier
 from facing.service.detector import Detector
 from facing.service.geometry import CameraModel, FloorPosition, person_position
 from facing.service.grid import OccupancyGrid, open_floor
+from facing.service.landmark_orientation import elevated_view
 from facing.service.landmarks import BodyLandmarker
 from facing.service.pipeline import KnownBoxes, LandmarkPass, Person, analyse_frame
 from facing.service.planner import Candidate, Pose2D, person_in_map, plan
@@ -90,7 +91,8 @@ class Perceiver:
     ) -> Perception:
         """Every person in ``image`` (RGB). With ``known`` boxes the detector is skipped and exactly
         those are classified, in order."""
-        analysis = analyse_frame(image, self.classifier, self.detector, known, self.keypoint_kappa, self.landmarks)
+        elevated = elevated_view(surroundings.camera)
+        analysis = analyse_frame(image, self.classifier, self.detector, known, self.keypoint_kappa, self.landmarks, elevated)
         persons = [self.place(person, surroundings) for person in analysis.persons]
         return Perception(persons, analysis.width, analysis.height, dict(analysis.timings_ms))
 

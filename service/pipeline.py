@@ -100,15 +100,21 @@ def landmark_turn(boxes: NDArray[np.floating], people: int, per_frame: int | Non
 
 
 def fused_orientation(
-    net: NDArray[np.floating], height_px: float, keypoint_deg: float | None, keypoint_kappa: float, landmarks: BodyLandmarks | None
+    net: NDArray[np.floating],
+    height_px: float,
+    keypoint_deg: float | None,
+    keypoint_kappa: float,
+    landmarks: BodyLandmarks | None,
+    elevated: bool = False,
 ) -> Orientation:
     """One person's orientation from every source there is for them.
 
-    The net counts unless the landmarks answer for someone taller than it knows
-    (``landmark_orientation``); the keypoints' and the landmarks' likelihoods multiply in."""
+    The net counts unless the landmarks answer where it does not know the people: at eye level,
+    or, seen from above (``elevated``), for someone taller than it knows (``landmark_orientation``);
+    the keypoints' and the landmarks' likelihoods multiply in."""
     sources: list[Source] = []
     seen = landmarks is not None and landmarks.theta_deg is not None
-    if not seen or net_is_weighed_in(height_px):
+    if not seen or net_is_weighed_in(height_px, elevated):
         probabilities = np.asarray(net, dtype=np.float64)
         sources.append("net")
     else:
@@ -149,12 +155,14 @@ def analyse_frame(
     known: KnownBoxes | None = None,
     keypoint_kappa: float = DEFAULT_KAPPA,
     landmarks: LandmarkPass | None = None,
+    elevated: bool = False,
 ) -> FrameAnalysis:
     """Every person in ``image`` (RGB) with their orientation.
 
     With ``known`` boxes the detector is skipped and exactly those are classified, in order.
     Where there are keypoints, their θ is weighed into the net's probabilities with concentration
     ``keypoint_kappa`` (0: not); with a ``landmarks`` pass, the tallest people's 3D landmarks too.
+    ``elevated``: the camera sees people from above (``landmark_orientation.elevated_view``).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -177,7 +185,9 @@ def analyse_frame(
         read = {i: landmarks.landmarker.landmarks(image, boxes[i], landmarks.refine) for i in landmarks.chosen(boxes)}
         timings["landmarks"] = (time.perf_counter() - t_landmarks) * 1000
     keypoint_degs = [None if k is None or keypoint_kappa <= 0 else keypoint_theta(k) for k in per_person]
-    orientations = [fused_orientation(net[i], float(boxes[i][3]), keypoint_degs[i], keypoint_kappa, read.get(i)) for i in range(len(boxes))]
+    orientations = [
+        fused_orientation(net[i], float(boxes[i][3]), keypoint_degs[i], keypoint_kappa, read.get(i), elevated) for i in range(len(boxes))
+    ]
     rounded_keypoints = [None if person is None else tuple(tuple(round(float(v), 3) for v in k) for k in person) for person in per_person]
     persons = [
         Person(tuple(round(float(v), 2) for v in box), None if s is None else round(s, 4), o, k)  # type: ignore[arg-type]

@@ -28,7 +28,7 @@ from facing.service import strips
 from facing.service.errors import FacingError
 from facing.service.geometry import CameraModel
 from facing.service.imaging import decode_image
-from facing.service.landmark_orientation import track_weight
+from facing.service.landmark_orientation import elevated_view, track_weight
 from facing.service.metrics import Metrics
 from facing.service.perception import Surroundings
 from facing.service.pipeline import KnownBoxes
@@ -293,9 +293,9 @@ class StreamSession:
         self.metrics.persons.inc(len(perception.persons))
         boxes = np.array([seen.person.box for seen in perception.persons], dtype=np.float64).reshape(-1, 4)
         angles = np.array([seen.person.orientation.continuous_deg for seen in perception.persons], dtype=np.float64)
-        landmarks_on = perceiver.landmarks is not None
+        landmarks_on, elevated = perceiver.landmarks is not None, elevated_view(surroundings.camera)
         weights = np.array(
-            [track_weight(seen.person.orientation.sources, seen.person.box[3], landmarks_on) for seen in perception.persons],
+            [track_weight(seen.person.orientation.sources, seen.person.box[3], landmarks_on, elevated) for seen in perception.persons],
             dtype=np.float64,
         )
         tracks = self.tracker.update(boxes, angles, when, self.camera, weights)

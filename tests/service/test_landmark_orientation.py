@@ -59,6 +59,19 @@ def test_a_small_persons_flip_keeps_the_mirror_class_likely() -> None:
     assert small[mirror] - lo.FLOOR > 10 * (large[mirror] - lo.FLOOR) > 0
 
 
-def test_the_net_counts_only_for_people_of_the_sizes_it_learned_from() -> None:
-    assert lo.net_is_weighed_in(80.0) and lo.net_is_weighed_in(lo.NET_MAX_HEIGHT_PX)
-    assert not lo.net_is_weighed_in(lo.NET_MAX_HEIGHT_PX + 1)
+def test_the_net_counts_only_for_people_of_the_sizes_and_the_view_it_learned_from() -> None:
+    assert lo.net_is_weighed_in(80.0, elevated=True) and lo.net_is_weighed_in(lo.NET_MAX_HEIGHT_PX, elevated=True)
+    assert not lo.net_is_weighed_in(lo.NET_MAX_HEIGHT_PX + 1, elevated=True)
+    # At eye level it is near chance at every size: the landmarks decide wherever they answer.
+    assert not any(lo.net_is_weighed_in(h, elevated=False) for h in (20.0, 80.0, lo.NET_MAX_HEIGHT_PX, 500.0))
+
+
+def test_a_view_is_elevated_only_where_a_camera_model_says_it_is_above_peoples_heads() -> None:
+    from facing.service.geometry import CameraModel
+
+    def camera(height_m: float) -> CameraModel:
+        return CameraModel(fx=500.0, fy=500.0, cx=320.0, cy=240.0, height_m=height_m, pitch_rad=0.3)
+
+    assert not lo.elevated_view(None)  # no camera model: a robot's eye level
+    assert not lo.elevated_view(camera(1.2)) and not lo.elevated_view(camera(lo.ELEVATED_CAMERA_M - 0.01))
+    assert lo.elevated_view(camera(lo.ELEVATED_CAMERA_M)) and lo.elevated_view(camera(7.0))

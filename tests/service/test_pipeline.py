@@ -192,17 +192,21 @@ def test_given_boxes_get_landmarks_for_the_tallest_and_the_net_for_the_rest(
     classifier: OrientationClassifier, landmarker: BodyLandmarker, video_path: Path
 ) -> None:
     boxes = gt_boxes()
-    analysis = analyse_frame(frame_rgb(), classifier, HogDetector(), KnownBoxes(boxes), landmarks=LandmarkPass(landmarker, 2))
+    pass_ = LandmarkPass(landmarker, 2)
+    analysis = analyse_frame(frame_rgb(), classifier, HogDetector(), KnownBoxes(boxes), landmarks=pass_, elevated=True)
+    eye_level = analyse_frame(frame_rgb(), classifier, HogDetector(), KnownBoxes(boxes), landmarks=pass_)
     read = set(tallest(boxes, 2))
-    for i, person in enumerate(analysis.persons):
+    for i, (person, level) in enumerate(zip(analysis.persons, eye_level.persons)):
         orientation = person.orientation
         if i in read:
             assert orientation.landmark_deg is not None and 0 <= orientation.landmark_deg < 360
             assert orientation.landmark_confidence is not None and 0 <= orientation.landmark_confidence <= 1
-            # PETS people are under the net's size limit: both count.
-            assert orientation.sources == ("net", "landmarks")
+            # PETS people, seen from above, are under the net's size limit: both count; at eye level the landmarks alone.
+            assert orientation.sources == ("net", "landmarks") and level.orientation.sources == ("landmarks",)
+            assert level.orientation.landmark_deg == orientation.landmark_deg
         else:
             assert orientation.landmark_deg is None and orientation.sources == ("net",)
+            assert level.orientation == orientation  # no landmarks: the net is all there is, in any view
         assert abs(sum(orientation.probabilities) - 1) < 1e-4
     assert analysis.timings_ms["landmarks"] > 0
     alone = analyse_frame(frame_rgb(), classifier, HogDetector(), KnownBoxes(boxes))

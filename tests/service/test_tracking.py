@@ -151,8 +151,9 @@ def test_a_net_only_answer_for_a_tall_person_does_not_move_a_track_while_landmar
     from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX, track_weight
 
     tall, small = NET_MAX_HEIGHT_PX + 50, NET_MAX_HEIGHT_PX - 20
-    assert track_weight(("net",), tall, landmarks_on=True) == 0.0
+    assert track_weight(("net",), tall, landmarks_on=True, elevated=True) == 0.0
     assert track_weight(("net",), tall, landmarks_on=False) == 1.0  # without landmarks the net is all there is
-    assert track_weight(("net",), small, landmarks_on=True) == 1.0
+    assert track_weight(("net",), small, landmarks_on=True, elevated=True) == 1.0
+    assert track_weight(("net",), small, landmarks_on=True, elevated=False) == 0.0  # at eye level it is near chance
     assert track_weight(("landmarks",), tall, landmarks_on=True) == 1.0
     assert track_weight(("net", "keypoints"), tall, landmarks_on=True) == 1.0
