@@ -2,14 +2,15 @@
 
     python -m bench --only robot
 
-Side by side in one run, for the default (HOG), MoveNet as an earlier README's robot line ran
-it (256 px, score 0.2, refined keypoints for 2 at κ = 6), the previous preset (MoveNet at 384 px),
-``--preset robot`` (CenterNet) and its variants:
+Side by side in one run, for the default (CenterNet, 3D landmarks for as many of the tallest as
+the frame budget allows), the paper's route (``--preset paper``: HOG, the net alone), MoveNet as
+an earlier README's robot line ran it (256 px, score 0.2, refined keypoints for 2 at κ = 6), an
+earlier preset (MoveNet at 384 px) and CenterNet with a fixed count of people read:
 - people found on the eye-level dev set: a labelled person counts as found where one detection
   overlaps their box at IoU ≥ 0.3 (one-to-one); the dev set's boxes are not exhaustive, so
   precision comes from PETS09-S2L1, whose ground truth is (every 8th frame, IoU ≥ 0.5);
 - the orientation of the people found, through the served path (``Perceiver.perceive``);
-- ``--preset robot`` on a real server: ``POST /v1/frames`` with the dev set's three-person
+- the default on a real server: ``POST /v1/frames`` with the dev set's three-person
   images at 640×480 (p50 over 30 requests), and a stream of them at 7 fps (p95 age).
 The dev set is measured, never fitted: nothing here chooses a parameter.
 """
@@ -43,13 +44,11 @@ PETS_FRAME_STEP = 8
 ROBOT_SIZE = (640, 480)
 REST_REQUESTS = 30
 STREAM_FPS, STREAM_SECONDS = 7.0, 20.0
-# name → settings (as flags' field names); the preset's own row is what the README's start line runs.
-# The servers whose latency is measured, side by side: the preset, and the previous preset's MoveNet.
+# name → settings (as flags' field names); the default's own row is what `scripts/serve` runs.
+# The servers whose latency is measured, side by side: the default, and MoveNet in CenterNet's place.
 SERVERS: dict[str, list[str]] = {
-    "--preset robot": ["--preset", "robot"],
-    "--preset robot --detector movenet --movenet-size 384 --movenet-score-threshold 0.1": [
-        "--preset",
-        "robot",
+    "the default": [],
+    "--detector movenet --movenet-size 384 --movenet-score-threshold 0.1": [
         "--detector",
         "movenet",
         "--movenet-size",
@@ -59,20 +58,21 @@ SERVERS: dict[str, list[str]] = {
     ],
 }
 PREVIOUS_PRESET = {"detector": "movenet", "movenet_size": 384, "movenet_score_threshold": 0.1, "landmark_people": 3}
+DEFAULT_ROW = "the default (CenterNet, landmarks for the tallest within 200 ms)"
 CONFIGS: dict[str, dict[str, Any]] = {
-    "HOG (the default)": {},
-    "MoveNet 256 px, score 0.2, refined keypoints for 2 at κ 6 (the previous robot line)": {
+    "--preset paper (HOG, the net alone)": {"preset": "paper"},
+    "MoveNet 256 px, score 0.2, refined keypoints for 2 at κ 6 (an earlier robot line)": {
         "detector": "movenet",
         "movenet_refine_people": 2,
         "keypoint_kappa": 6.0,
+        "landmark_people": 0,
     },
-    "MoveNet 384 px, score 0.1, landmarks for the 3 tallest (the previous preset)": PREVIOUS_PRESET,
-    "the previous preset without the keypoints (--keypoint-kappa 0)": {**PREVIOUS_PRESET, "keypoint_kappa": 0.0},
-    "CenterNet, landmarks for the 3 tallest": {"preset": "robot", "landmark_people": 3},
-    "--preset robot (CenterNet, landmarks for the 6 tallest)": {"preset": "robot"},
-    "CenterNet, landmarks for the 10 tallest": {"preset": "robot", "landmark_people": 10},
+    "MoveNet 384 px, score 0.1, landmarks for the 3 tallest (an earlier preset)": PREVIOUS_PRESET,
+    "CenterNet, landmarks for the 3 tallest": {"landmark_people": 3},
+    "CenterNet, landmarks for the 6 tallest (the robot preset until now)": {"landmark_people": 6},
+    DEFAULT_ROW: {},
 }
-PRESET_ROW = "--preset robot (CenterNet, landmarks for the 6 tallest)"
+PRESET_ROW = DEFAULT_ROW
 
 
 def found_people(detected: list[NDArray[np.float64]], persons: Persons, names: list[str]) -> list[tuple[int, int]]:
@@ -210,17 +210,17 @@ def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str
     if not found:
         return ""
     preset = next(r for r in found["detection"] if r["settings"] == PRESET_ROW)
-    rest, stream = found["latency"][:2]  # the preset's own server
+    rest, stream = found["latency"][:2]  # the default's own server
     sent, answered = stream["answered"].split(" of ")[::-1]
     met = {
         "finds ≥ 90 % of the dev set's people": preset["dev_recall"] >= 0.9,
         "precision ≥ 0.9 on PETS": preset["pets_precision"] >= 0.9,
-        "/v1/frames with three people ≤ 150 ms p50": rest["p50_ms"] <= 150,
+        "/v1/frames with three people ≤ 100 ms p50": rest["p50_ms"] <= 100,
         "a 7 fps stream of three people answers every frame with p95 age ≤ 150 ms": stream["age_p95_ms"] <= 150 and sent == answered,
     }
     verdicts = "; ".join(f"{what}: {'met' if ok else 'not met'}" for what, ok in met.items())
     made = f"Made by `{report['robot_command']}` on {report['robot_date']}. " if "robot_command" in report else ""
-    return f"""## The robot's settings at eye level: no boxes given
+    return f"""## The default route at eye level: no boxes given
 
 {made}The server finds the people itself. On the eye-level dev set a labelled person is found where
 one detection overlaps their box at IoU ≥ {EYELEVEL_IOU} (one to one; the set's boxes are not exhaustive, so
@@ -235,6 +235,6 @@ On a real server, side by side, with the dev set's {found["three_person_images"]
 
 {table(found["latency"])}
 
-The eye-level issue's targets for the robot's settings: {verdicts}.
+Issue 24's targets for the default route: {verdicts}.
 
 """

@@ -71,17 +71,18 @@ class Perceiver:
         for them and a landmarker is given."""
         landmarks = None
         if landmarker is not None and settings.landmark_people > 0:
-            landmarks = LandmarkPass(landmarker, settings.landmark_people, settings.landmark_refine)
+            landmarks = LandmarkPass(landmarker, settings.landmark_people, settings.landmark_refine, budget_ms=settings.frame_budget_ms)
         return cls(classifier, detector, settings.keypoint_kappa, settings.robot_radius_m, landmarks)
 
     def with_detector(self, detector: Detector) -> Perceiver:
         return replace(self, detector=detector)
 
     def with_landmark_share(self, per_frame: int, turn: int) -> Perceiver:
-        """The same path with a stream's share of the landmarks this frame (``pipeline.landmark_turn``)."""
+        """The same path with a stream's share of the landmarks this frame (``pipeline.landmark_turn``),
+        which replaces the REST frame budget: a stream's scheduler sets its share by its own."""
         if self.landmarks is None:
             return self
-        return replace(self, landmarks=replace(self.landmarks, per_frame=per_frame, turn=turn))
+        return replace(self, landmarks=replace(self.landmarks, per_frame=per_frame, turn=turn, budget_ms=None))
 
     def perceive(
         self,

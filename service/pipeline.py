@@ -7,7 +7,7 @@ Plain functions over numpy arrays; the HTTP app, the benchmarks and the evaluati
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -63,9 +63,25 @@ class LandmarkPass:
     refine: bool = False  # a second pass on the region the first pass's landmarks give
     per_frame: int | None = None  # a stream's share: this many of the ``people`` a frame, in turn (None: all)
     turn: int = 0  # which of them this frame, counted in frames
+    budget_ms: float | None = None  # REST: read while the frame's analysis has taken less than this (the first always)
 
     def chosen(self, boxes: NDArray[np.floating]) -> list[int]:
         return landmark_turn(boxes, self.people, self.per_frame, self.turn)
+
+    def read(self, boxes: NDArray[np.floating], started: float, image_of: Callable[[int], NDArray[np.uint8]]) -> dict[int, BodyLandmarks]:
+        """The chosen people's landmarks, tallest first, person ``i`` read in ``image_of(i)`` (a
+        frame's people share it; crops are each their own); with a ``budget_ms``, the next one only
+        while the request (since ``started``, a ``perf_counter`` time) has room left for it at the
+        pass's own cost so far, so that a crowd costs the budget, not a pass per person."""
+        read: dict[int, BodyLandmarks] = {}
+        began = time.perf_counter()
+        for n, i in enumerate(self.chosen(boxes)):
+            if n and self.budget_ms is not None:
+                now = time.perf_counter()
+                if (now - started) * 1000 + (now - began) * 1000 / n > self.budget_ms:
+                    break
+            read[i] = self.landmarker.landmarks(image_of(i), boxes[i], self.refine)
+        return read
 
 
 def tallest(boxes: NDArray[np.floating], count: int) -> list[int]:
@@ -182,7 +198,7 @@ def analyse_frame(
     read: dict[int, BodyLandmarks] = {}
     if landmarks is not None:
         t_landmarks = time.perf_counter()
-        read = {i: landmarks.landmarker.landmarks(image, boxes[i], landmarks.refine) for i in landmarks.chosen(boxes)}
+        read = landmarks.read(boxes, start, lambda _: image)
         timings["landmarks"] = (time.perf_counter() - t_landmarks) * 1000
     keypoint_degs = [None if k is None or keypoint_kappa <= 0 else keypoint_theta(k) for k in per_person]
     orientations = [

@@ -66,7 +66,10 @@ class LimitSettings(BaseModel):
 class DetectorSettings(BaseModel):
     """The person detectors: which one by default, and each one's knobs."""
 
-    detector: DetectorName = Field("hog", description="person detector used when a request gives no boxes")
+    # CenterNet finds the large, close, sitting and crowded people of a robot's view (169 of the
+    # eye-level dev set's first 179 at IoU 0.3, MoveNet at 384 px 158, HOG 27) with precision 0.94
+    # on PETS; HOG, the paper's detector, is --preset paper.
+    detector: DetectorName = Field("centernet", description="person detector used when a request gives no boxes")
     nms_iou: float = Field(0.4, gt=0.0, le=1.0, description="non-maximum suppression overlap for detections")
     hog_upscale: float = Field(1.5, gt=0.5, le=4.0, description="frame scale before HOG (its window holds a person 96 px tall)")
     hog_scale_step: float = Field(1.2, gt=1.0, le=2.0, description="HOG pyramid: scale between levels")
@@ -135,10 +138,21 @@ class LandmarkSettings(BaseModel):
     """3D body landmarks (BlazePose GHUM) and their θ, fused into the orientation."""
 
     landmark_people: int = Field(
-        0,
+        32,
         ge=0,
         le=32,
-        description="how many of the tallest people in each frame (or crops) get 3D body landmarks, fused into the orientation; 0: none",
+        description=(
+            "most of a frame's tallest people (or crops) that get 3D body landmarks, fused into the orientation, as far as"
+            " frame_budget_ms (REST) or the stream's budget allows; 0: none (the net alone, as in --preset paper)"
+        ),
+    )
+    frame_budget_ms: float = Field(
+        200.0,
+        gt=0,
+        description=(
+            "REST: the landmark pass reads the tallest people one by one while the frame's analysis has taken less than this"
+            " (the tallest always); the rest keep the net's answer. Streams share theirs by their own budget"
+        ),
     )
     landmark_model_path: Path = Field(BUNDLED_BLAZEPOSE, description="BlazePose GHUM landmark ONNX model (scripts/convert_blazepose)")
     landmark_refine: bool = Field(
@@ -188,12 +202,12 @@ class StreamSettings(BaseModel):
     )
 
 
-# An eye-level robot's settings (README, "Eye level"): CenterNet finds the large, close, sitting
-# and crowded people of a robot's view (169 of the eye-level dev set's 179 at IoU 0.3, MoveNet at
-# 384 px 158, HOG 27) with precision 0.94 on PETS; the six tallest people, a robot's nearest, get
-# 3D landmarks (the net alone is near chance at eye level). `python -m bench --only robot` measures it.
-ROBOT_PRESET: dict[str, Any] = {"detector": "centernet", "landmark_people": 6}
-PRESETS: dict[str, dict[str, Any]] = {"robot": ROBOT_PRESET}
+# The paper's route (README, "Presets"): HOG finds the people and the 32 × 32 net alone says which
+# way they face; near chance at eye level (19.7 % top-1 on the eye-level dev set), kept to
+# reproduce the paper and its PETS numbers. `robot` names the defaults, for settings that say it.
+PAPER_PRESET: dict[str, Any] = {"detector": "hog", "landmark_people": 0}
+ROBOT_PRESET: dict[str, Any] = {"detector": "centernet", "landmark_people": 32}
+PRESETS: dict[str, dict[str, Any]] = {"paper": PAPER_PRESET, "robot": ROBOT_PRESET}
 
 
 # Fields are listed base by base from the last: the server's first, as --help shows them.
@@ -207,9 +221,12 @@ class Settings(
 
     model_config = SettingsConfigDict(env_prefix="FACING_", cli_kebab_case=True, cli_prog_name="python -m facing.service", extra="ignore")
 
-    preset: Literal["robot"] | None = Field(
+    preset: Literal["paper", "robot"] | None = Field(
         None,
-        description="robot: an eye-level robot's settings in one (ROBOT_PRESET: the CenterNet detector, 3D landmarks for the 6 tallest); settings given explicitly still win",
+        description=(
+            "paper: the paper's route (HOG and the net alone); robot: the defaults by name (CenterNet, 3D landmarks for"
+            " as many of the tallest as the budget allows); settings given explicitly still win"
+        ),
     )
 
     @model_validator(mode="before")

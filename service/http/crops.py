@@ -45,7 +45,7 @@ async def post_crops(
         landmarks = runtime.perceiver.landmarks
         found = {}
         if landmarks is not None:
-            found = {i: landmarks.landmarker.landmarks(decoded[i], whole[i], landmarks.refine) for i in landmarks.chosen(whole)}
+            found = landmarks.read(whole, started, lambda i: decoded[i])
         orientations = [fused_orientation(p, float(whole[i][3]), None, 0.0, found.get(i)) for i, p in enumerate(probabilities)]
         metrics.persons.inc(len(orientations))
         return CropsOut(

@@ -41,8 +41,10 @@ def test_a_frame_returns_the_walking_people(http: httpx.Client, jpeg: bytes) -> 
     assert response.status_code == 200, response.text
     body = response.json()
     assert body["image"] == {"width": 768, "height": 576}
-    assert set(body["timings_ms"]) == {"decode", "detect", "classify", "total"}
+    # The default route reads 3D landmarks for the tallest people, as the frame budget allows.
+    assert set(body["timings_ms"]) == {"decode", "detect", "classify", "landmarks", "total"}
     persons = body["persons"]
+    assert any("landmarks" in p["orientation"]["sources"] for p in persons)
     truth = gt_boxes()
     assert len(persons) >= len(truth) // 2
     for person in persons:
@@ -164,8 +166,8 @@ def test_unknown_routes_and_methods_get_json_errors(http: httpx.Client) -> None:
 
 def test_model_endpoint_describes_the_bundled_model(http: httpx.Client) -> None:
     body = http.get("/v1/model").json()
-    assert body["serving"] == {"preset": None, "detector": "hog", "detectors": body["serving"]["detectors"], "landmark_people": 0}
-    assert "hog" in body["serving"]["detectors"]
+    assert body["serving"] == {"preset": None, "detector": "centernet", "detectors": body["serving"]["detectors"], "landmark_people": 32}
+    assert {"hog", "centernet", "movenet"} <= set(body["serving"]["detectors"])
     assert body["config"]["input_size"] == 32
     assert 0 < body["metrics"]["val"]["top1"] <= 1
     assert body["data"]["val_persons"] == [3, 11, 19]

@@ -73,8 +73,8 @@ def server() -> Iterator[tuple[str, int]]:
         (None, 400, {"detect_every": 30}),
         # Budgets under twice HOG's cost of a whole frame: the stream detects in strips and carries
         # the other tracks on predicted boxes, the path on which a box first left the frame.
-        (None, 400, {"budget_ms": 40.0}),
-        ((1280, 720), 250, {"budget_ms": 100.0}),
+        (None, 400, {"budget_ms": 40.0, "detector": "hog"}),
+        ((1280, 720), 250, {"budget_ms": 100.0, "detector": "hog"}),
     ],
     ids=["768x576", "768x576-carried", "768x576-strips", "1280x720-strips"],
 )
@@ -135,7 +135,7 @@ class FailingOnOddHeights(HogDetector):
 
 @pytest.fixture(scope="module")
 def faulty_server() -> Iterator[str]:
-    settings = load_settings([])
+    settings = load_settings(["--detector", "hog"])
     detectors = {**build_detectors(settings), "hog": FailingOnOddHeights()}
     with serve_in_thread(create_app(settings, detectors=detectors)) as url:
         yield url

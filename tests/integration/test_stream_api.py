@@ -101,7 +101,7 @@ def test_bad_messages_get_errors_and_the_stream_goes_on(server_url: str, video_p
         assert receive_json(ws) == {
             "type": "config",
             "budget_ms": 80.0,
-            "detector": "hog",
+            "detector": "centernet",
             "detect_every": "auto",
             "camera": None,
             "walking_fusion": True,
@@ -284,7 +284,8 @@ def test_with_a_camera_and_the_robot_pose_every_located_person_gets_a_goal(serve
 
 def test_a_tight_budget_detects_in_strips_and_keeps_the_tracks(server_url: str, video_path: object) -> None:
     with connect(ws_url(server_url), max_size=None) as ws:
-        ws.send(json.dumps({"type": "config", "budget_ms": 40}))
+        # HOG, whose cost follows the area it searches: a strip of the frame costs a share of it.
+        ws.send(json.dumps({"type": "config", "budget_ms": 40, "detector": "hog"}))
         receive_json(ws)
         answers = []
         for jpeg in frames(video_path, 8):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 import tracemalloc
 from pathlib import Path
 
@@ -270,3 +271,29 @@ def test_in_turn_every_one_of_the_tallest_is_read_within_ceil_people_over_share_
         read |= set(chosen)
     assert read == set(candidates)
     assert landmark_turn(boxes, people, None, 5) == candidates
+
+
+def test_a_rest_landmark_budget_reads_the_tallest_first_and_stops_when_it_is_spent(landmarker: BodyLandmarker, video_path: Path) -> None:
+    boxes = gt_boxes()
+    frame = frame_rgb()
+    order = tallest(boxes, len(boxes))
+    unbounded = LandmarkPass(landmarker, people=len(boxes)).read(boxes, time.perf_counter(), lambda _: frame)
+    assert list(unbounded) == order  # no budget: every chosen person, tallest first
+    roomy = LandmarkPass(landmarker, people=len(boxes), budget_ms=1e6).read(boxes, time.perf_counter(), lambda _: frame)
+    assert list(roomy) == order
+    # A budget already spent when the pass begins still reads the tallest person, and no one else.
+    spent = LandmarkPass(landmarker, people=len(boxes), budget_ms=1.0).read(boxes, time.perf_counter() - 1.0, lambda _: frame)
+    assert list(spent) == order[:1]
+    assert spent[order[0]].theta_deg == unbounded[order[0]].theta_deg
+    # The people count still caps it.
+    assert list(LandmarkPass(landmarker, people=2, budget_ms=1e6).read(boxes, time.perf_counter(), lambda _: frame)) == order[:2]
+
+
+def test_crops_are_read_each_in_its_own_image(landmarker: BodyLandmarker, video_path: Path) -> None:
+    frame = frame_rgb()
+    boxes = gt_boxes()[:2]
+    crops = [np.ascontiguousarray(frame[int(y) : int(y + h), int(x) : int(x + w)]) for x, y, w, h in boxes]
+    whole = np.array([[0.0, 0.0, c.shape[1], c.shape[0]] for c in crops])
+    read = LandmarkPass(landmarker, people=2).read(whole, time.perf_counter(), lambda i: crops[i])
+    for i in range(2):
+        assert read[i].theta_deg == landmarker.landmarks(crops[i], whole[i]).theta_deg

@@ -5,12 +5,15 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from facing.service.settings import BUNDLED_MODEL, ROBOT_PRESET, Settings, load_settings
+from facing.service.settings import BUNDLED_MODEL, PAPER_PRESET, PRESETS, ROBOT_PRESET, Settings, load_settings
 
 
-def test_defaults_serve_the_bundled_model() -> None:
+def test_defaults_serve_the_bundled_model_on_the_accurate_route() -> None:
     settings = load_settings([])
-    assert settings.model_path == BUNDLED_MODEL and settings.detector == "hog"
+    assert settings.model_path == BUNDLED_MODEL and settings.detector == "centernet"
+    # Landmarks for as many of the tallest as the budget allows: the robot preset is the default, named.
+    assert settings.landmark_people == 32 and settings.frame_budget_ms > 0
+    assert {name: getattr(settings, name) for name in ROBOT_PRESET} == ROBOT_PRESET
 
 
 def test_environment_variables_set_values(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -52,14 +55,16 @@ def test_every_validation_error_reads_as_one_line_with_where_and_what() -> None:
     assert validation_message([], "request") == "the request is invalid"
 
 
-def test_the_robot_preset_sets_the_eye_level_settings_and_explicit_ones_win(monkeypatch: pytest.MonkeyPatch) -> None:
-    robot = load_settings(["--preset", "robot"])
-    assert {name: getattr(robot, name) for name in ROBOT_PRESET} == ROBOT_PRESET
-    assert load_settings(["--preset", "robot", "--detector", "movenet"]).detector == "movenet"
-    monkeypatch.setenv("FACING_PRESET", "robot")
+def test_the_presets_set_their_settings_and_explicit_ones_win(monkeypatch: pytest.MonkeyPatch) -> None:
+    for name, preset in PRESETS.items():
+        chosen = load_settings(["--preset", name])
+        assert {field: getattr(chosen, field) for field in preset} == preset
+    assert PAPER_PRESET == {"detector": "hog", "landmark_people": 0}  # the paper's route: HOG and the net alone
+    assert load_settings(["--preset", "paper", "--detector", "movenet"]).detector == "movenet"
+    monkeypatch.setenv("FACING_PRESET", "paper")
     monkeypatch.setenv("FACING_LANDMARK_PEOPLE", "1")
     from_env = load_settings([])
-    assert from_env.detector == "centernet" and from_env.landmark_people == 1
+    assert from_env.detector == "hog" and from_env.landmark_people == 1
     assert load_settings(["--landmark-people", "2"]).landmark_people == 2  # a flag over the environment's preset
 
 
