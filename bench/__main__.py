@@ -8,6 +8,7 @@
     python -m bench --only detection         # the PETS detection table alone (every detector)
     python -m bench --only orientation       # the PETS val persons' orientation table alone
     python -m bench --only orientation --only eyelevel   # both orientation tables, from one run
+    python -m bench --only variants          # the whole eye-level dev set: the default route, issue 24's variants, LOSO
 
 Writes ``docs/benchmarks.md`` and ``docs/benchmarks.json`` with the machine's details. The
 server runs as a real ``python -m facing.service`` on loopback, and the bare pipeline runs in this
@@ -31,7 +32,7 @@ import cv2
 import httpx
 import numpy as np
 
-from bench import eyelevel, robot, tracking
+from bench import eyelevel, robot, tracking, variants
 from bench.box_calibration import detection_f1
 from bench.memory import stream_memory
 from bench.orientation import bench_orientation
@@ -265,11 +266,11 @@ Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpu
 
 {f"Made by `{report['orientation_command']}` on {report['orientation_date']}." + chr(10) + chr(10) if "orientation_command" in report else ""}{table(report.get("orientation", []))}
 
-{eyelevel.markdown(report, table)}{robot.markdown(report, table)}## Person detection on PETS09-S2L1 ({"all" if report["every"] == 1 else f"every {report['every']}th frame,"} {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
+{variants.markdown(report, table)}{eyelevel.markdown(report, table)}{robot.markdown(report, table)}## Person detection on PETS09-S2L1 ({"all" if report["every"] == 1 else f"every {report['every']}th frame,"} {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
 
 {f"Made by `{report['detection_command']}` on {report['detection_date']}." + chr(10) + chr(10) if "detection_command" in report else ""}{table(report["detection"])}
 
-## REST: a 640×480 JPEG of vtest.avi with several people, default HOG detector
+## REST: a 640×480 JPEG of vtest.avi with several people, {report.get("rest_route", "the default settings of the run (HOG and the net alone until 2026-12-21)")}
 
 {table(report["rest"])}
 
@@ -325,6 +326,8 @@ def measure_table(name: str, report: dict[str, Any], args: argparse.Namespace) -
         return eyelevel.bench_eyelevel(args.mediapipe_python)  # its rows and the notes under them
     if name == "orientation":
         return {"orientation": bench_orientation(load_settings([]).model_path, args.mediapipe_python)}
+    if name == "variants":
+        return {"variants": variants.run(args.mediapipe_python)}
     return {"robot": robot.bench_robot()}
 
 
@@ -352,7 +355,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--only",
         action="append",
-        choices=["detection", "stream", "eyelevel", "robot", "orientation"],
+        choices=["detection", "stream", "eyelevel", "robot", "orientation", "variants"],
         help="measure this table alone and update it in benchmarks.json (given more than once: those tables, in one run)",
     )
     args = parser.parse_args(argv)
@@ -376,6 +379,7 @@ def main(argv: list[str] | None = None) -> None:
     print(json.dumps(orientation_rows, indent=1))
     eyelevel_report = eyelevel.bench_eyelevel(args.mediapipe_python)
     print(json.dumps(eyelevel_report, indent=1))
+    variants_report = variants.run(args.mediapipe_python)
     robot_report = robot.bench_robot()
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
     all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
@@ -412,10 +416,12 @@ def main(argv: list[str] | None = None) -> None:
         "classifier": classifier_rows,
         "orientation": orientation_rows,
         **eyelevel_report,
+        "variants": variants_report,
         "robot": robot_report,
         "robot_command": "python -m bench --only robot",
         "robot_date": time.strftime("%Y-%m-%d"),
         "rest": rest,
+        "rest_route": f"the default settings ({settings.detector}, landmarks for up to {settings.landmark_people} people)",
         "stream": stream,
         "tracking_frames": len(tracked),
         "tracking": tracking_report,

@@ -1,5 +1,5 @@
 """Orientation on the eye-level dev set: the net, MoveNet's keypoints, the 3D landmarks, the
-fusions as served, and MediaPipe Pose (full and heavy), all on the same 179 labelled boxes.
+fusions as served, and MediaPipe Pose (full and heavy), all on the same labelled boxes.
 
     python -m bench --only eyelevel [--mediapipe-python .venv-mediapipe/bin/python]
 
@@ -9,8 +9,8 @@ served path itself: ``pipeline.analyse_frame`` on each image with its labelled b
 ``KnownBoxes`` and a ``LandmarkPass`` over all of them (with MoveNet's refined keypoints given
 beside the boxes for the route that weighs them in), so what is measured is what is served. A
 route that gives no answer for a person (no keypoints, no torso, no pose) counts as wrong in
-top-1, within one class, balanced accuracy and per-class recall, which are all over the 179
-persons; the continuous angle's mean error is over the persons answered. MediaPipe runs in its
+top-1, within one class, balanced accuracy and per-class recall, which are all over every
+person; the continuous angle's mean error is over the persons answered. MediaPipe runs in its
 own interpreter (``bench/mediapipe_peer.py``) and its world landmarks are read by two rules,
 orientation.md's joints rule and the shoulder line the service reads its own landmarks by; its
 heavy landmark model is not in the wheel, so it is fetched from the npm package
@@ -289,6 +289,7 @@ def served_notes(persons: Persons, orientations: Sequence[Orientation]) -> dict[
     return {
         "route": SERVED_ROUTE,
         "persons": len(persons),
+        "images": len(set(persons.image)),
         "net_max_height_px": NET_MAX_HEIGHT_PX,
         "taller_than_net_max": int(np.sum(persons.box[:, 3] > NET_MAX_HEIGHT_PX)),
         "net_left_out": int(sum("net" not in o.sources for o in orientations)),
@@ -557,9 +558,9 @@ def conclusions(notes: dict[str, Any], rows: list[dict[str, Any]]) -> str:
         f"The chosen route is `{notes['route']}`: top-1 {chosen['top-1 (all)']:.3f}, within one class"
         f" {chosen['within one class (all)']:.3f} and continuous MAE {chosen['MAE continuous (°, answered)']}° over all"
         f" {notes['persons']} persons.",
-        f"For people taller than `NET_MAX_HEIGHT_PX` = {notes['net_max_height_px']:g} px (the 95th percentile of the PETS"
-        f" train persons' heights; {notes['taller_than_net_max']} of the {notes['persons']} here) the net's probabilities are"
-        f" left out wherever the landmarks answer ({notes['net_left_out']} persons), since its 32 × 32 crop has lost what they see.",
+        f"With no camera model the view is taken to be eye level, where the 32 × 32 net is near chance at every size, so its"
+        f" probabilities are left out wherever the landmarks answer ({notes['net_left_out']} of the {notes['persons']} persons;"
+        f" `landmark_orientation.py`, `docs/variants.md`).",
         f"Over the {notes['sure']} `sure` labels its top-1 is {notes['top1_sure']:.3f}, over the {notes['unsure']} `unsure`"
         f" ones {notes['top1_unsure']:.3f}.",
         f"What limits the targets is the labels as much as the route: {notes['unsure']} of {notes['persons']} persons"
@@ -588,16 +589,20 @@ def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str
     made = f"Made by `{report['eyelevel_command']}` on {report['eyelevel_date']}. " if "eyelevel_command" in report else ""
     peers = any(r["route"].startswith("MediaPipe") for r in rows)
     notes = report.get("eyelevel_notes")
-    return f"""## Orientation on the eye-level dev set (179 persons in 96 images, labelled boxes given)
+    persons = notes["persons"] if notes else 179
+    images = f" in {notes['images']} images" if notes and "images" in notes else ""
+    sure = f"the {notes['sure']} persons" if notes else "the persons"
+    counts = notes["class_persons"] if notes else []
+    class_text = f"The classes hold {and_list([str(n) for n in counts])} persons: read the thin diagonal ones as noisy. " if counts else ""
+    return f"""## Orientation on the eye-level dev set ({persons} persons{images}, labelled boxes given)
 
 {made}Real people near eye level, large in the frame (`../shared/data/eyelevel-dev`, for measuring
 only; nothing is fitted to it). Every route gets the labelled boxes; the fused routes are the
 served path itself (`analyse_frame` on each image with its boxes and landmarks for all of them).
 Top-1, within one class, balanced accuracy (the mean of the eight per-class recalls) and the
-recalls count **all 179 persons**, a person without an answer as wrong; the continuous angle's
-mean error is over the persons answered; `top-1 (sure labels)` is top-1 over the 125 persons
-labelled `sure`, again all of them. The classes hold 79, 10, 12, 6, 33, 5, 18 and 16 persons: read
-the thin diagonal ones as noisy. Milliseconds per person on one thread, a route's time over the
+recalls count **all {persons} persons**, a person without an answer as wrong; the continuous angle's
+mean error is over the persons answered; `top-1 (sure labels)` is top-1 over {sure}
+labelled `sure`, again all of them. {class_text}Milliseconds per person on one thread, a route's time over the
 whole set over its persons: the net cuts and classifies an image's persons in one batch (median of
 {NET_PASSES} passes over the set); a served route's time is that of its `analyse_frame` calls (the net,
 the landmarks and the fusion), plus MoveNet's where it weighs the keypoints in.{"" if peers else " MediaPipe Pose is left out: run with `--mediapipe-python` to add it."}

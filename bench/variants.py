@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,15 +25,19 @@ from numpy.typing import NDArray
 from bench.eyelevel import (
     Models,
     Persons,
+    classes_and_angles,
+    classes_of_thetas,
     default_dir,
     landmark_readings,
     load_images,
     load_persons,
     mediapipe_thetas,
     net_probabilities,
+    scores,
+    served_orientations,
 )
 from facing.core.metrics import class_distance
-from facing.core.orientation import NUM_CLASSES, angle_from_probabilities, angle_to_class, circular_difference_deg
+from facing.core.orientation import NUM_CLASSES
 from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX, fuse_landmarks
 from facing.service.landmarks import BodyLandmarks
 
@@ -40,6 +45,9 @@ V1_PERSONS = 179  # the dev set's first version: its first rows (README)
 HEIGHT_BANDS = ((0.0, 119.0, "≤ 119 px"), (119.0, 300.0, "120–300 px"), (300.0, float("inf"), "> 300 px"))
 FALLBACK_CONFIDENCE = 0.5  # A3: fixed in docs/variants.md before the run, not fitted
 TIE_POINTS = 0.005  # docs/variants.md: within half a point, the cheaper variant wins
+SERVED = "the default route, as served (analyse_frame on the boxes)"
+MEDIAPIPE_SHOULDERS = "MediaPipe heavy, shoulder line"
+MEDIAPIPE_JOINTS = "MediaPipe heavy, joints rule"
 
 
 @dataclass(frozen=True)
@@ -53,15 +61,12 @@ class Answers:
 
     @classmethod
     def of_probabilities(cls, probabilities: NDArray[np.floating]) -> Answers:
-        p = np.asarray(probabilities, dtype=np.float64).reshape(-1, NUM_CLASSES)
-        return cls(np.argmax(p, axis=1).astype(np.int64), angle_from_probabilities(p), p.max(axis=1))
+        predicted, angles = classes_and_angles(probabilities)
+        return cls(predicted, angles, np.asarray(probabilities, dtype=np.float64).reshape(-1, NUM_CLASSES).max(axis=1))
 
     @classmethod
     def of_thetas(cls, thetas: Sequence[float | None]) -> Answers:
-        angles = np.array([np.nan if t is None else t for t in thetas], dtype=np.float64)
-        answered = ~np.isnan(angles)
-        predicted = np.full(len(angles), -1, dtype=np.int64)
-        predicted[answered] = angle_to_class(angles[answered])
+        predicted, angles = classes_of_thetas(list(thetas))
         return cls(predicted, angles, np.full(len(angles), np.nan))
 
     def right(self, persons: Persons) -> NDArray[np.bool_]:
@@ -106,29 +111,28 @@ def share(values: NDArray[np.bool_]) -> float | None:
 
 
 def breakdown(persons: Persons, answers: Answers) -> dict[str, Any]:
-    """Everything issue 24 asks to see beside top-1."""
+    """Everything issue 24 asks to see beside top-1 (``eyelevel.scores``'s measures, then the splits)."""
     label, predicted = persons.label, answers.predicted
+    measured = scores(predicted, answers.angle_deg, label, persons.theta_deg, persons.sure)
     answered = predicted >= 0
     right = answered & (predicted == label)
     distance = np.where(answered, class_distance(np.where(answered, predicted, 0), label), NUM_CLASSES)
-    recall = [float(np.mean(right[label == k])) if np.any(label == k) else np.nan for k in range(NUM_CLASSES)]
-    errors = np.abs(circular_difference_deg(persons.theta_deg[answered], answers.angle_deg[answered]))
     v1 = np.arange(len(persons)) < V1_PERSONS
     heights = persons.box[:, 3]
     sources = np.array(persons.source)
     out: dict[str, Any] = {
         "persons": len(persons),
-        "answered": share(answered),
-        "top1": share(right),
-        "within_one_class": share(distance <= 1),
-        "balanced_accuracy": round(float(np.nanmean(recall)), 3),
-        "mae_deg": round(float(np.mean(errors)), 1) if len(errors) else None,
-        "top1_sure": share(right[persons.sure]),
+        "answered": round(measured.answered, 3),
+        "top1": round(measured.top1, 3),
+        "within_one_class": round(measured.within_one_class, 3),
+        "balanced_accuracy": round(measured.balanced_accuracy, 3),
+        "mae_deg": None if np.isnan(measured.mae_deg) else round(measured.mae_deg, 1),
+        "top1_sure": round(measured.top1_sure, 3),
         "top1_unsure": share(right[~persons.sure]),
         "top1_v1": share(right[v1]),
         "top1_v2": share(right[~v1]),
         "front_back_swaps": int(np.sum(distance == NUM_CLASSES // 2)),
-        "recall_per_class": [None if np.isnan(r) else round(r, 3) for r in recall],
+        "recall_per_class": [None if np.isnan(r) else round(float(r), 3) for r in measured.recall],
         "height_bands": {
             name: {"persons": int(np.sum(inside)), "top1": share(right[inside])}
             for low, high, name in HEIGHT_BANDS
@@ -136,7 +140,7 @@ def breakdown(persons: Persons, answers: Answers) -> dict[str, Any]:
         },
         "per_source": {
             str(source): {"persons": int(np.sum(sources == source)), "top1": share(right[sources == source])}
-            for source in sorted(set(persons.source), key=lambda s: -int(np.sum(sources == s)))
+            for source in sorted(set(persons.source), key=lambda s: (-int(np.sum(sources == s)), s))
         },
     }
     if not np.all(np.isnan(answers.confidence)):
@@ -205,7 +209,16 @@ def run(mediapipe_python: str | None, directory: Path | None = None, progress: C
     refined, refined_ms = landmark_readings(persons, images, models.landmarker, refine=True)
     progress(f"landmarks, refined: {refined_ms:.1f} ms a person")
 
-    routes: dict[str, Answers] = {"net alone": Answers.of_probabilities(net)}
+    served, served_ms = served_orientations(persons, images, models)
+    progress(f"the default route as served (analyse_frame): {served_ms:.1f} ms a person")
+    routes: dict[str, Answers] = {
+        SERVED: Answers(
+            np.array([o.class_ for o in served], dtype=np.int64),
+            np.array([o.continuous_deg for o in served], dtype=np.float64),
+            np.array([max(o.probabilities) for o in served], dtype=np.float64),
+        ),
+        "net alone": Answers.of_probabilities(net),
+    }
     for name, found in (("B1", one_pass), ("B2", mirrored), ("B3", refined)):
         routes[f"landmarks alone, {name}"] = Answers.of_thetas([f.theta_deg for f in found])
     # Question A with B1 in place, then question B with A's winner.
@@ -218,6 +231,7 @@ def run(mediapipe_python: str | None, directory: Path | None = None, progress: C
     question_b = leave_one_source_out(persons, {b: routes[f"{rule} + {b}"].right(persons) for b in ("B1", "B2", "B3")}, ("B1", "B2", "B3"))
     report: dict[str, Any] = {
         "persons": len(persons),
+        "served_ms_per_person": round(served_ms, 1),
         "sources": len(set(persons.source)),
         "ms_per_person": {"B1": round(one_ms, 1), "B2": round(mirrored_ms, 1), "B3": round(refined_ms, 1)},
         "question_a": question_a,
@@ -226,8 +240,8 @@ def run(mediapipe_python: str | None, directory: Path | None = None, progress: C
     report["pets_val"] = pets_val(models)
     if mediapipe_python:
         peer = mediapipe_thetas(mediapipe_python, persons, images, complexity=2)
-        routes["MediaPipe heavy, joints rule"] = Answers.of_thetas(peer.joints)
-        routes["MediaPipe heavy, shoulder line"] = Answers.of_thetas(peer.shoulders)
+        routes[MEDIAPIPE_JOINTS] = Answers.of_thetas(peer.joints)
+        routes[MEDIAPIPE_SHOULDERS] = Answers.of_thetas(peer.shoulders)
     report["routes"] = {name: breakdown(persons, answers) for name, answers in routes.items()}
     return report
 
@@ -257,11 +271,192 @@ def pets_val(models: Models) -> dict[str, Any]:
 
 def mirror_readings(persons: Persons, images: dict[str, NDArray[np.uint8]], models: Models) -> tuple[list[BodyLandmarks], float]:
     """The landmarks with the mirror test (B2), one call per person as the service makes them."""
-    import time
-
     started = time.perf_counter()
     found = [models.landmarker.landmarks(images[name], box, mirror=True) for name, box in zip(persons.image, persons.box)]
     return found, (time.perf_counter() - started) * 1000 / max(1, len(persons))
+
+
+# --- The section of docs/benchmarks.md -------------------------------------------------------
+
+# Issue 24's targets on the whole dev set, labelled boxes, default settings.
+TARGETS = {
+    "top1": 0.76,
+    "within_one_class": 0.96,
+    "balanced_accuracy": 0.70,
+    "mae_deg": 17.0,
+    "top1_sure": 0.85,
+    "small_top1": 0.75,
+    "source_top1": 0.55,
+    "loso_gap": 0.03,
+    "v2_lead_over_mediapipe": 0.10,
+}
+
+
+def pct(value: float | None) -> str:
+    return "–" if value is None else f"{100 * value:.1f} %"
+
+
+def route_rows(routes: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    rows = []
+    for name, b in routes.items():
+        bands = b["height_bands"]
+        rows.append(
+            {
+                "route": name,
+                "top-1": pct(b["top1"]),
+                "within one": pct(b["within_one_class"]),
+                "balanced": pct(b["balanced_accuracy"]),
+                "MAE": f"{b['mae_deg']}°",
+                "sure": pct(b["top1_sure"]),
+                "unsure": pct(b["top1_unsure"]),
+                "v1": pct(b["top1_v1"]),
+                "v2": pct(b["top1_v2"]),
+                **{f"{band} ({bands[band]['persons']})": pct(bands[band]["top1"]) for band in bands},
+                "front–back swaps": b["front_back_swaps"],
+            }
+        )
+    return rows
+
+
+def target_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
+    served = report["routes"][SERVED]
+    small = served["height_bands"][HEIGHT_BANDS[0][2]]["top1"]
+    big_sources = {name: v for name, v in served["per_source"].items() if v["persons"] >= 10}
+    worst = min(big_sources.items(), key=lambda item: item[1]["top1"])
+    loso = report["question_a"]["loso_top1"], report["question_b"]["loso_top1"]
+    gap = served["top1"] - min(loso)
+    checks: list[tuple[str, str, str, bool | None]] = [
+        ("top-1", f"≥ {pct(TARGETS['top1'])}", pct(served["top1"]), served["top1"] >= TARGETS["top1"]),
+        (
+            "within one class",
+            f"≥ {pct(TARGETS['within_one_class'])}",
+            pct(served["within_one_class"]),
+            served["within_one_class"] >= TARGETS["within_one_class"],
+        ),
+        (
+            "balanced accuracy",
+            f"≥ {pct(TARGETS['balanced_accuracy'])}",
+            pct(served["balanced_accuracy"]),
+            served["balanced_accuracy"] >= TARGETS["balanced_accuracy"],
+        ),
+        ("MAE", f"≤ {TARGETS['mae_deg']:g}°", f"{served['mae_deg']}°", served["mae_deg"] <= TARGETS["mae_deg"]),
+        (
+            "top-1, labels marked sure",
+            f"≥ {pct(TARGETS['top1_sure'])}",
+            pct(served["top1_sure"]),
+            served["top1_sure"] >= TARGETS["top1_sure"],
+        ),
+        ("top-1, people ≤ 119 px", f"≥ {pct(TARGETS['small_top1'])}", pct(small), small is not None and small >= TARGETS["small_top1"]),
+        (
+            "every source with 10 or more people",
+            f"≥ {pct(TARGETS['source_top1'])}",
+            f"lowest {pct(worst[1]['top1'])} ({worst[0]}, {worst[1]['persons']})",
+            worst[1]["top1"] >= TARGETS["source_top1"],
+        ),
+        (
+            "leave-one-source-out against the full set",
+            f"within {100 * TARGETS['loso_gap']:.0f} points",
+            f"{pct(min(loso))} against {pct(served['top1'])}",
+            gap <= TARGETS["loso_gap"] + 1e-9,
+        ),
+    ]
+    peer = report["routes"].get(MEDIAPIPE_SHOULDERS), report["routes"].get(MEDIAPIPE_JOINTS)
+    if all(peer):
+        best = max(p["top1_v2"] for p in peer if p)
+        lead = served["top1_v2"] - best
+        checks.append(
+            (
+                "v2 alone: ahead of MediaPipe heavy (its better rule)",
+                f"by ≥ {100 * TARGETS['v2_lead_over_mediapipe']:.0f} points",
+                f"{pct(served['top1_v2'])} against {pct(best)}",
+                lead >= TARGETS["v2_lead_over_mediapipe"],
+            )
+        )
+    else:
+        checks.append(("v2 alone: ahead of MediaPipe heavy", "by ≥ 10 points", "not measured (no --mediapipe-python)", None))
+    return [{"target": t, "wanted": w, "measured": m, "met": "–" if ok is None else "yes" if ok else "**no**"} for t, w, m, ok in checks]
+
+
+def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str]) -> str:
+    """The section of ``docs/benchmarks.md``, or nothing where the report has no variants."""
+    found = report.get("variants")
+    if not found:
+        return ""
+    made = f"Made by `{report['variants_command']}` on {report['variants_date']}. " if "variants_command" in report else ""
+    routes = found["routes"]
+    served = routes[SERVED]
+    peer = routes.get(MEDIAPIPE_SHOULDERS)
+    sources = [
+        {
+            "source": name,
+            "persons": v["persons"],
+            "the default route": pct(v["top1"]),
+            **({"MediaPipe heavy, shoulder line": pct(peer["per_source"][name]["top1"])} if peer else {}),
+        }
+        for name, v in served["per_source"].items()
+    ]
+    classes = [
+        {"route": name, **{str(k): pct(r) for k, r in enumerate(routes[name]["recall_per_class"])}}
+        for name in (SERVED, MEDIAPIPE_SHOULDERS)
+        if name in routes
+    ]
+    deciles = [
+        {"decile": k + 1, "persons": d["persons"], "mean confidence": round(d["confidence"], 3), "top-1": pct(d["top1"])}
+        for k, d in enumerate(served.get("calibration", []))
+    ]
+    choices = [
+        {
+            "question": q,
+            "chosen on all 26 sources": found[key]["chosen"],
+            "its top-1": pct(found[key]["chosen_top1"]),
+            "leave-one-source-out top-1": pct(found[key]["loso_top1"]),
+            "folds that chose it": f"{found[key]['folds_choosing_it']} of {found[key]['folds']}",
+        }
+        for q, key in (("A: where the net counts", "question_a"), ("B: looks through the landmark model", "question_b"))
+    ]
+    pets_rows = [
+        {"rule": rule, "top-1": pct(v["top1"]), "within one": pct(v["within_one_class"])}
+        for rule, v in found["pets_val"].items()
+        if rule != "persons"
+    ]
+    ms = found["ms_per_person"]
+    return f"""## Orientation on the whole eye-level dev set: the default route, the declared variants, MediaPipe
+
+{made}All {found["persons"]} persons of `../shared/data/eyelevel-dev` (v1: its first {V1_PERSONS}; v2: the rest) from
+{found["sources"]} sources, labelled boxes given. The set is measure-only; the variants and the rule choosing
+between them were declared in [`docs/variants.md`](variants.md) before this ran. The default route's row is the
+served path itself (`analyse_frame`); A1–A3 are the fusion's rules for where the net counts, B1–B3 one pass,
+the mirror test and the refined pass (landmark milliseconds per person: {ms["B1"]}, {ms["B2"]}, {ms["B3"]}).
+A person without an answer is wrong; MAE is over the persons answered. Height bands by the box's height.
+
+{table(route_rows(routes))}
+
+The choices, each with its leave-one-source-out figure (chosen on 25 sources, scored on the one left out):
+
+{table(choices)}
+
+Question A's rules on the PETS val persons ({found["pets_val"]["persons"]} labelled boxes; camera 7 m up), where the net
+was trained: the served rule keeps A1 there, for a camera model 2.5 m up or higher.
+
+{table(pets_rows)}
+
+Per source (top-1):
+
+{table(sources)}
+
+Recall per class:
+
+{table(classes)}
+
+Calibration of the default route: persons in ten equal groups by the largest probability it states.
+
+{table(deciles)}
+
+Against issue 24's targets (the whole dev set, labelled boxes, default settings):
+
+{table(target_rows(found))}
+
+"""
 
 
 def main(argv: list[str] | None = None) -> None:

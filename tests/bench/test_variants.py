@@ -1,0 +1,161 @@
+"""bench/variants.py: the fusion rules it compares, the leave-one-source-out choice, the breakdown
+and the section it writes, on persons built by hand (and, slow, a few real dev images)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bench import variants
+from bench.eyelevel import Persons, default_dir, load_images, load_persons
+from facing.core.orientation import NUM_CLASSES
+from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX
+from facing.service.landmarks import BodyLandmarks, region_from_box
+from facing.service.pipeline import fused_orientation
+
+
+def reading(theta: float | None, confidence: float) -> BodyLandmarks:
+    return BodyLandmarks(region_from_box((0, 0, 10, 10)), np.zeros((33, 2)), np.zeros((33, 3)), np.ones(33), 1.0, theta, confidence)
+
+
+def persons(labels: list[int], sources: list[str], heights: list[float] | None = None) -> Persons:
+    n = len(labels)
+    h = heights or [200.0] * n
+    return Persons(
+        tuple(f"{i}.jpg" for i in range(n)),
+        np.array([[0.0, 0.0, 50.0, hh] for hh in h]),
+        np.array(labels, dtype=np.float64) * 45.0,
+        np.array(labels, dtype=np.int64),
+        np.array([True] * n),
+        tuple(sources),
+    )
+
+
+def test_the_three_rules_weigh_the_net_in_where_each_says() -> None:
+    sure, unsure, blind = reading(90.0, 0.95), reading(90.0, 0.3), reading(None, 0.0)
+    small, tall = NET_MAX_HEIGHT_PX - 1, NET_MAX_HEIGHT_PX + 1
+    assert variants.net_counts("A1", small, sure) and not variants.net_counts("A1", tall, sure)
+    assert not variants.net_counts("A2", small, sure) and not variants.net_counts("A2", small, unsure)
+    assert variants.net_counts("A3", small, unsure) and not variants.net_counts("A3", small, sure)
+    assert not variants.net_counts("A3", tall, unsure)
+    assert all(variants.net_counts(rule, tall, blind) for rule in ("A1", "A2", "A3"))  # no θ: the net is all there is
+    with pytest.raises(ValueError, match="A4"):
+        variants.net_counts("A4", small, sure)
+
+
+def test_the_served_fusion_is_rule_a2_at_eye_level_and_a1_seen_from_above() -> None:
+    rng = np.random.default_rng(0)
+    net = rng.dirichlet(np.ones(NUM_CLASSES), size=4)
+    boxes = np.array([[0.0, 0.0, 30.0, h] for h in (60.0, 100.0, 150.0, 400.0)])
+    found = [reading(t, c) for t, c in ((10.0, 0.9), (100.0, 0.4), (200.0, 0.99), (300.0, 0.7))]
+    for rule, elevated in (("A2", False), ("A1", True)):
+        ours = variants.fused(rule, net, boxes, found)
+        served = [fused_orientation(p, float(b[3]), None, 0.0, f, elevated).probabilities for p, b, f in zip(net, boxes, found)]
+        np.testing.assert_allclose(ours, np.array(served), atol=1e-5)
+
+
+def test_the_choice_takes_the_best_and_gives_a_near_tie_to_the_cheaper() -> None:
+    inside = np.ones(1000, dtype=bool)
+    right = {"B1": np.arange(1000) < 600, "B2": np.arange(1000) < 604, "B3": np.arange(1000) < 700}
+    assert variants.choose(right, inside, ("B1", "B2", "B3")) == "B3"
+    near = {"B1": right["B1"], "B2": right["B2"]}  # 0.4 points apart: within the half point
+    assert variants.choose(near, inside, ("B1", "B2")) == "B1"
+    assert variants.choose(near, inside, ("B2", "B1")) == "B2"
+
+
+def test_leaving_a_source_out_scores_it_by_the_choice_made_without_it() -> None:
+    # Source "a" alone favours X; the other two favour Y. Left out, "a" is scored by Y.
+    who = persons([0] * 12, ["a"] * 4 + ["b"] * 4 + ["c"] * 4)
+    x = np.array([1, 1, 1, 1, 0, 0, 0, 1, 0, 0, 0, 1], dtype=bool)
+    y = np.array([0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1], dtype=bool)
+    found = variants.leave_one_source_out(who, {"X": x, "Y": y}, ("X", "Y"))
+    assert found["chosen"] == "Y" and found["chosen_top1"] == pytest.approx(8 / 12, abs=1e-3)
+    assert found["fold_choices"] == {"a": "Y", "b": "X", "c": "X"}
+    # a by Y (0 of 4), b by X (1 of 4), c by X (1 of 4).
+    assert found["loso_top1"] == pytest.approx(2 / 12, abs=1e-3) and found["folds_choosing_it"] == 1
+
+
+def test_the_breakdown_splits_by_version_height_source_and_confidence() -> None:
+    labels = [0, 4, 2, 6] * 50 + [0] * 10
+    who = persons(labels, ["a"] * 100 + ["b"] * 110, heights=[80.0] * 60 + [200.0] * 100 + [500.0] * 50)
+    predicted = np.array(labels, dtype=np.int64)
+    predicted[:10] = (predicted[:10] + 4) % 8  # ten front–back swaps, all in v1 and among the small
+    predicted[200:] = -1  # the last ten unanswered
+    confidence = np.linspace(0.2, 1.0, len(labels))
+    answers = variants.Answers(predicted, np.where(predicted >= 0, predicted * 45.0, np.nan), confidence)
+    b = variants.breakdown(who, answers)
+    assert b["persons"] == 210 and b["front_back_swaps"] == 10
+    assert b["top1"] == pytest.approx(190 / 210, abs=1e-3) and b["answered"] == pytest.approx(200 / 210, abs=1e-3)
+    assert b["top1_v1"] == pytest.approx(169 / 179, abs=1e-3) and b["top1_v2"] == pytest.approx(21 / 31, abs=1e-3)
+    assert b["height_bands"]["≤ 119 px"] == {"persons": 60, "top1": pytest.approx(50 / 60, abs=1e-3)}
+    assert b["height_bands"]["> 300 px"]["persons"] == 50
+    assert list(b["per_source"]) == ["b", "a"] and b["per_source"]["b"]["persons"] == 110
+    deciles = b["calibration"]
+    assert len(deciles) == 10 and sum(d["persons"] for d in deciles) == 210
+    assert [d["confidence"] for d in deciles] == sorted(d["confidence"] for d in deciles)
+    # The swapped are the least confident, the unanswered ten the most (11 right and 10 wrong in the last group).
+    assert deciles[0]["top1"] < deciles[5]["top1"] == 1.0 and deciles[-1]["top1"] == pytest.approx(11 / 21, abs=1e-3)
+
+
+def report_with(top1: float, loso: float, v2: float, peer_v2: float) -> dict[str, object]:
+    def route(t: float, v2_: float) -> dict[str, object]:
+        return {
+            "top1": t,
+            "within_one_class": 0.97,
+            "balanced_accuracy": 0.72,
+            "mae_deg": 16.0,
+            "top1_sure": 0.86,
+            "top1_unsure": 0.5,
+            "top1_v1": t,
+            "top1_v2": v2_,
+            "front_back_swaps": 1,
+            "recall_per_class": [0.5] * 8,
+            "height_bands": {"≤ 119 px": {"persons": 30, "top1": 0.8}, "120–300 px": {"persons": 200, "top1": t}},
+            "per_source": {"a": {"persons": 40, "top1": 0.6}, "b": {"persons": 5, "top1": 0.2}},
+            "calibration": [{"confidence": 0.5, "top1": 0.5, "persons": 33}],
+        }
+
+    question = {"chosen": "A2", "chosen_top1": top1, "loso_top1": loso, "folds_choosing_it": 25, "folds": 26, "fold_choices": {}}
+    return {
+        "persons": 330,
+        "sources": 26,
+        "ms_per_person": {"B1": 17.0, "B2": 30.0, "B3": 26.0},
+        "question_a": question,
+        "question_b": question,
+        "pets_val": {"persons": 681, "A1": {"top1": 0.667, "within_one_class": 0.95}},
+        "routes": {
+            variants.SERVED: route(top1, v2),
+            variants.MEDIAPIPE_SHOULDERS: route(0.5, peer_v2),
+            variants.MEDIAPIPE_JOINTS: route(0.4, 0.3),
+        },
+    }
+
+
+def test_the_targets_are_judged_from_the_numbers() -> None:
+    good = {r["target"]: r["met"] for r in variants.target_rows(report_with(0.77, 0.75, 0.75, 0.6))}
+    assert set(good.values()) == {"yes"}  # the source of 5 people is not judged
+    bad = {r["target"]: r["met"] for r in variants.target_rows(report_with(0.70, 0.60, 0.65, 0.6))}
+    assert bad["top-1"] == bad["leave-one-source-out against the full set"] == "**no**"
+    assert bad["v2 alone: ahead of MediaPipe heavy (its better rule)"] == "**no**"
+
+
+def test_the_section_renders_every_table_or_nothing() -> None:
+    def table(rows: list[dict[str, object]]) -> str:
+        return f"<{len(rows)} rows>"
+
+    text = variants.markdown({"variants": report_with(0.77, 0.75, 0.75, 0.6)}, table)
+    assert text.startswith("## Orientation on the whole eye-level dev set") and text.count("rows>") == 7
+    assert variants.markdown({}, table) == ""
+
+
+@pytest.mark.slow
+def test_the_run_on_a_few_real_dev_images(tmp_path: object) -> None:
+    everyone = load_persons(default_dir())
+    assert len(set(everyone.source)) >= 26 and all(everyone.source)  # every person says where they came from
+    first = list(dict.fromkeys(everyone.image))[:3]
+    some = everyone.subset([i for i, name in enumerate(everyone.image) if name in first])
+    images = load_images(default_dir(), some.image)
+    models = variants.Models.bundled()
+    mirrored, ms = variants.mirror_readings(some, images, models)
+    assert len(mirrored) == len(some) and ms > 0
+    assert all(m.theta_deg is None or 0 <= m.theta_deg < 360 for m in mirrored)
