@@ -2,8 +2,8 @@
 
     python -m bench --only robot
 
-Side by side in one run, for the default (CenterNet, 3D landmarks for as many of the tallest as
-the frame budget allows), the paper's route (``--preset paper``: HOG, the net alone), MoveNet as
+Side by side in one run, for the default (CenterNet, 3D landmarks for every person, up to the 32
+tallest), the paper's route (``--preset paper``: HOG, the net alone), MoveNet as
 an earlier README's robot line ran it (256 px, score 0.2, refined keypoints for 2 at κ = 6), an
 earlier preset (MoveNet at 384 px) and CenterNet with a fixed count of people read:
 - people found on the eye-level dev set: a labelled person counts as found where one detection
@@ -58,7 +58,7 @@ SERVERS: dict[str, list[str]] = {
     ],
 }
 PREVIOUS_PRESET = {"detector": "movenet", "movenet_size": 384, "movenet_score_threshold": 0.1, "landmark_people": 3}
-DEFAULT_ROW = "the default (CenterNet, landmarks for the tallest within 200 ms)"
+DEFAULT_ROW = "the default (CenterNet, landmarks for every person, up to 32)"
 CONFIGS: dict[str, dict[str, Any]] = {
     "--preset paper (HOG, the net alone)": {"preset": "paper"},
     "MoveNet 256 px, score 0.2, refined keypoints for 2 at κ 6 (an earlier robot line)": {

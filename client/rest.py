@@ -64,6 +64,7 @@ class _Requests:
         camera: dict[str, float] | None,
         robot: dict[str, float] | None,
         map_id: str | None,
+        budget_ms: float | None = None,
     ) -> dict[str, Any]:
         data = read_image(image)
         params: dict[str, str] = {}
@@ -75,6 +76,8 @@ class _Requests:
             params["robot"] = json.dumps(robot)
         if map_id is not None:
             params["map_id"] = map_id
+        if budget_ms is not None:
+            params["budget_ms"] = repr(float(budget_ms))
         return {"content": data, "params": params, "headers": {"Content-Type": media_type(data)}}
 
     @staticmethod
@@ -141,10 +144,13 @@ class FacingClient:
         camera: dict[str, float] | None = None,
         robot: dict[str, float] | None = None,
         map_id: str | None = None,
+        budget_ms: float | None = None,
     ) -> FrameResult:
         """Every person in a JPEG or PNG (bytes or a path); with ``boxes``, exactly those. With a
-        ``camera`` model, floor positions; with the ``robot`` pose too, a goal per person."""
-        return FrameResult.from_json(self._call("POST", "/v1/frames", **_Requests.frame(image, boxes, camera, robot, map_id)))
+        ``camera`` model, floor positions; with the ``robot`` pose too, a goal per person. With
+        ``budget_ms``, the landmark pass reads the tallest people while the analysis has taken less."""
+        request = _Requests.frame(image, boxes, camera, robot, map_id, budget_ms)
+        return FrameResult.from_json(self._call("POST", "/v1/frames", **request))
 
     def classify_crops(self, images: Sequence[ImageInput]) -> list[Orientation]:
         """One orientation per pre-cut person crop, in order."""
@@ -203,8 +209,10 @@ class AsyncFacingClient:
         camera: dict[str, float] | None = None,
         robot: dict[str, float] | None = None,
         map_id: str | None = None,
+        budget_ms: float | None = None,
     ) -> FrameResult:
-        return FrameResult.from_json(await self._call("POST", "/v1/frames", **_Requests.frame(image, boxes, camera, robot, map_id)))
+        request = _Requests.frame(image, boxes, camera, robot, map_id, budget_ms)
+        return FrameResult.from_json(await self._call("POST", "/v1/frames", **request))
 
     async def classify_crops(self, images: Sequence[ImageInput]) -> list[Orientation]:
         return crops_result(await self._call("POST", "/v1/crops", **_Requests.crops(images)))

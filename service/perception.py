@@ -77,6 +77,12 @@ class Perceiver:
     def with_detector(self, detector: Detector) -> Perceiver:
         return replace(self, detector=detector)
 
+    def with_budget(self, budget_ms: float | None) -> Perceiver:
+        """The same path with a REST request's own latency budget for the landmark pass (None: the settings')."""
+        if self.landmarks is None or budget_ms is None:
+            return self
+        return replace(self, landmarks=replace(self.landmarks, budget_ms=budget_ms))
+
     def with_landmark_share(self, per_frame: int, turn: int) -> Perceiver:
         """The same path with a stream's share of the landmarks this frame (``pipeline.landmark_turn``),
         which replaces the REST frame budget: a stream's scheduler sets its share by its own."""

@@ -143,15 +143,17 @@ class LandmarkSettings(BaseModel):
         le=32,
         description=(
             "most of a frame's tallest people (or crops) that get 3D body landmarks, fused into the orientation, as far as"
-            " frame_budget_ms (REST) or the stream's budget allows; 0: none (the net alone, as in --preset paper)"
+            " a REST budget (budget_ms, frame_budget_ms) or the stream's budget allows; 0: none (the net alone, as in --preset paper)"
         ),
     )
-    frame_budget_ms: float = Field(
-        200.0,
+    # No clock by default: the same frame gets the same answer, however busy the machine is.
+    frame_budget_ms: float | None = Field(
+        None,
         gt=0,
         description=(
-            "REST: the landmark pass reads the tallest people one by one while the frame's analysis has taken less than this"
-            " (the tallest always); the rest keep the net's answer. Streams share theirs by their own budget"
+            "REST: a latency budget for the landmark pass (a request's budget_ms wins): the tallest people are read one by one"
+            " while the frame's analysis has taken less than this, the tallest always, the rest keep the net's answer;"
+            " none: all of the landmark_people tallest. Streams share theirs by their own budget"
         ),
     )
     landmark_model_path: Path = Field(BUNDLED_BLAZEPOSE, description="BlazePose GHUM landmark ONNX model (scripts/convert_blazepose)")

@@ -70,6 +70,14 @@ async def post_frame(
         str | None, Query(description="JSON robot pose in the map frame (x, y, yaw): with a camera model, adds a goal per person")
     ] = None,
     map_id: Annotated[str | None, Query(description="the stored map the goals are planned on (default: open floor)")] = None,
+    budget_ms: Annotated[
+        float | None,
+        Query(
+            gt=0,
+            le=60000,
+            description="a latency budget for the landmark pass: the tallest people are read while the analysis has taken less (the tallest always)",
+        ),
+    ] = None,
     image: Annotated[bytes | None, File(description="the JPEG or PNG (required in a multipart body)")] = None,
     form_boxes: Annotated[str | None, Form(alias="boxes", description="JSON list of [x, y, w, h] pixel boxes")] = None,
 ) -> FrameOut:
@@ -99,7 +107,8 @@ async def post_frame(
         height, width = pixels.shape[:2]
         given = None if boxes_text is None else parse_boxes(boxes_text, width, height, settings.max_boxes)
         surroundings = Surroundings(camera_model, None if robot_pose is None else robot_pose.pose(), grid)
-        perception = runtime.perceiver.perceive(pixels, surroundings, None if given is None else KnownBoxes(given))
+        perceiver = runtime.perceiver.with_budget(budget_ms)
+        perception = perceiver.perceive(pixels, surroundings, None if given is None else KnownBoxes(given))
         perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
         metrics.observe_timings(perception.timings_ms)
         metrics.persons.inc(len(perception.persons))

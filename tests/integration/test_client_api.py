@@ -35,6 +35,9 @@ def test_the_client_classifies_a_frame_with_and_without_boxes(server_url: str) -
         given = client.classify_frame(jpeg, boxes=boxes)
         assert [list(p.box) for p in given.persons] == [[round(v, 2) for v in b] for b in boxes]
         assert all(0 <= p.orientation.class_ < 8 for p in given.persons)
+        assert all("landmarks" in p.orientation.sources for p in given.persons)  # the default route reads them all
+        hurried = client.classify_frame(jpeg, boxes=boxes, budget_ms=0.001)  # spent at once: the tallest alone
+        assert ["landmarks" in p.orientation.sources for p in hurried.persons].count(True) == 1
 
 
 def test_a_persons_sighting_plans_as_what_the_robot_saw_and_offers_a_second_look(server_url: str) -> None:
@@ -100,6 +103,9 @@ def test_the_async_client_does_frames_crops_and_plans(server_url: str) -> None:
             assert await client.is_ready()
             frame, crops = await asyncio.gather(client.classify_frame(jpeg), client.classify_crops([crop, crop]))
             assert frame.persons and len(crops) == 2 and crops[0] == crops[1]
+            boxes = gt_boxes()[:2].tolist()
+            hurried = await client.classify_frame(jpeg, boxes=boxes, budget_ms=0.001)
+            assert ["landmarks" in p.orientation.sources for p in hurried.persons].count(True) == 1
             plan = await client.plan({"x": 2.0, "y": 0.0, "facing_yaw": 0.0}, {"x": 0.0, "y": 0.0, "yaw": 0.0})
             assert plan.goal is not None and plan.goal.observed_class == 0 and len(plan.candidates) == 64
 

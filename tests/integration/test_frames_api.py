@@ -55,6 +55,25 @@ def test_a_frame_returns_the_walking_people(http: httpx.Client, jpeg: bytes) -> 
     assert np.mean(overlaps >= 0.5) >= 0.6
 
 
+def test_every_person_gets_landmarks_unless_a_budget_runs_out(http: httpx.Client, jpeg: bytes) -> None:
+    truth = gt_boxes()
+    params = {"boxes": json.dumps(truth.tolist())}
+
+    def read(**extra: str) -> list[bool]:
+        response = http.post("/v1/frames", params={**params, **extra}, content=jpeg, headers={"Content-Type": "image/jpeg"})
+        assert response.status_code == 200, response.text
+        return ["landmarks" in p["orientation"]["sources"] for p in response.json()["persons"]]
+
+    assert all(read())  # no budget: all of them, whatever the machine's load
+    assert all(read(budget_ms="60000"))
+    # A budget spent before the pass begins reads the tallest person alone; the rest keep the net's answer.
+    tight = read(budget_ms="0.001")
+    assert tight == [i == int(np.argmax(truth[:, 3])) for i in range(len(truth))]
+    for bad in ("0", "-5", "soon", "1e9"):
+        response = http.post("/v1/frames", params={**params, "budget_ms": bad}, content=jpeg, headers={"Content-Type": "image/jpeg"})
+        assert response.status_code == 422 and "budget_ms" in response.json()["error"]["message"], response.text
+
+
 def test_given_boxes_are_classified_in_order(http: httpx.Client, jpeg: bytes) -> None:
     truth = gt_boxes()[::-1]  # any order is kept
     response = http.post("/v1/frames", params={"boxes": json.dumps(truth.tolist())}, content=jpeg, headers={"Content-Type": "image/jpeg"})

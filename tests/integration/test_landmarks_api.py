@@ -120,16 +120,19 @@ def test_a_tight_budget_with_movenet_detects_the_whole_frame_every_few_frames_no
             assert len(after["persons"]) == len(before["persons"])
 
 
-def test_the_robot_preset_is_said_in_the_log_and_in_v1_model(tmp_path: Path) -> None:
+def test_the_paper_preset_is_said_in_the_log_and_in_v1_model_and_serves_the_net_alone(tmp_path: Path) -> None:
     from facing.service.settings import PRESETS
 
     log_path = tmp_path / "server.log"
-    with running_server(["--preset", "robot"], log_path=log_path) as url:
+    with running_server(["--preset", "paper"], log_path=log_path) as url:
         serving = httpx.get(f"{url}/v1/model", timeout=30).json()["serving"]
-    robot = PRESETS["robot"]
-    assert serving["preset"] == "robot" and serving["detector"] == robot["detector"] == "centernet"
-    assert serving["landmark_people"] == robot["landmark_people"] > 0
-    assert f"serving with preset robot, detector centernet (of {', '.join(serving['detectors'])})" in log_path.read_text()
+        body = httpx.post(f"{url}/v1/frames", content=encode(frame_rgb()), headers={"Content-Type": "image/jpeg"}, timeout=60).json()
+    paper = PRESETS["paper"]
+    assert serving["preset"] == "paper" and serving["detector"] == paper["detector"] == "hog"
+    assert serving["landmark_people"] == paper["landmark_people"] == 0
+    assert f"serving with preset paper, detector hog (of {', '.join(serving['detectors'])}), no landmark pass" in log_path.read_text()
+    assert body["persons"] and all(p["orientation"]["sources"] == ["net"] for p in body["persons"])
+    assert "landmarks" not in body["timings_ms"]
 
 
 def test_a_server_says_its_detector_and_landmark_pass_in_v1_model(landmark_server: str) -> None:

@@ -12,7 +12,7 @@ def test_defaults_serve_the_bundled_model_on_the_accurate_route() -> None:
     settings = load_settings([])
     assert settings.model_path == BUNDLED_MODEL and settings.detector == "centernet"
     # Landmarks for as many of the tallest as the budget allows: the robot preset is the default, named.
-    assert settings.landmark_people == 32 and settings.frame_budget_ms > 0
+    assert settings.landmark_people == 32 and settings.frame_budget_ms is None  # no clock: the same frame, the same answer
     assert {name: getattr(settings, name) for name in ROBOT_PRESET} == ROBOT_PRESET
 
 
