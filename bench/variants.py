@@ -15,7 +15,7 @@ import json
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +37,7 @@ from bench.eyelevel import (
     served_orientations,
 )
 from facing.core.metrics import class_distance
-from facing.core.orientation import NUM_CLASSES
+from facing.core.orientation import NUM_CLASSES, circular_difference_deg
 from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX, fuse_landmarks
 from facing.service.landmarks import BodyLandmarks
 
@@ -229,9 +229,18 @@ def run(mediapipe_python: str | None, directory: Path | None = None, progress: C
     for name, found in (("B2", mirrored), ("B3", refined)):
         routes[f"{rule} + {name}"] = Answers.of_probabilities(fused(rule, net, persons.box, found))
     question_b = leave_one_source_out(persons, {b: routes[f"{rule} + {b}"].right(persons) for b in ("B1", "B2", "B3")}, ("B1", "B2", "B3"))
+    coefficients, readings = pets_train_correction(models)
+    progress(f"D2 fitted on {readings} PETS train readings: {np.round(coefficients, 2).tolist()}")
+    corrected = [f if f.theta_deg is None else replace(f, theta_deg=side_corrected(f.theta_deg, coefficients)) for f in one_pass]
+    routes["landmarks alone, D2"] = Answers.of_thetas([f.theta_deg for f in corrected])
+    routes[f"{rule} + B1 + D2"] = Answers.of_probabilities(fused(rule, net, persons.box, corrected))
+    question_d = leave_one_source_out(
+        persons, {"D1": routes[f"{rule} + B1"].right(persons), "D2": routes[f"{rule} + B1 + D2"].right(persons)}, ("D1", "D2")
+    )
     report: dict[str, Any] = {
         "persons": len(persons),
         "served_ms_per_person": round(served_ms, 1),
+        "question_d": {**question_d, "coefficients_deg": [round(float(c), 3) for c in coefficients], "pets_train_readings": readings},
         "sources": len(set(persons.source)),
         "ms_per_person": {"B1": round(one_ms, 1), "B2": round(mirrored_ms, 1), "B3": round(refined_ms, 1)},
         "question_a": question_a,
@@ -244,6 +253,42 @@ def run(mediapipe_python: str | None, directory: Path | None = None, progress: C
         routes[MEDIAPIPE_SHOULDERS] = Answers.of_thetas(peer.shoulders)
     report["routes"] = {name: breakdown(persons, answers) for name, answers in routes.items()}
     return report
+
+
+# --- Question D: a side-view correction fitted on the PETS train persons ----------------------
+
+
+def side_terms(theta_deg: NDArray[np.floating]) -> NDArray[np.float64]:
+    t = np.radians(np.asarray(theta_deg, dtype=np.float64))
+    return np.stack([np.sin(t), np.cos(t), np.sin(2 * t), np.cos(2 * t)], axis=-1)
+
+
+def fit_side_correction(
+    measured_deg: NDArray[np.floating], true_deg: NDArray[np.floating], weights: NDArray[np.floating]
+) -> NDArray[np.float64]:
+    """D2's four numbers: least squares of the wrapped error (truth − measured, degrees) on
+    sin θ, cos θ, sin 2θ, cos 2θ of the measured θ, each reading weighed by ``weights``."""
+    error = circular_difference_deg(np.asarray(true_deg, dtype=np.float64), np.asarray(measured_deg, dtype=np.float64))
+    root = np.sqrt(np.asarray(weights, dtype=np.float64))
+    coefficients, *_ = np.linalg.lstsq(side_terms(measured_deg) * root[:, None], error * root, rcond=None)
+    return np.asarray(coefficients, dtype=np.float64)
+
+
+def side_corrected(theta_deg: float, coefficients: NDArray[np.float64]) -> float:
+    return float((theta_deg + side_terms(np.array([theta_deg]))[0] @ coefficients) % 360.0)
+
+
+def pets_train_correction(models: Models) -> tuple[NDArray[np.float64], int]:
+    """D2 fitted on the PETS train persons' landmarks (every box), and how many readings it used."""
+    from facing.model import pets
+
+    labels = pets.split_labels(pets.load_labels(), "train")
+    frames = pets.read_frames(pets.default_video_path(), {int(f) for f in labels.frame})
+    found = [models.landmarker.landmarks(frames[int(n)], box) for n, box in zip(labels.frame, labels.box)]
+    seen = [i for i, f in enumerate(found) if f.theta_deg is not None]
+    measured = np.array([found[i].theta_deg for i in seen], dtype=np.float64)
+    weights = np.array([found[i].confidence for i in seen], dtype=np.float64)
+    return fit_side_correction(measured, labels.theta_deg[seen], weights), len(seen)
 
 
 def pets_val(models: Models) -> dict[str, Any]:
@@ -412,7 +457,12 @@ def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str
             "leave-one-source-out top-1": pct(found[key]["loso_top1"]),
             "folds that chose it": f"{found[key]['folds_choosing_it']} of {found[key]['folds']}",
         }
-        for q, key in (("A: where the net counts", "question_a"), ("B: looks through the landmark model", "question_b"))
+        for q, key in (
+            ("A: where the net counts", "question_a"),
+            ("B: looks through the landmark model", "question_b"),
+            ("D: a side-view correction fitted on PETS train", "question_d"),
+        )
+        if key in found
     ]
     pets_rows = [
         {"rule": rule, "top-1": pct(v["top1"]), "within one": pct(v["within_one_class"])}

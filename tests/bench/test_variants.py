@@ -159,3 +159,24 @@ def test_the_run_on_a_few_real_dev_images(tmp_path: object) -> None:
     mirrored, ms = variants.mirror_readings(some, images, models)
     assert len(mirrored) == len(some) and ms > 0
     assert all(m.theta_deg is None or 0 <= m.theta_deg < 360 for m in mirrored)
+
+
+def test_the_side_correction_recovers_a_lean_toward_the_front_and_wraps_its_answers() -> None:
+    rng = np.random.default_rng(1)
+    truth = rng.uniform(0, 360, 2000)
+    lean = np.array([12.0, 0.0, -4.0, 2.0])  # truth − measured as a function of the measured θ
+    # The measured θ that a lean of `lean` leaves, found by fixed-point iteration from the truth.
+    measured = truth.copy()
+    for _ in range(50):
+        measured = (truth - variants.side_terms(measured) @ lean) % 360
+    noisy = (measured + rng.normal(0, 3, len(truth))) % 360
+    fitted = variants.fit_side_correction(noisy, truth, np.ones(len(truth)))
+    np.testing.assert_allclose(fitted, lean, atol=0.6)
+    corrected = np.array([variants.side_corrected(t, fitted) for t in noisy])
+    assert np.all((corrected >= 0) & (corrected < 360))
+    residual = np.abs(((corrected - truth) + 180) % 360 - 180)
+    assert np.median(residual) < 3.0  # back to the noise
+    # Weights count: readings weighed zero do not move the fit.
+    junk = np.r_[noisy, rng.uniform(0, 360, 500)]
+    weights = np.r_[np.ones(len(noisy)), np.zeros(500)]
+    np.testing.assert_allclose(variants.fit_side_correction(junk, np.r_[truth, rng.uniform(0, 360, 500)], weights), fitted, atol=1e-6)
