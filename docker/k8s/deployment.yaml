@@ -33,8 +33,8 @@ spec:
               value: "4"
             - name: FACING_ONNX_THREADS
               value: "1"
-            # The memory bound (README, "Limits") within the 1 GiB limit: about 230 MiB idle, 150 MiB
-            # per frame in flight, three copies of a body per open connection: 230 + 2 × 150 + 16 × 3 × 4 MiB.
+            # The memory bound (README, "Limits") within the 1 GiB limit: about 265 MiB idle, 150 MiB
+            # per frame in flight, three copies of a body per open connection: 265 + 2 × 150 + 16 × 3 × 4 MiB.
             - name: FACING_MAX_CONCURRENT_FRAMES
               value: "2"
             - name: FACING_MAX_CONNECTIONS

@@ -100,7 +100,8 @@ def test_the_notes_count_what_limits_the_chosen_route() -> None:
         "MAE continuous (°, answered)": 50.0,
     }
     prose = " ".join(conclusions(notes, [made]).split())  # wrapped at spaces
-    assert SERVED_ROUTE in prose and f"{NET_MAX_HEIGHT_PX:g} px" in prose and "0.333" in prose and "25%" in prose
+    assert SERVED_ROUTE in prose and "0.333" in prose and "25%" in prose
+    assert "left out wherever the landmarks answer (2 of the 4 persons" in prose  # eye level: the net where they do not
     assert conclusions(notes, []) == ""
 
 
