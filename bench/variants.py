@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -37,7 +38,16 @@ from bench.eyelevel import (
     served_orientations,
 )
 from facing.core.metrics import class_distance
-from facing.core.orientation import NUM_CLASSES, circular_difference_deg
+from facing.core.orientation import (
+    BLAZEPOSE_SHOULDERS,
+    CAMERA_AHEAD_Z_UP,
+    NUM_CLASSES,
+    angle_to_class,
+    circular_difference_deg,
+    optical_to_z_up,
+    shoulder_theta,
+    theta_from_facing,
+)
 from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX, fuse_landmarks
 from facing.service.landmarks import BodyLandmarks
 
@@ -237,9 +247,18 @@ def run(mediapipe_python: str | None, directory: Path | None = None, progress: C
     question_d = leave_one_source_out(
         persons, {"D1": routes[f"{rule} + B1"].right(persons), "D2": routes[f"{rule} + B1 + D2"].right(persons)}, ("D1", "D2")
     )
+    train, train_theta = pets_train_readings(models)
+    rendered, rendered_theta = rendered_readings(models)
+    progress(f"E2: {len(rendered)} rendered people read, {sum(f.theta_deg is not None for f in rendered)} with a θ")
+    head = fit_head([*rendered, *train], np.r_[rendered_theta, train_theta])
+    routes[f"{rule} + B1 + E2"] = Answers.of_probabilities(head_fused(head, net, one_pass))
+    question_e = leave_one_source_out(
+        persons, {"E1": routes[f"{rule} + B1"].right(persons), "E2": routes[f"{rule} + B1 + E2"].right(persons)}, ("E1", "E2")
+    )
     report: dict[str, Any] = {
         "persons": len(persons),
         "served_ms_per_person": round(served_ms, 1),
+        "question_e": {**question_e, "rendered_people": len(rendered), "pets_train_readings": len(train)},
         "question_d": {**question_d, "coefficients_deg": [round(float(c), 3) for c in coefficients], "pets_train_readings": readings},
         "sources": len(set(persons.source)),
         "ms_per_person": {"B1": round(one_ms, 1), "B2": round(mirrored_ms, 1), "B3": round(refined_ms, 1)},
@@ -280,15 +299,103 @@ def side_corrected(theta_deg: float, coefficients: NDArray[np.float64]) -> float
 
 def pets_train_correction(models: Models) -> tuple[NDArray[np.float64], int]:
     """D2 fitted on the PETS train persons' landmarks (every box), and how many readings it used."""
+    found, truth = pets_train_readings(models)
+    seen = [i for i, f in enumerate(found) if f.theta_deg is not None]
+    measured = np.array([found[i].theta_deg for i in seen], dtype=np.float64)
+    weights = np.array([found[i].confidence for i in seen], dtype=np.float64)
+    return fit_side_correction(measured, truth[seen], weights), len(seen)
+
+
+# --- Question E: a head over more landmark cues, trained on rendered people and PETS train -----
+
+RENDERED_PEOPLE, RENDER_SEED = 3000, 24
+
+
+def line_theta(world: NDArray[np.float64], left: int, right: int) -> float | None:
+    """``shoulder_theta``'s rule on another left/right pair of landmarks."""
+    moved = world.copy()
+    moved[list(BLAZEPOSE_SHOULDERS)] = world[[left, right]]
+    return shoulder_theta(moved)
+
+
+def nose_theta(world: NDArray[np.float64]) -> float | None:
+    """θ of the nose's bearing from the shoulders' midpoint on the ground plane (where the head points)."""
+    z_up = optical_to_z_up(world)
+    middle = z_up[list(BLAZEPOSE_SHOULDERS)].mean(axis=0)
+    bearing = z_up[0] - middle
+    if float(np.hypot(bearing[0], bearing[1])) < 1e-3:
+        return None
+    return float(theta_from_facing(middle[:2], bearing[:2], CAMERA_AHEAD_Z_UP[:2]))
+
+
+def landmark_features(found: BodyLandmarks) -> NDArray[np.float64]:
+    """E2's twelve numbers for one person's landmarks (zeros for an angle there is none of)."""
+
+    def circle(theta: float | None) -> list[float]:
+        return [0.0, 0.0] if theta is None else [math.sin(math.radians(theta)), math.cos(math.radians(theta))]
+
+    v = found.visibility
+    return np.array(
+        [
+            *circle(found.theta_deg),
+            *circle(line_theta(found.world, 23, 24)),
+            *circle(nose_theta(found.world)),
+            v[0],
+            v[11],
+            v[12],
+            v[23],
+            v[24],
+            found.presence,
+        ],
+        dtype=np.float64,
+    )
+
+
+def rendered_readings(models: Models, n: int = RENDERED_PEOPLE, seed: int = RENDER_SEED) -> tuple[list[BodyLandmarks], NDArray[np.float64]]:
+    """``n`` people from the synthetic renderer, each read by the bundled BlazePose on their tight box, and their θ."""
+    from facing.core.config import ModelConfig
+    from facing.model.synth.generate import CHUNK, Generator
+    from facing.model.synth.style import DEFAULT_STYLE, STYLES
+
+    generator = Generator(ModelConfig(), STYLES[DEFAULT_STYLE])
+    found, thetas = [], []
+    for start in range(0, n, CHUNK):
+        for person in generator.frames(seed, list(range(start, min(n, start + CHUNK)))):
+            found.append(models.landmarker.landmarks(person.frame, person.box))
+            thetas.append(person.theta_deg)
+    return found, np.array(thetas, dtype=np.float64)
+
+
+def fit_head(readings: Sequence[BodyLandmarks], theta_deg: NDArray[np.float64]) -> Any:
+    """E2: scikit-learn's multinomial logistic regression (its defaults) over standardised features."""
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    seen = [i for i, f in enumerate(readings) if f.theta_deg is not None]
+    features = np.stack([landmark_features(readings[i]) for i in seen])
+    head = make_pipeline(StandardScaler(), LogisticRegression(max_iter=5000))
+    head.fit(features, angle_to_class(theta_deg[seen]))
+    if list(head.classes_) != list(range(NUM_CLASSES)):
+        raise ValueError(f"the head's training set lacks classes: it has {list(head.classes_)}")
+    return head
+
+
+def head_fused(head: Any, net: NDArray[np.floating], readings: Sequence[BodyLandmarks]) -> NDArray[np.float64]:
+    """E2's answer: the head's probabilities where the landmarks answer, the net's elsewhere (A2)."""
+    out = np.asarray(net, dtype=np.float64).copy()
+    seen = [i for i, f in enumerate(readings) if f.theta_deg is not None]
+    if seen:
+        out[seen] = head.predict_proba(np.stack([landmark_features(readings[i]) for i in seen]))
+    return out
+
+
+def pets_train_readings(models: Models) -> tuple[list[BodyLandmarks], NDArray[np.float64]]:
     from facing.model import pets
 
     labels = pets.split_labels(pets.load_labels(), "train")
     frames = pets.read_frames(pets.default_video_path(), {int(f) for f in labels.frame})
-    found = [models.landmarker.landmarks(frames[int(n)], box) for n, box in zip(labels.frame, labels.box)]
-    seen = [i for i, f in enumerate(found) if f.theta_deg is not None]
-    measured = np.array([found[i].theta_deg for i in seen], dtype=np.float64)
-    weights = np.array([found[i].confidence for i in seen], dtype=np.float64)
-    return fit_side_correction(measured, labels.theta_deg[seen], weights), len(seen)
+    return [models.landmarker.landmarks(frames[int(n)], box) for n, box in zip(labels.frame, labels.box)], labels.theta_deg
 
 
 def pets_val(models: Models) -> dict[str, Any]:
@@ -461,6 +568,7 @@ def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str
             ("A: where the net counts", "question_a"),
             ("B: looks through the landmark model", "question_b"),
             ("D: a side-view correction fitted on PETS train", "question_d"),
+            ("E: a head over more landmark cues (rendered people and PETS train)", "question_e"),
         )
         if key in found
     ]

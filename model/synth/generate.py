@@ -66,6 +66,18 @@ class Sample:
     pose: str
 
 
+@dataclass
+class RenderedPerson:
+    """One rendered person before cropping: the frame, their tight box, θ, the pose's name, and
+    the generator that drew them (cropping goes on drawing from it)."""
+
+    frame: NDArray[np.uint8]
+    box: NDArray[np.float64]  # [x, y, w, h] of the person's pixels
+    theta_deg: float
+    pose: str
+    rng: np.random.Generator
+
+
 def load_backgrounds() -> list[NDArray[np.uint8]]:
     images = []
     for name in BACKGROUND_FILES:
@@ -159,7 +171,9 @@ class Generator:
         self.renderer = Renderer(FRAME_WIDTH, FRAME_HEIGHT, self.body.faces, int(self.body.model.template_vertices.shape[0]))
         self.backgrounds = load_backgrounds()
 
-    def make(self, seed: int, indices: list[int]) -> list[Sample]:
+    def frames(self, seed: int, indices: list[int]) -> list[RenderedPerson]:
+        """Each index's person rendered whole in a frame on a background, with their tight box and
+        their θ as the camera sees them; the same seed and index give the same person."""
         from facing.model.synth.appearance import vertex_colours
         from facing.model.synth.camera import sample_camera
         from facing.model.synth.poses import sample_pose
@@ -168,7 +182,7 @@ class Generator:
         phenotypes = np.stack([sample_phenotypes(r, self.body.phenotype_labels) for r in rngs])
         poses = [sample_pose(r, self.style) for r in rngs]
         posed = self.body.pose(phenotypes, [p for _, p in poses])
-        samples = []
+        rendered = []
         for k, rng in enumerate(rngs):
             vertices = posed.vertices[k]
             camera = sample_camera(rng, float(vertices[:, 2].max()), FRAME_WIDTH, FRAME_HEIGHT)
@@ -183,10 +197,17 @@ class Generator:
             ys, xs = np.nonzero(rgba[..., 3])
             if len(xs) == 0:  # the camera missed the person (should not happen); draw again
                 continue
-            tight = np.array([[xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1]], dtype=np.float64)
-            box = jitter_boxes(tight, 1, rng)[0] if rng.random() < 0.8 else tight[0]
-            crop = cut_crop(degrade(frame, rng), box, self.config)
-            samples.append(Sample(crop, camera.theta_deg, poses[k][0]))
+            tight = np.array([xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1], dtype=np.float64)
+            rendered.append(RenderedPerson(frame, tight, camera.theta_deg, poses[k][0], rng))
+        return rendered
+
+    def make(self, seed: int, indices: list[int]) -> list[Sample]:
+        samples = []
+        for person in self.frames(seed, indices):
+            rng = person.rng
+            box = jitter_boxes(person.box[None], 1, rng)[0] if rng.random() < 0.8 else person.box
+            crop = cut_crop(degrade(person.frame, rng), box, self.config)
+            samples.append(Sample(crop, person.theta_deg, person.pose))
         return samples
 
 

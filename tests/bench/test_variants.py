@@ -3,6 +3,9 @@ and the section it writes, on persons built by hand (and, slow, a few real dev i
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -180,3 +183,43 @@ def test_the_side_correction_recovers_a_lean_toward_the_front_and_wraps_its_answ
     junk = np.r_[noisy, rng.uniform(0, 360, 500)]
     weights = np.r_[np.ones(len(noisy)), np.zeros(500)]
     np.testing.assert_allclose(variants.fit_side_correction(junk, np.r_[truth, rng.uniform(0, 360, 500)], weights), fitted, atol=1e-6)
+
+
+def turned_person(theta: float, head_turn: float = 0.0) -> BodyLandmarks:
+    """An upright person (as tests/service/test_landmarks.py builds one) whose chest faces θ and
+    whose nose points θ + ``head_turn``."""
+    from tests.service.test_landmarks import person
+
+    def facing(t: float) -> tuple[float, float, float]:
+        return (math.sin(math.radians(t)), 0.0, -math.cos(math.radians(t)))
+
+    world = person(facing(theta))
+    forward = np.asarray(facing(theta + head_turn))
+    world[0] = 0.7 * np.array([0.0, -1.0, 0.0]) + 0.1 * forward
+    return BodyLandmarks(region_from_box((0, 0, 10, 10)), np.zeros((33, 2)), world, np.full(33, 0.9), 0.95, theta % 360, 0.9)
+
+
+@pytest.mark.parametrize("theta", [0.0, 45.0, 90.0, 200.0, 315.0])
+def test_the_heads_features_read_the_shoulders_hips_and_nose_by_the_convention(theta: float) -> None:
+    features = variants.landmark_features(turned_person(theta, head_turn=30.0))
+    radians, head = math.radians(theta), math.radians(theta + 30.0)
+    np.testing.assert_allclose(features[:2], [math.sin(radians), math.cos(radians)], atol=1e-6)  # θ as given
+    np.testing.assert_allclose(features[2:4], [math.sin(radians), math.cos(radians)], atol=1e-6)  # the hips turn with the chest
+    np.testing.assert_allclose(features[4:6], [math.sin(head), math.cos(head)], atol=1e-6)  # the nose 30° further
+    np.testing.assert_allclose(features[6:], [0.9] * 5 + [0.95])
+    blind = replace(turned_person(theta), theta_deg=None)
+    assert variants.landmark_features(blind)[:2].tolist() == [0.0, 0.0]
+
+
+def test_the_head_learns_from_its_features_and_answers_only_where_landmarks_do() -> None:
+    rng = np.random.default_rng(2)
+    thetas = rng.uniform(0, 360, 400)
+    readings = [turned_person(t, head_turn=rng.normal(0, 10)) for t in thetas]
+    head = variants.fit_head(readings, thetas)
+    net = np.full((3, NUM_CLASSES), 1 / NUM_CLASSES)
+    net[2] = np.eye(NUM_CLASSES)[5]
+    answered = variants.head_fused(head, net, [turned_person(90.0), turned_person(180.0), replace(turned_person(0.0), theta_deg=None)])
+    assert np.argmax(answered, axis=1).tolist() == [2, 4, 5]  # the head's classes, and the net where no θ
+    np.testing.assert_allclose(answered.sum(axis=1), 1.0)
+    with pytest.raises(ValueError, match="lacks classes"):
+        variants.fit_head(readings[:3], thetas[:3])
