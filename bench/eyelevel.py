@@ -370,16 +370,16 @@ def movenet_keypoints(
 
 
 def landmark_readings(
-    persons: Persons, images: dict[str, NDArray[np.uint8]], landmarker: BodyLandmarker, refine: bool = False
+    persons: Persons, images: dict[str, NDArray[np.uint8]], landmarker: BodyLandmarker, refine: bool = False, mirror: bool = False
 ) -> tuple[list[BodyLandmarks], float]:
     """BlazePose's landmarks (and so θ and confidence) for each person's box, one pass or two
-    (``refine``), and the milliseconds per person."""
+    (``refine``; ``mirror``: the mirror test), and the milliseconds per person."""
     if len(persons):
-        landmarker.landmarks(images[persons.image[0]], persons.box[0], refine=refine)  # warm up
+        landmarker.landmarks(images[persons.image[0]], persons.box[0], refine=refine, mirror=mirror)  # warm up
     found = []
     started = time.perf_counter()
     for name, box in zip(persons.image, persons.box):
-        found.append(landmarker.landmarks(images[name], box, refine=refine))
+        found.append(landmarker.landmarks(images[name], box, refine=refine, mirror=mirror))
     return found, (time.perf_counter() - started) * 1000 / max(1, len(persons))
 
 

@@ -14,7 +14,6 @@ import argparse
 import json
 import math
 import sys
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -39,6 +38,7 @@ from bench.eyelevel import (
 )
 from facing.core.metrics import class_distance
 from facing.core.orientation import (
+    BLAZEPOSE_HIPS,
     BLAZEPOSE_SHOULDERS,
     CAMERA_AHEAD_Z_UP,
     NUM_CLASSES,
@@ -214,7 +214,7 @@ def run(mediapipe_python: str | None, directory: Path | None = None, progress: C
     net, _ = net_probabilities(persons, images, models.classifier)
     one_pass, one_ms = landmark_readings(persons, images, models.landmarker)
     progress(f"landmarks, one pass: {one_ms:.1f} ms a person")
-    mirrored, mirrored_ms = mirror_readings(persons, images, models)
+    mirrored, mirrored_ms = landmark_readings(persons, images, models.landmarker, mirror=True)
     progress(f"landmarks, mirror test: {mirrored_ms:.1f} ms a person")
     refined, refined_ms = landmark_readings(persons, images, models.landmarker, refine=True)
     progress(f"landmarks, refined: {refined_ms:.1f} ms a person")
@@ -239,7 +239,8 @@ def run(mediapipe_python: str | None, directory: Path | None = None, progress: C
     for name, found in (("B2", mirrored), ("B3", refined)):
         routes[f"{rule} + {name}"] = Answers.of_probabilities(fused(rule, net, persons.box, found))
     question_b = leave_one_source_out(persons, {b: routes[f"{rule} + {b}"].right(persons) for b in ("B1", "B2", "B3")}, ("B1", "B2", "B3"))
-    coefficients, readings = pets_train_correction(models)
+    train, train_theta = pets_train_readings(models)  # D's fit and E's training both read them
+    coefficients, readings = pets_train_correction(train, train_theta)
     progress(f"D2 fitted on {readings} PETS train readings: {np.round(coefficients, 2).tolist()}")
     corrected = [f if f.theta_deg is None else replace(f, theta_deg=side_corrected(f.theta_deg, coefficients)) for f in one_pass]
     routes["landmarks alone, D2"] = Answers.of_thetas([f.theta_deg for f in corrected])
@@ -247,7 +248,6 @@ def run(mediapipe_python: str | None, directory: Path | None = None, progress: C
     question_d = leave_one_source_out(
         persons, {"D1": routes[f"{rule} + B1"].right(persons), "D2": routes[f"{rule} + B1 + D2"].right(persons)}, ("D1", "D2")
     )
-    train, train_theta = pets_train_readings(models)
     rendered, rendered_theta = rendered_readings(models)
     progress(f"E2: {len(rendered)} rendered people read, {sum(f.theta_deg is not None for f in rendered)} with a θ")
     head = fit_head([*rendered, *train], np.r_[rendered_theta, train_theta])
@@ -297,9 +297,8 @@ def side_corrected(theta_deg: float, coefficients: NDArray[np.float64]) -> float
     return float((theta_deg + side_terms(np.array([theta_deg]))[0] @ coefficients) % 360.0)
 
 
-def pets_train_correction(models: Models) -> tuple[NDArray[np.float64], int]:
+def pets_train_correction(found: Sequence[BodyLandmarks], truth: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
     """D2 fitted on the PETS train persons' landmarks (every box), and how many readings it used."""
-    found, truth = pets_train_readings(models)
     seen = [i for i, f in enumerate(found) if f.theta_deg is not None]
     measured = np.array([found[i].theta_deg for i in seen], dtype=np.float64)
     weights = np.array([found[i].confidence for i in seen], dtype=np.float64)
@@ -309,13 +308,6 @@ def pets_train_correction(models: Models) -> tuple[NDArray[np.float64], int]:
 # --- Question E: a head over more landmark cues, trained on rendered people and PETS train -----
 
 RENDERED_PEOPLE, RENDER_SEED = 3000, 24
-
-
-def line_theta(world: NDArray[np.float64], left: int, right: int) -> float | None:
-    """``shoulder_theta``'s rule on another left/right pair of landmarks."""
-    moved = world.copy()
-    moved[list(BLAZEPOSE_SHOULDERS)] = world[[left, right]]
-    return shoulder_theta(moved)
 
 
 def nose_theta(world: NDArray[np.float64]) -> float | None:
@@ -338,7 +330,7 @@ def landmark_features(found: BodyLandmarks) -> NDArray[np.float64]:
     return np.array(
         [
             *circle(found.theta_deg),
-            *circle(line_theta(found.world, 23, 24)),
+            *circle(shoulder_theta(found.world, BLAZEPOSE_HIPS)),
             *circle(nose_theta(found.world)),
             v[0],
             v[11],
@@ -419,13 +411,6 @@ def pets_val(models: Models) -> dict[str, Any]:
             "within_one_class": share(class_distance(predicted, labels.label) <= 1),
         }
     return out
-
-
-def mirror_readings(persons: Persons, images: dict[str, NDArray[np.uint8]], models: Models) -> tuple[list[BodyLandmarks], float]:
-    """The landmarks with the mirror test (B2), one call per person as the service makes them."""
-    started = time.perf_counter()
-    found = [models.landmarker.landmarks(images[name], box, mirror=True) for name, box in zip(persons.image, persons.box)]
-    return found, (time.perf_counter() - started) * 1000 / max(1, len(persons))
 
 
 # --- The section of docs/benchmarks.md -------------------------------------------------------

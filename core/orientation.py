@@ -126,16 +126,18 @@ def optical_to_z_up(points_optical: ArrayLike) -> FloatArray:
 
 # BlazePose's (MediaPipe Pose's) 33-landmark topology: the shoulders.
 BLAZEPOSE_SHOULDERS: Final = (11, 12)  # left, right
+BLAZEPOSE_HIPS: Final = (23, 24)  # left, right
 # θ from world landmarks is taken with the camera straight in front of the person along the
 # optical axis, as the model saw them: 10 m along −z (optical) from the hips, in the z-up frame.
 CAMERA_AHEAD_Z_UP: Final = np.array([-10.0, 0.0, 0.0])
 
 
-def shoulder_theta(world_optical: ArrayLike) -> float | None:
+def shoulder_theta(world_optical: ArrayLike, pair: tuple[int, int] = BLAZEPOSE_SHOULDERS) -> float | None:
     """θ in degrees, [0, 360), from 33 BlazePose world landmarks in the camera's optical axes
-    (x right, y down, z away): the ground-plane normal of the shoulder line, with the camera
-    straight in front (``CAMERA_AHEAD_Z_UP``); None where the shoulders coincide on the ground plane."""
-    left, right = BLAZEPOSE_SHOULDERS
+    (x right, y down, z away): the ground-plane normal of the shoulder line (or of another
+    left/right ``pair``, such as ``BLAZEPOSE_HIPS``), with the camera straight in front
+    (``CAMERA_AHEAD_Z_UP``); None where the two coincide on the ground plane."""
+    left, right = pair
     z_up = optical_to_z_up(world_optical)
     across = z_up[right] - z_up[left]
     if float(np.hypot(across[0], across[1])) < 1e-3:

@@ -159,7 +159,7 @@ def test_the_run_on_a_few_real_dev_images(tmp_path: object) -> None:
     some = everyone.subset([i for i, name in enumerate(everyone.image) if name in first])
     images = load_images(default_dir(), some.image)
     models = variants.Models.bundled()
-    mirrored, ms = variants.mirror_readings(some, images, models)
+    mirrored, ms = variants.landmark_readings(some, images, models.landmarker, mirror=True)
     assert len(mirrored) == len(some) and ms > 0
     assert all(m.theta_deg is None or 0 <= m.theta_deg < 360 for m in mirrored)
 
