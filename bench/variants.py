@@ -1,7 +1,8 @@
 """Issue 24's declared variants (``docs/variants.md``) on the eye-level dev set, each with its
 full breakdown and the leave-one-source-out figure of the choice between them.
 
-    python -m bench.variants [--mediapipe-python .venv-mediapipe/bin/python] [--json out.json]
+    python -m bench.variants [--mediapipe-python .venv-mediapipe/bin/python] [--heavy-landmark-model blazepose-heavy.onnx]
+                             [--json out.json]
 
 The set is measure-only: the variants were declared before this ran and nothing here is fitted
 to it. Every variant gets the labelled boxes and is the served fusion
@@ -49,7 +50,7 @@ from facing.core.orientation import (
     theta_from_facing,
 )
 from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX, fuse_landmarks
-from facing.service.landmarks import BodyLandmarks
+from facing.service.landmarks import BodyLandmarker, BodyLandmarks, mirrored_mean
 
 V1_PERSONS = 179  # the dev set's first version: its first rows (README)
 HEIGHT_BANDS = ((0.0, 119.0, "≤ 119 px"), (119.0, 300.0, "120–300 px"), (300.0, float("inf"), "> 300 px"))
@@ -205,7 +206,12 @@ def leave_one_source_out(persons: Persons, right_by_variant: dict[str, NDArray[n
 # --- The run ----------------------------------------------------------------------------------
 
 
-def run(mediapipe_python: str | None, directory: Path | None = None, progress: Callable[[str], None] = print) -> dict[str, Any]:
+def run(
+    mediapipe_python: str | None,
+    directory: Path | None = None,
+    progress: Callable[[str], None] = print,
+    heavy_landmark_model: Path | None = None,
+) -> dict[str, Any]:
     directory = directory or default_dir()
     persons = load_persons(directory)
     images = load_images(directory, persons.image)
@@ -265,7 +271,22 @@ def run(mediapipe_python: str | None, directory: Path | None = None, progress: C
         "question_a": question_a,
         "question_b": question_b,
     }
-    report["pets_val"] = pets_val(models)
+    heavy = None if heavy_landmark_model is None else BodyLandmarker.load(heavy_landmark_model, threads=1)
+    if heavy is not None:
+        heavy_pass, heavy_ms = landmark_readings(persons, images, heavy)
+        progress(f"F2: BlazePose heavy, {heavy_ms:.1f} ms a person")
+        both = [mirrored_mean(f, h) for f, h in zip(one_pass, heavy_pass)]
+        routes["landmarks alone, F2"] = Answers.of_thetas([f.theta_deg for f in heavy_pass])
+        routes[f"{rule} + B1 + F2"] = Answers.of_probabilities(fused(rule, net, persons.box, heavy_pass))
+        routes[f"{rule} + B1 + F3"] = Answers.of_probabilities(fused(rule, net, persons.box, both))
+        question_f = leave_one_source_out(
+            persons,
+            {"F1": routes[f"{rule} + B1"].right(persons), **{f: routes[f"{rule} + B1 + {f}"].right(persons) for f in ("F2", "F3")}},
+            ("F1", "F2", "F3"),
+        )
+        ms_f = {"F1": round(one_ms, 1), "F2": round(heavy_ms, 1), "F3": round(one_ms + heavy_ms, 1)}
+        report["question_f"] = {**question_f, "ms_per_person": ms_f}
+    report["pets_val"] = pets_val(models, heavy)
     if mediapipe_python:
         peer = mediapipe_thetas(mediapipe_python, persons, images, complexity=2)
         routes[MEDIAPIPE_JOINTS] = Answers.of_thetas(peer.joints)
@@ -390,9 +411,10 @@ def pets_train_readings(models: Models) -> tuple[list[BodyLandmarks], NDArray[np
     return [models.landmarker.landmarks(frames[int(n)], box) for n, box in zip(labels.frame, labels.box)], labels.theta_deg
 
 
-def pets_val(models: Models) -> dict[str, Any]:
+def pets_val(models: Models, heavy: BodyLandmarker | None = None) -> dict[str, Any]:
     """Question A's rules on the PETS val persons (labelled boxes, an elevated camera): what each
-    costs or gains where the net was trained, beside the dev set's answer."""
+    costs or gains where the net was trained, beside the dev set's answer; with ``heavy``,
+    question F's variants under the rule served there (A1)."""
     from facing.core.crop import cut_crops
     from facing.model import pets
 
@@ -404,12 +426,17 @@ def pets_val(models: Models) -> dict[str, Any]:
         net[index] = models.classifier.classify(cut_crops(frames[int(number)], labels.box[index], models.classifier.config))
     found = [models.landmarker.landmarks(frames[int(n)], box) for n, box in zip(labels.frame, labels.box)]
     out: dict[str, Any] = {"persons": len(labels)}
+
+    def scored(rule: str, readings: Sequence[BodyLandmarks]) -> dict[str, float | None]:
+        predicted = np.argmax(fused(rule, net, labels.box.astype(np.float64), readings), axis=1)
+        return {"top1": share(predicted == labels.label), "within_one_class": share(class_distance(predicted, labels.label) <= 1)}
+
     for rule in ("A1", "A2", "A3"):
-        predicted = np.argmax(fused(rule, net, labels.box.astype(np.float64), found), axis=1)
-        out[rule] = {
-            "top1": share(predicted == labels.label),
-            "within_one_class": share(class_distance(predicted, labels.label) <= 1),
-        }
+        out[rule] = scored(rule, found)
+    if heavy is not None:
+        found_heavy = [heavy.landmarks(frames[int(n)], box) for n, box in zip(labels.frame, labels.box)]
+        out["A1 + F2"] = scored("A1", found_heavy)
+        out["A1 + F3"] = scored("A1", [mirrored_mean(f, h) for f, h in zip(found, found_heavy)])
     return out
 
 
@@ -554,6 +581,7 @@ def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str
             ("B: looks through the landmark model", "question_b"),
             ("D: a side-view correction fitted on PETS train", "question_d"),
             ("E: a head over more landmark cues (rendered people and PETS train)", "question_e"),
+            ("F: BlazePose full (F1), heavy (F2) or both (F3)", "question_f"),
         )
         if key in found
     ]
@@ -605,9 +633,12 @@ Against issue 24's targets (the whole dev set, labelled boxes, default settings)
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m bench.variants", description=__doc__.splitlines()[0])
     parser.add_argument("--mediapipe-python", help="the MediaPipe venv's python (scripts/mediapipe-venv), for MediaPipe heavy's rows")
+    parser.add_argument(
+        "--heavy-landmark-model", type=Path, help="BlazePose heavy as ONNX (scripts/convert_blazepose heavy PATH), for question F's rows"
+    )
     parser.add_argument("--json", type=Path, help="write the report here too")
     args = parser.parse_args(argv)
-    report = run(args.mediapipe_python, progress=lambda line: print(line, file=sys.stderr))
+    report = run(args.mediapipe_python, progress=lambda line: print(line, file=sys.stderr), heavy_landmark_model=args.heavy_landmark_model)
     text = json.dumps(report, indent=1, ensure_ascii=False)
     if args.json:
         args.json.write_text(text + "\n")
