@@ -12,6 +12,9 @@ earlier preset (MoveNet at 384 px) and CenterNet with a fixed count of people re
 - the orientation of the people found, through the served path (``Perceiver.perceive``);
 - the default on a real server: ``POST /v1/frames`` with the dev set's three-person
   images at 640×480 (p50 over 30 requests), and a stream of them at 7 fps (p95 age).
+On the PETS val persons (3, 11, 19) the same servers' orientation without boxes: a val person is
+found where a detection overlaps their labelled box at IoU ≥ 0.5, and read as eye level (no camera
+model) and with PETS's own camera model given, as a user who knows it would give it.
 The dev set is measured, never fitted: nothing here chooses a parameter.
 """
 
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import json
 import time
+import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -35,8 +39,9 @@ from facing.core.classifier import OrientationClassifier
 from facing.model import pets
 from facing.service.boxes import match_boxes
 from facing.service.detectors import build_detectors
+from facing.service.geometry import CameraModel
 from facing.service.landmarks import BodyLandmarker
-from facing.service.perception import Perceiver
+from facing.service.perception import Perceiver, Surroundings
 from facing.service.settings import Settings
 
 EYELEVEL_IOU = 0.3
@@ -73,6 +78,55 @@ CONFIGS: dict[str, dict[str, Any]] = {
     DEFAULT_ROW: {},
 }
 PRESET_ROW = DEFAULT_ROW
+PETS_IOU = 0.5
+# The PETS val rows: the paper's route, the robot preset when issue 24 was filed, the default.
+PETS_VAL_ROWS = ("--preset paper (HOG, the net alone)", "CenterNet, landmarks for the 6 tallest (the robot preset until now)", DEFAULT_ROW)
+
+
+def pets_camera(path: Path | None = None) -> CameraModel:
+    """PETS09-S2L1's camera as a ``CameraModel``, from its Tsai calibration: focal lengths in
+    pixels (the scale factor sx on x), the centre's height and the optical axis's tilt below the
+    horizon (the small roll is left out)."""
+    path = path or pets.default_data_dir() / "calibration_View_001.xml"
+    root = ET.parse(path).getroot()
+    geometry, intrinsic, extrinsic = (root.find(tag) for tag in ("Geometry", "Intrinsic", "Extrinsic"))
+    if geometry is None or intrinsic is None or extrinsic is None:
+        raise ValueError(f"{path}: not a Tsai calibration (Geometry, Intrinsic, Extrinsic)")
+    g, i, e = ({k: float(v) for k, v in element.attrib.items()} for element in (geometry, intrinsic, extrinsic))
+    axis = pets.rotation_zyx(e["rx"], e["ry"], e["rz"]).T @ np.array([0.0, 0.0, 1.0])  # the optical axis in the world
+    return CameraModel(
+        fx=i["focal"] * i["sx"] / g["dpx"],
+        fy=i["focal"] / g["dpy"],
+        cx=i["cx"],
+        cy=i["cy"],
+        height_m=float(pets.load_camera_centre(path)[2]),
+        pitch_rad=float(np.arcsin(-axis[2])),
+    )
+
+
+def pets_val_row(name: str, config: dict[str, Any], labels: pets.Labels, frames: dict[int, NDArray[np.uint8]]) -> dict[str, Any]:
+    """One setting's orientation of the PETS val persons it finds, as eye level and with the camera given."""
+    settings = Settings(**config)
+    perceiver = Perceiver.configured(
+        settings,
+        OrientationClassifier.load(settings.model_path, 1),
+        build_detectors(settings)[settings.detector],
+        BodyLandmarker.load(settings.landmark_model_path, 1) if settings.landmark_people > 0 else None,
+    )
+    row: dict[str, Any] = {"settings": name}
+    for view, surroundings in (("eye_level", Surroundings()), ("camera_given", Surroundings(camera=pets_camera()))):
+        predicted = np.full(len(labels), -1, dtype=np.int64)
+        for number in np.unique(labels.frame):
+            index = np.flatnonzero(labels.frame == number)
+            seen = perceiver.perceive(frames[int(number)], surroundings).persons
+            boxes = np.array([p.person.box for p in seen], dtype=np.float64).reshape(-1, 4)
+            for d, t in match_boxes(boxes, labels.box[index].astype(np.float64), PETS_IOU):
+                predicted[index[t]] = seen[d].person.orientation.class_
+        found = predicted >= 0
+        row["found"] = f"{int(found.sum())} of {len(labels)}"
+        row[f"top1_of_found_{view}"] = round(float(np.mean(predicted[found] == labels.label[found])), 3) if found.any() else None
+        row[f"top1_of_all_{view}"] = round(float(np.mean(predicted == labels.label)), 3)
+    return row
 
 
 def found_people(detected: list[NDArray[np.float64]], persons: Persons, names: list[str]) -> list[tuple[int, int]]:
@@ -189,6 +243,13 @@ def bench_robot(directory: Path | None = None) -> dict[str, Any]:
     for name, config in CONFIGS.items():
         rows.append(config_row(name, config, persons, images, pets_frames, pets_truth))
         print(json.dumps(rows[-1]))
+    val = pets.split_labels(pets.load_labels(), "val")
+    val_frames = pets.read_frames(pets.default_video_path(), {int(f) for f in val.frame})
+    pets_val = []
+    for name in PETS_VAL_ROWS:
+        pets_val.append(pets_val_row(name, CONFIGS[name], val, val_frames))
+        print(json.dumps(pets_val[-1]))
+    del val_frames
     three = [name for name in dict.fromkeys(persons.image) if persons.image.count(name) == 3]
     jpegs = [letterboxed(images[name]) for name in three]
     latency = []
@@ -201,7 +262,19 @@ def bench_robot(directory: Path | None = None) -> dict[str, Any]:
             process.wait(timeout=30)
     for line in latency:
         print(json.dumps(line))
-    return {"detection": rows, "latency": latency, "three_person_images": len(three)}
+    return {"detection": rows, "pets_val": pets_val, "latency": latency, "three_person_images": len(three)}
+
+
+def pets_val_section(rows: list[dict[str, Any]] | None, table: Callable[[list[dict[str, Any]]], str]) -> str:
+    if not rows:
+        return ""
+    return f"""
+The PETS val persons (3, 11, 19; 681 labelled boxes) without boxes: found where a detection overlaps
+the labelled box at IoU ≥ {PETS_IOU}; top-1 read as eye level (no camera model) and with PETS's camera
+model given (from its calibration: 7.1 m up, 16.5° down), over the persons found and over all of them.
+
+{table(rows)}
+"""
 
 
 def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str]) -> str:
@@ -230,7 +303,7 @@ people not found as wrong. Milliseconds per image on one thread (dev images up t
 detector shrinks none of them below its own input).
 
 {table(found["detection"])}
-
+{pets_val_section(found.get("pets_val"), table)}
 On a real server, side by side, with the dev set's {found["three_person_images"]} three-person images letterboxed to 640×480:
 
 {table(found["latency"])}

@@ -11,6 +11,7 @@ import pytest
 from bench import robot
 from bench.eyelevel import Persons, default_dir, load_images, load_persons
 from facing.model import pets
+from facing.service.geometry import ground_point
 from tests.frames import gt_boxes
 
 
@@ -34,6 +35,20 @@ def test_a_frame_is_letterboxed_to_the_robots_camera() -> None:
     decoded = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
     assert decoded.shape == (480, 640, 3)
     assert decoded[:, :200].max() < 20 and decoded[240, 320].min() > 180  # black sides, the picture in the middle
+
+
+def test_the_pets_camera_puts_the_ground_truths_feet_where_their_world_positions_are() -> None:
+    camera = robot.pets_camera()
+    assert camera.height_m == pytest.approx(7.07, abs=0.01) and np.degrees(camera.pitch_rad) == pytest.approx(16.5, abs=0.1)
+    gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
+    centre = pets.load_camera_centre(pets.default_data_dir() / "calibration_View_001.xml")
+    ratios = []
+    for row in np.flatnonzero(np.isfinite(gt.world_xy).all(axis=1))[::50]:
+        x, y, w, h = gt.box[row]
+        foot = ground_point(camera, x + w / 2, y + h)
+        assert foot is not None  # every walker's feet are below the horizon
+        ratios.append(np.hypot(*foot) / np.hypot(*(gt.world_xy[row] - centre[:2])))
+    assert len(ratios) > 50 and np.median(ratios) == pytest.approx(1.0, abs=0.05) and np.percentile(np.abs(np.log(ratios)), 90) < 0.1
 
 
 def report(recall: float, p50: float, age: float, answered: str) -> dict[str, object]:
