@@ -327,7 +327,7 @@ def measure_table(name: str, report: dict[str, Any], args: argparse.Namespace) -
     if name == "orientation":
         return {"orientation": bench_orientation(load_settings([]).model_path, args.mediapipe_python)}
     if name == "variants":
-        return {"variants": variants.run(args.mediapipe_python, heavy_landmark_model=args.heavy_landmark_model)}
+        return {"variants": variants.run(args.mediapipe_python, heavy_landmark_model=args.heavy_landmark_model, face_model=args.face_model)}
     return {"robot": robot.bench_robot()}
 
 
@@ -352,6 +352,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--heavy-landmark-model", type=Path, help="BlazePose heavy as ONNX (scripts/convert_blazepose heavy PATH): adds question F"
     )
+    parser.add_argument("--face-model", type=Path, help="BlazeFace as ONNX (scripts/convert_blazeface PATH): adds question G")
     parser.add_argument("--memory-minutes", type=float, default=10.0, help="length of the memory stream")
     parser.add_argument("--out", type=Path, default=REPO / "docs")
     parser.add_argument("--render-only", action="store_true", help="rewrite benchmarks.md from benchmarks.json, measuring nothing")
@@ -382,7 +383,7 @@ def main(argv: list[str] | None = None) -> None:
     print(json.dumps(orientation_rows, indent=1))
     eyelevel_report = eyelevel.bench_eyelevel(args.mediapipe_python)
     print(json.dumps(eyelevel_report, indent=1))
-    variants_report = variants.run(args.mediapipe_python, heavy_landmark_model=args.heavy_landmark_model)
+    variants_report = variants.run(args.mediapipe_python, heavy_landmark_model=args.heavy_landmark_model, face_model=args.face_model)
     robot_report = robot.bench_robot()
     classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
     all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
@@ -410,7 +411,8 @@ def main(argv: list[str] | None = None) -> None:
         + (f" --every {args.every}" if args.every != 4 else "")
         + (f" --memory-minutes {args.memory_minutes:g}" if args.memory_minutes != 10 else "")
         + (f" --mediapipe-python {args.mediapipe_python}" if args.mediapipe_python else "")
-        + (f" --heavy-landmark-model {args.heavy_landmark_model}" if args.heavy_landmark_model else ""),
+        + (f" --heavy-landmark-model {args.heavy_landmark_model}" if args.heavy_landmark_model else "")
+        + (f" --face-model {args.face_model}" if args.face_model else ""),
         "date": time.strftime("%Y-%m-%d"),
         "machine": machine(),
         "every": args.every,

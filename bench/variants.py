@@ -15,6 +15,7 @@ import argparse
 import json
 import math
 import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -49,6 +50,7 @@ from facing.core.orientation import (
     shoulder_theta,
     theta_from_facing,
 )
+from facing.service.faces import FaceDetector, face_turned_theta, head_square
 from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX, fuse_landmarks
 from facing.service.landmarks import BodyLandmarker, BodyLandmarks, mirrored_mean
 
@@ -211,6 +213,7 @@ def run(
     directory: Path | None = None,
     progress: Callable[[str], None] = print,
     heavy_landmark_model: Path | None = None,
+    face_model: Path | None = None,
 ) -> dict[str, Any]:
     directory = directory or default_dir()
     persons = load_persons(directory)
@@ -286,7 +289,20 @@ def run(
         )
         ms_f = {"F1": round(one_ms, 1), "F2": round(heavy_ms, 1), "F3": round(one_ms + heavy_ms, 1)}
         report["question_f"] = {**question_f, "ms_per_person": ms_f}
-    report["pets_val"] = pets_val(models, heavy)
+    faces = None if face_model is None else FaceDetector.load(face_model, threads=1)
+    if faces is not None:
+        scored_faces, face_ms = face_scores(persons, images, one_pass, faces)
+        progress(f"G: faces in {sum(s >= 0.5 for s, _ in scored_faces)} of {len(persons)} head squares, {face_ms:.1f} ms a person")
+        for name, converse in (("G2", False), ("G3", True)):
+            turned = face_turned(one_pass, scored_faces, converse)
+            routes[f"{rule} + B1 + {name}"] = Answers.of_probabilities(fused(rule, net, persons.box, turned))
+        question_g = leave_one_source_out(
+            persons,
+            {"G1": routes[f"{rule} + B1"].right(persons), **{g: routes[f"{rule} + B1 + {g}"].right(persons) for g in ("G2", "G3")}},
+            ("G1", "G2", "G3"),
+        )
+        report["question_g"] = {**question_g, "face_ms_per_person": round(face_ms, 1)}
+    report["pets_val"] = pets_val(models, heavy, faces)
     if mediapipe_python:
         peer = mediapipe_thetas(mediapipe_python, persons, images, complexity=2)
         routes[MEDIAPIPE_JOINTS] = Answers.of_thetas(peer.joints)
@@ -411,7 +427,7 @@ def pets_train_readings(models: Models) -> tuple[list[BodyLandmarks], NDArray[np
     return [models.landmarker.landmarks(frames[int(n)], box) for n, box in zip(labels.frame, labels.box)], labels.theta_deg
 
 
-def pets_val(models: Models, heavy: BodyLandmarker | None = None) -> dict[str, Any]:
+def pets_val(models: Models, heavy: BodyLandmarker | None = None, faces: FaceDetector | None = None) -> dict[str, Any]:
     """Question A's rules on the PETS val persons (labelled boxes, an elevated camera): what each
     costs or gains where the net was trained, beside the dev set's answer; with ``heavy``,
     question F's variants under the rule served there (A1)."""
@@ -437,7 +453,40 @@ def pets_val(models: Models, heavy: BodyLandmarker | None = None) -> dict[str, A
         found_heavy = [heavy.landmarks(frames[int(n)], box) for n, box in zip(labels.frame, labels.box)]
         out["A1 + F2"] = scored("A1", found_heavy)
         out["A1 + F3"] = scored("A1", [mirrored_mean(f, h) for f, h in zip(found, found_heavy)])
+    if faces is not None:
+        boxes = labels.box.astype(np.float64)
+        scored_faces = [face_score(frames[int(n)], f, box, faces) for n, f, box in zip(labels.frame, found, boxes)]
+        out["A1 + G2"] = scored("A1", face_turned(found, scored_faces, converse=False))
+        out["A1 + G3"] = scored("A1", face_turned(found, scored_faces, converse=True))
     return out
+
+
+# --- Question G: the face says which side is the front ----------------------------------------
+
+
+def face_score(image: NDArray[np.uint8], found: BodyLandmarks, box: NDArray[np.floating], faces: FaceDetector) -> tuple[float, float]:
+    """The best face's score in the person's head square, and the square's side (0, 0 without a θ)."""
+    if found.theta_deg is None:
+        return 0.0, 0.0
+    square = head_square(found.image_xy, float(box[3]))
+    return faces.best_face(image, square).score, square.side
+
+
+def face_scores(
+    persons: Persons, images: dict[str, NDArray[np.uint8]], readings: Sequence[BodyLandmarks], faces: FaceDetector
+) -> tuple[list[tuple[float, float]], float]:
+    """Each person's ``face_score``, and the milliseconds per person."""
+    started = time.perf_counter()
+    out = [face_score(images[name], found, box, faces) for name, found, box in zip(persons.image, readings, persons.box)]
+    return out, (time.perf_counter() - started) * 1000 / max(1, len(persons))
+
+
+def face_turned(readings: Sequence[BodyLandmarks], scored: Sequence[tuple[float, float]], converse: bool) -> list[BodyLandmarks]:
+    """G2 (``converse`` False) or G3: each reading's θ as ``faces.face_turned_theta`` turns it."""
+    return [
+        f if f.theta_deg is None else replace(f, theta_deg=face_turned_theta(f.theta_deg, score, side, converse))
+        for f, (score, side) in zip(readings, scored)
+    ]
 
 
 # --- The section of docs/benchmarks.md -------------------------------------------------------
@@ -582,6 +631,7 @@ def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str
             ("D: a side-view correction fitted on PETS train", "question_d"),
             ("E: a head over more landmark cues (rendered people and PETS train)", "question_e"),
             ("F: BlazePose full (F1), heavy (F2) or both (F3)", "question_f"),
+            ("G: the face turns a back into a front (G2), and the converse (G3)", "question_g"),
         )
         if key in found
     ]
@@ -636,9 +686,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--heavy-landmark-model", type=Path, help="BlazePose heavy as ONNX (scripts/convert_blazepose heavy PATH), for question F's rows"
     )
+    parser.add_argument("--face-model", type=Path, help="BlazeFace as ONNX (scripts/convert_blazeface PATH), for question G's rows")
     parser.add_argument("--json", type=Path, help="write the report here too")
     args = parser.parse_args(argv)
-    report = run(args.mediapipe_python, progress=lambda line: print(line, file=sys.stderr), heavy_landmark_model=args.heavy_landmark_model)
+    report = run(
+        args.mediapipe_python,
+        progress=lambda line: print(line, file=sys.stderr),
+        heavy_landmark_model=args.heavy_landmark_model,
+        face_model=args.face_model,
+    )
     text = json.dumps(report, indent=1, ensure_ascii=False)
     if args.json:
         args.json.write_text(text + "\n")
