@@ -38,6 +38,7 @@ from bench.eyelevel import (
     scores,
     served_orientations,
 )
+from bench.faces import FaceDetector, face_turned_theta, head_square
 from facing.core.metrics import class_distance
 from facing.core.orientation import (
     BLAZEPOSE_HIPS,
@@ -50,7 +51,6 @@ from facing.core.orientation import (
     shoulder_theta,
     theta_from_facing,
 )
-from facing.service.faces import FaceDetector, face_turned_theta, head_square
 from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX, fuse_landmarks
 from facing.service.landmarks import BodyLandmarker, BodyLandmarks, mirrored_mean
 

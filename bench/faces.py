@@ -7,6 +7,10 @@ keypoints (eyes, nose tip, mouth, ears) as offsets from the anchor's centre in i
 (MediaPipe's ``face_detection_short_range.pbtxt``: ``SsdAnchorsCalculator`` with fixed anchor
 sizes, ``TensorsToDetectionsCalculator`` with x before y, scale 128, sigmoid scores clipped at
 ±100). ``scripts/convert_blazeface`` makes the ONNX file from the TFLite release.
+
+Question G of ``docs/variants.md`` (the face turns front–back swaps) measured it and did not take
+it: faces are "found" on the backs of heads, so it lives with the benchmark that reruns the question,
+not in the service, and its model is not bundled.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""service.faces: BlazeFace's anchors and squares, and question G's turn of θ by the face."""
+"""bench.faces: BlazeFace's anchors and squares, and question G's turn of θ by the face."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from facing.service.faces import (
+from bench.faces import (
     FACE_INPUT,
     MIN_HEAD_SQUARE_PX,
     Square,
