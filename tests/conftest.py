@@ -7,7 +7,6 @@ import pytest
 from facing.model.pets import default_data_dir, default_video_path
 
 REPO = Path(__file__).resolve().parents[1]
-BUNDLED_MODEL = REPO / "model" / "bundled" / "orientation.onnx"
 
 
 @pytest.fixture(scope="session")

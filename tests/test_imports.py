@@ -14,11 +14,11 @@ from pathlib import Path
 import networkx as nx
 
 REPO = Path(__file__).resolve().parents[1]
-# Import root → the folder it lives in (facing/ holds links to the card's folders).
-ROOTS = {"facing.core": "core", "facing.model": "model", "facing.service": "service", "facing.client": "client", "bench": "bench"}
+# The card's folders are source roots: `facing.X.…` lives in `X/facing/X/` (pyproject.toml).
+ROOTS = {f"facing.{name}": f"{name}/facing/{name}" for name in ("core", "model", "service", "client", "bench")}
 # The HTTP and WebSocket layer: only the entry point may import it.
 HTTP_PREFIXES = ("facing.service.http", "facing.service.__main__", "facing.service.stream")
-GENERIC = {"core", "model", "service", "client"}
+GENERIC = {"core", "model", "service", "client", "bench"}
 
 
 def module_files() -> dict[str, Path]:
@@ -76,7 +76,7 @@ def test_the_core_imports_nothing_of_ours_and_no_torch() -> None:
         (n, t)
         for n, p in core.items()
         for t in imports_of(p)
-        if t.split(".")[0] in {"torch", "bench"} or t.startswith(("facing.service", "facing.model", "facing.client"))
+        if t.split(".")[0] == "torch" or t.startswith(("facing.service", "facing.model", "facing.client", "facing.bench"))
     ]
     assert not arrows, f"the core reaches out of itself: {arrows}"
 
@@ -98,3 +98,18 @@ def test_every_import_of_ours_is_namespaced() -> None:
     sources = [*module_files().values(), *(REPO / "tests").rglob("*.py")]
     bare = [(str(p.relative_to(REPO)), t) for p in sources for t in imports_of(p) if t.split(".")[0] in GENERIC]
     assert not bare, f"imports without the facing root: {bare}"
+
+
+def test_every_import_name_is_one_real_file_at_its_path() -> None:
+    """No links and no second copy: the file of ``facing.X.y`` is ``X/facing/X/y.py``, as a reader
+    (or a tool given the source roots) walks to it, and the namespace ``facing`` has no __init__."""
+    files = module_files()
+    assert all(not p.is_symlink() and p.resolve() == p for p in files.values())
+    assert not (REPO / "facing").exists(), "a facing/ folder at the top would be a second path"
+    for name, path in files.items():
+        root, folder = next((r, f) for r, f in ROOTS.items() if name == r or name.startswith(r + "."))
+        parts = name.removeprefix(root).strip(".").split(".") if name != root else []
+        expected = REPO / folder / Path(*parts) if parts else REPO / folder
+        assert path in {expected.with_suffix(".py"), expected / "__init__.py"}, (name, path)
+    for folder in ROOTS.values():
+        assert not (REPO / folder).parent.joinpath("__init__.py").exists(), f"{folder}: facing must stay a namespace"

@@ -63,4 +63,4 @@ def test_the_readme_gives_the_lock_refresh_command() -> None:
     assert "scripts/lock --upgrade " in text and "requirements-lock.txt" in text
     for script in ("serve", "test"):
         assert 'PIP_CONSTRAINT="$PWD/requirements-lock.txt"' in (README.parent / "scripts" / script).read_text()
-    assert "PIP_CONSTRAINT=/opt/facing/requirements-lock.txt" in (README.parent / "docker" / "Dockerfile").read_text()
+    assert "PIP_CONSTRAINT=/src/requirements-lock.txt" in (README.parent / "docker" / "Dockerfile").read_text()

@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.box_calibration import detection_f1, fit_box_calibration
+from facing.bench.box_calibration import detection_f1, fit_box_calibration
 from facing.service.boxes import BoxCalibration, iou_matrix, match_boxes
 
 

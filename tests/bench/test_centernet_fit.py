@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench import centernet_fit
+from facing.bench import centernet_fit
 from facing.service.centernet import FITTED_MIN_HEIGHT, FITTED_SCORE_THRESHOLD
 
 

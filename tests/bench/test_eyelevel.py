@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from bench.eyelevel import (
+from facing.bench.eyelevel import (
     SERVED_ROUTE,
     WITH_KEYPOINTS_ROUTE,
     Models,
@@ -28,7 +28,7 @@ from bench.eyelevel import (
     served_orientations,
     targets,
 )
-from bench.mediapipe_peer import joints_theta
+from facing.bench.mediapipe_peer import joints_theta
 from facing.core.orientation import shoulder_theta
 from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX
 from facing.service.pipeline import Orientation, fused_orientation

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from bench.faces import (
+from facing.bench.faces import (
     FACE_INPUT,
     MIN_HEAD_SQUARE_PX,
     Square,

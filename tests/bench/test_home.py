@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from bench.home import ROBOT_RADIUS_M, home_map, main, shortest_path, true_theta
+from facing.bench.home import ROBOT_RADIUS_M, home_map, main, shortest_path, true_theta
 from facing.service.grid import reachable_from
 from facing.service.planner import Pose2D
 
@@ -44,7 +44,7 @@ def test_the_person_box_stands_on_the_persons_floor_point() -> None:
 
     import numpy as np
 
-    from bench.home import CAMERA, Scene, sample_trial
+    from facing.bench.home import CAMERA, Scene, sample_trial
     from facing.service.geometry import project_ground
 
     scene, grid, rng = Scene(), home_map(), np.random.default_rng(3)
@@ -69,7 +69,7 @@ def test_the_visible_share_of_the_body_drops_behind_the_dining_table() -> None:
 
     import numpy as np
 
-    from bench.home import Scene
+    from facing.bench.home import Scene
 
     scene = Scene()
     body = scene.person(np.random.default_rng(0))
@@ -82,7 +82,7 @@ def test_the_visible_share_of_the_body_drops_behind_the_dining_table() -> None:
 
 @pytest.mark.slow
 def test_the_robots_compared_see_the_same_trials() -> None:
-    from bench.home import Scene, perceptions, run_trials
+    from facing.bench.home import Scene, perceptions, run_trials
     from facing.service.settings import load_settings
 
     scene, grid = Scene(), home_map()
@@ -92,7 +92,7 @@ def test_the_robots_compared_see_the_same_trials() -> None:
 
 
 def test_the_robot_weighs_its_refined_keypoints_at_their_own_kappa() -> None:
-    from bench.home import ROBOT_ENV, perceptions
+    from facing.bench.home import ROBOT_ENV, perceptions
     from facing.service.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA
     from facing.service.settings import load_settings
 

@@ -8,8 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from bench import robot
-from bench.eyelevel import Persons, default_dir, load_images, load_persons
+from facing.bench import robot
+from facing.bench.eyelevel import Persons, default_dir, load_images, load_persons
 from facing.model import pets
 from facing.service.geometry import ground_point
 from tests.frames import gt_boxes

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bench.tracking import TrackedFrame, identity_metrics, orientation_of_tracked
+from facing.bench.tracking import TrackedFrame, identity_metrics, orientation_of_tracked
 from facing.model.pets import GroundTruth, Labels
 
 BOXES = np.array([[0.0, 0.0, 30.0, 80.0], [200.0, 0.0, 30.0, 80.0]])
@@ -49,14 +49,14 @@ def test_orientation_is_scored_on_the_covered_labelled_boxes() -> None:
 
 
 def test_angle_scores_count_classes_and_errors() -> None:
-    from bench.tracking import angle_scores
+    from facing.bench.tracking import angle_scores
 
     scores = angle_scores(np.array([0.0, 50.0, 180.0]), np.array([10.0, 0.0, 0.0]))
     assert scores == {"top-1": round(1 / 3, 3), "within one class": round(2 / 3, 3), "MAE continuous (°)": round((10 + 50 + 180) / 3, 1)}
 
 
 def test_square_crops_for_the_pose_peer_are_square_and_fixed_size() -> None:
-    from bench.orientation import PEER_SIZE, square_crops
+    from facing.bench.orientation import PEER_SIZE, square_crops
     from facing.model import pets
 
     labels = pets.split_labels(pets.load_labels(), "val")
@@ -65,7 +65,7 @@ def test_square_crops_for_the_pose_peer_are_square_and_fixed_size() -> None:
 
 
 def test_movenet_keypoints_follow_the_walking_labels_of_val_persons() -> None:
-    from bench.orientation import fused, keypoints_in_crops, keypoints_in_frames
+    from facing.bench.orientation import fused, keypoints_in_crops, keypoints_in_frames
     from facing.model import pets
 
     labels = pets.split_labels(pets.load_labels(), "val")

@@ -1,4 +1,4 @@
-"""bench/variants.py: the fusion rules it compares, the leave-one-source-out choice, the breakdown
+"""bench/facing/bench/variants.py: the fusion rules it compares, the leave-one-source-out choice, the breakdown
 and the section it writes, on persons built by hand (and, slow, a few real dev images)."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from bench import variants
-from bench.eyelevel import Persons, default_dir, load_images, load_persons
+from facing.bench import variants
+from facing.bench.eyelevel import Persons, default_dir, load_images, load_persons
 from facing.core.orientation import NUM_CLASSES
 from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX
 from facing.service.landmarks import BodyLandmarks, region_from_box

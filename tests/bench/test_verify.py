@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from bench.verify import differences, flat, is_timing
+from facing.bench.verify import differences, flat, is_timing
 
 RECORDED = json.loads((Path(__file__).resolve().parents[2] / "docs" / "benchmarks.json").read_text())
 

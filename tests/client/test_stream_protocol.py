@@ -1,6 +1,6 @@
 """The client and the server agree on the stream's messages, from one definition: the server's
-models (``service/protocol.py``). The client cannot import them, so it carries their JSON Schema,
-``client/stream_protocol.schema.json``, which must equal them; whatever the client builds must be
+models (``service/facing/service/protocol.py``). The client cannot import them, so it carries their JSON Schema,
+``client/facing/client/stream_protocol.schema.json``, which must equal them; whatever the client builds must be
 a message the server accepts; and what a real server sends must be a message of the protocol."""
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from facing.service.protocol import (
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import start_server, stop, wait_ready
 
-SCHEMA_FILE = Path(__file__).resolve().parents[2] / "client" / "stream_protocol.schema.json"
+SCHEMA_FILE = Path(__file__).resolve().parents[2] / "client" / "facing" / "client" / "stream_protocol.schema.json"
 CAMERA = {"fx": 500.0, "fy": 500.0, "cx": 384.0, "cy": 288.0, "height_m": 1.2, "pitch_rad": 0.1}
 ROBOT = {"x": 1.0, "y": -2.0, "yaw": 0.5}
 # Each keyword of ``configure`` / ``config_message``, with values a client may pass.
@@ -45,8 +45,8 @@ CONFIG_KEYWORDS: dict[str, list[Any]] = {
 
 def test_the_clients_copy_of_the_schema_is_the_servers() -> None:
     assert json.loads(SCHEMA_FILE.read_text(encoding="utf-8")) == protocol_schema(), (
-        "client/stream_protocol.schema.json differs from the server's models: regenerate it with "
-        "`python -m facing.service.protocol > client/stream_protocol.schema.json`"
+        "client/facing/client/stream_protocol.schema.json differs from the server's models: regenerate it with "
+        "`python -m facing.service.protocol > client/facing/client/stream_protocol.schema.json`"
     )
     assert stream_protocol_schema() == protocol_schema()  # as the installed package reads it
 

@@ -25,7 +25,7 @@ from tests.test_readme import README
 
 pytestmark = pytest.mark.slow
 REPO = Path(__file__).resolve().parents[2]
-BASE = "localhost/facing-base:bookworm"
+BASE = "localhost/facing-base:bookworm-venv"
 IMAGE = "localhost/facing:test"
 CA_BUNDLE = "/etc/ssl/certs/ca-certificates.crt"  # HTTPS goes through a re-signing proxy here
 PODMAN = ["podman", "--cgroup-manager=cgroupfs", "--events-backend=file"]

@@ -12,7 +12,7 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
-from bench.memory import rss_mib
+from facing.bench.memory import rss_mib
 from tests.frames import video_jpegs
 from tests.integration.conftest import start_server, stop, wait_ready
 

@@ -21,7 +21,7 @@ import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
-from bench.memory import rss_mib
+from facing.bench.memory import rss_mib
 from facing.service.detector import Detections, HogDetector
 from facing.service.detectors import build_detectors
 from facing.service.http.app import create_app

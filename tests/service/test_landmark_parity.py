@@ -2,7 +2,7 @@
 runtime that MediaPipe itself runs, in a venv of its own (``scripts/landmark-reference-venv``;
 the service never imports TFLite). Both see the same input tensors, cut by the service from real
 people: PETS09-S2L1 train persons of every size, and the people in opencv-doc's photographs.
-``pytest -s`` prints the largest differences (model/bundled/BLAZEPOSE.md quotes them)."""
+``pytest -s`` prints the largest differences (service/facing/service/models/BLAZEPOSE.md quotes them)."""
 
 from __future__ import annotations
 

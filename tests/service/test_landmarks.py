@@ -1,4 +1,4 @@
-"""service/landmarks.py: the region's geometry, θ from world landmarks built by hand in the optical
+"""service/facing/service/landmarks.py: the region's geometry, θ from world landmarks built by hand in the optical
 frame (x right, y down, z away from the camera), and the bundled model on a real PETS person."""
 
 from __future__ import annotations

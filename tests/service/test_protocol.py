@@ -1,4 +1,4 @@
-"""The stream's messages (``service/protocol.py``): what they accept and refuse, what they send, and
+"""The stream's messages (``service/facing/service/protocol.py``): what they accept and refuse, what they send, and
 that docs/stream-protocol.md describes them as they are."""
 
 from __future__ import annotations

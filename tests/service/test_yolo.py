@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from facing.service.settings import BUNDLED_MODEL
 from facing.service.yolo import YoloDetector, letterbox
 from tests.yolo_model import build_tiny_yolo
 
@@ -68,6 +69,6 @@ def test_a_file_that_is_not_a_model_is_a_clear_error(tmp_path: Path) -> None:
 
 
 def test_the_orientation_net_is_not_a_yolo_model() -> None:
-    bundled = Path(__file__).resolve().parents[2] / "model" / "bundled" / "orientation.onnx"
+    bundled = BUNDLED_MODEL
     with pytest.raises(ValueError, match="Ultralytics export format"):
         YoloDetector(bundled)

@@ -1,0 +1,313 @@
+"""An eye-level robot's settings as a robot runs them: no boxes given, the server finds the people.
+
+    python -m facing.bench --only robot
+
+Side by side in one run, for the default (CenterNet, 3D landmarks for every person, up to the 32
+tallest), the paper's route (``--preset paper``: HOG, the net alone), MoveNet as
+an earlier README's robot line ran it (256 px, score 0.2, refined keypoints for 2 at κ = 6), an
+earlier preset (MoveNet at 384 px) and CenterNet with a fixed count of people read:
+- people found on the eye-level dev set: a labelled person counts as found where one detection
+  overlaps their box at IoU ≥ 0.3 (one-to-one); the dev set's boxes are not exhaustive, so
+  precision comes from PETS09-S2L1, whose ground truth is (every 8th frame, IoU ≥ 0.5);
+- the orientation of the people found, through the served path (``Perceiver.perceive``);
+- the default on a real server: ``POST /v1/frames`` with the dev set's three-person
+  images at 640×480 (p50 over 30 requests), and a stream of them at 7 fps (p95 age).
+On the PETS val persons (3, 11, 19) the same servers' orientation without boxes: a val person is
+found where a detection overlaps their labelled box at IoU ≥ 0.5, and read as eye level (no camera
+model) and with PETS's own camera model given, as a user who knows it would give it.
+The dev set is measured, never fitted: nothing here chooses a parameter.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import cv2
+import httpx
+import numpy as np
+from numpy.typing import NDArray
+
+from facing.bench.box_calibration import detection_f1
+from facing.bench.eyelevel import Persons, default_dir, load_images, load_persons, scores
+from facing.bench.serving import bench_stream, percentile, start_server
+from facing.core.classifier import OrientationClassifier
+from facing.model import pets
+from facing.service.boxes import match_boxes
+from facing.service.detectors import build_detectors
+from facing.service.geometry import CameraModel
+from facing.service.landmarks import BodyLandmarker
+from facing.service.perception import Perceiver, Surroundings
+from facing.service.settings import Settings
+
+EYELEVEL_IOU = 0.3
+PETS_FRAME_STEP = 8
+ROBOT_SIZE = (640, 480)
+REST_REQUESTS = 30
+STREAM_FPS, STREAM_SECONDS = 7.0, 20.0
+# name → settings (as flags' field names); the default's own row is what `scripts/serve` runs.
+# The servers whose latency is measured, side by side: the default, and MoveNet in CenterNet's place.
+SERVERS: dict[str, list[str]] = {
+    "the default": [],
+    "--detector movenet --movenet-size 384 --movenet-score-threshold 0.1": [
+        "--detector",
+        "movenet",
+        "--movenet-size",
+        "384",
+        "--movenet-score-threshold",
+        "0.1",
+    ],
+}
+PREVIOUS_PRESET = {"detector": "movenet", "movenet_size": 384, "movenet_score_threshold": 0.1, "landmark_people": 3}
+DEFAULT_ROW = "the default (CenterNet, landmarks for every person, up to 32)"
+CONFIGS: dict[str, dict[str, Any]] = {
+    "--preset paper (HOG, the net alone)": {"preset": "paper"},
+    "MoveNet 256 px, score 0.2, refined keypoints for 2 at κ 6 (an earlier robot line)": {
+        "detector": "movenet",
+        "movenet_refine_people": 2,
+        "keypoint_kappa": 6.0,
+        "landmark_people": 0,
+    },
+    "MoveNet 384 px, score 0.1, landmarks for the 3 tallest (an earlier preset)": PREVIOUS_PRESET,
+    "CenterNet, landmarks for the 3 tallest": {"landmark_people": 3},
+    "CenterNet, landmarks for the 6 tallest (the robot preset until now)": {"landmark_people": 6},
+    DEFAULT_ROW: {},
+}
+PRESET_ROW = DEFAULT_ROW
+PETS_IOU = 0.5
+# The PETS val rows: the paper's route, the robot preset when issue 24 was filed, the default.
+PETS_VAL_ROWS = ("--preset paper (HOG, the net alone)", "CenterNet, landmarks for the 6 tallest (the robot preset until now)", DEFAULT_ROW)
+
+
+def pets_camera(path: Path | None = None) -> CameraModel:
+    """PETS09-S2L1's camera as a ``CameraModel``, from its Tsai calibration: focal lengths in
+    pixels (the scale factor sx on x), the centre's height and the optical axis's tilt below the
+    horizon (the small roll is left out)."""
+    path = path or pets.default_data_dir() / "calibration_View_001.xml"
+    root = ET.parse(path).getroot()
+    geometry, intrinsic, extrinsic = (root.find(tag) for tag in ("Geometry", "Intrinsic", "Extrinsic"))
+    if geometry is None or intrinsic is None or extrinsic is None:
+        raise ValueError(f"{path}: not a Tsai calibration (Geometry, Intrinsic, Extrinsic)")
+    g, i, e = ({k: float(v) for k, v in element.attrib.items()} for element in (geometry, intrinsic, extrinsic))
+    axis = pets.rotation_zyx(e["rx"], e["ry"], e["rz"]).T @ np.array([0.0, 0.0, 1.0])  # the optical axis in the world
+    return CameraModel(
+        fx=i["focal"] * i["sx"] / g["dpx"],
+        fy=i["focal"] / g["dpy"],
+        cx=i["cx"],
+        cy=i["cy"],
+        height_m=float(pets.load_camera_centre(path)[2]),
+        pitch_rad=float(np.arcsin(-axis[2])),
+    )
+
+
+def pets_val_row(name: str, config: dict[str, Any], labels: pets.Labels, frames: dict[int, NDArray[np.uint8]]) -> dict[str, Any]:
+    """One setting's orientation of the PETS val persons it finds, as eye level and with the camera given."""
+    settings = Settings(**config)
+    perceiver = Perceiver.configured(
+        settings,
+        OrientationClassifier.load(settings.model_path, 1),
+        build_detectors(settings)[settings.detector],
+        BodyLandmarker.load(settings.landmark_model_path, 1) if settings.landmark_people > 0 else None,
+    )
+    row: dict[str, Any] = {"settings": name}
+    for view, surroundings in (("eye_level", Surroundings()), ("camera_given", Surroundings(camera=pets_camera()))):
+        predicted = np.full(len(labels), -1, dtype=np.int64)
+        for number in np.unique(labels.frame):
+            index = np.flatnonzero(labels.frame == number)
+            seen = perceiver.perceive(frames[int(number)], surroundings).persons
+            boxes = np.array([p.person.box for p in seen], dtype=np.float64).reshape(-1, 4)
+            for d, t in match_boxes(boxes, labels.box[index].astype(np.float64), PETS_IOU):
+                predicted[index[t]] = seen[d].person.orientation.class_
+        found = predicted >= 0
+        row["found"] = f"{int(found.sum())} of {len(labels)}"
+        row[f"top1_of_found_{view}"] = round(float(np.mean(predicted[found] == labels.label[found])), 3) if found.any() else None
+        row[f"top1_of_all_{view}"] = round(float(np.mean(predicted == labels.label)), 3)
+    return row
+
+
+def found_people(detected: list[NDArray[np.float64]], persons: Persons, names: list[str]) -> list[tuple[int, int]]:
+    """(detection index in its image's list, person index) for every labelled person found."""
+    pairs = []
+    for name, boxes in zip(names, detected):
+        labelled = [i for i, image in enumerate(persons.image) if image == name]
+        for d, t in match_boxes(boxes, persons.box[labelled], EYELEVEL_IOU):
+            pairs.append((d, labelled[t]))
+    return pairs
+
+
+def config_row(
+    name: str,
+    config: dict[str, Any],
+    persons: Persons,
+    images: dict[str, NDArray[np.uint8]],
+    pets_frames: dict[int, NDArray[np.uint8]],
+    pets_truth: list[NDArray[np.float64]],
+) -> dict[str, Any]:
+    settings = Settings(**config)
+    detector = build_detectors(settings)[settings.detector]
+    classifier = OrientationClassifier.load(settings.model_path, 1)
+    landmarker = BodyLandmarker.load(settings.landmark_model_path, 1) if settings.landmark_people > 0 else None
+    perceiver = Perceiver.configured(settings, classifier, detector, landmarker)
+    names = list(dict.fromkeys(persons.image))
+    perceiver.perceive(images[names[0]])  # warm up
+    detected, orientations, times = [], {}, []
+    for image_name in names:
+        started = time.perf_counter()
+        perception = perceiver.perceive(images[image_name])
+        times.append((time.perf_counter() - started) * 1000)
+        detected.append(np.array([seen.person.box for seen in perception.persons], dtype=np.float64).reshape(-1, 4))
+        orientations[image_name] = [seen.person.orientation for seen in perception.persons]
+    pairs = found_people(detected, persons, names)
+    predicted = np.full(len(persons), -1, dtype=np.int64)
+    angle = np.full(len(persons), np.nan)
+    for d, t in pairs:
+        o = orientations[persons.image[t]][d]
+        predicted[t], angle[t] = o.class_, o.continuous_deg
+    over_all = scores(predicted, angle, persons.label, persons.theta_deg, persons.sure)
+    found = predicted >= 0
+    over_found = scores(predicted[found], angle[found], persons.label[found], persons.theta_deg[found], persons.sure[found])
+    pets_started = time.perf_counter()
+    pets_found = [detector.detect(pets_frames[f]).boxes for f in sorted(pets_frames)]
+    pets_ms = (time.perf_counter() - pets_started) * 1000 / len(pets_frames)
+    pets_scores = detection_f1(pets_found, pets_truth)
+    return {
+        "settings": name,
+        "dev_found": f"{int(found.sum())} of {len(persons)}",
+        "dev_recall": round(float(found.mean()), 3),
+        "top1_of_found": round(over_found.top1, 3),
+        "within_one_of_found": round(over_found.within_one_class, 3),
+        "mae_deg_of_found": round(over_found.mae_deg, 1),
+        "top1_of_all": round(over_all.top1, 3),
+        "dev_ms_per_image_p50": round(float(np.median(times)), 1),
+        "pets_precision": pets_scores["precision"],
+        "pets_recall": pets_scores["recall"],
+        "pets_f1": pets_scores["f1"],
+        "pets_ms_per_frame": round(pets_ms, 1),
+    }
+
+
+def letterboxed(image: NDArray[np.uint8], size: tuple[int, int] = ROBOT_SIZE) -> bytes:
+    """``image`` scaled to fit ``size`` (w, h), padded black, as a robot's camera JPEG."""
+    width, height = size
+    scale = min(width / image.shape[1], height / image.shape[0])
+    resized = cv2.resize(image, (round(image.shape[1] * scale), round(image.shape[0] * scale)), interpolation=cv2.INTER_AREA)
+    canvas = np.zeros((height, width, 3), dtype=np.uint8)
+    y0, x0 = (height - resized.shape[0]) // 2, (width - resized.shape[1]) // 2
+    canvas[y0 : y0 + resized.shape[0], x0 : x0 + resized.shape[1]] = resized
+    return bytes(cv2.imencode(".jpg", cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes())
+
+
+def latency_rows(server: str, url: str, jpegs: list[bytes]) -> list[dict[str, Any]]:
+    times = []
+    persons = []
+    with httpx.Client(base_url=url, timeout=60) as client:
+        client.post("/v1/frames", content=jpegs[0], headers={"Content-Type": "image/jpeg"}).raise_for_status()
+        for i in range(REST_REQUESTS):
+            started = time.perf_counter()
+            response = client.post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"})
+            times.append((time.perf_counter() - started) * 1000)
+            response.raise_for_status()
+            persons.append(len(response.json()["persons"]))
+    stream = bench_stream(url, jpegs, STREAM_FPS, STREAM_SECONDS, ROBOT_SIZE)
+    return [
+        {
+            "server": server,
+            "what": f"POST /v1/frames, {ROBOT_SIZE[0]}×{ROBOT_SIZE[1]}",
+            "persons_per_frame": round(float(np.mean(persons)), 2),
+            "p50_ms": round(percentile(times, 50), 1),
+            "p95_ms": round(percentile(times, 95), 1),
+        },
+        {
+            "server": server,
+            "what": f"stream at {STREAM_FPS:g} fps, {ROBOT_SIZE[0]}×{ROBOT_SIZE[1]}",
+            "answered": f"{stream['answered']} of {stream['frames_sent']}",
+            "age_p50_ms": stream["age_p50_ms"],
+            "age_p95_ms": stream["age_p95_ms"],
+        },
+    ]
+
+
+def bench_robot(directory: Path | None = None) -> dict[str, Any]:
+    directory = directory or default_dir()
+    persons = load_persons(directory)
+    images = load_images(directory, persons.image)
+    gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
+    pets_numbers = sorted({int(f) for f in gt.frame})[::PETS_FRAME_STEP]
+    pets_frames = pets.read_frames(pets.default_video_path(), set(pets_numbers))
+    pets_truth = [gt.box[gt.frame == f] for f in pets_numbers]
+    rows = []
+    for name, config in CONFIGS.items():
+        rows.append(config_row(name, config, persons, images, pets_frames, pets_truth))
+        print(json.dumps(rows[-1]))
+    val = pets.split_labels(pets.load_labels(), "val")
+    val_frames = pets.read_frames(pets.default_video_path(), {int(f) for f in val.frame})
+    pets_val = []
+    for name in PETS_VAL_ROWS:
+        pets_val.append(pets_val_row(name, CONFIGS[name], val, val_frames))
+        print(json.dumps(pets_val[-1]))
+    del val_frames
+    three = [name for name in dict.fromkeys(persons.image) if persons.image.count(name) == 3]
+    jpegs = [letterboxed(images[name]) for name in three]
+    latency = []
+    for server, args in SERVERS.items():
+        process, url = start_server(args)
+        try:
+            latency += latency_rows(server, url, jpegs)
+        finally:
+            process.terminate()
+            process.wait(timeout=30)
+    for line in latency:
+        print(json.dumps(line))
+    return {"detection": rows, "pets_val": pets_val, "latency": latency, "three_person_images": len(three)}
+
+
+def pets_val_section(rows: list[dict[str, Any]] | None, table: Callable[[list[dict[str, Any]]], str]) -> str:
+    if not rows:
+        return ""
+    return f"""
+The PETS val persons (3, 11, 19; 681 labelled boxes) without boxes: found where a detection overlaps
+the labelled box at IoU ≥ {PETS_IOU}; top-1 read as eye level (no camera model) and with PETS's camera
+model given (from its calibration: 7.1 m up, 16.5° down), over the persons found and over all of them.
+
+{table(rows)}
+"""
+
+
+def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str]) -> str:
+    """The section of ``docs/benchmarks.md``, or nothing where the report has no robot rows."""
+    found = report.get("robot")
+    if not found:
+        return ""
+    preset = next(r for r in found["detection"] if r["settings"] == PRESET_ROW)
+    rest, stream = found["latency"][:2]  # the default's own server
+    sent, answered = stream["answered"].split(" of ")[::-1]
+    met = {
+        "finds ≥ 90 % of the dev set's people": preset["dev_recall"] >= 0.9,
+        "precision ≥ 0.9 on PETS": preset["pets_precision"] >= 0.9,
+        "/v1/frames with three people ≤ 100 ms p50": rest["p50_ms"] <= 100,
+        "a 7 fps stream of three people answers every frame with p95 age ≤ 150 ms": stream["age_p95_ms"] <= 150 and sent == answered,
+    }
+    verdicts = "; ".join(f"{what}: {'met' if ok else 'not met'}" for what, ok in met.items())
+    made = f"Made by `{report['robot_command']}` on {report['robot_date']}. " if "robot_command" in report else ""
+    return f"""## The default route at eye level: no boxes given
+
+{made}The server finds the people itself. On the eye-level dev set a labelled person is found where
+one detection overlaps their box at IoU ≥ {EYELEVEL_IOU} (one to one; the set's boxes are not exhaustive, so
+precision comes from PETS09-S2L1's exhaustive ground truth, every {PETS_FRAME_STEP}th frame, IoU ≥ 0.5); the
+orientation columns are over the people found, through the served path, and `top1_of_all` counts the
+people not found as wrong. Milliseconds per image on one thread (dev images up to 1280 px; the
+detector shrinks none of them below its own input).
+
+{table(found["detection"])}
+{pets_val_section(found.get("pets_val"), table)}
+On a real server, side by side, with the dev set's {found["three_person_images"]} three-person images letterboxed to 640×480:
+
+{table(found["latency"])}
+
+Issue 24's targets for the default route: {verdicts}.
+
+"""
