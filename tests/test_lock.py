@@ -119,6 +119,15 @@ def test_scripts_lock_remakes_the_committed_lock_from_pyproject(tmp_path: Path) 
     for name in ("pyproject.toml", "README.md", "requirements-lock.txt", "scripts/lock"):
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(REPO / name, tmp_path / name)
+    # pip-compile builds the project's metadata, which wants every package's folder to exist.
+    setuptools = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
+    for package in setuptools["packages"]:
+        root = next(r for r in setuptools["package-dir"] if package == r or package.startswith(r + "."))
+        folder = (
+            tmp_path / setuptools["package-dir"][root] / Path(*package.removeprefix(root).strip(".").split(".") if package != root else ())
+        )
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "__init__.py").touch()
     done = subprocess.run(["bash", "scripts/lock"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert (tmp_path / "requirements-lock.txt").read_text() == LOCK.read_text()
