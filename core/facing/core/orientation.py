@@ -1,4 +1,4 @@
-"""Body-orientation maths in the convention of ``shared/docs/orientation.md``.
+"""Body-orientation maths in the project's one angle convention, ``docs/orientation.md``.
 
 Pure numpy: the service, the planner, the labellers and the tests all read angles through
 these functions, so there is exactly one place where a sign can be wrong.

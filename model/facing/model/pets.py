@@ -1,7 +1,8 @@
 """PETS09-S2L1 (view 1): ground truth, calibration, walking-direction labels and crops.
 
-Labels follow ``shared/data/pets09-s2l1/README.md``: a person who walks faces where they
-walk, so θ is the angle from person → camera to the walking direction on the ground plane.
+Labels follow the data's own README (``../shared/data/pets09-s2l1/README.md`` beside a clone,
+where the data lives, not in this repository): a person who walks faces where they walk, so θ is
+the angle from person → camera to the walking direction on the ground plane (``docs/orientation.md``).
 Persons 1, 9 and 13 are reserved for an independent evaluation and never get a label here.
 """
 
