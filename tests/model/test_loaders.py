@@ -85,3 +85,20 @@ def test_joint_manifests_follow_the_papers_rule(tmp_path: Path) -> None:
     crops = load_joint_manifest(tmp_path / "joints.csv", ModelConfig())
     np.testing.assert_allclose(crops.theta_deg, [0.0, 90.0], atol=1e-6)
     assert crops.labels.tolist() == [0, 2]
+
+
+def test_training_data_is_told_apart_by_its_shape(tmp_path: Path) -> None:
+    """``facing train --data``: class folders, an angle manifest or a joint manifest, each to its loader."""
+    from facing.model.loaders import load_user_crops
+
+    write_image(tmp_path / "folders" / "045" / "a.png")
+    assert load_user_crops(tmp_path / "folders", ModelConfig()).labels.tolist() == [1]
+    write_image(tmp_path / "p.png")
+    (tmp_path / "angles.csv").write_text("path,angle_deg\np.png,180\n")
+    assert load_user_crops(tmp_path / "angles.csv", ModelConfig()).labels.tolist() == [4]
+    header = "path,neck_x,neck_y,neck_z,right_hip_x,right_hip_y,right_hip_z,left_hip_x,left_hip_y,left_hip_z"
+    (tmp_path / "joints.csv").write_text(f"{header}\np.png,0,-0.5,4,-0.15,0.05,4,0.15,0.05,4\n")
+    assert load_user_crops(tmp_path / "joints.csv", ModelConfig()).labels.tolist() == [0]
+    (tmp_path / "notes.txt").write_text("hello")
+    with pytest.raises(ValueError, match="class folders or a CSV manifest"):
+        load_user_crops(tmp_path / "notes.txt", ModelConfig())

@@ -200,3 +200,33 @@ def test_a_regularised_run_keeps_averaged_weights_resumes_and_exports_as_the_pap
         assert clause in card
     with pytest.raises(SystemExit, match="--ema"):
         train(parse_args(["--out", str(tmp_path / "bad"), "--ema", "1.5"]))
+
+
+def test_a_run_trains_on_the_users_own_class_folders(tmp_path: Path, pets_dir: Path, video_path: Path) -> None:
+    """``--data``: people crops a user brings, in class folders (model.loaders), here cut from real
+    PETS train frames; the PETS val persons still choose the checkpoint."""
+    import cv2
+
+    from facing.model.pets import load_labels, read_frames, split_labels
+
+    labels = split_labels(load_labels(pets_dir), "train")
+    pick = np.flatnonzero(np.isin(labels.frame, np.unique(labels.frame)[:12]))
+    frames = read_frames(video_path, {int(f) for f in labels.frame[pick]})
+    for n, i in enumerate(pick):
+        x, y, w, h = (int(round(v)) for v in labels.box[i])
+        person = frames[int(labels.frame[i])][max(0, y) : y + h, max(0, x) : x + w]
+        folder = tmp_path / "mine" / str(int(labels.label[i]))
+        folder.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(folder / f"{n}.png"), cv2.cvtColor(person, cv2.COLOR_RGB2BGR))
+    cfg = parse_args(["--out", str(tmp_path / "run"), "--data", str(tmp_path / "mine"), "--steps", "4", "--eval-every", "2"])
+    summary = train(cfg)
+    assert summary["data"]["dataset"] == "user crops (mine)" and summary["data"]["train_crops"] == len(pick)
+    assert (tmp_path / "run" / "checkpoint.pt").is_file()
+
+
+def test_data_and_synth_are_refused_together_and_a_missing_path_before_any_work(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="not both"):
+        train(parse_args(["--out", str(tmp_path / "a"), "--data", str(tmp_path), "--synth", str(tmp_path)]))
+    with pytest.raises(SystemExit, match="does not exist"):
+        train(parse_args(["--out", str(tmp_path / "b"), "--data", str(tmp_path / "nowhere")]))
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

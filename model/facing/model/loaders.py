@@ -11,6 +11,8 @@ synthetic sets in ``model.synth.generate``; the paper's 3D-joint rule in
   person box out of a bigger image. Paths are relative to the manifest's folder.
 - Joint manifest (Human3.6M style): images with neck and hip positions, labelled by the paper's rule.
 - MOTChallenge tracks with ground-plane positions: labels by walking direction.
+
+``facing train --data PATH`` trains on the first three (``load_user_crops`` tells them apart).
 """
 
 from __future__ import annotations
@@ -141,3 +143,15 @@ def load_joint_manifest(path: Path, config: ModelConfig) -> CropSet:
         raise ValueError(f"{path}: no rows")
     theta_array = np.asarray(thetas, dtype=np.float64)
     return CropSet(np.stack(images), angle_to_class(theta_array), theta_array)
+
+
+def load_user_crops(path: Path, config: ModelConfig) -> CropSet:
+    """The crops ``facing train --data`` takes: a folder of class folders, or a CSV manifest of
+    angles or classes, or of 3D joints (told apart by its ``neck_x`` column)."""
+    if path.is_dir():
+        return load_class_folders(path, config)
+    if path.suffix.lower() != ".csv" or not path.is_file():
+        raise ValueError(f"{path}: give a folder of class folders or a CSV manifest")
+    with open(path, newline="") as handle:
+        header = next(csv.reader(handle), [])
+    return load_joint_manifest(path, config) if "neck_x" in header else load_manifest(path, config)

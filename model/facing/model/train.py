@@ -43,7 +43,8 @@ from facing.model.pets import load_labels, split_labels
 class TrainConfig:
     out: Path = Path("runs/paper")  # where checkpoint, curves and metrics go
     synth: str = ""  # a `facing synth` directory to train on instead of the PETS train persons
-    mix_real: float = 0.0  # with --synth: this fraction of every batch comes from the PETS train persons
+    data: str = ""  # your own labelled crops instead (model/loaders.py): a folder of class folders or a CSV manifest
+    mix_real: float = 0.0  # with --synth or --data: this fraction of every batch comes from the PETS train persons
     init: str = ""  # a checkpoint whose weights (and model config) this run starts from
     resume: bool = False  # continue from out/last.pt where a run stopped
     steps: int = 1500  # optimiser steps (the paper: 3,000 of 100; real-only overfits long before)
@@ -193,6 +194,14 @@ def model_config_for(cfg: TrainConfig) -> ModelConfig:
 
 
 def training_set(cfg: TrainConfig, model_config: ModelConfig) -> tuple[CropSet, dict[str, Any]]:
+    if cfg.data:
+        from facing.model.loaders import load_user_crops
+
+        try:
+            crops = load_user_crops(Path(cfg.data), model_config)
+        except (OSError, ValueError) as error:
+            raise SystemExit(f"--data: {error}") from error
+        return crops, {"dataset": f"user crops ({Path(cfg.data).name})", "train_crops": len(crops)}
     if cfg.synth:
         from facing.model.synth.generate import load_synthetic
 
@@ -215,6 +224,10 @@ def training_set(cfg: TrainConfig, model_config: ModelConfig) -> tuple[CropSet, 
 
 
 def train(cfg: TrainConfig) -> dict[str, Any]:
+    if cfg.synth and cfg.data:
+        raise SystemExit("give --synth or --data, not both")
+    if cfg.data and not Path(cfg.data).exists():
+        raise SystemExit(f"--data: {cfg.data} does not exist")
     model_config = model_config_for(cfg)
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
@@ -235,7 +248,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     # synthetic people stop it from memorising 13 persons.
     if not 0.0 <= cfg.mix_real < 1.0:
         raise SystemExit(f"--mix-real must be in [0, 1), not {cfg.mix_real}")
-    n_real = round(cfg.batch_size * cfg.mix_real) if cfg.synth else 0
+    n_real = round(cfg.batch_size * cfg.mix_real) if cfg.synth or cfg.data else 0
     if n_real:
         real_set = build_crop_set(split_labels(load_labels(), "train"), model_config, cfg.jitter_copies, cfg.seed)
         real_x = torch.from_numpy(to_network_input(real_set.images, model_config))
