@@ -10,8 +10,8 @@ import cv2
 import numpy as np
 from PIL import Image
 
+from facing.core.boxes import iou_matrix as iou
 from facing.model import pets
-from facing.service.boxes import iou_matrix as iou
 
 # Ground-truth frame 120: several people walking in the open, none at the border.
 FRAME = 120

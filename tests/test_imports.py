@@ -1,7 +1,7 @@
-"""The import graph of the tree: no circle, and the arrows one way.
+"""The import graph of the tree: no circle, and the arrows one way between the rooms.
 
-HTTP → perception, tracking, planning → core; training → core; the benchmarks → anything but
-HTTP; core → nothing of ours. Function-level imports count too: an import inside a function is an
+serving → perception, tracking, planning → core; training → core; the client → nothing of ours;
+the benchmarks → anything but the HTTP and WebSocket layer; core → nothing of ours. Function-level imports count too: an import inside a function is an
 arrow all the same.
 """
 
@@ -17,8 +17,20 @@ REPO = Path(__file__).resolve().parents[1]
 # The card's folders are source roots: `facing.X.…` lives in `X/facing/X/` (pyproject.toml).
 ROOTS = {f"facing.{name}": f"{name}/facing/{name}" for name in ("core", "model", "service", "client", "bench")}
 # The HTTP and WebSocket layer: only the entry point may import it.
-HTTP_PREFIXES = ("facing.service.http", "facing.service.__main__", "facing.service.stream")
+HTTP_PREFIXES = ("facing.service.serving.http", "facing.service.__main__", "facing.service.serving.stream")
 GENERIC = {"core", "model", "service", "client", "bench"}
+# Each room and the rooms it may import besides itself (facing.service's own docstring says why).
+ROOMS: dict[str, set[str]] = {
+    "facing.service.serving": {"facing.service.perception", "facing.service.tracking", "facing.service.planning", "facing.core"},
+    "facing.service.perception": {"facing.core"},
+    "facing.service.tracking": {"facing.core"},
+    "facing.service.planning": {"facing.core"},
+    "facing.model": {"facing.core"},
+    "facing.client": set(),
+    "facing.core": set(),
+}
+# The service's entry points (python -m facing.service, the container's probe) start the serving room.
+ENTRY_POINTS = {"facing.service", "facing.service.__main__", "facing.service.healthcheck"}
 
 
 def module_files() -> dict[str, Path]:
@@ -113,3 +125,27 @@ def test_every_import_name_is_one_real_file_at_its_path() -> None:
         assert path in {expected.with_suffix(".py"), expected / "__init__.py"}, (name, path)
     for folder in ROOTS.values():
         assert not (REPO / folder).parent.joinpath("__init__.py").exists(), f"{folder}: facing must stay a namespace"
+
+
+def room_of(name: str) -> str | None:
+    return next((room for room in sorted(ROOMS, key=len, reverse=True) if name == room or name.startswith(room + ".")), None)
+
+
+def test_every_service_module_lives_in_a_room() -> None:
+    homeless = [n for n in module_files() if n.startswith("facing.service") and n not in ENTRY_POINTS and room_of(n) is None]
+    assert not homeless, f"modules of the service outside its rooms: {homeless}"
+
+
+def test_the_arrows_between_rooms_run_one_way() -> None:
+    graph = import_graph()
+    wrong = []
+    for a, b in graph.edges:
+        source, target = room_of(a), room_of(b)
+        if a in ENTRY_POINTS:
+            if target not in {"facing.service.serving", "facing.core"} and b not in ENTRY_POINTS:
+                wrong.append((a, b))
+        elif source is not None and target != source and target not in ROOMS[source]:
+            wrong.append((a, b))
+    assert not wrong, f"arrows against the rooms' order: {wrong}"
+    rooms_seen = {room_of(a) for a, b in graph.edges} | {room_of(b) for a, b in graph.edges}
+    assert set(ROOMS) <= rooms_seen  # every room is in the graph, so the rule was tested on it

@@ -7,7 +7,7 @@ import re
 import subprocess
 from pathlib import Path
 
-from facing.service.settings import Settings
+from facing.service.serving.settings import Settings
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -20,9 +20,9 @@ def test_every_setting_is_in_the_readme_table() -> None:
 
 
 def test_readme_states_the_limits_the_code_enforces() -> None:
-    from facing.service.boxes import MAX_BOX_SCALE
-    from facing.service.protocol import MAX_TIMESTAMP_S
-    from facing.service.tracking import BACKWARD_TOLERANCE_S, MAX_GAP_S
+    from facing.core.boxes import MAX_BOX_SCALE
+    from facing.service.serving.protocol import MAX_TIMESTAMP_S
+    from facing.service.tracking.tracking import BACKWARD_TOLERANCE_S, MAX_GAP_S
 
     text = " ".join(README.read_text().split())
     assert f"at most {MAX_BOX_SCALE} times the image's longer side ({MAX_BOX_SCALE * 768} px on a 768×576 frame)" in text
@@ -49,7 +49,7 @@ def test_what_the_readme_examples_write_in_the_clone_is_ignored_by_git() -> None
 
 
 def test_the_readme_lists_every_timing_a_frame_may_answer() -> None:
-    from facing.service.pipeline import analyse_frame
+    from facing.service.perception.pipeline import analyse_frame
 
     source = inspect.getsource(analyse_frame)
     stages = set(re.findall(r'timings\["(\w+)"\]', source)) | {"decode", "total"}

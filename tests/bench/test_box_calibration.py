@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from facing.bench.box_calibration import detection_f1, fit_box_calibration
-from facing.service.boxes import BoxCalibration, iou_matrix, match_boxes
+from facing.core.boxes import BoxCalibration, iou_matrix, match_boxes
 
 
 def test_identity_calibration_changes_nothing() -> None:

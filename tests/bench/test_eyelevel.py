@@ -30,8 +30,8 @@ from facing.bench.eyelevel import (
 )
 from facing.bench.mediapipe_peer import joints_theta
 from facing.core.orientation import shoulder_theta
-from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX
-from facing.service.pipeline import Orientation, fused_orientation
+from facing.service.perception.landmark_orientation import NET_MAX_HEIGHT_PX
+from facing.service.perception.pipeline import Orientation, fused_orientation
 
 
 def test_unanswered_persons_count_as_wrong_and_the_error_is_over_the_answered() -> None:

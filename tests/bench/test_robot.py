@@ -10,8 +10,8 @@ import pytest
 
 from facing.bench import robot
 from facing.bench.eyelevel import Persons, default_dir, load_images, load_persons
+from facing.core.geometry import ground_point
 from facing.model import pets
-from facing.service.geometry import ground_point
 from tests.frames import gt_boxes
 
 

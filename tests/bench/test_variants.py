@@ -12,9 +12,9 @@ import pytest
 from facing.bench import variants
 from facing.bench.eyelevel import Persons, default_dir, load_images, load_persons
 from facing.core.orientation import NUM_CLASSES
-from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX
-from facing.service.landmarks import BodyLandmarks, region_from_box
-from facing.service.pipeline import fused_orientation
+from facing.service.perception.landmark_orientation import NET_MAX_HEIGHT_PX
+from facing.service.perception.landmarks import BodyLandmarks, region_from_box
+from facing.service.perception.pipeline import fused_orientation
 
 
 def reading(theta: float | None, confidence: float) -> BodyLandmarks:
@@ -186,9 +186,9 @@ def test_the_side_correction_recovers_a_lean_toward_the_front_and_wraps_its_answ
 
 
 def turned_person(theta: float, head_turn: float = 0.0) -> BodyLandmarks:
-    """An upright person (as tests/service/test_landmarks.py builds one) whose chest faces θ and
+    """An upright person (as tests/service/perception/test_landmarks.py builds one) whose chest faces θ and
     whose nose points θ + ``head_turn``."""
-    from tests.service.test_landmarks import person
+    from tests.service.perception.test_landmarks import person
 
     def facing(t: float) -> tuple[float, float, float]:
         return (math.sin(math.radians(t)), 0.0, -math.cos(math.radians(t)))

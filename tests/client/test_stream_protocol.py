@@ -1,5 +1,5 @@
 """The client and the server agree on the stream's messages, from one definition: the server's
-models (``service/facing/service/protocol.py``). The client cannot import them, so it carries their JSON Schema,
+models (``service/facing/service/serving/protocol.py``). The client cannot import them, so it carries their JSON Schema,
 ``client/facing/client/stream_protocol.schema.json``, which must equal them; whatever the client builds must be
 a message the server accepts; and what a real server sends must be a message of the protocol."""
 
@@ -15,7 +15,7 @@ import pytest
 from websockets.sync.client import connect
 
 from facing.client.stream import UNCHANGED, config_message, frame_header, stream_protocol_schema
-from facing.service.protocol import (
+from facing.service.serving.protocol import (
     CLIENT_MESSAGE,
     SERVER_MESSAGE,
     ConfigAck,
@@ -46,7 +46,7 @@ CONFIG_KEYWORDS: dict[str, list[Any]] = {
 def test_the_clients_copy_of_the_schema_is_the_servers() -> None:
     assert json.loads(SCHEMA_FILE.read_text(encoding="utf-8")) == protocol_schema(), (
         "client/facing/client/stream_protocol.schema.json differs from the server's models: regenerate it with "
-        "`python -m facing.service.protocol > client/facing/client/stream_protocol.schema.json`"
+        "`python -m facing.service.serving.protocol > client/facing/client/stream_protocol.schema.json`"
     )
     assert stream_protocol_schema() == protocol_schema()  # as the installed package reads it
 

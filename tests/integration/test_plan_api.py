@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from facing.service.grid import OCCUPIED, OccupancyGrid, save_map_server
+from facing.service.planning.grid import OCCUPIED, OccupancyGrid, save_map_server
 
 pytestmark = pytest.mark.slow
 

@@ -22,10 +22,10 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
 from facing.bench.memory import rss_mib
-from facing.service.detector import Detections, HogDetector
-from facing.service.detectors import build_detectors
-from facing.service.http.app import create_app
-from facing.service.settings import load_settings
+from facing.service.perception.detector import Detections, HogDetector
+from facing.service.serving.detectors import build_detectors
+from facing.service.serving.http.app import create_app
+from facing.service.serving.settings import load_settings
 from tests.frames import encode, frame_rgb, video_jpegs
 from tests.integration.conftest import serve_in_thread, start_server, stop, wait_ready
 

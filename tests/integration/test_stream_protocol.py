@@ -17,7 +17,7 @@ from websockets.exceptions import ConnectionClosed
 from websockets.protocol import State
 from websockets.sync.client import ClientConnection, connect
 
-from facing.service.protocol import MAX_TIMESTAMP_S
+from facing.service.serving.protocol import MAX_TIMESTAMP_S
 from tests.frames import video_jpegs
 from tests.integration.conftest import start_server, stop, wait_ready
 from tests.strategies import JSON_VALUES, STREAM_CONTROL

@@ -39,10 +39,10 @@ from facing.bench.orientation import bench_orientation
 from facing.bench.serving import bench_stream, percentile, start_server
 from facing.core.classifier import OrientationClassifier
 from facing.model import pets
-from facing.service.detectors import build_detectors
-from facing.service.imaging import decode_image
-from facing.service.perception import Perceiver
-from facing.service.settings import load_settings
+from facing.service.perception.imaging import decode_image
+from facing.service.serving.detectors import build_detectors
+from facing.service.serving.perceiver import Perceiver
+from facing.service.serving.settings import load_settings
 
 REPO = Path(__file__).resolve().parents[3]
 

@@ -18,8 +18,8 @@ from dataclasses import asdict
 import numpy as np
 from numpy.typing import NDArray
 
-from facing.service.boxes import BoxCalibration, match_boxes
-from facing.service.detector import DETECTOR_NAMES
+from facing.core.boxes import BoxCalibration, match_boxes
+from facing.service.perception.detector import DETECTOR_NAMES
 
 
 def fit_box_calibration(pairs: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> BoxCalibration:
@@ -52,8 +52,8 @@ def detection_f1(detected: list[NDArray[np.float64]], truth: list[NDArray[np.flo
 
 def main(argv: list[str] | None = None) -> None:
     from facing.model import pets
-    from facing.service.detectors import build_detectors
-    from facing.service.settings import load_settings
+    from facing.service.serving.detectors import build_detectors
+    from facing.service.serving.settings import load_settings
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame")

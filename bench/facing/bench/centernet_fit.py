@@ -21,8 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facing.bench.box_calibration import detection_f1, fit_box_calibration
-from facing.service.boxes import match_boxes
-from facing.service.centernet import CenterNetDetector, person_boxes
+from facing.core.boxes import match_boxes
+from facing.service.perception.centernet import CenterNetDetector, person_boxes
 
 THRESHOLDS = (0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5)
 MIN_HEIGHTS = (0.0, 16.0, 24.0, 32.0, 40.0, 48.0, 56.0)
@@ -38,7 +38,7 @@ def without_others(boxes: NDArray[np.float64], others: NDArray[np.float64]) -> N
 def fit(every: int = 4) -> dict[str, Any]:
     """The grid, the chosen threshold and height, and the box calibration they would take."""
     from facing.model import pets
-    from facing.service.settings import load_settings
+    from facing.service.serving.settings import load_settings
 
     settings = load_settings([])
     detector = CenterNetDetector(settings.centernet_model_path, threads=settings.onnx_threads)

@@ -50,12 +50,12 @@ from facing.core.orientation import (
     class_to_angle,
 )
 from facing.model.dataset import cache_dir
-from facing.service.keypoint_orientation import REFINED_KAPPA, keypoint_theta
-from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX
-from facing.service.landmarks import BodyLandmarker, BodyLandmarks
-from facing.service.movenet import MoveNetDetector
-from facing.service.pipeline import KnownBoxes, LandmarkPass, Orientation, analyse_frame
-from facing.service.settings import BUNDLED_BLAZEPOSE, BUNDLED_MODEL, BUNDLED_MOVENET
+from facing.service.perception.keypoint_orientation import REFINED_KAPPA, keypoint_theta
+from facing.service.perception.landmark_orientation import NET_MAX_HEIGHT_PX
+from facing.service.perception.landmarks import BodyLandmarker, BodyLandmarks
+from facing.service.perception.movenet import MoveNetDetector
+from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, Orientation, analyse_frame
+from facing.service.serving.settings import BUNDLED_BLAZEPOSE, BUNDLED_MODEL, BUNDLED_MOVENET
 
 REPO = Path(__file__).resolve().parents[3]
 NET_PASSES = 5  # timed passes of the net over the set; its time is their median

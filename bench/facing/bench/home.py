@@ -30,20 +30,20 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from facing.bench.eyelevel import NET_ROUTE, SERVED_ROUTE
+from facing.core.boxes import iou_matrix
 from facing.core.classifier import OrientationClassifier
+from facing.core.geometry import CameraModel
 from facing.core.metrics import class_distance
 from facing.core.orientation import angle_to_class, wrap_deg
-from facing.service.boxes import iou_matrix
-from facing.service.detector import Detector
-from facing.service.detectors import build_detector
-from facing.service.geometry import CameraModel
-from facing.service.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
-from facing.service.keypoint_orientation import REFINED_KAPPA
-from facing.service.perception import Perceiver, Surroundings
-from facing.service.plan_image import draw_plan
-from facing.service.planner import Pose2D, person_in_map, plan
-from facing.service.second_look import Sighting, fuse_sightings, second_viewpoint
-from facing.service.settings import Settings, load_settings
+from facing.service.perception.detector import Detector
+from facing.service.perception.keypoint_orientation import REFINED_KAPPA
+from facing.service.planning.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
+from facing.service.planning.plan_image import draw_plan
+from facing.service.planning.planner import Pose2D, person_in_map, plan
+from facing.service.planning.second_look import Sighting, fuse_sightings, second_viewpoint
+from facing.service.serving.detectors import build_detector
+from facing.service.serving.perceiver import Perceiver, Surroundings
+from facing.service.serving.settings import Settings, load_settings
 
 REPO = Path(__file__).resolve().parents[3]
 WIDTH, HEIGHT = 640, 480
@@ -405,7 +405,7 @@ def planning_speed(repeats: int = 50) -> dict[str, float]:
     """Milliseconds to plan on a 400×400 grid, in a warm process as a running server is: the
     first plan on a new map (which finds its free regions; median over new maps) and the median
     of later ones (a stored map keeps them)."""
-    from facing.service.grid import open_floor
+    from facing.service.planning.grid import open_floor
 
     rng = np.random.default_rng(0)
 

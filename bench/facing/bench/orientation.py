@@ -19,16 +19,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facing.bench.tracking import angle_scores
+from facing.core.boxes import match_boxes
 from facing.core.classifier import OrientationClassifier
 from facing.core.metrics import orientation_metrics
 from facing.model import pets
 from facing.model.dataset import build_crop_set
-from facing.service.boxes import match_boxes
-from facing.service.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA, fuse, keypoint_theta
-from facing.service.landmarks import BodyLandmarker
-from facing.service.movenet import MoveNetDetector, centred_person
-from facing.service.pipeline import fused_orientation
-from facing.service.settings import BUNDLED_BLAZEPOSE, BUNDLED_MOVENET
+from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA, fuse, keypoint_theta
+from facing.service.perception.landmarks import BodyLandmarker
+from facing.service.perception.movenet import MoveNetDetector, centred_person
+from facing.service.perception.pipeline import fused_orientation
+from facing.service.serving.settings import BUNDLED_BLAZEPOSE, BUNDLED_MOVENET
 
 REPO = Path(__file__).resolve().parents[3]
 PASSES = 7  # timed passes of the CNN over the val crops

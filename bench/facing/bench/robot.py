@@ -35,14 +35,14 @@ from numpy.typing import NDArray
 from facing.bench.box_calibration import detection_f1
 from facing.bench.eyelevel import Persons, default_dir, load_images, load_persons, scores
 from facing.bench.serving import bench_stream, percentile, start_server
+from facing.core.boxes import match_boxes
 from facing.core.classifier import OrientationClassifier
+from facing.core.geometry import CameraModel
 from facing.model import pets
-from facing.service.boxes import match_boxes
-from facing.service.detectors import build_detectors
-from facing.service.geometry import CameraModel
-from facing.service.landmarks import BodyLandmarker
-from facing.service.perception import Perceiver, Surroundings
-from facing.service.settings import Settings
+from facing.service.perception.landmarks import BodyLandmarker
+from facing.service.serving.detectors import build_detectors
+from facing.service.serving.perceiver import Perceiver, Surroundings
+from facing.service.serving.settings import Settings
 
 EYELEVEL_IOU = 0.3
 PETS_FRAME_STEP = 8

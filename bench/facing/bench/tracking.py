@@ -16,12 +16,12 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from facing.core.boxes import iou_matrix
 from facing.core.metrics import class_distance
 from facing.core.orientation import angle_to_class, circular_difference_deg
 from facing.model import pets
-from facing.service.boxes import iou_matrix
-from facing.service.perception import Perceiver
-from facing.service.tracking import Tracker
+from facing.service.serving.perceiver import Perceiver
+from facing.service.tracking.tracking import Tracker
 
 PETS_FPS = 7.0
 

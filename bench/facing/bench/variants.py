@@ -51,8 +51,8 @@ from facing.core.orientation import (
     shoulder_theta,
     theta_from_facing,
 )
-from facing.service.landmark_orientation import NET_MAX_HEIGHT_PX, fuse_landmarks
-from facing.service.landmarks import BodyLandmarker, BodyLandmarks, mirrored_mean
+from facing.service.perception.landmark_orientation import NET_MAX_HEIGHT_PX, fuse_landmarks
+from facing.service.perception.landmarks import BodyLandmarker, BodyLandmarks, mirrored_mean
 
 V1_PERSONS = 179  # the dev set's first version: its first rows (README)
 HEIGHT_BANDS = ((0.0, 119.0, "≤ 119 px"), (119.0, 300.0, "120–300 px"), (300.0, float("inf"), "> 300 px"))

@@ -23,9 +23,9 @@ from facing.bench.__main__ import bench_detection
 from facing.bench.orientation import REPO, bench_orientation
 from facing.core.classifier import OrientationClassifier
 from facing.model import pets
-from facing.service.detectors import build_detectors
-from facing.service.perception import Perceiver
-from facing.service.settings import load_settings
+from facing.service.serving.detectors import build_detectors
+from facing.service.serving.perceiver import Perceiver
+from facing.service.serving.settings import load_settings
 
 TIMING_WORDS = ("ms", "fps", "faster", "seconds")
 

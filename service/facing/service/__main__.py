@@ -9,12 +9,12 @@ import uvicorn
 from pydantic import ValidationError
 
 from facing.core.classifier import ModelLoadError, OrientationClassifier
-from facing.service.detectors import build_detectors
-from facing.service.errors import validation_message
-from facing.service.http.app import create_app
-from facing.service.logs import configure_logging
-from facing.service.maps import MapStore
-from facing.service.settings import Settings, load_settings
+from facing.core.errors import validation_message
+from facing.service.serving.detectors import build_detectors
+from facing.service.serving.http.app import create_app
+from facing.service.serving.logs import configure_logging
+from facing.service.serving.maps import MapStore
+from facing.service.serving.settings import Settings, load_settings
 
 
 def bound_the_heap() -> None:

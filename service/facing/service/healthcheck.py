@@ -9,7 +9,7 @@ import sys
 import urllib.error
 import urllib.request
 
-from facing.service.settings import Settings
+from facing.service.serving.settings import Settings
 
 
 def main() -> int:

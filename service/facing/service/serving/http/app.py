@@ -1,0 +1,80 @@
+"""The FastAPI app: the lifespan that builds the runtime, the middleware, the handlers, the routers."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
+from starlette.concurrency import run_in_threadpool
+
+from facing.core.classifier import OrientationClassifier
+from facing.service.perception.detector import Detector
+from facing.service.serving.http import crops, frames, health, plan, stream
+from facing.service.serving.http import maps as map_routes
+from facing.service.serving.http.errors import add_handlers
+from facing.service.serving.http.middleware import BodyLimit, GuardAndCount
+from facing.service.serving.maps import MapStore
+from facing.service.serving.metrics import Metrics
+from facing.service.serving.runtime import build_runtime, warm_up
+from facing.service.serving.schemas import ServingOut
+from facing.service.serving.settings import Settings
+
+log = logging.getLogger("facing")
+
+STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
+DOCS_ASSETS = "/static/docs"  # Swagger UI's scripts and styles, served from the package
+
+
+def create_app(
+    settings: Settings,
+    classifier: OrientationClassifier | None = None,
+    detectors: dict[str, Detector] | None = None,
+    maps: MapStore | None = None,
+) -> FastAPI:
+    """The app; the ONNX sessions are opened in the lifespan unless they are injected."""
+    metrics = Metrics()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        runtime = build_runtime(settings, classifier, detectors, maps)
+        app.state.runtime = runtime
+        await run_in_threadpool(warm_up, runtime)
+        metrics.model.info({"path": str(settings.model_path), "version": runtime.classifier.metadata.get("facing.version", "unknown")})
+        runtime.ready = True
+        log.info("model %s loaded and warmed up; ready", settings.model_path)
+        log.info("serving with %s", ServingOut.of(settings, runtime.detectors).describe())
+        yield
+        runtime.ready = False
+
+    # Swagger UI from the fastapi-offline package, not a CDN: /docs works where a robot has no internet.
+    app = FastAPIOffline(
+        static_url=DOCS_ASSETS,
+        title="Facing",
+        summary="Which way each person in a camera frame faces (8 classes of 45°, and a continuous angle).",
+        version="0.1.0",
+        lifespan=lifespan,
+    )
+    app.state.metrics = metrics
+    # The last added runs first: the key and the count, then CORS, then the body limit.
+    app.add_middleware(BodyLimit, limit=settings.max_request_bytes)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"], allow_headers=["*"])
+    app.add_middleware(GuardAndCount, settings=settings, metrics=metrics)
+    add_handlers(app)
+    for module in (health, frames, crops, plan, map_routes, stream):
+        app.include_router(module.router)
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+    @app.get("/", include_in_schema=False)
+    async def page() -> FileResponse:
+        """The live page: camera or video file → the stream → overlays."""
+        return FileResponse(STATIC_DIR / "index.html", media_type="text/html")
+
+    return app

@@ -1,0 +1,75 @@
+"""What routes take besides their parameters: the runtime, the metrics, the body's media type."""
+
+from __future__ import annotations
+
+from collections.abc import Collection
+from typing import Annotated
+
+from fastapi import Depends, Request
+from starlette.requests import HTTPConnection
+
+from facing.core import errors
+from facing.service.serving.metrics import Metrics
+from facing.service.serving.runtime import Runtime
+
+
+# An HTTPConnection rather than a Request, so that the WebSocket route takes them too.
+def get_runtime(request: HTTPConnection) -> Runtime:
+    """The runtime the lifespan built; 503 until it has."""
+    runtime: Runtime | None = getattr(request.app.state, "runtime", None)
+    if runtime is None:
+        raise errors.NotReady("the model is still loading")
+    return runtime
+
+
+def get_metrics(request: HTTPConnection) -> Metrics:
+    metrics: Metrics = request.app.state.metrics
+    return metrics
+
+
+RuntimeDep = Annotated[Runtime, Depends(get_runtime)]
+MetricsDep = Annotated[Metrics, Depends(get_metrics)]
+
+
+# What curl sends with --data-binary unless given a Content-Type; no route takes it.
+FORM_URLENCODED = "application/x-www-form-urlencoded"
+
+
+def media_type(request: Request) -> str:
+    """The Content-Type without its parameters, in lower case; '' when there is none."""
+    return request.headers.get("content-type", "").split(";")[0].strip().lower()
+
+
+class Accepts:
+    """A dependency refusing a body of any other media type with 415, saying what to ``send``
+    (and, for what curl sends unless told, what to give ``curl``); it gives the media type to the route."""
+
+    def __init__(self, media_types: Collection[str], send: str, curl: str) -> None:
+        self.media_types = frozenset(media_types)
+        self.send = send
+        self.curl = curl
+
+    def __call__(self, request: Request) -> str:
+        given = media_type(request)
+        if given not in self.media_types:
+            refusal = f"Content-Type {given or '(none)'} is not accepted: send {self.send}"
+            if given == FORM_URLENCODED:
+                refusal += f" (curl sends {FORM_URLENCODED} for --data-binary unless told otherwise: {self.curl})"
+            raise errors.UnsupportedMediaType(refusal)
+        return given
+
+
+def media_refusal(request: Request) -> errors.UnsupportedMediaType | None:
+    """The 415 that the matched route's ``Accepts`` gives this request's media type, or None.
+
+    A body is parsed before any dependency runs, so a body of a type the route refuses (a JPEG
+    that curl labelled a form) fails to parse first; the error handlers ask this, so the client
+    hears what is wrong (the header) rather than what parsing made of it ("too many fields")."""
+    dependant = getattr(request.scope.get("route"), "dependant", None)
+    for dependency in getattr(dependant, "dependencies", []):
+        if isinstance(dependency.call, Accepts):
+            try:
+                dependency.call(request)
+            except errors.UnsupportedMediaType as refusal:
+                return refusal
+    return None

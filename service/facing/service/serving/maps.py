@@ -1,0 +1,69 @@
+"""The maps the planner plans on, stored in memory by id (``PUT /v1/maps/{id}``, ``--maps-dir``)."""
+
+from __future__ import annotations
+
+import re
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from facing.core import errors
+from facing.service.planning.grid import OccupancyGrid, load_map_server
+from facing.service.serving.settings import Settings
+
+MAP_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
+
+
+def check_map_id(map_id: str) -> None:
+    if not re.fullmatch(MAP_ID_PATTERN, map_id):
+        raise errors.InvalidRequest("a map id is 1–64 letters, digits, '.', '_' or '-'")
+
+
+@dataclass
+class MapStore:
+    """Maps by id, in memory; at most ``limit`` of them."""
+
+    limit: int
+    max_cells: int
+    maps: dict[str, OccupancyGrid] = field(default_factory=dict)
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    @classmethod
+    def configured(cls, settings: Settings) -> MapStore:
+        """The store, with the maps of ``maps_dir`` in it; a bad map file raises MapError."""
+        store = cls(settings.max_maps, settings.max_map_cells)
+        if settings.maps_dir is not None:
+            store.load_directory(settings.maps_dir)
+        return store
+
+    def put(self, map_id: str, grid: OccupancyGrid) -> bool:
+        """Store a map; True when it replaced one of the same id."""
+        with self.lock:
+            replaced = map_id in self.maps
+            if not replaced and len(self.maps) >= self.limit:
+                raise errors.InvalidRequest(f"{self.limit} maps are stored already; delete one first")
+            self.maps[map_id] = grid
+            return replaced
+
+    def get(self, map_id: str) -> OccupancyGrid:
+        grid = self.maps.get(map_id)
+        if grid is None:
+            raise errors.NotFound(f"no map {map_id!r}: store it with PUT /v1/maps/{map_id}")
+        return grid
+
+    def delete(self, map_id: str) -> None:
+        self.get(map_id)
+        with self.lock:
+            self.maps.pop(map_id, None)
+
+    def sorted_items(self) -> list[tuple[str, OccupancyGrid]]:
+        with self.lock:
+            return sorted(self.maps.items())
+
+    def load_directory(self, directory: Path) -> list[str]:
+        """Every map_server YAML in ``directory``, by file stem."""
+        loaded = []
+        for path in sorted(directory.glob("*.yaml")):
+            self.put(path.stem, load_map_server(path, self.max_cells))
+            loaded.append(path.stem)
+        return loaded

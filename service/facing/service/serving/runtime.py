@@ -1,0 +1,64 @@
+"""What serving needs, built once from the settings: the models, the detectors, the maps, the limits.
+
+No HTTP here: the HTTP layer (``service/facing/service/serving/http/``) holds one ``Runtime`` and hands it to its routes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import anyio
+import numpy as np
+
+from facing.core.classifier import OrientationClassifier
+from facing.service.perception.detector import Detector
+from facing.service.perception.landmarks import BodyLandmarker
+from facing.service.perception.pipeline import KnownBoxes
+from facing.service.serving.detectors import build_detectors
+from facing.service.serving.maps import MapStore
+from facing.service.serving.perceiver import Perceiver
+from facing.service.serving.settings import Settings
+
+
+@dataclass
+class Runtime:
+    settings: Settings
+    classifier: OrientationClassifier
+    detector: Detector  # the default one
+    detectors: dict[str, Detector]
+    perceiver: Perceiver  # with the default detector
+    maps: MapStore
+    # Frames decoded and analysed at once, REST and streams together: each holds a decoded image and
+    # the detector's scratch, so this is what bounds the server's memory (README, "Limits").
+    frame_slots: anyio.CapacityLimiter
+    ready: bool = False
+    active_streams: int = 0
+
+
+def build_runtime(
+    settings: Settings,
+    classifier: OrientationClassifier | None = None,
+    detectors: dict[str, Detector] | None = None,
+    maps: MapStore | None = None,
+) -> Runtime:
+    """The runtime, opening the ONNX sessions and loading the maps that are not given."""
+    model = classifier or OrientationClassifier.load(settings.model_path, settings.onnx_threads)
+    detectors = detectors or build_detectors(settings)
+    detector = detectors[settings.detector]
+    landmarker = BodyLandmarker.load(settings.landmark_model_path, settings.onnx_threads) if settings.landmark_people > 0 else None
+    return Runtime(
+        settings=settings,
+        classifier=model,
+        detector=detector,
+        detectors=detectors,
+        perceiver=Perceiver.configured(settings, model, detector, landmarker),
+        maps=maps or MapStore.configured(settings),
+        frame_slots=anyio.CapacityLimiter(settings.max_concurrent_frames),
+    )
+
+
+def warm_up(runtime: Runtime) -> None:
+    """One real pass through detector and net, so the first client does not pay for it."""
+    blank = np.full((256, 128, 3), 127, dtype=np.uint8)
+    runtime.perceiver.perceive(blank)
+    runtime.perceiver.perceive(blank, known=KnownBoxes(np.array([[32.0, 32.0, 64.0, 160.0]])))

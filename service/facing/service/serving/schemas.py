@@ -1,0 +1,223 @@
+"""The JSON shapes the HTTP API returns (they are also its OpenAPI schema)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import asdict
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from facing.core.orientation import angle_to_class
+from facing.service.perception.movenet import KEYPOINT_NAMES
+from facing.service.perception.pipeline import Orientation, Source
+from facing.service.serving.perceiver import Perception, SeenPerson
+from facing.service.serving.plan_schemas import GoalOut, PoseOut
+from facing.service.serving.settings import Settings
+from facing.service.tracking.tracking import TrackedPerson
+
+
+class OrientationOut(BaseModel):
+    model_config = ConfigDict(populate_by_name=True)
+
+    class_: int = Field(
+        alias="class",
+        ge=0,
+        description="orientation class k: θ in [45k − 22.5°, 45k + 22.5°) for the 8 classes of the bundled model (GET /v1/model: config.class_centres_deg)",
+    )
+    class_centre_deg: float = Field(description="the class centre, 45k degrees")
+    continuous_deg: float = Field(description="circular mean of the class centres weighted by the probabilities, [0, 360)")
+    probabilities: list[float] = Field(
+        min_length=1,
+        description="one per class of the served model: the net's softmax, with the keypoints' and landmarks' θ weighed in where there are any",
+    )
+    keypoint_deg: float | None = Field(
+        None, description="θ from the shoulders, hips and nose alone (detector 'movenet'); null without them or with keypoint_kappa 0"
+    )
+    landmark_deg: float | None = Field(
+        None, description="θ from the 3D body landmarks alone (landmark_people > 0, for the tallest people); null where none were read"
+    )
+    landmark_confidence: float | None = Field(
+        None, ge=0, le=1, description="how far landmark_deg can be trusted: the person's presence × the shoulders' visibility"
+    )
+    sources: list[Source] = Field(
+        description="what the probabilities weigh: the net (left out for people taller than it knows where landmarks answer), keypoints, landmarks"
+    )
+
+
+class PositionOut(BaseModel):
+    frame_id: str = Field("base_link", description="the robot's base frame (REP-103: x forward, y left, z up)")
+    x: float = Field(description="metres forward of the camera's foot point")
+    y: float = Field(description="metres to the left")
+    range_m: float
+    facing_yaw: float = Field(description="where the person faces, radians counter-clockwise from +x, in (−π, π]")
+
+
+class PersonOut(BaseModel):
+    box: list[float] = Field(min_length=4, max_length=4, description="[x, y, w, h] in pixels")
+    score: float | None = Field(description="detector confidence (HOG: SVM margin; MoveNet, YOLO: 0–1); null for boxes the client gave")
+    orientation: OrientationOut
+    keypoints: dict[str, list[float]] | None = Field(
+        None,
+        description="body keypoints by COCO name (nose, left_shoulder, …, right_ankle): [x, y, score] in pixels; detector 'movenet' only",
+    )
+    position: PositionOut | None = Field(
+        None, description="floor position from the box's foot point, when a camera model is known; null above the horizon"
+    )
+    goal: GoalOut | None = Field(
+        None, description="where the robot should stand to see this person's face (map frame), when the robot pose and camera are known"
+    )
+    second_look: PoseOut | None = Field(
+        None, description="where to look at this person again first (as /v1/plan's second_look), when the robot pose and camera are known"
+    )
+
+
+def orientation_out(o: Orientation) -> OrientationOut:
+    return OrientationOut(
+        class_=o.class_,
+        class_centre_deg=o.class_centre_deg,
+        continuous_deg=o.continuous_deg,
+        probabilities=list(o.probabilities),
+        keypoint_deg=o.keypoint_deg,
+        landmark_deg=o.landmark_deg,
+        landmark_confidence=o.landmark_confidence,
+        sources=list(o.sources),
+    )
+
+
+class CropsOut(BaseModel):
+    crops: list[OrientationOut]
+    timings_ms: dict[str, float]
+
+
+class ImageOut(BaseModel):
+    width: int
+    height: int
+
+
+def person_fields(seen: SeenPerson) -> dict[str, Any]:
+    """A ``PersonOut``'s fields, built once, for it and for the stream's ``TrackedPersonOut``."""
+    p = seen.person
+    return {
+        "box": list(p.box),
+        "score": p.score,
+        "orientation": orientation_out(p.orientation),
+        "keypoints": None if p.keypoints is None else {name: list(k) for name, k in zip(KEYPOINT_NAMES, p.keypoints)},
+        "position": None if seen.position is None else PositionOut(**asdict(seen.position)),
+        "goal": None if seen.goal is None else GoalOut.from_candidate(seen.goal),
+        "second_look": None if seen.second_look is None else PoseOut.from_pose(seen.second_look),
+    }
+
+
+def person_out(seen: SeenPerson) -> PersonOut:
+    return PersonOut(**person_fields(seen))
+
+
+def rounded_timings(timings_ms: dict[str, float]) -> dict[str, float]:
+    return {k: round(v, 3) for k, v in timings_ms.items()}
+
+
+class FrameOut(BaseModel):
+    persons: list[PersonOut]
+    image: ImageOut
+    timings_ms: dict[str, float] = Field(description="decode, detect, classify, landmarks (where read) and total, in milliseconds")
+
+    @classmethod
+    def from_perception(cls, perception: Perception) -> FrameOut:
+        return cls(
+            persons=[person_out(seen) for seen in perception.persons],
+            image=ImageOut(width=perception.width, height=perception.height),
+            timings_ms=rounded_timings(perception.timings_ms),
+        )
+
+
+class AngleOut(BaseModel):
+    """A continuous θ and the class it falls in."""
+
+    model_config = ConfigDict(populate_by_name=True)
+    continuous_deg: float = Field(description="θ in [0, 360)")
+    class_: int = Field(alias="class", ge=0, le=7, description="the class θ falls in")
+
+    @classmethod
+    def of(cls, theta_deg: float) -> AngleOut:
+        return cls(continuous_deg=theta_deg, class_=int(angle_to_class(theta_deg)))
+
+
+class WalkingOut(BaseModel):
+    continuous_deg: float = Field(description="θ of the walking direction, [0, 360)")
+    speed: float
+    speed_unit: Literal["m/s", "heights/s"] = Field(description="m/s on the floor with a camera model, else box heights per second")
+
+
+class TrackedPersonOut(PersonOut):
+    """A person in a stream's answer: as in /v1/frames, plus their track."""
+
+    track_id: int = Field(description="the same person keeps the same id while the track lives")
+    smoothed: AngleOut = Field(
+        description="the orientation's θ smoothed over the track (an answer of the net alone for someone it is too tall for leaves it as it was while landmarks are on)"
+    )
+    walking: WalkingOut | None = Field(description="the walking direction, while the person walks")
+    fused: AngleOut = Field(description="smoothed θ leaning toward the walking direction by how fast the person walks")
+    still_s: float = Field(description="seconds since the person last moved")
+
+    @classmethod
+    def from_track(cls, seen: SeenPerson, tracked: TrackedPerson) -> TrackedPersonOut:
+        walking = (
+            None
+            if tracked.walking_deg is None
+            else WalkingOut(continuous_deg=tracked.walking_deg, speed=tracked.speed, speed_unit=tracked.speed_unit)
+        )
+        return cls(
+            **person_fields(seen),
+            track_id=tracked.track_id,
+            smoothed=AngleOut.of(tracked.smoothed_deg),
+            walking=walking,
+            fused=AngleOut.of(tracked.fused_deg),
+            still_s=tracked.still_s,
+        )
+
+
+class ErrorBody(BaseModel):
+    code: str
+    message: str
+
+
+class ErrorOut(BaseModel):
+    error: ErrorBody
+
+
+def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` documenting each of ``codes`` as an ``ErrorOut`` body."""
+    return {code: {"model": ErrorOut} for code in codes}
+
+
+class StatusOut(BaseModel):
+    status: str
+
+
+class ServingOut(BaseModel):
+    """What this server runs, beside the net: the settings a user most needs to see in force."""
+
+    preset: str | None = Field(description="the settings preset in force (--preset, FACING_PRESET), or null for none")
+    detector: str = Field(description="the detector for frames and streams that give no boxes (a stream may pick another)")
+    detectors: list[str] = Field(description="the detectors a stream's config may pick")
+    landmark_people: int = Field(description="how many of a frame's tallest people get 3D landmarks (0: the landmark pass is off)")
+
+    @classmethod
+    def of(cls, settings: Settings, detectors: Iterable[str]) -> ServingOut:
+        return cls(
+            preset=settings.preset, detector=settings.detector, detectors=sorted(detectors), landmark_people=settings.landmark_people
+        )
+
+    def describe(self) -> str:
+        """One line for the log."""
+        landmarks = f"3D landmarks for the {self.landmark_people} tallest" if self.landmark_people else "no landmark pass"
+        return f"preset {self.preset or '(none)'}, detector {self.detector} (of {', '.join(self.detectors)}), {landmarks}"
+
+
+class ModelOut(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    path: str
+    serving: ServingOut
+    config: dict[str, Any]
