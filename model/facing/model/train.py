@@ -255,7 +255,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         real_y = torch.from_numpy(real_set.labels)
         real_theta = torch.from_numpy(real_set.theta_deg.astype(np.float32))
         data["mixed_with"] = f"PETS09-S2L1 train persons, {n_real} of every {cfg.batch_size} crops"
-        data["synthetic_crops"] = data.pop("train_crops")
+        data["synthetic_crops" if cfg.synth else "user_crops"] = data.pop("train_crops")
         data["train_boxes"], data["train_crops"] = len(real_set) // (1 + cfg.jitter_copies), len(real_set)
     val_x = to_network_input(val_set.images, model_config)
     val_y = torch.from_numpy(val_set.labels)
