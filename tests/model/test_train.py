@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -230,3 +231,30 @@ def test_data_and_synth_are_refused_together_and_a_missing_path_before_any_work(
     with pytest.raises(SystemExit, match="does not exist"):
         train(parse_args(["--out", str(tmp_path / "b"), "--data", str(tmp_path / "nowhere")]))
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+@pytest.mark.parametrize(
+    ("flags", "said"),
+    [
+        (["--steps", "0"], "--steps must be at least 1"),
+        (["--batch-size", "0"], "--batch-size must be at least 1"),
+        (["--lr", "0"], "--lr must be above 0"),
+        (["--label-sigma", "-1"], "--label-sigma"),
+        (["--mix-real", "1"], "--mix-real must be in [0, 1)"),
+        (["--dropout", "-0.1"], "--dropout must be in [0, 1)"),
+        (["--erase", "2"], "--erase must be in [0, 1)"),
+        (["--crop-mode", "zoom"], "--crop-mode must be"),
+        (["--init", "nowhere.pt"], "--init: nowhere.pt does not exist"),
+        (["--synth", "nowhere"], "--synth: nowhere does not exist"),
+    ],
+)
+def test_every_bad_setting_is_refused_before_any_data_is_built(tmp_path: Path, flags: list[str], said: str) -> None:
+    with pytest.raises(SystemExit, match=re.escape(said)):
+        train(parse_args(["--out", str(tmp_path / "run"), *flags]))
+    assert not (tmp_path / "run").exists()
+
+
+def test_all_of_a_runs_problems_are_said_at_once(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit) as refused:
+        train(parse_args(["--out", str(tmp_path / "run"), "--steps", "0", "--ema", "1"]))
+    assert "--steps" in str(refused.value) and "--ema" in str(refused.value)

@@ -179,12 +179,6 @@ def model_config_for(cfg: TrainConfig) -> ModelConfig:
     """The model config of a run: the initial checkpoint's, or built from the flags."""
     if cfg.init:
         return ModelConfig.from_json(torch.load(cfg.init, map_location="cpu", weights_only=False)["model_config"])
-    if cfg.crop_mode not in ("stretch", "square"):
-        raise SystemExit(f"--crop-mode must be 'stretch' or 'square', not {cfg.crop_mode!r}")
-    if cfg.normalisation not in ("fixed", "per_image"):
-        raise SystemExit(f"--normalisation must be 'fixed' or 'per_image', not {cfg.normalisation!r}")
-    if cfg.input_size < 8 or cfg.input_size % 4:
-        raise SystemExit(f"--input-size must be a multiple of 4 of at least 8, not {cfg.input_size}")
     return ModelConfig(
         crop_mode=cfg.crop_mode,  # type: ignore[arg-type]
         crop_context=cfg.crop_context,
@@ -223,11 +217,48 @@ def training_set(cfg: TrainConfig, model_config: ModelConfig) -> tuple[CropSet, 
     }
 
 
-def train(cfg: TrainConfig) -> dict[str, Any]:
+def check(cfg: TrainConfig) -> None:
+    """Every setting of a run, refused with what is wrong before any data is built or file written."""
+    problems = []
     if cfg.synth and cfg.data:
-        raise SystemExit("give --synth or --data, not both")
-    if cfg.data and not Path(cfg.data).exists():
-        raise SystemExit(f"--data: {cfg.data} does not exist")
+        problems.append("give --synth or --data, not both")
+    for flag, path in (("--synth", cfg.synth), ("--data", cfg.data), ("--init", cfg.init)):
+        if path and not Path(path).exists():
+            problems.append(f"{flag}: {path} does not exist")
+    if not cfg.init:  # a checkpoint brings its own model config
+        if cfg.crop_mode not in ("stretch", "square"):
+            problems.append(f"--crop-mode must be 'stretch' or 'square', not {cfg.crop_mode!r}")
+        if cfg.normalisation not in ("fixed", "per_image"):
+            problems.append(f"--normalisation must be 'fixed' or 'per_image', not {cfg.normalisation!r}")
+        if cfg.input_size < 8 or cfg.input_size % 4:
+            problems.append(f"--input-size must be a multiple of 4 of at least 8, not {cfg.input_size}")
+        if cfg.crop_context < 0:
+            problems.append(f"--crop-context must be 0 or more, not {cfg.crop_context}")
+    for flag, value in (
+        ("--steps", cfg.steps),
+        ("--batch-size", cfg.batch_size),
+        ("--eval-every", cfg.eval_every),
+        ("--threads", cfg.threads),
+    ):
+        if value < 1:
+            problems.append(f"{flag} must be at least 1, not {value}")
+    if cfg.jitter_copies < 0:
+        problems.append(f"--jitter-copies must be 0 or more, not {cfg.jitter_copies}")
+    if not cfg.lr > 0:
+        problems.append(f"--lr must be above 0, not {cfg.lr}")
+    if cfg.weight_decay < 0:
+        problems.append(f"--weight-decay must be 0 or more, not {cfg.weight_decay}")
+    if cfg.label_sigma < 0:
+        problems.append(f"--label-sigma must be 0 (one-hot) or a width in degrees, not {cfg.label_sigma}")
+    for flag, share in (("--mix-real", cfg.mix_real), ("--dropout", cfg.dropout), ("--ema", cfg.ema), ("--erase", cfg.erase)):
+        if not 0.0 <= share < 1.0:
+            problems.append(f"{flag} must be in [0, 1), not {share}")
+    if problems:
+        raise SystemExit("; ".join(problems))
+
+
+def train(cfg: TrainConfig) -> dict[str, Any]:
+    check(cfg)
     model_config = model_config_for(cfg)
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
@@ -242,12 +273,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     train_y = torch.from_numpy(train_set.labels)
     train_theta = torch.from_numpy(train_set.theta_deg.astype(np.float32))
     centres = torch.tensor(model_config.class_centres_deg, dtype=torch.float32)
-    if cfg.label_sigma < 0:
-        raise SystemExit(f"--label-sigma must be 0 (one-hot) or a width in degrees, not {cfg.label_sigma}")
     # Mixing real people into every synthetic batch keeps the net on PETS's domain while the
     # synthetic people stop it from memorising 13 persons.
-    if not 0.0 <= cfg.mix_real < 1.0:
-        raise SystemExit(f"--mix-real must be in [0, 1), not {cfg.mix_real}")
     n_real = round(cfg.batch_size * cfg.mix_real) if cfg.synth or cfg.data else 0
     if n_real:
         real_set = build_crop_set(split_labels(load_labels(), "train"), model_config, cfg.jitter_copies, cfg.seed)
@@ -260,16 +287,12 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     val_x = to_network_input(val_set.images, model_config)
     val_y = torch.from_numpy(val_set.labels)
 
-    if not 0.0 <= cfg.dropout < 1.0:
-        raise SystemExit(f"--dropout must be in [0, 1), not {cfg.dropout}")
     net = build_net(model_config, cfg.dropout)
     if cfg.init:
         initial = torch.load(cfg.init, map_location="cpu", weights_only=False)
         net.load_state_dict(initial["state_dict"])
         data["pretrained_on"] = initial.get("summary", {}).get("data", {}).get("dataset", cfg.init)
     optimiser = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    if not 0.0 <= cfg.ema < 1.0:
-        raise SystemExit(f"--ema must be a decay in [0, 1), not {cfg.ema}")
     # What is evaluated and kept: the raw weights, or their moving average, which averages out
     # the last few hundred steps' noise on so little real data.
     averaged = None
