@@ -10,11 +10,11 @@ from hypothesis import strategies as st
 from facing.bench.faces import (
     FACE_INPUT,
     MIN_HEAD_SQUARE_PX,
-    Square,
     face_anchors,
     face_turned_theta,
     head_square,
 )
+from facing.service.perception.landmarks import Region
 
 
 def test_the_anchors_are_mediapipes_896_in_its_order() -> None:
@@ -33,11 +33,11 @@ def test_the_anchors_are_mediapipes_896_in_its_order() -> None:
     st.lists(st.floats(0, FACE_INPUT), min_size=2, max_size=2),
 )
 def test_a_square_maps_the_frame_to_the_input_and_back(cx: float, cy: float, side: float, point: list[float]) -> None:
-    square = Square(cx, cy, side)
-    forward = square.to_input()
-    frame_point = square.to_frame(np.array([point]))[0]
+    square = Region(cx, cy, side)
+    forward = square.to_input(FACE_INPUT)
+    frame_point = square.to_frame(np.array([point]), FACE_INPUT)[0]
     assert forward[:, :2] @ frame_point + forward[:, 2] == pytest.approx(point, abs=1e-6)
-    assert square.to_frame(np.array([[FACE_INPUT / 2, FACE_INPUT / 2]]))[0] == pytest.approx([cx, cy])
+    assert square.to_frame(np.array([[FACE_INPUT / 2, FACE_INPUT / 2]]), FACE_INPUT)[0] == pytest.approx([cx, cy])
 
 
 def test_the_head_square_is_centred_on_the_face_landmarks_and_sized_by_the_box() -> None:

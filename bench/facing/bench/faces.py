@@ -24,6 +24,7 @@ import onnxruntime as ort
 from numpy.typing import NDArray
 
 from facing.core.onnx_sessions import cpu_session
+from facing.service.perception.landmarks import Region, sigmoid
 
 FACE_INPUT = 128
 SCORE_CLIP = 100.0
@@ -51,27 +52,6 @@ class Face:
     keypoints: NDArray[np.float64]  # 6 × 2
 
 
-@dataclass(frozen=True)
-class Square:
-    """A square of the frame: centre and side in pixels."""
-
-    centre_x: float
-    centre_y: float
-    side: float
-
-    def to_input(self) -> NDArray[np.float64]:
-        """The 2 × 3 affine map from frame pixels to the model's input pixels."""
-        scale = FACE_INPUT / max(self.side, 1.0)
-        return np.array(
-            [[scale, 0.0, FACE_INPUT / 2 - scale * self.centre_x], [0.0, scale, FACE_INPUT / 2 - scale * self.centre_y]], dtype=np.float64
-        )
-
-    def to_frame(self, input_xy: NDArray[np.floating]) -> NDArray[np.float64]:
-        scale = FACE_INPUT / max(self.side, 1.0)
-        origin = np.array([self.centre_x, self.centre_y]) - FACE_INPUT / 2 / scale
-        return np.asarray(np.asarray(input_xy, dtype=np.float64) / scale + origin, dtype=np.float64)
-
-
 class FaceDetector:
     def __init__(self, session: ort.InferenceSession) -> None:
         inputs, outputs = session.get_inputs(), session.get_outputs()
@@ -91,15 +71,20 @@ class FaceDetector:
         return cls(cpu_session(path, threads))
 
     @staticmethod
-    def input_tensor(image: NDArray[np.uint8], square: Square) -> NDArray[np.float32]:
+    def input_tensor(image: NDArray[np.uint8], square: Region) -> NDArray[np.float32]:
         """The square of ``image`` (RGB) as the model takes it: 1 × 128 × 128 × 3 in [−1, 1]; outside
         the frame black (−1), as MediaPipe pads its zeros before scaling."""
         cut = cv2.warpAffine(
-            image, square.to_input(), (FACE_INPUT, FACE_INPUT), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+            image,
+            square.to_input(FACE_INPUT),
+            (FACE_INPUT, FACE_INPUT),
+            flags=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=0,
         )
         return (cut.astype(np.float32) / 127.5 - 1.0)[None]
 
-    def best_face(self, image: NDArray[np.uint8], square: Square) -> Face:
+    def best_face(self, image: NDArray[np.uint8], square: Region) -> Face:
         """The highest-scoring anchor's face in ``square`` (whatever its score)."""
         scores, boxes = self.session.run([self.scores_name, self.boxes_name], {self.input_name: self.input_tensor(image, square)})
         logits = np.clip(np.asarray(scores, dtype=np.float64).reshape(-1), -SCORE_CLIP, SCORE_CLIP)
@@ -108,10 +93,10 @@ class FaceDetector:
         anchor = self.anchors[best] * FACE_INPUT
         centre = raw[0:2] + anchor
         half = raw[2:4] / 2
-        corner = square.to_frame((centre - half)[None])[0]
+        corner = square.to_frame((centre - half)[None], FACE_INPUT)[0]
         size = raw[2:4] * square.side / FACE_INPUT
-        keypoints = square.to_frame(raw[4 : 4 + 2 * FACE_KEYPOINTS].reshape(FACE_KEYPOINTS, 2) + anchor)
-        score = float(1.0 / (1.0 + np.exp(-logits[best])))
+        keypoints = square.to_frame(raw[4 : 4 + 2 * FACE_KEYPOINTS].reshape(FACE_KEYPOINTS, 2) + anchor, FACE_INPUT)
+        score = float(sigmoid(logits[best]))
         return Face(score, (float(corner[0]), float(corner[1]), float(size[0]), float(size[1])), keypoints)
 
 
@@ -122,10 +107,10 @@ MIN_HEAD_SQUARE_PX = 48.0  # the smallest head square whose missing face counts 
 FACE_LANDMARKS = slice(0, 11)  # BlazePose's nose, eyes, ears and mouth
 
 
-def head_square(landmarks_xy: NDArray[np.floating], box_height: float) -> Square:
+def head_square(landmarks_xy: NDArray[np.floating], box_height: float) -> Region:
     """The square the face detector looks at: centred on BlazePose's face landmarks (frame pixels)."""
     centre = np.asarray(landmarks_xy, dtype=np.float64)[FACE_LANDMARKS].mean(axis=0)
-    return Square(float(centre[0]), float(centre[1]), HEAD_SQUARE_SHARE * float(box_height))
+    return Region(float(centre[0]), float(centre[1]), max(HEAD_SQUARE_SHARE * float(box_height), 1.0))
 
 
 def face_turned_theta(theta_deg: float, face_score: float, square_side: float, converse: bool) -> float:

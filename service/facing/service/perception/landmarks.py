@@ -65,18 +65,18 @@ class Region:
     side: float
     rotation: float = 0.0
 
-    def to_input(self) -> NDArray[np.float64]:
-        """The 2 × 3 affine map from frame pixels to the model's 256 × 256 input."""
-        scale = INPUT_SIZE / self.side
+    def to_input(self, size: int = INPUT_SIZE) -> NDArray[np.float64]:
+        """The 2 × 3 affine map from frame pixels to a model's size × size input (BlazePose's 256)."""
+        scale = size / self.side
         cos, sin = math.cos(self.rotation), math.sin(self.rotation)
-        # input = scale · R(-rotation) · (frame - centre) + INPUT_SIZE / 2
+        # input = scale · R(-rotation) · (frame - centre) + size / 2
         linear = scale * np.array([[cos, sin], [-sin, cos]])
-        offset = INPUT_SIZE / 2 - linear @ np.array([self.centre_x, self.centre_y])
+        offset = size / 2 - linear @ np.array([self.centre_x, self.centre_y])
         return np.hstack([linear, offset[:, None]])
 
-    def to_frame(self, input_xy: NDArray[np.floating]) -> NDArray[np.float64]:
+    def to_frame(self, input_xy: NDArray[np.floating], size: int = INPUT_SIZE) -> NDArray[np.float64]:
         """Points in the model's input pixels back in frame pixels."""
-        forward = self.to_input()
+        forward = self.to_input(size)
         linear, offset = forward[:, :2], forward[:, 2]
         return np.asarray((np.asarray(input_xy, dtype=np.float64) - offset) @ np.linalg.inv(linear).T, dtype=np.float64)
 
