@@ -21,8 +21,8 @@ FROM ${BASE_IMAGE}
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PATH=/opt/facing/bin:$PATH \
-    FACING_HOST=0.0.0.0 \
-    FACING_PORT=8000
+    FACING_SERVER__HOST=0.0.0.0 \
+    FACING_SERVER__PORT=8000
 COPY --from=install /opt/facing /opt/facing
 RUN useradd --system --uid 10001 --no-create-home facing
 

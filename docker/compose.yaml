@@ -9,10 +9,10 @@ services:
     ports:
       - "8000:8000"
     environment:
-      FACING_LOG_FORMAT: json
-      FACING_MAX_STREAMS: "4"
-      # FACING_API_KEY: change-me
-      # FACING_CAMERA: '{"fx": 525, "fy": 525, "cx": 320, "cy": 240, "height_m": 1.1, "pitch_rad": 0.1}'
+      FACING_SERVER__LOG_FORMAT: json
+      FACING_STREAM__MAX_STREAMS: "4"
+      # FACING_SERVER__API_KEY: change-me
+      # FACING_PLANNER__CAMERA: '{"fx": 525, "fy": 525, "cx": 320, "cy": 240, "height_m": 1.1, "pitch_rad": 0.1}'
     restart: unless-stopped
     deploy:
       resources:

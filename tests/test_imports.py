@@ -25,6 +25,14 @@ ROOMS: dict[str, set[str]] = {
     "facing.service.perception": {"facing.core"},
     "facing.service.tracking": {"facing.core"},
     "facing.service.planning": {"facing.core"},
+    # ROS bags in and out run a stream's path over a bag: everything but the HTTP layer (checked apart).
+    "facing.service.robots": {
+        "facing.service.serving",
+        "facing.service.perception",
+        "facing.service.tracking",
+        "facing.service.planning",
+        "facing.core",
+    },
     "facing.model": {"facing.core"},
     "facing.client": set(),
     "facing.core": set(),
@@ -63,7 +71,7 @@ def import_graph() -> nx.DiGraph:
 
 
 def is_http(name: str) -> bool:
-    return name.startswith(HTTP_PREFIXES)
+    return any(name == prefix or name.startswith(prefix + ".") for prefix in HTTP_PREFIXES)
 
 
 def test_the_import_graph_has_no_circle() -> None:

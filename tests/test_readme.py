@@ -1,4 +1,4 @@
-"""The README as a user reads it: every setting in its table, the limits it states (its examples: tests/integration)."""
+"""The README as a user reads it: the settings it names are real, the limits it states (its examples: tests/integration)."""
 
 from __future__ import annotations
 
@@ -7,16 +7,25 @@ import re
 import subprocess
 from pathlib import Path
 
-from facing.service.serving.settings import Settings
+from facing.service.serving.settings import RENAMED, Settings
+from facing.service.serving.settings_doc import rows
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
-def test_every_setting_is_in_the_readme_table() -> None:
+def test_every_setting_the_readme_names_is_one_the_service_reads() -> None:
     text = README.read_text()
-    for name in Settings.model_fields:
-        flag, variable = f"`--{name.replace('_', '-')}`", f"`FACING_{name.upper()}`"
-        assert f"| {flag} | {variable} |" in text, f"README's configuration table lacks {name}"
+    assert "(docs/settings.md)" in text  # the generated table of all of them
+    shown = list(rows(Settings))
+    flags, variables = {row.flag for row in shown}, {row.variable for row in shown}
+    groups = {f"--{name}" for name in Settings.model_fields} | {f"FACING_{name.upper()}" for name in Settings.model_fields}
+    named_flags = set(re.findall(r"--[a-z]+\.[a-z.-]+[a-z]", text))
+    named_variables = set(re.findall(r"FACING_[A-Z]+__[A-Z_]+[A-Z]", text))
+    assert named_flags and named_variables
+    assert named_flags <= flags | groups, f"README names flags the service does not have: {sorted(named_flags - flags)}"
+    assert named_variables <= variables, f"README names variables the service does not read: {sorted(named_variables - variables)}"
+    stale = [old for old in RENAMED if f"`FACING_{old.upper()}=" in text or f"`--{old.replace('_', '-')} " in text]
+    assert not stale, f"README still uses settings' old flat names: {stale}"
 
 
 def test_readme_states_the_limits_the_code_enforces() -> None:
@@ -30,7 +39,7 @@ def test_readme_states_the_limits_the_code_enforces() -> None:
     assert f"at most {MAX_GAP_S:g} s forward and {BACKWARD_TOLERANCE_S:g} s back" in text
     from tests.integration.test_resilience import FRAME_MIB
 
-    assert f"idle + `max_concurrent_frames` × {FRAME_MIB} MiB + `max_connections` × 3 × `max_request_bytes`" in text
+    assert f"idle + `limits.max_concurrent_frames` × {FRAME_MIB} MiB + `limits.max_connections` × 3 × `limits.max_request_bytes`" in text
 
 
 def usage_examples() -> str:

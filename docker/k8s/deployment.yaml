@@ -27,19 +27,19 @@ spec:
             - name: http
               containerPort: 8000
           env:
-            - name: FACING_LOG_FORMAT
+            - name: FACING_SERVER__LOG_FORMAT
               value: json
-            - name: FACING_MAX_STREAMS
+            - name: FACING_STREAM__MAX_STREAMS
               value: "4"
-            - name: FACING_ONNX_THREADS
+            - name: FACING_SERVER__ONNX_THREADS
               value: "1"
             # The memory bound (README, "Limits") within the 1 GiB limit: about 265 MiB idle, 150 MiB
             # per frame in flight, three copies of a body per open connection: 265 + 2 × 150 + 16 × 3 × 4 MiB.
-            - name: FACING_MAX_CONCURRENT_FRAMES
+            - name: FACING_LIMITS__MAX_CONCURRENT_FRAMES
               value: "2"
-            - name: FACING_MAX_CONNECTIONS
+            - name: FACING_LIMITS__MAX_CONNECTIONS
               value: "16"
-            - name: FACING_MAX_REQUEST_BYTES
+            - name: FACING_LIMITS__MAX_REQUEST_BYTES
               value: "4194304"
           resources:
             requests:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from facing.bench import centernet_fit
-from facing.service.perception.centernet import FITTED_MIN_HEIGHT, FITTED_SCORE_THRESHOLD
+from facing.service.perception.detectors.centernet import FITTED_MIN_HEIGHT, FITTED_SCORE_THRESHOLD
 
 
 def test_detections_of_persons_that_may_not_tune_are_left_out_of_the_count() -> None:

@@ -49,7 +49,7 @@ def test_unanswered_persons_count_as_wrong_and_the_error_is_over_the_answered() 
     assert s.balanced_accuracy == 0.5
     assert s.mae_deg == 20.0  # (5 + 45 + 10) / 3
     assert s.top1_sure == pytest.approx(2 / 3)
-    formatted = row("r", s, 1.234)
+    formatted = row("r", s, 1.234, "a route")
     assert formatted["recall per class 0…7 (%)"] == "50 0 – – 100 – – –"
     assert formatted["top-1 (sure labels)"] == 0.667 and formatted["ms per person"] == 1.23
 
@@ -120,8 +120,8 @@ def test_targets_are_checked_for_each_judged_fused_route() -> None:
     rows = [
         made(SERVED_ROUTE, 0.8, 0.94, 20.0),
         made("fused: something else", 0.9, 0.99, 10.0),  # not judged
-        made("MediaPipe Pose 0.10.14 heavy (…; world landmarks → θ by orientation.md's joints rule)", 0.7, 0.9, 30.0),
-        made("MediaPipe Pose 0.10.14 heavy (…; world landmarks → θ by the shoulder line, as ours)", 0.8, 0.9, 30.0),
+        made("mediapipe-heavy-joints", 0.7, 0.9, 30.0),
+        made("mediapipe-heavy-shoulders", 0.8, 0.9, 30.0),
     ]
     found = targets(rows)
     met = {(t["route"], t["target"]): t["met"] for t in found}

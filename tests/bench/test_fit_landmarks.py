@@ -10,8 +10,8 @@ import pytest
 from facing.bench.fit_landmarks import fit, landmark_observations
 from facing.model import pets
 from facing.service.perception import landmark_orientation as lo
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE
 from facing.service.perception.landmarks import BodyLandmarker
-from facing.service.serving.settings import BUNDLED_BLAZEPOSE
 
 
 @pytest.mark.slow

@@ -54,23 +54,20 @@ def test_the_pets_camera_puts_the_ground_truths_feet_where_their_world_positions
 def report(recall: float, p50: float, age: float, answered: str) -> dict[str, object]:
     detection = [{"settings": robot.PRESET_ROW, "dev_recall": recall, "pets_precision": 0.95}]
     latency = [
-        {"server": "the default", "what": "POST", "p50_ms": p50},
-        {"server": "the default", "what": "stream", "answered": answered, "age_p95_ms": age},
+        {"server": "default", "what": "POST", "p50_ms": p50},
+        {"server": "default", "what": "stream", "answered": answered, "age_p95_ms": age},
     ]
     return {"robot": {"detection": detection, "latency": latency, "three_person_images": 7}}
 
 
 def test_the_section_says_which_targets_are_met() -> None:
-    def table(rows: list[dict[str, object]]) -> str:
-        return str(len(rows))
-
-    good = robot.markdown(report(0.92, 90.0, 140.0, "140 of 140"), table)
+    good = robot.markdown(report(0.92, 90.0, 140.0, "140 of 140"))
     assert "not met" not in good and good.count(": met") == 4
-    bad = robot.markdown(report(0.88, 110.0, 140.0, "139 of 140"), table)
+    bad = robot.markdown(report(0.88, 110.0, 140.0, "139 of 140"))
     assert "finds ≥ 90 % of the dev set's people: not met" in bad
     assert "/v1/frames with three people ≤ 100 ms p50: not met" in bad
     assert "answers every frame with p95 age ≤ 150 ms: not met" in bad  # one frame unanswered
-    assert robot.markdown({}, table) == ""
+    assert robot.markdown({}) == ""
 
 
 @pytest.mark.slow
@@ -80,7 +77,7 @@ def test_the_defaults_row_on_a_few_dev_images_and_pets_frames(video_path: Path) 
     persons = everyone.subset([i for i, name in enumerate(everyone.image) if name in first])
     images = load_images(default_dir(), persons.image)
     frames = pets.read_frames(pets.default_video_path(), {120, 128})
-    row = robot.config_row(robot.PRESET_ROW, robot.CONFIGS[robot.PRESET_ROW], persons, images, frames, [gt_boxes(120), gt_boxes(128)])
+    row = robot.config_row(robot.PRESET_ROW, persons, images, frames, [gt_boxes(120), gt_boxes(128)])
     assert row["settings"] == robot.PRESET_ROW
     assert 0 < row["dev_recall"] <= 1 and 0 <= row["top1_of_found"] <= 1 and 0 <= row["pets_precision"] <= 1
     assert row["dev_ms_per_image_p50"] > 0 and row["pets_ms_per_frame"] > 0

@@ -143,12 +143,9 @@ def test_the_targets_are_judged_from_the_numbers() -> None:
 
 
 def test_the_section_renders_every_table_or_nothing() -> None:
-    def table(rows: list[dict[str, object]]) -> str:
-        return f"<{len(rows)} rows>"
-
-    text = variants.markdown({"variants": report_with(0.77, 0.75, 0.75, 0.6)}, table)
-    assert text.startswith("## Orientation on the whole eye-level dev set") and text.count("rows>") == 7
-    assert variants.markdown({}, table) == ""
+    text = variants.markdown({"variants": report_with(0.77, 0.75, 0.75, 0.6)})
+    assert text.startswith("## Orientation on the whole eye-level dev set") and text.count("\n| --- |") == 7
+    assert variants.markdown({}) == ""
 
 
 @pytest.mark.slow

@@ -86,3 +86,29 @@ def test_an_orientation_says_its_landmarks_and_sources_and_an_older_answer_still
     assert landmarked.landmark_deg == 3.2 and landmarked.landmark_confidence == 0.97 and landmarked.sources == ("landmarks",)
     older = Orientation.from_json({"class": 1, "class_centre_deg": 45.0, "continuous_deg": 40.0, "probabilities": [0.125] * 8})
     assert older.landmark_deg is None and older.keypoint_deg is None and older.sources == ("net",)
+
+
+def test_the_clients_result_types_have_the_fields_of_the_servers_answers() -> None:
+    """The client cannot import the server, so its result types are held to the server's schema:
+    the same fields (the JSON's ``class`` is ``class_``), and optional wherever the server's are."""
+    from dataclasses import MISSING, fields
+
+    from facing.client.results import Orientation, Pose, Position
+    from facing.core.orientation import NUM_CLASSES
+    from facing.service.perception.pipeline import Orientation as ServedOrientation
+    from facing.service.serving.plan_schemas import PoseOut
+    from facing.service.serving.schemas import OrientationOut, PositionOut
+
+    for client_type, served in ((Orientation, OrientationOut), (Position, PositionOut), (Pose, PoseOut)):
+        schema = served.model_json_schema(by_alias=True)
+        client_fields = {"class" if f.name == "class_" else f.name: f for f in fields(client_type)}
+        wire = set(schema["properties"]) - {"frame_id"} if client_type is Position else set(schema["properties"])
+        assert set(client_fields) == wire, client_type.__name__
+        optional = {name for name, f in client_fields.items() if f.default is not MISSING or f.default_factory is not MISSING}
+        # What the server may leave out the client must not need (it may take more: older servers sent less).
+        assert wire - set(schema.get("required", [])) - {"frame_id"} <= optional, client_type.__name__
+    # The perception path's own orientation is the same shape the server answers with.
+    assert {("class" if f.name == "class_" else f.name) for f in fields(ServedOrientation)} == set(
+        OrientationOut.model_json_schema(by_alias=True)["properties"]
+    )
+    assert len(Orientation(0, 0.0, 0.0, (1.0,) + (0.0,) * (NUM_CLASSES - 1)).probabilities) == NUM_CLASSES

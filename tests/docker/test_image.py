@@ -98,7 +98,7 @@ def container(image: str) -> Iterator[str]:
     name = f"facing-test-{port}"
     run = as_written(
         readme_podman_commands()[3],
-        (" run --rm ", f" run -d --name {name} --no-healthcheck -e FACING_LOG_FORMAT=json "),
+        (" run --rm ", f" run -d --name {name} --no-healthcheck -e FACING_SERVER__LOG_FORMAT=json "),
         (" -p 8000:8000 facing", f" -p 127.0.0.1:{port}:8000 {image}"),
     )
     try:

@@ -32,7 +32,7 @@ def start_server(
     port = free_port()
     log = open(log_path, "wb") if log_path else subprocess.DEVNULL  # noqa: SIM115 - closed with the process
     process = subprocess.Popen(
-        [sys.executable, "-m", "facing.service", "--host", "127.0.0.1", "--port", str(port), *extra_args],
+        [sys.executable, "-m", "facing.service", "--server.host", "127.0.0.1", "--server.port", str(port), *extra_args],
         cwd=REPO,
         env={**os.environ, **(env or {})},
         stdout=log,
@@ -118,12 +118,12 @@ def http(server_url: str) -> Iterator[httpx.Client]:
 @pytest.fixture(scope="session")
 def guarded_server() -> Iterator[str]:
     """A server that needs the API key 's3cret' and serves one stream at a time."""
-    with running_server([], env={"FACING_API_KEY": "s3cret", "FACING_MAX_STREAMS": "1"}) as url:
+    with running_server([], env={"FACING_SERVER__API_KEY": "s3cret", "FACING_STREAM__MAX_STREAMS": "1"}) as url:
         yield url
 
 
 @pytest.fixture(scope="session")
 def movenet_server() -> Iterator[str]:
     """A server that detects with the bundled MoveNet at 512 px, for PETS's small people."""
-    with running_server(["--detector", "movenet", "--movenet-size", "512"]) as url:
+    with running_server(["--detectors.default", "movenet", "--detectors.movenet.size", "512"]) as url:
         yield url

@@ -136,7 +136,7 @@ def test_the_stream_client_says_when_the_key_is_wrong(guarded_server: str) -> No
 @pytest.fixture(scope="module")
 def small_limit_server() -> Iterator[str]:
     """A server that takes messages of at most 20 kB: a 768 × 576 JPEG (60–100 kB) is over it."""
-    with running_server([], env={"FACING_MAX_REQUEST_BYTES": "20000"}) as url:
+    with running_server([], env={"FACING_LIMITS__MAX_REQUEST_BYTES": "20000"}) as url:
         yield url
 
 

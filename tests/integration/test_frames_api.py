@@ -204,12 +204,14 @@ def test_the_container_healthcheck_reports_readiness(server_url: str) -> None:
     import sys
 
     port = server_url.rsplit(":", 1)[1]
-    ready = subprocess.run([sys.executable, "-m", "facing.service.healthcheck"], env={**os.environ, "FACING_PORT": port}, timeout=30)
+    ready = subprocess.run(
+        [sys.executable, "-m", "facing.service.healthcheck"], env={**os.environ, "FACING_SERVER__PORT": port}, timeout=30
+    )
     assert ready.returncode == 0
     from tests.integration.conftest import free_port
 
     down = subprocess.run(
-        [sys.executable, "-m", "facing.service.healthcheck"], env={**os.environ, "FACING_PORT": str(free_port())}, timeout=30
+        [sys.executable, "-m", "facing.service.healthcheck"], env={**os.environ, "FACING_SERVER__PORT": str(free_port())}, timeout=30
     )
     assert down.returncode == 1
 

@@ -23,7 +23,9 @@ LANDMARK_PEOPLE = 2
 def landmark_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     log_path = tmp_path_factory.mktemp("landmarks") / "server.log"
     process, url = start_server(
-        ["--detector", "movenet", "--movenet-size", "512"], env={"FACING_LANDMARK_PEOPLE": str(LANDMARK_PEOPLE)}, log_path=log_path
+        ["--detectors.default", "movenet", "--detectors.movenet.size", "512"],
+        env={"FACING_LANDMARKS__PEOPLE": str(LANDMARK_PEOPLE)},
+        log_path=log_path,
     )
     try:
         wait_ready(process, url)
@@ -128,8 +130,8 @@ def test_the_paper_preset_is_said_in_the_log_and_in_v1_model_and_serves_the_net_
         serving = httpx.get(f"{url}/v1/model", timeout=30).json()["serving"]
         body = httpx.post(f"{url}/v1/frames", content=encode(frame_rgb()), headers={"Content-Type": "image/jpeg"}, timeout=60).json()
     paper = PRESETS["paper"]
-    assert serving["preset"] == "paper" and serving["detector"] == paper["detector"] == "hog"
-    assert serving["landmark_people"] == paper["landmark_people"] == 0
+    assert serving["preset"] == "paper" and serving["detector"] == paper["detectors"]["default"] == "hog"
+    assert serving["landmark_people"] == paper["landmarks"]["people"] == 0
     assert f"serving with preset paper, detector hog (of {', '.join(serving['detectors'])}), no landmark pass" in log_path.read_text()
     assert body["persons"] and all(p["orientation"]["sources"] == ["net"] for p in body["persons"])
     assert "landmarks" not in body["timings_ms"]

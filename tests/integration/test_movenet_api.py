@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from websockets.sync.client import connect
 
-from facing.service.perception.movenet import KEYPOINT_NAMES
+from facing.service.perception.detectors.movenet import KEYPOINT_NAMES
 from tests.frames import encode, frame_rgb, gt_boxes, iou
 
 pytestmark = pytest.mark.slow

@@ -166,7 +166,7 @@ def test_maps_in_the_maps_dir_are_served_from_the_start(tmp_path: Path) -> None:
 
     cells = np.zeros((40, 40), dtype=np.int8)
     save_map_server(OccupancyGrid(0.1, (0.0, 0.0, 0.0), cells), tmp_path / "kitchen.yaml")
-    process, url = start_server(["--maps-dir", str(tmp_path)])
+    process, url = start_server(["--planner.maps-dir", str(tmp_path)])
     try:
         wait_ready(process, url)
         assert [m["id"] for m in httpx.get(f"{url}/v1/maps").json()] == ["kitchen"]

@@ -151,8 +151,17 @@ def test_the_cli_examples_run_where_the_machine_allows(server_url: str, tmp_path
     image, video, camera = shell.strip().splitlines()
     assert "--camera 0" in camera
     make_frame(tmp_path, server_url)
-    cli = f"FACING_SERVER={server_url} {Path(sys.executable).with_name('facing-client')}"
+    cli = f"FACING_URL={server_url} {Path(sys.executable).with_name('facing-client')}"
     answer = json.loads(run_example(image.replace(".venv/bin/facing-client", cli), server_url, tmp_path))
     assert answer["persons"] and (tmp_path / "frame-drawn.jpg").stat().st_size > 0
     run_example(video.replace(".venv/bin/facing-client stream", f"{cli} stream --max-frames 30"), server_url, tmp_path)
     assert (tmp_path / "annotated.webm").stat().st_size > 0
+
+
+def test_the_robots_example_runs_as_written(tmp_path: Path) -> None:
+    (block,) = blocks(section("Robots: ROS 2 bags"), "sh")
+    (tmp_path / "runs").mkdir()
+    output = run_example(block, "http://127.0.0.1:8000", tmp_path)
+    assert "wrote 20 frames on /camera/image_raw to runs/vtest-bag" in output
+    assert "20 frames of /camera/image_raw" in output and "written to runs/vtest-facing" in output
+    assert list((tmp_path / "runs" / "vtest-facing").glob("*.mcap"))

@@ -22,9 +22,10 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
 from facing.bench.memory import rss_mib
-from facing.service.perception.detector import Detections, HogDetector
-from facing.service.serving.detectors import build_detectors
+from facing.service.perception.detectors.base import Detections
+from facing.service.perception.detectors.hog import HogDetector
 from facing.service.serving.http.app import create_app
+from facing.service.serving.runtime import detectors_for
 from facing.service.serving.settings import load_settings
 from tests.frames import encode, frame_rgb, video_jpegs
 from tests.integration.conftest import serve_in_thread, start_server, stop, wait_ready
@@ -135,8 +136,8 @@ class FailingOnOddHeights(HogDetector):
 
 @pytest.fixture(scope="module")
 def faulty_server() -> Iterator[str]:
-    settings = load_settings(["--detector", "hog"])
-    detectors = {**build_detectors(settings), "hog": FailingOnOddHeights()}
+    settings = load_settings(["--detectors.default", "hog"])
+    detectors = {**detectors_for(settings), "hog": FailingOnOddHeights()}
     with serve_in_thread(create_app(settings, detectors=detectors)) as url:
         yield url
 
@@ -195,7 +196,7 @@ FRAME_MIB = 150
 
 def test_the_largest_requests_at_once_stay_under_the_memory_bound_the_readme_states() -> None:
     connections = 16
-    process, url = start_server([], env={"FACING_MAX_CONNECTIONS": str(connections)})
+    process, url = start_server([], env={"FACING_LIMITS__MAX_CONNECTIONS": str(connections)})
     try:
         wait_ready(process, url)
         httpx.post(f"{url}/v1/frames", content=encode(frame_rgb()), headers={"Content-Type": "image/jpeg"}, timeout=60)
@@ -218,7 +219,7 @@ def test_the_largest_requests_at_once_stay_under_the_memory_bound_the_readme_sta
             marks.append(rss_mib(process.pid, "VmHWM") - idle)
     finally:
         stop(process)
-    frames_at_once = load_settings([]).max_concurrent_frames
+    frames_at_once = load_settings([]).limits.max_concurrent_frames
     bound = frames_at_once * FRAME_MIB + connections * 3 * max(len(b) for b, _ in bodies) / 2**20
     # Which frames overlap at the peak is the scheduler's choice, so one burst's mark moves by up to a
     # frame (396 then 557 MiB once in CI); the bound is what holds.

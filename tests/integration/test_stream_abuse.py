@@ -38,7 +38,7 @@ def test_any_control_message_is_answered_and_the_stream_goes_on(server_url: str,
 
 
 def test_a_message_over_the_size_limit_closes_only_that_stream() -> None:
-    process, url = start_server([], env={"FACING_MAX_REQUEST_BYTES": "100000"})
+    process, url = start_server([], env={"FACING_LIMITS__MAX_REQUEST_BYTES": "100000"})
     try:
         wait_ready(process, url)
         code = None

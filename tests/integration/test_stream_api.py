@@ -76,7 +76,7 @@ def test_frames_sent_faster_than_processed_are_dropped_latest_wins(server_url: s
 
 def test_frames_over_the_rate_limit_are_dropped_and_counted(server_url: str, video_path: object) -> None:
     jpeg = frames(video_path, 1)[0]
-    burst = Settings().max_stream_burst
+    burst = Settings().stream.max_burst
     with connect(ws_url(server_url), max_size=None) as ws:
         for _ in range(burst + 5):  # at once: the bucket's burst goes through, the rest far above 30 per second
             ws.send(jpeg)
@@ -258,7 +258,7 @@ def test_json_logs_are_one_object_per_line_with_request_fields(tmp_path: object)
     from pathlib import Path
 
     log_path = Path(str(tmp_path)) / "server.log"
-    process, url = start_server([], env={"FACING_LOG_FORMAT": "json"}, log_path=log_path)
+    process, url = start_server([], env={"FACING_SERVER__LOG_FORMAT": "json"}, log_path=log_path)
     try:
         wait_ready(process, url)
         httpx.get(f"{url}/v1/model")

@@ -175,7 +175,7 @@ class StreamProtocol(RuleBasedStateMachine):
 
 @pytest.fixture(scope="module")
 def protocol_server() -> Iterator[str]:
-    process, url = start_server([], env={"FACING_MAX_REQUEST_BYTES": str(MAX_MESSAGE_BYTES)})
+    process, url = start_server([], env={"FACING_LIMITS__MAX_REQUEST_BYTES": str(MAX_MESSAGE_BYTES)})
     try:
         wait_ready(process, url)
         yield url

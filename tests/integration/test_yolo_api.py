@@ -22,7 +22,7 @@ def yolo_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     path = build_tiny_yolo(
         tmp_path_factory.mktemp("yolo") / "tiny.onnx", [(320.0, 320.0, 60.0, 180.0, 0, 0.9), (100.0, 300.0, 120.0, 80.0, 2, 0.95)]
     )
-    with running_server(["--detector", "yolo", "--yolo-model-path", str(path)]) as url:
+    with running_server(["--detectors.default", "yolo", "--detectors.yolo.model-path", str(path)]) as url:
         yield url
 
 

@@ -9,7 +9,7 @@ import pytest
 from facing.model.baselines import hog_features
 from facing.model.dataset import CropSet
 from facing.model.evaluate import evaluate_probabilities, model_probabilities, write_report
-from facing.service.serving.settings import BUNDLED_MODEL
+from facing.service.perception.bundled import BUNDLED_MODEL
 
 
 def test_reports_hold_the_papers_measures(tmp_path: Path) -> None:

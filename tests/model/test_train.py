@@ -51,7 +51,7 @@ def test_a_config_file_sets_values_and_flags_win(tmp_path: Path) -> None:
     cfg = parse_args(["--config", str(config), "--lr", "0.002"])
     assert cfg.steps == 42 and cfg.lr == 0.002 and cfg.out == Path("runs/x")
     config.write_text("stepz = 1\n")
-    with pytest.raises(SystemExit):
+    with pytest.raises(SystemExit, match="train.toml: --stepz: Extra inputs are not permitted"):
         parse_args(["--config", str(config)])
 
 
@@ -159,7 +159,7 @@ def test_a_larger_input_trains_exports_and_serves_at_its_size(tmp_path: Path, pe
 
 
 def test_an_input_size_the_net_cannot_halve_twice_is_refused(tmp_path: Path) -> None:
-    with pytest.raises(SystemExit, match="multiple of 4"):
+    with pytest.raises(SystemExit, match="--input-size: Input should be a multiple of 4"):
         train(parse_args(["--out", str(tmp_path / "run"), "--input-size", "30"]))
 
 
@@ -236,14 +236,16 @@ def test_data_and_synth_are_refused_together_and_a_missing_path_before_any_work(
 @pytest.mark.parametrize(
     ("flags", "said"),
     [
-        (["--steps", "0"], "--steps must be at least 1"),
-        (["--batch-size", "0"], "--batch-size must be at least 1"),
-        (["--lr", "0"], "--lr must be above 0"),
+        (["--steps", "0"], "--steps: Input should be greater than or equal to 1"),
+        (["--batch-size", "0"], "--batch-size: Input should be greater than or equal to 1"),
+        (["--lr", "0"], "--lr: Input should be greater than 0"),
         (["--label-sigma", "-1"], "--label-sigma"),
-        (["--mix-real", "1"], "--mix-real must be in [0, 1)"),
-        (["--dropout", "-0.1"], "--dropout must be in [0, 1)"),
-        (["--erase", "2"], "--erase must be in [0, 1)"),
-        (["--crop-mode", "zoom"], "--crop-mode must be"),
+        (["--mix-real", "1"], "--mix-real: Input should be less than 1"),
+        (["--dropout", "-0.1"], "--dropout: Input should be greater than or equal to 0"),
+        (["--erase", "2"], "--erase: Input should be less than 1"),
+        (["--crop-mode", "zoom"], "--crop-mode: Input should be 'square' or 'stretch'"),
+        (["--input-size", "30"], "--input-size: Input should be a multiple of 4"),
+        (["--steps", "many"], "--steps: Input should be a valid integer"),
         (["--init", "nowhere.pt"], "--init: nowhere.pt does not exist"),
         (["--synth", "nowhere"], "--synth: nowhere does not exist"),
     ],

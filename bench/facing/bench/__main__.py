@@ -9,6 +9,8 @@
     python -m facing.bench --only orientation       # the PETS val persons' orientation table alone
     python -m facing.bench --only orientation --only eyelevel   # both orientation tables, from one run
     python -m facing.bench --only variants          # the whole eye-level dev set: the default route, issue 24's variants, LOSO
+    python -m facing.bench --only tracking          # every PETS frame as a stream: identity and orientation of the tracks
+    python -m facing.bench --only bag               # the ROS bag command's frames per second on a vtest.avi bag
 
 Writes ``docs/benchmarks.md`` and ``docs/benchmarks.json`` with the machine's details. The
 server runs as a real ``python -m facing.service`` on loopback, and the bare pipeline runs in this
@@ -33,15 +35,17 @@ import httpx
 import numpy as np
 
 from facing.bench import eyelevel, robot, tracking, variants
+from facing.bench.bags import bench_bags
 from facing.bench.box_calibration import detection_f1
 from facing.bench.memory import stream_memory
 from facing.bench.orientation import bench_orientation
+from facing.bench.report import and_list, made_by, table
 from facing.bench.serving import bench_stream, percentile, start_server
 from facing.core.classifier import OrientationClassifier
 from facing.model import pets
 from facing.service.perception.imaging import decode_image
-from facing.service.serving.detectors import build_detectors
 from facing.service.serving.perceiver import Perceiver
+from facing.service.serving.runtime import detectors_for
 from facing.service.serving.settings import load_settings
 
 REPO = Path(__file__).resolve().parents[3]
@@ -59,12 +63,14 @@ def machine() -> dict[str, Any]:
 def bench_detection(frames: dict[int, np.ndarray], gt: pets.GroundTruth, data_dir: Path) -> list[dict[str, Any]]:
     truth = [gt.box[gt.frame == f] for f in sorted(frames)]
     rows = []
-    detectors = build_detectors(load_settings([]))
+    detectors = detectors_for(load_settings([]))
     # MoveNet's default 256 px input is for a robot's close views; PETS's small people want 512.
-    detectors["movenet (--movenet-size 512)"] = build_detectors(load_settings([]).model_copy(update={"movenet_size": 512}))["movenet"]
+    detectors["movenet (--detectors.movenet.size 512)"] = detectors_for(
+        load_settings([]).changed({"detectors": {"movenet": {"size": 512}}})
+    )["movenet"]
     # The same boxes; what finding every person's keypoints again on their own crop costs.
-    refining = load_settings([]).model_copy(update={"movenet_size": 512, "movenet_refine_people": 6})
-    detectors["movenet (--movenet-size 512 --movenet-refine-people 6)"] = build_detectors(refining)["movenet"]
+    refining = load_settings([]).changed({"detectors": {"movenet": {"size": 512, "refine_people": 6}}})
+    detectors["movenet (--detectors.movenet.size 512 --detectors.movenet.refine-people 6)"] = detectors_for(refining)["movenet"]
     for name, detector in detectors.items():
         found, started = [], time.perf_counter()
         for f in sorted(frames):
@@ -110,8 +116,8 @@ def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, An
     """The bare pipeline and one REST client, interleaved call by call (so drifts in the shared
     machine's load fall on both alike), then REST at concurrency 4 and 16."""
     settings = load_settings([])
-    classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
-    perceiver = Perceiver.configured(settings, classifier, build_detectors(settings)[settings.detector])
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+    perceiver = Perceiver.configured(settings, classifier, detectors_for(settings)[settings.detectors.default])
     bare: list[float] = []
     served: list[float] = []
     rows: list[dict[str, Any]] = []
@@ -125,7 +131,7 @@ def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, An
 
         for i in range(requests):
             started = time.perf_counter()
-            perceiver.perceive(decode_image(jpegs[i % len(jpegs)], settings.max_pixels))
+            perceiver.perceive(decode_image(jpegs[i % len(jpegs)], settings.limits.max_pixels))
             bare.append((time.perf_counter() - started) * 1000)
             served.append(post(i))
         for what, times in (("bare pipeline (decode + detect + classify, in process)", bare), ("POST /v1/frames over loopback", served)):
@@ -241,13 +247,38 @@ def targets(report: dict[str, Any]) -> list[dict[str, Any]]:
     return [{"target": t, "wanted": w, "measured": m, "met": "yes" if ok else "**no**"} for t, w, m, ok in rows]
 
 
-def markdown(report: dict[str, Any]) -> str:
-    def table(rows: list[dict[str, Any]]) -> str:
-        keys = list(dict.fromkeys(k for row in rows for k in row))
-        lines = ["| " + " | ".join(keys) + " |", "|" + " --- |" * len(keys)]
-        lines += ["| " + " | ".join("" if row.get(k) is None else str(row.get(k)) for k in keys) + " |" for row in rows]
-        return "\n".join(lines)
+def stream_note(rows: list[dict[str, Any]]) -> str:
+    """What this run's stream table shows of strips, from its rows."""
+    stripped = [f"{r['resolution']} at {r['fps']:g} fps ({r['strips_share']:.0%} of answers)" for r in rows if r.get("strips_share")]
+    if not stripped:
+        return "No stream in this run needed strips: every frame was detected whole or carried by its tracks."
+    return (
+        "Where a whole frame's detection costs more than half the budget, the stream detects in strips and carries the"
+        f" tracks elsewhere on their predicted boxes; in this run it did so at {and_list(stripped)}."
+    )
 
+
+def bag_section(report: dict[str, Any]) -> str:
+    """The bag command's speed beside the stream's, where this report has it."""
+    if not report.get("bag"):
+        return ""
+    stream = next((r for r in report.get("stream", []) if r.get("resolution") == "768×576" and r.get("fps") == 30.0), None)
+    beside = (
+        f" The stream at 768×576, sent at 30 fps, answered {stream['answered']} of {stream['frames_sent']} frames in that table's run."
+        if stream
+        else ""
+    )
+    return f"""## ROS bags: the bag command's frames per second
+
+{made_by(report, "bag")}`python -m facing.service.robots.bag` on bags of vtest.avi frames, in process, every frame
+detected whole and every person given landmarks (a bag is not read against the clock).{beside}
+
+{table(report["bag"])}
+
+"""
+
+
+def markdown(report: dict[str, Any]) -> str:
     m = report["machine"]
     return f"""# Benchmarks
 
@@ -262,13 +293,13 @@ Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpu
 
 {table(report.get("classifier", []))}
 
-## Orientation on the PETS val persons (3, 11, 19; 681 labelled boxes), side by side
+## Orientation on the PETS val persons ({", ".join(map(str, pets.VAL_PERSONS))}), side by side
 
-{f"Made by `{report['orientation_command']}` on {report['orientation_date']}." + chr(10) + chr(10) if "orientation_command" in report else ""}{table(report.get("orientation", []))}
+{made_by(report, "orientation", paragraph=True)}{table(report.get("orientation", []))}
 
-{variants.markdown(report, table)}{eyelevel.markdown(report, table)}{robot.markdown(report, table)}## Person detection on PETS09-S2L1 ({"all" if report["every"] == 1 else f"every {report['every']}th frame,"} {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
+{variants.markdown(report)}{eyelevel.markdown(report)}{robot.markdown(report)}## Person detection on PETS09-S2L1 ({"all" if report["every"] == 1 else f"every {report['every']}th frame,"} {report["frames"]} frames, IoU ≥ 0.5 against all ground-truth boxes)
 
-{f"Made by `{report['detection_command']}` on {report['detection_date']}." + chr(10) + chr(10) if "detection_command" in report else ""}{table(report["detection"])}
+{made_by(report, "detection", paragraph=True)}{table(report["detection"])}
 
 ## REST: a 640×480 JPEG of vtest.avi with several people, {report.get("rest_route", "the default settings of the run (HOG and the net alone until 2026-12-21)")}
 
@@ -276,17 +307,14 @@ Made by `{report["command"]}` on {report["date"]}: Python {m["python"]}, {m["cpu
 
 ## Stream: vtest.avi frames replayed over the WebSocket (JPEG at each size, default settings)
 
-{f"Made by `{report['stream_command']}` on {report['stream_date']}. " if "stream_command" in report else ""}Where a whole
-frame's HOG costs more than half the 150 ms budget (at 1280×720; at 768×576 when the machine is busy), the stream
-detects in strips (`strips_share`) and carries the tracks elsewhere on their predicted boxes, while people walk out of
-the view. `rate_limited` counts frames refused above the 30 fps limit (a token bucket of 10 frames);
-`errors` counts every other error answer.
+{made_by(report, "stream")}{stream_note(report["stream"])} `rate_limited` counts frames
+refused above the stream's rate limit; `errors` counts every other error answer.
 
 {table(report["stream"])}
 
-## Tracking: all {report["tracking_frames"]} frames as a stream that detects on each, in process
+{bag_section(report)}## Tracking: all {report["tracking_frames"]} frames as a stream that detects on each, in process
 
-Track identity against every ground-truth person (`motmetrics`, IoU ≥ 0.5):
+{made_by(report, "tracking", paragraph=True)}Track identity against every ground-truth person (`motmetrics`, IoU ≥ 0.5):
 
 {table([report["tracking"]["identity"]])}
 
@@ -301,6 +329,22 @@ honest measure of the net.
 
 {table([report["memory"]])}
 """
+
+
+def tracking_report() -> dict[str, Any]:
+    """Every PETS frame as a stream that detects on each, with the default settings: identity and orientation."""
+    settings = load_settings([])
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+    gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
+    all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
+    tracked = tracking.replay(all_frames, Perceiver.configured(settings, classifier, detectors_for(settings)[settings.detectors.default]))
+    return {
+        "tracking_frames": len(tracked),
+        "tracking": {
+            "identity": tracking.identity_metrics(tracked, gt),
+            "orientation": tracking.orientation_of_tracked(tracked, pets.split_labels(pets.load_labels(), "val")),
+        },
+    }
 
 
 def pets_every(every: int) -> tuple[pets.GroundTruth, dict[int, np.ndarray]]:
@@ -325,7 +369,11 @@ def measure_table(name: str, report: dict[str, Any], args: argparse.Namespace) -
     if name == "eyelevel":
         return eyelevel.bench_eyelevel(args.mediapipe_python)  # its rows and the notes under them
     if name == "orientation":
-        return {"orientation": bench_orientation(load_settings([]).model_path, args.mediapipe_python)}
+        return {"orientation": bench_orientation(load_settings([]).server.model_path, args.mediapipe_python)}
+    if name == "tracking":
+        return tracking_report()
+    if name == "bag":
+        return {"bag": bench_bags()}
     if name == "variants":
         return {"variants": variants.run(args.mediapipe_python, heavy_landmark_model=args.heavy_landmark_model, face_model=args.face_model)}
     return {"robot": robot.bench_robot()}
@@ -361,7 +409,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--only",
         action="append",
-        choices=["detection", "stream", "eyelevel", "robot", "orientation", "variants"],
+        choices=["detection", "stream", "eyelevel", "robot", "orientation", "variants", "tracking", "bag"],
         help="measure this table alone and update it in benchmarks.json (given more than once: those tables, in one run)",
     )
     args = parser.parse_args(argv)
@@ -379,23 +427,17 @@ def main(argv: list[str] | None = None) -> None:
     print(json.dumps(detection, indent=1))
 
     settings = load_settings([])
-    classifier_rows = bench_classifier(settings.model_path)
+    classifier_rows = bench_classifier(settings.server.model_path)
     print(json.dumps(classifier_rows, indent=1))
-    orientation_rows = bench_orientation(settings.model_path, args.mediapipe_python)
+    orientation_rows = bench_orientation(settings.server.model_path, args.mediapipe_python)
     print(json.dumps(orientation_rows, indent=1))
     eyelevel_report = eyelevel.bench_eyelevel(args.mediapipe_python)
     print(json.dumps(eyelevel_report, indent=1))
     variants_report = variants.run(args.mediapipe_python, heavy_landmark_model=args.heavy_landmark_model, face_model=args.face_model)
     robot_report = robot.bench_robot()
-    classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
-    all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
-    tracked = tracking.replay(all_frames, Perceiver.configured(settings, classifier, build_detectors(settings)[settings.detector]))
-    del all_frames
-    tracking_report = {
-        "identity": tracking.identity_metrics(tracked, gt),
-        "orientation": tracking.orientation_of_tracked(tracked, pets.split_labels(pets.load_labels(), "val")),
-    }
-    print(json.dumps(tracking_report, indent=1))
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+    tracked_report = tracking_report()
+    print(json.dumps(tracked_report, indent=1))
 
     jpegs = stream_jpegs(frames, (640, 480))
     process, url = start_server()
@@ -420,7 +462,7 @@ def main(argv: list[str] | None = None) -> None:
         "every": args.every,
         "frames": len(frames),
         "detection": detection,
-        "model": {"path": str(settings.model_path), "test_time_mirror": classifier.config.test_time_mirror},
+        "model": {"path": str(settings.server.model_path), "test_time_mirror": classifier.config.test_time_mirror},
         "classifier": classifier_rows,
         "orientation": orientation_rows,
         **eyelevel_report,
@@ -429,10 +471,9 @@ def main(argv: list[str] | None = None) -> None:
         "robot_command": "python -m facing.bench --only robot",
         "robot_date": time.strftime("%Y-%m-%d"),
         "rest": rest,
-        "rest_route": f"the default settings ({settings.detector}, landmarks for up to {settings.landmark_people} people)",
+        "rest_route": f"the default settings ({settings.detectors.default}, landmarks for up to {settings.landmarks.people} people)",
         "stream": stream,
-        "tracking_frames": len(tracked),
-        "tracking": tracking_report,
+        **tracked_report,
         "memory": memory_report,
     }
     args.out.mkdir(parents=True, exist_ok=True)

@@ -22,7 +22,8 @@ from numpy.typing import NDArray
 
 from facing.bench.box_calibration import detection_f1, fit_box_calibration
 from facing.core.boxes import match_boxes
-from facing.service.perception.centernet import CenterNetDetector, person_boxes
+from facing.service.perception.detectors.centernet import DETECTOR as CENTERNET
+from facing.service.perception.detectors.centernet import CenterNetDetector, person_boxes
 
 THRESHOLDS = (0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5)
 MIN_HEIGHTS = (0.0, 16.0, 24.0, 32.0, 40.0, 48.0, 56.0)
@@ -41,7 +42,7 @@ def fit(every: int = 4) -> dict[str, Any]:
     from facing.service.serving.settings import load_settings
 
     settings = load_settings([])
-    detector = CenterNetDetector(settings.centernet_model_path, threads=settings.onnx_threads)
+    detector = CenterNetDetector(settings.detectors.own(CENTERNET).model_path, threads=settings.server.onnx_threads)
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
     numbers = sorted(set(range(1, int(gt.frame.max()) + 1, every)))
     frames = pets.read_frames(pets.default_video_path(), set(numbers))
@@ -51,7 +52,9 @@ def fit(every: int = 4) -> dict[str, Any]:
     other_truth = [gt.box[(gt.frame == number) & ~train] for number in numbers]
 
     def found(threshold: float, min_height: float) -> list[NDArray[np.float64]]:
-        return [person_boxes(heatmap, sides, scale, threshold, min_height, settings.nms_iou)[0] for heatmap, sides, scale in outputs]
+        return [
+            person_boxes(heatmap, sides, scale, threshold, min_height, settings.detectors.nms_iou)[0] for heatmap, sides, scale in outputs
+        ]
 
     grid = []
     for threshold in THRESHOLDS:

@@ -29,7 +29,7 @@ import tarfile
 import tempfile
 import textwrap
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +38,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from facing.bench.report import and_list, made_by, table
 from facing.core.classifier import OrientationClassifier
 from facing.core.crop import cut_crops
 from facing.core.metrics import class_distance, confusion_matrix
@@ -50,12 +51,12 @@ from facing.core.orientation import (
     class_to_angle,
 )
 from facing.model.dataset import cache_dir
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL, BUNDLED_MOVENET
+from facing.service.perception.detectors.movenet import MoveNetDetector
 from facing.service.perception.keypoint_orientation import REFINED_KAPPA, keypoint_theta
 from facing.service.perception.landmark_orientation import NET_MAX_HEIGHT_PX
 from facing.service.perception.landmarks import BodyLandmarker, BodyLandmarks
-from facing.service.perception.movenet import MoveNetDetector
 from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, Orientation, analyse_frame
-from facing.service.serving.settings import BUNDLED_BLAZEPOSE, BUNDLED_MODEL, BUNDLED_MOVENET
 
 REPO = Path(__file__).resolve().parents[3]
 NET_PASSES = 5  # timed passes of the net over the set; its time is their median
@@ -68,17 +69,30 @@ HEAVY_SHA256 = "59e42d71bcd44cbdbabc419f0ff76686595fd265419566bd4009ef703ea8e1fe
 TARGET_TOP1, TARGET_WITHIN_ONE, TARGET_MAE_DEG = 0.75, 0.95, 20.0
 LABEL_PRECISION_DEG = 15.0  # the set's README: θ judged by eye to about 15°
 
-# The routes' names; the first fused one is the route chosen for serving, whose targets count.
-NET_ROUTE = "the bundled net alone (crops of the boxes, one batch per image)"
-MOVENET_ROUTE = "MoveNet keypoints alone (each person's own crop, as --movenet-refine-people)"
-LANDMARKS_ROUTE = "3D landmarks alone (bundled BlazePose full, ONNX; shoulder-line θ of the world landmarks)"
-LANDMARKS_REFINED_ROUTE = "3D landmarks alone, refined (two passes, --landmark-refine)"
-SERVED_ROUTE = "fused, as served: net + 3D landmarks (analyse_frame on the boxes, landmarks for all, keypoints off)"
-SERVED_REFINED_ROUTE = "fused, as served: net + 3D landmarks, refined (analyse_frame, --landmark-refine)"
-WITH_KEYPOINTS_ROUTE = f"fused, as served: net + 3D landmarks + refined MoveNet keypoints (analyse_frame, κ = {REFINED_KAPPA:g})"
+# The routes by id, each with its description; the first judged one is the route chosen for serving.
+NET_ROUTE, MOVENET_ROUTE, LANDMARKS_ROUTE, LANDMARKS_REFINED_ROUTE = "net", "movenet", "landmarks", "landmarks-refined"
+SERVED_ROUTE, SERVED_REFINED_ROUTE, WITH_KEYPOINTS_ROUTE = "served", "served-refined", "served-keypoints"
+ROUTES: dict[str, str] = {
+    NET_ROUTE: "the bundled net alone (crops of the boxes, one batch per image)",
+    MOVENET_ROUTE: "MoveNet keypoints alone (each person's own crop, as --detectors.movenet.refine-people)",
+    LANDMARKS_ROUTE: "3D landmarks alone (bundled BlazePose full, ONNX; shoulder-line θ of the world landmarks)",
+    LANDMARKS_REFINED_ROUTE: "3D landmarks alone, refined (two passes, --landmarks.refine)",
+    SERVED_ROUTE: "fused, as served: net + 3D landmarks (analyse_frame on the boxes, landmarks for all, keypoints off)",
+    SERVED_REFINED_ROUTE: "fused, as served: net + 3D landmarks, refined (analyse_frame, --landmarks.refine)",
+    WITH_KEYPOINTS_ROUTE: f"fused, as served: net + 3D landmarks + refined MoveNet keypoints (analyse_frame, κ = {REFINED_KAPPA:g})",
+}
 JUDGED_ROUTES = (SERVED_ROUTE, WITH_KEYPOINTS_ROUTE)
-JOINTS_RULE = "orientation.md's joints rule (neck and hips)"
-SHOULDER_RULE = "the shoulder line, as ours"
+# MediaPipe's routes are mediapipe-{full,heavy}-{rule}, by one of these rules.
+PEER_RULES: dict[str, str] = {"joints": "orientation.md's joints rule (neck and hips)", "shoulders": "the shoulder line, as ours"}
+
+
+def peer_route(model: str, rule: str) -> str:
+    return f"mediapipe-{model}-{rule}"
+
+
+def is_peer(route: str, model: str | None = None) -> bool:
+    return route.startswith("mediapipe-") and (model is None or route.startswith(f"mediapipe-{model}-"))
+
 
 Thetas = list[float | None]
 
@@ -201,10 +215,11 @@ def scores(
     )
 
 
-def row(route: str, s: Scores, ms_per_person: float | None) -> dict[str, Any]:
-    """One table row, rounded as the other tables are."""
+def row(route: str, s: Scores, ms_per_person: float | None, description: str | None = None) -> dict[str, Any]:
+    """One table row, rounded as the other tables are: the route's id, its description, its scores."""
     return {
         "route": route,
+        "description": description or ROUTES[route],
         "answered": round(s.answered, 3),
         "top-1 (all)": round(s.top1, 3),
         "within one class (all)": round(s.within_one_class, 3),
@@ -227,9 +242,7 @@ def classes_of_orientations(orientations: Sequence[Orientation]) -> tuple[NDArra
 def targets(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The issue's targets beside each judged fused route (and MediaPipe heavy's best top-1, by
     either rule, where it ran)."""
-    heavy = max(
-        (r for r in rows if r["route"].startswith("MediaPipe") and "heavy" in r["route"]), key=lambda r: r["top-1 (all)"], default=None
-    )
+    heavy = max((r for r in rows if is_peer(r["route"], "heavy")), key=lambda r: r["top-1 (all)"], default=None)
     found = []
     for fused in (r for r in rows if r["route"] in JUDGED_ROUTES):
         checks = [
@@ -248,7 +261,7 @@ def targets(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             ),
         ]
         if heavy is not None:
-            rule = "shoulder line" if SHOULDER_RULE in heavy["route"] else "joints rule"
+            rule = "shoulder line" if heavy["route"].endswith("-shoulders") else "joints rule"
             checks.append(
                 (
                     "top-1 (all) against MediaPipe heavy's (its better rule)",
@@ -357,7 +370,7 @@ def net_probabilities(
 def movenet_keypoints(
     persons: Persons, images: dict[str, NDArray[np.uint8]], detector: MoveNetDetector
 ) -> tuple[list[NDArray[np.float64]], float]:
-    """MoveNet's keypoints on each person's own crop (as ``--movenet-refine-people`` finds them
+    """MoveNet's keypoints on each person's own crop (as ``--detectors.movenet.refine-people`` finds them
     again; all scores 0 where it sees no person there), and its milliseconds per person."""
     none_found = np.zeros((17, 3))  # scores 0: keypoint_theta gives None where the crop has no person
     if len(persons):
@@ -527,18 +540,13 @@ def bench_eyelevel(mediapipe_python: str | None, directory: Path | None = None) 
     if mediapipe_python:
         for complexity, name in ((1, "full"), (2, "heavy")):
             peer = mediapipe_thetas(mediapipe_python, persons, images, complexity)
-            for rule, thetas in ((JOINTS_RULE, peer.joints), (SHOULDER_RULE, peer.shoulders)):
-                route = (
+            for rule, thetas in (("joints", peer.joints), ("shoulders", peer.shoulders)):
+                description = (
                     f"MediaPipe Pose {peer.version} {name} (model_complexity={complexity}; square crops of {PEER_CONTEXT:g} × the box;"
-                    f" world landmarks → θ by {rule})"
+                    f" world landmarks → θ by {PEER_RULES[rule]})"
                 )
-                rows.append(row(route, from_thetas(thetas), peer.ms_per_person))
+                rows.append(row(peer_route(name, rule), from_thetas(thetas), peer.ms_per_person, description))
     return {"eyelevel": rows, "eyelevel_notes": served_notes(persons, served)}
-
-
-def and_list(items: Sequence[str]) -> str:
-    """``a``, ``a and b``, ``a, b and c``."""
-    return " and ".join(item for item in (", ".join(items[:-1]), *items[-1:]) if item)
 
 
 def conclusions(notes: dict[str, Any], rows: list[dict[str, Any]]) -> str:
@@ -581,18 +589,18 @@ def conclusions(notes: dict[str, Any], rows: list[dict[str, Any]]) -> str:
     return textwrap.fill(" ".join(sentences), width=110, break_long_words=False, break_on_hyphens=False) + "\n\n"
 
 
-def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str]) -> str:
+def markdown(report: dict[str, Any]) -> str:
     """The section of ``docs/benchmarks.md``, or nothing where the report has no eye-level rows."""
     rows = report.get("eyelevel")
-    if not rows:
-        return ""
-    made = f"Made by `{report['eyelevel_command']}` on {report['eyelevel_date']}. " if "eyelevel_command" in report else ""
-    peers = any(r["route"].startswith("MediaPipe") for r in rows)
     notes = report.get("eyelevel_notes")
-    persons = notes["persons"] if notes else 179
-    images = f" in {notes['images']} images" if notes and "images" in notes else ""
-    sure = f"the {notes['sure']} persons" if notes else "the persons"
-    counts = notes["class_persons"] if notes else []
+    if not rows or not notes:
+        return ""
+    made = made_by(report, "eyelevel")
+    peers = any(is_peer(r["route"]) for r in rows)
+    persons = notes["persons"]
+    images = f" in {notes['images']} images"
+    sure = f"the {notes['sure']} persons"
+    counts = notes["class_persons"]
     class_text = f"The classes hold {and_list([str(n) for n in counts])} persons: read the thin diagonal ones as noisy. " if counts else ""
     return f"""## Orientation on the eye-level dev set ({persons} persons{images}, labelled boxes given)
 
@@ -609,7 +617,7 @@ the landmarks and the fusion), plus MoveNet's where it weighs the keypoints in.{
 
 {table(rows)}
 
-{conclusions(notes, rows) if notes else ""}Against the eye-level issue's targets (the chosen route first):
+{conclusions(notes, rows)}Against the eye-level issue's targets (the chosen route first):
 
 {table(targets(rows))}
 

@@ -30,8 +30,8 @@ from tqdm import tqdm
 
 from facing.core.orientation import circular_difference_deg
 from facing.model import pets
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE
 from facing.service.perception.landmarks import BodyLandmarker
-from facing.service.serving.settings import BUNDLED_BLAZEPOSE
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,12 @@ keypoints weighed in, the floor position from the camera model, and the planner 
 map (HOG, and MoveNet without its keypoints, run on the same trials for comparison). The robot drives to the
 goal along a shortest collision-free path on the inflated grid, and the view is rendered again.
 Success: the person's true θ seen from the goal is within ±45° of face on.
+
+Why the robot looks twice (measured on tuning seeds, not in a report's run, so it is said here and
+not in the report): looking again from the goal and planning again did not help, since from
+0.5–2 m the camera cuts the person off at the knees or the head (seed 1, before the second look
+existed: 85 % of faces seen after up to three moves against 86 % after one); a third look, further
+round still, moved the faces seen on each of the seeds 1, 11 and 12 (790 trials) by at most one.
 """
 
 from __future__ import annotations
@@ -30,20 +36,21 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from facing.bench.eyelevel import NET_ROUTE, SERVED_ROUTE
+from facing.bench.report import and_list, pairs, table
 from facing.core.boxes import iou_matrix
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel
 from facing.core.metrics import class_distance
 from facing.core.orientation import angle_to_class, wrap_deg
-from facing.service.perception.detector import Detector
+from facing.service.perception.detectors.base import Detector
 from facing.service.perception.keypoint_orientation import REFINED_KAPPA
 from facing.service.planning.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
 from facing.service.planning.plan_image import draw_plan
 from facing.service.planning.planner import Pose2D, person_in_map, plan
 from facing.service.planning.second_look import Sighting, fuse_sightings, second_viewpoint
-from facing.service.serving.detectors import build_detector
 from facing.service.serving.perceiver import Perceiver, Surroundings
-from facing.service.serving.settings import Settings, load_settings
+from facing.service.serving.runtime import detector_for
+from facing.service.serving.settings import Settings, environment, load_settings
 
 REPO = Path(__file__).resolve().parents[3]
 WIDTH, HEIGHT = 640, 480
@@ -58,15 +65,14 @@ CAMERA = CameraModel(
 )
 ROBOT_RADIUS_M = 0.3
 # People here are 120–330 px tall, so HOG runs the service's detector with its settings for close
-# range (the same as FACING_HOG_UPSCALE=1.0 FACING_HOG_SCALE_STEP=1.05 FACING_HOG_LEVELS=64
-# FACING_HOG_HIT_THRESHOLD=-0.5): the whole pyramid from 1×, a lower SVM threshold. On 100 trials
+# range (INDOOR_HOG, as environment variables in the report): the whole pyramid from 1×, a lower SVM threshold. On 100 trials
 # of seed 1 (the report's are seed 0) it finds 70 people in 47 ms a frame; a −0.8 threshold,
 # colour or a 1.2× upscale find 69–76, within the noise of 100 trials, at up to 1.7× the time.
-INDOOR_HOG = {"hog_upscale": 1.0, "hog_scale_step": 1.05, "hog_levels": 64, "hog_hit_threshold": -0.5}
+INDOOR_HOG = {"detectors": {"default": "hog", "hog": {"upscale": 1.0, "scale_step": 1.05, "levels": 64, "hit_threshold": -0.5}}}
 # A robot cares about the nearest few, and weighs their refined keypoints in at the κ that fits
 # them (service.keypoint_orientation).
-ROBOT_MOVENET = {"movenet_refine_people": 2, "keypoint_kappa": REFINED_KAPPA}
-ROBOT_ENV = "FACING_DETECTOR=movenet " + " ".join(f"FACING_{k.upper()}={v:g}" for k, v in ROBOT_MOVENET.items())
+ROBOT_MOVENET = {"detectors": {"default": "movenet", "movenet": {"refine_people": 2}}, "landmarks": {"keypoint_kappa": REFINED_KAPPA}}
+ROBOT_ENV = environment(ROBOT_MOVENET)
 FOUND = "persons found (a detection at IoU ≥ 0.5 with the true box)"
 
 
@@ -486,10 +492,59 @@ def real_people_note() -> str:
     )
 
 
+def target_note(summary: dict[str, Any], comparison: list[dict[str, Any]], seeds: list[int]) -> str:
+    """The repositioning issue's targets against this run's numbers."""
+    unreachable = summary["goals planned"] - summary["goals reachable"]
+    plan_ms = summary["plan on a 400×400 grid, first on a new map, median (ms)"]
+    return (
+        f"Against the targets of the repositioning issue: the face is seen after the move in"
+        f" {summary['face visible after, among those'] * 100:.1f} % of the trials with a reachable frontal candidate (target ≥ 95 %;"
+        f" {comparison[0]['face visible after, among those'] * 100:.1f} % pooled over the {len(seeds)} seeds below), {unreachable} goals"
+        f" are unreachable and {summary['goals inside obstacles']} inside obstacles (target 0), and a plan on a 400 × 400 grid"
+        f" takes {plan_ms} ms on a new map (target ≤ 5 ms)."
+    )
+
+
+def comparison_note(comparison: list[dict[str, Any]]) -> str:
+    """What the comparison table shows, read from its rows: who finds the people, who plans within one class."""
+    by_found = sorted(comparison, key=lambda r: -r[FOUND])
+    planned = "planned within one class, of those found (after the second look, where taken)"
+    by_planned = sorted(comparison, key=lambda r: -r[planned])
+    found = and_list([f"`{r['robot']}` {r[FOUND]}" for r in by_found])
+    within = and_list([f"`{r['robot']}` {r[planned]:.3f}" for r in by_planned])
+    return f"Persons found, most first: {found}. Planned within one class of those found, best first: {within}."
+
+
+def failure_note(outcomes: list[dict[str, Any]], summary: dict[str, Any]) -> str:
+    """What is left in the report's run: the failures with a reachable frontal candidate, and the planner's own record."""
+    frontal = summary["trials where a reachable frontal candidate exists"]
+    failed = [o for o in outcomes if o["frontal_exists"] and not o["face_after"]]
+    seen_but_failed = [o for o in failed if "class_error" in o]
+    from_behind = [o for o in seen_but_failed if math.cos(math.radians(o["theta_before"])) < -0.5]
+    backs = [o for o in outcomes if "class_error" in o and math.cos(math.radians(o["theta_before"])) < -0.5]
+    swapped = sum(o["class_error"] == 4 for o in backs)
+    causes = and_list([f"{n} {cause}" for cause, n in Counter(o["result"] for o in failed).most_common()])
+    planned, sound = summary["goals planned"], summary["goals reachable"] == summary["paths collision-free"] == summary["goals planned"]
+    planner = (
+        f"every one of the {planned} goals the planner gave was reachable along a collision-free path"
+        if sound
+        else f"of the {planned} goals the planner gave, {summary['goals reachable']} were reachable and"
+        f" {summary['paths collision-free']} had a collision-free path"
+    )
+    return (
+        f"What is left, in the report's run: {len(failed)} of the {frontal} trials with a reachable frontal candidate end without"
+        f" the face{': ' + causes if causes else ''}. Of the {len(seen_but_failed)} where the person was found, {len(from_behind)}"
+        f" had their back or a back quarter to the camera (θ between 120° and 240°); of all {len(backs)} people found so,"
+        f" {swapped} were read front for back (four classes off). The planner's own part: {planner}, and"
+        f" {summary['goals inside obstacles']} goals were inside an obstacle."
+    )
+
+
 def write_report(
     summary: dict[str, Any],
     comparison: list[dict[str, Any]],
     seeds: list[int],
+    seed: int,
     outcomes: list[dict[str, Any]],
     out: Path,
     command: str,
@@ -508,18 +563,11 @@ def write_report(
         cv2.imwrite(str(images_dir / f"trial{i:03d}-after.jpg"), cv2.cvtColor(after, cv2.COLOR_RGB2BGR))
         (images_dir / f"trial{i:03d}-plan.png").write_bytes(plan_png)
         examples.append((i, o["result"], o))
-    rows = "\n".join(f"| {k} | {v} |" for k, v in summary.items() if k != "outcomes")
-    causes = "\n".join(f"| {k} | {v} |" for k, v in summary["outcomes"].items())
-    compared = "\n".join("| " + " | ".join(str(v) for v in row.values()) + " |" for row in comparison)
     pictures = "\n\n".join(
         f"Trial {i}: {result}; θ before {o['theta_before']}°, estimated {o.get('theta_estimate')}°, after {o.get('theta_after')}°.\n\n"
         f"![before](home/trial{i:03d}-before.jpg) ![after](home/trial{i:03d}-after.jpg) ![plan](home/trial{i:03d}-plan.png)"
         for i, result, o in examples
     )
-    frontal = summary["trials where a reachable frontal candidate exists"]
-    failed = [o for o in outcomes if o["frontal_exists"] and not o["face_after"]]
-    seen_but_failed = [o for o in failed if "class_error" in o]
-    from_behind = [o for o in seen_but_failed if math.cos(math.radians(o["theta_before"])) < -0.5]
     (out / "home.md").write_text(
         f"""# The simulated home: repositioning to see the face
 
@@ -531,72 +579,38 @@ renderer) in a 10 × 8 m home map with three rooms and furniture; the robot's 64
 MultiPose at its default 256 px input, with the two tallest people's keypoints found again on
 crops of their own; a detection is the person where it overlaps the body's true box at IoU ≥ 0.5,
 and the robot acts on the most confident of those), classification (the bundled ONNX net, with
-the refined keypoints' θ weighed in at κ = {REFINED_KAPPA:g}, the concentration that fits them best on the
-tuning seeds; `{ROBOT_ENV}`), floor position (the box's foot point and the camera model), planning
-(`service.planner` on the home map, robot radius {ROBOT_RADIUS_M} m) and driving (a shortest
+the refined keypoints' θ weighed in at κ = {REFINED_KAPPA:g}, chosen on tuning seeds, `keypoint_orientation.py`;
+`{ROBOT_ENV}`), floor position (the box's foot point and the camera model), planning
+(`planning.planner` on the home map, robot radius {ROBOT_RADIUS_M} m) and driving (a shortest
 path on the inflated grid) are the product's own code. The robot looks twice: it drives first to
-the plan's `second_look` (`service.second_look`: the same range from the person, 20–90° round
+the plan's `second_look` (`planning.second_look`: the same range from the person, 20–90° round
 them, reachable and in sight), looks again, and plans from there on both sightings fused, as
-`POST /v1/plan` does with `"sightings"`. Success: the true θ seen from the goal is within ±45° of
-face on.
+`POST /v1/plan` does with `"sightings"` (why twice, not once or three times: this module's docstring).
+Success: the true θ seen from the goal is within ±45° of face on.
 
-Against the targets of the repositioning issue: the face is seen after the move in
-{summary["face visible after, among those"] * 100:.1f} % of the trials with a reachable frontal candidate (target ≥ 95 %;
-{comparison[0]["face visible after, among those"] * 100:.1f} % pooled over the {len(seeds)} seeds below), {summary["goals planned"] - summary["goals reachable"]} goals are unreachable and
-{summary["goals inside obstacles"]} inside obstacles (target 0), and a plan on a 400 × 400 grid takes
-{summary["plan on a 400×400 grid, first on a new map, median (ms)"]} ms on a new map (target ≤ 5 ms).
+{target_note(summary, comparison, seeds)}
 
-| measure | value |
-| --- | --- |
-{rows}
+{table(pairs({k: v for k, v in summary.items() if k != "outcomes"}, "measure", "value"))}
 
 "Face visible after" counts a robot that found no one, or got no goal, as seeing what it saw
 before: it stays where it is. Outcomes (a trial that ends with the face seen after a move counts
-as "face seen" whatever went before):
+as "face seen" whatever went before; "wrong class" is a class off by two or more in the facing
+the robot planned with; "position or angle error" is a facing within one class whose goal still
+did not see the face within ±45°):
 
-| outcome | trials |
-| --- | --- |
-{causes}
+{table(pairs(summary["outcomes"], "outcome", "trials"))}
 
 ## {len(comparison)} robots on the same trials
 
-The same people, places, poses and views ({len(seeds)} × {summary["trials"]} trials, seeds {", ".join(map(str, seeds))}, pooled), seen by the
-service with MoveNet and its keypoints refined on each person's crop, looking twice (the report
-above is seed 0 of this robot) and once; the same looking once and weighing the keypoints in at the
-service's default κ; with the keypoints MoveNet finds in the whole frame; with MoveNet's boxes
-alone; and with OpenCV's HOG at close range
-(`{" ".join(f"FACING_{k.upper()}={v}" for k, v in INDOOR_HOG.items())}`):
+The same people, places, poses and views ({len(seeds)} × {summary["trials"]} trials, seeds {", ".join(map(str, seeds))}, pooled), seen by
+each robot below (the report above is seed {seed} of the first); HOG runs at close range
+(`{environment(INDOOR_HOG)}`).
 
-| robot | {" | ".join(COMPARED)} |
-| --- | {" | ".join("---" for _ in COMPARED)} |
-{compared}
+{table(comparison)}
 
-HOG's 64×128 pedestrian window misses about four people in ten at this range, nearly all of them
-in full view, and its other boxes fall on furniture. MoveNet, trained on people at every scale,
-finds nearly everyone. On MoveNet's own boxes the keypoints then put more of the people within
-one class and more robots in front of the face, and more so when they are found again on the
-person's own crop, where the person fills the network's input, and more again when those are
-weighed at the κ that fits them (compare the MoveNet rows; seed by seed the numbers move by
-several points, which is why the comparison pools four seeds). A second look from beside the
-first is evidence the first did not have: the net's and MoveNet's mistakes depend on the view, so
-the fused facing is within one class more often than one look's. "Planned within one
-class" is the class of the facing the robot plans with, after the second look where it took one.
+{comparison_note(comparison)}
 
-What is left, in the report's run: {len(failed)} of the {frontal} trials with a reachable frontal
-candidate end without the face: {", ".join(f"{n} {cause}" for cause, n in Counter(o["result"] for o in failed).most_common())}.
-Of the {len(seen_but_failed)} where the person was found, {len(from_behind)} had their back or a back quarter to the
-camera (θ between 120° and 240°), where the net is least sure and MoveNet takes a back for a front
-about one time in eight on these synthetic bodies, even on their own crops. "Wrong class" is a
-class off by two or more in the facing the robot planned with; "position or angle error", where
-there is any, is mostly a class off by one with the angle 40–60° out, so that the goal sees the
-face from just past 45° (or a goal beside a blocked frontal candidate). Looking again from
-the goal and planning again does not help: from 0.5–2 m the robot's camera cuts the person
-off at the knees or the head, and its second estimate is worse than its first (tried on a
-tuning seed before the second look existed: 85 % after up to three moves against 86 % after one);
-hence the second look from the first look's range. A third look, further round still, moved the
-faces seen on each tuning seed (1, 11, 12; 790 trials) by at most one trial either way, so the
-robot looks twice. The planner's own part holds:
-every goal it gave was reachable along a collision-free path, and none was inside an obstacle.
+{failure_note(outcomes, summary)}
 
 ## Examples (before, after, and the plan on the map: candidates grey to red, goal a star)
 
@@ -610,13 +624,13 @@ every goal it gave was reachable along a collision-free path, and none was insid
 
 def perceptions(settings: Settings, names: list[str]) -> list[Sight]:
     """The robots to compare, by name: MoveNet with each person's keypoints found again on their
-    own crop and weighed in (``FACING_DETECTOR=movenet FACING_MOVENET_REFINE_PEOPLE=2
-    FACING_KEYPOINT_KAPPA=6``), looking twice (the plan's ``second_look``) or once; the same at
+    own crop and weighed in (``FACING_DETECTORS__DEFAULT=movenet FACING_DETECTORS__MOVENET__REFINE_PEOPLE=2
+    FACING_LANDMARKS__KEYPOINT_KAPPA=6``), looking twice (the plan's ``second_look``) or once; the same at
     the service's default κ, MoveNet with the whole frame's keypoints, MoveNet's boxes alone, and
     HOG at close range: all of these look once."""
-    classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
-    movenet = build_detector(settings.model_copy(update={"detector": "movenet"}))
-    refining = build_detector(settings.model_copy(update={"detector": "movenet", **ROBOT_MOVENET}))
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+    movenet = detector_for(settings.changed({"detectors": {"default": "movenet"}}))
+    refining = detector_for(settings.changed(ROBOT_MOVENET))
 
     def sight(name: str, detector: Detector, kappa: float, second_look: bool = False) -> Sight:
         return Sight(name, Perceiver(classifier, detector, kappa, ROBOT_RADIUS_M), second_look)
@@ -626,13 +640,15 @@ def perceptions(settings: Settings, names: list[str]) -> list[Sight]:
         "movenet": sight(f"{refined}, two looks", refining, REFINED_KAPPA, second_look=True),
         "movenet-one-look": sight(f"{refined}, one look", refining, REFINED_KAPPA),
         "movenet-kappa2": sight(
-            f"MoveNet, keypoints refined on each person's crop (κ = {settings.keypoint_kappa:g})", refining, settings.keypoint_kappa
+            f"MoveNet, keypoints refined on each person's crop (κ = {settings.landmarks.keypoint_kappa:g})",
+            refining,
+            settings.landmarks.keypoint_kappa,
         ),
         "movenet-frame": sight(
-            f"MoveNet, keypoints of the whole frame (κ = {settings.keypoint_kappa:g})", movenet, settings.keypoint_kappa
+            f"MoveNet, keypoints of the whole frame (κ = {settings.landmarks.keypoint_kappa:g})", movenet, settings.landmarks.keypoint_kappa
         ),
         "movenet-boxes": sight("MoveNet, boxes alone (κ = 0)", movenet, 0.0),
-        "hog": sight("HOG at close range", build_detector(settings.model_copy(update={"detector": "hog", **INDOOR_HOG})), 0.0),
+        "hog": sight("HOG at close range", detector_for(settings.changed(INDOOR_HOG)), 0.0),
     }
     return [made[name] for name in names]
 
@@ -678,7 +694,8 @@ def main(argv: list[str] | None = None) -> None:
     outcomes = runs[(robots[0].name, args.seed)]
     summary = {**summarise(outcomes), **planning_speed()}
     comparison = [
-        {"robot": p.name, **{k: summarise([o for seed in seeds for o in runs[(p.name, seed)]])[k] for k in COMPARED}} for p in robots
+        {"robot": name, "description": p.name, **{k: summarise([o for seed in seeds for o in runs[(p.name, seed)]])[k] for k in COMPARED}}
+        for name, p in zip(args.robots.split(","), robots)
     ]
     print(json.dumps({"summary": summary, "comparison": comparison}, indent=1))
     command = "python -m facing.bench.home" + "".join(
@@ -691,7 +708,7 @@ def main(argv: list[str] | None = None) -> None:
         ]
         if value != default
     )
-    write_report(summary, comparison, seeds, outcomes, args.out, command, time.perf_counter() - started)
+    write_report(summary, comparison, seeds, args.seed, outcomes, args.out, command, time.perf_counter() - started)
 
 
 if __name__ == "__main__":

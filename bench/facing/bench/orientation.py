@@ -24,11 +24,11 @@ from facing.core.classifier import OrientationClassifier
 from facing.core.metrics import orientation_metrics
 from facing.model import pets
 from facing.model.dataset import build_crop_set
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MOVENET
+from facing.service.perception.detectors.movenet import MoveNetDetector, centred_person
 from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA, fuse, keypoint_theta
 from facing.service.perception.landmarks import BodyLandmarker
-from facing.service.perception.movenet import MoveNetDetector, centred_person
 from facing.service.perception.pipeline import fused_orientation
-from facing.service.serving.settings import BUNDLED_BLAZEPOSE, BUNDLED_MOVENET
 
 REPO = Path(__file__).resolve().parents[3]
 PASSES = 7  # timed passes of the CNN over the val crops
@@ -104,8 +104,8 @@ def keypoints_in_crops(labels: pets.Labels) -> tuple[list[float | None], float]:
 
 
 def keypoints_in_frames(labels: pets.Labels, size: int = 512, refine_people: int = 0) -> list[float | None]:
-    """MoveNet's keypoint θ as the service gets it with ``--detector movenet --movenet-size 512``
-    (and ``--movenet-refine-people``): from whole frames, for the detection that overlaps each
+    """MoveNet's keypoint θ as the service gets it with ``--detectors.default movenet --detectors.movenet.size 512``
+    (and ``--detectors.movenet.refine-people``): from whole frames, for the detection that overlaps each
     labelled box at IoU ≥ 0.5."""
     detector = MoveNetDetector(BUNDLED_MOVENET, size=size, refine_people=refine_people)
     frames = pets.read_frames(pets.default_video_path(), {int(f) for f in labels.frame})
@@ -145,19 +145,19 @@ def movenet_rows(
             "ms per person": None,
         },
         {
-            "method": f"Facing CNN + MoveNet keypoints of whole frames at 512 (κ = {kappa:g}; as `--detector movenet --movenet-size 512` serves)",
+            "method": f"Facing CNN + MoveNet keypoints of whole frames at 512 (κ = {kappa:g}; as `--detectors.default movenet --detectors.movenet.size 512` serves)",
             "persons answered": f"{len(labels)} of {len(labels)} ({sum(t is not None for t in in_frames)} with keypoints)",
             **metric_columns(fused(probabilities, in_frames, kappa), labels),
             "ms per person": None,
         },
         {
-            "method": f"… with every person's keypoints found again on their own crop (`--movenet-refine-people 6`, κ = {kappa:g})",
+            "method": f"… with every person's keypoints found again on their own crop (`--detectors.movenet.refine-people 6`, κ = {kappa:g})",
             "persons answered": f"{len(labels)} of {len(labels)} ({sum(t is not None for t in refined)} with keypoints)",
             **metric_columns(fused(probabilities, refined, kappa), labels),
             "ms per person": None,
         },
         {
-            "method": f"… weighed in at κ = {REFINED_KAPPA:g}, the robot's (`--keypoint-kappa {REFINED_KAPPA:g}`)",
+            "method": f"… weighed in at κ = {REFINED_KAPPA:g}, the robot's (`--landmarks.keypoint-kappa {REFINED_KAPPA:g}`)",
             "persons answered": f"{len(labels)} of {len(labels)} ({sum(t is not None for t in refined)} with keypoints)",
             **metric_columns(fused(probabilities, refined, REFINED_KAPPA), labels),
             "ms per person": None,
@@ -195,7 +195,7 @@ def landmark_rows(labels: pets.Labels, probabilities: NDArray[np.floating], keyp
             "ms per person": round(float(np.median(times)), 2),
         },
         {
-            "method": "fused, as served: Facing CNN + 3D landmarks (`--landmark-people`)",
+            "method": "fused, as served: Facing CNN + 3D landmarks (`--landmarks.people`)",
             "persons answered": f"{len(labels)} of {len(labels)}",
             **metric_columns(served([None] * len(labels), 0.0), labels),
             "ms per person": None,

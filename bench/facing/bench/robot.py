@@ -21,9 +21,9 @@ The dev set is measured, never fitted: nothing here chooses a parameter.
 from __future__ import annotations
 
 import json
+import math
 import time
 import xml.etree.ElementTree as ET
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -34,14 +34,15 @@ from numpy.typing import NDArray
 
 from facing.bench.box_calibration import detection_f1
 from facing.bench.eyelevel import Persons, default_dir, load_images, load_persons, scores
+from facing.bench.report import made_by, table
 from facing.bench.serving import bench_stream, percentile, start_server
 from facing.core.boxes import match_boxes
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel
 from facing.model import pets
 from facing.service.perception.landmarks import BodyLandmarker
-from facing.service.serving.detectors import build_detectors
 from facing.service.serving.perceiver import Perceiver, Surroundings
+from facing.service.serving.runtime import detectors_for
 from facing.service.serving.settings import Settings
 
 EYELEVEL_IOU = 0.3
@@ -49,38 +50,30 @@ PETS_FRAME_STEP = 8
 ROBOT_SIZE = (640, 480)
 REST_REQUESTS = 30
 STREAM_FPS, STREAM_SECONDS = 7.0, 20.0
-# name → settings (as flags' field names); the default's own row is what `scripts/serve` runs.
-# The servers whose latency is measured, side by side: the default, and MoveNet in CenterNet's place.
+# The servers whose latency is measured, side by side, by id: the default (what `scripts/serve`
+# runs), and MoveNet in CenterNet's place; each with its flags.
 SERVERS: dict[str, list[str]] = {
-    "the default": [],
-    "--detector movenet --movenet-size 384 --movenet-score-threshold 0.1": [
-        "--detector",
-        "movenet",
-        "--movenet-size",
-        "384",
-        "--movenet-score-threshold",
-        "0.1",
-    ],
+    "default": [],
+    "movenet-384": ["--detectors.default", "movenet", "--detectors.movenet.size", "384", "--detectors.movenet.score-threshold", "0.1"],
 }
-PREVIOUS_PRESET = {"detector": "movenet", "movenet_size": 384, "movenet_score_threshold": 0.1, "landmark_people": 3}
-DEFAULT_ROW = "the default (CenterNet, landmarks for every person, up to 32)"
-CONFIGS: dict[str, dict[str, Any]] = {
-    "--preset paper (HOG, the net alone)": {"preset": "paper"},
-    "MoveNet 256 px, score 0.2, refined keypoints for 2 at κ 6 (an earlier robot line)": {
-        "detector": "movenet",
-        "movenet_refine_people": 2,
-        "keypoint_kappa": 6.0,
-        "landmark_people": 0,
-    },
-    "MoveNet 384 px, score 0.1, landmarks for the 3 tallest (an earlier preset)": PREVIOUS_PRESET,
-    "CenterNet, landmarks for the 3 tallest": {"landmark_people": 3},
-    "CenterNet, landmarks for the 6 tallest (the robot preset until now)": {"landmark_people": 6},
-    DEFAULT_ROW: {},
+PREVIOUS_PRESET = {"detectors": {"default": "movenet", "movenet": {"size": 384, "score_threshold": 0.1}}, "landmarks": {"people": 3}}
+DEFAULT_ROW = "default"
+# The settings compared without boxes, by id: each with its description and its changes to the defaults.
+CONFIGS: dict[str, tuple[str, dict[str, Any]]] = {
+    "paper": ("--preset paper (HOG, the net alone)", {"preset": "paper"}),
+    "movenet-refined": (
+        "MoveNet 256 px, score 0.2, refined keypoints for 2 at κ 6 (an earlier robot line)",
+        {"detectors": {"default": "movenet", "movenet": {"refine_people": 2}}, "landmarks": {"keypoint_kappa": 6.0, "people": 0}},
+    ),
+    "movenet-384": ("MoveNet 384 px, score 0.1, landmarks for the 3 tallest (an earlier preset)", PREVIOUS_PRESET),
+    "centernet-3": ("CenterNet, landmarks for the 3 tallest", {"landmarks": {"people": 3}}),
+    "centernet-6": ("CenterNet, landmarks for the 6 tallest (the robot preset until 2026-12-21)", {"landmarks": {"people": 6}}),
+    DEFAULT_ROW: ("the default (CenterNet, landmarks for every person, up to 32)", {}),
 }
 PRESET_ROW = DEFAULT_ROW
 PETS_IOU = 0.5
 # The PETS val rows: the paper's route, the robot preset when issue 24 was filed, the default.
-PETS_VAL_ROWS = ("--preset paper (HOG, the net alone)", "CenterNet, landmarks for the 6 tallest (the robot preset until now)", DEFAULT_ROW)
+PETS_VAL_ROWS = ("paper", "centernet-6", DEFAULT_ROW)
 
 
 def pets_camera(path: Path | None = None) -> CameraModel:
@@ -104,16 +97,17 @@ def pets_camera(path: Path | None = None) -> CameraModel:
     )
 
 
-def pets_val_row(name: str, config: dict[str, Any], labels: pets.Labels, frames: dict[int, NDArray[np.uint8]]) -> dict[str, Any]:
+def pets_val_row(name: str, labels: pets.Labels, frames: dict[int, NDArray[np.uint8]]) -> dict[str, Any]:
     """One setting's orientation of the PETS val persons it finds, as eye level and with the camera given."""
+    description, config = CONFIGS[name]
     settings = Settings(**config)
     perceiver = Perceiver.configured(
         settings,
-        OrientationClassifier.load(settings.model_path, 1),
-        build_detectors(settings)[settings.detector],
-        BodyLandmarker.load(settings.landmark_model_path, 1) if settings.landmark_people > 0 else None,
+        OrientationClassifier.load(settings.server.model_path, 1),
+        detectors_for(settings)[settings.detectors.default],
+        BodyLandmarker.load(settings.landmarks.model_path, 1) if settings.landmarks.people > 0 else None,
     )
-    row: dict[str, Any] = {"settings": name}
+    row: dict[str, Any] = {"settings": name, "description": description}
     for view, surroundings in (("eye_level", Surroundings()), ("camera_given", Surroundings(camera=pets_camera()))):
         predicted = np.full(len(labels), -1, dtype=np.int64)
         for number in np.unique(labels.frame):
@@ -141,16 +135,16 @@ def found_people(detected: list[NDArray[np.float64]], persons: Persons, names: l
 
 def config_row(
     name: str,
-    config: dict[str, Any],
     persons: Persons,
     images: dict[str, NDArray[np.uint8]],
     pets_frames: dict[int, NDArray[np.uint8]],
     pets_truth: list[NDArray[np.float64]],
 ) -> dict[str, Any]:
+    description, config = CONFIGS[name]
     settings = Settings(**config)
-    detector = build_detectors(settings)[settings.detector]
-    classifier = OrientationClassifier.load(settings.model_path, 1)
-    landmarker = BodyLandmarker.load(settings.landmark_model_path, 1) if settings.landmark_people > 0 else None
+    detector = detectors_for(settings)[settings.detectors.default]
+    classifier = OrientationClassifier.load(settings.server.model_path, 1)
+    landmarker = BodyLandmarker.load(settings.landmarks.model_path, 1) if settings.landmarks.people > 0 else None
     perceiver = Perceiver.configured(settings, classifier, detector, landmarker)
     names = list(dict.fromkeys(persons.image))
     perceiver.perceive(images[names[0]])  # warm up
@@ -176,6 +170,7 @@ def config_row(
     pets_scores = detection_f1(pets_found, pets_truth)
     return {
         "settings": name,
+        "description": description,
         "dev_found": f"{int(found.sum())} of {len(persons)}",
         "dev_recall": round(float(found.mean()), 3),
         "top1_of_found": round(over_found.top1, 3),
@@ -240,14 +235,14 @@ def bench_robot(directory: Path | None = None) -> dict[str, Any]:
     pets_frames = pets.read_frames(pets.default_video_path(), set(pets_numbers))
     pets_truth = [gt.box[gt.frame == f] for f in pets_numbers]
     rows = []
-    for name, config in CONFIGS.items():
-        rows.append(config_row(name, config, persons, images, pets_frames, pets_truth))
+    for name in CONFIGS:
+        rows.append(config_row(name, persons, images, pets_frames, pets_truth))
         print(json.dumps(rows[-1]))
     val = pets.split_labels(pets.load_labels(), "val")
     val_frames = pets.read_frames(pets.default_video_path(), {int(f) for f in val.frame})
     pets_val = []
     for name in PETS_VAL_ROWS:
-        pets_val.append(pets_val_row(name, CONFIGS[name], val, val_frames))
+        pets_val.append(pets_val_row(name, val, val_frames))
         print(json.dumps(pets_val[-1]))
     del val_frames
     three = [name for name in dict.fromkeys(persons.image) if persons.image.count(name) == 3]
@@ -262,22 +257,24 @@ def bench_robot(directory: Path | None = None) -> dict[str, Any]:
             process.wait(timeout=30)
     for line in latency:
         print(json.dumps(line))
-    return {"detection": rows, "pets_val": pets_val, "latency": latency, "three_person_images": len(three)}
+    camera = pets_camera()
+    pets_view = {"boxes": len(val), "height_m": round(camera.height_m, 2), "pitch_deg": round(math.degrees(camera.pitch_rad), 1)}
+    return {"detection": rows, "pets_val": pets_val, "pets_view": pets_view, "latency": latency, "three_person_images": len(three)}
 
 
-def pets_val_section(rows: list[dict[str, Any]] | None, table: Callable[[list[dict[str, Any]]], str]) -> str:
-    if not rows:
+def pets_val_section(rows: list[dict[str, Any]] | None, view: dict[str, Any] | None) -> str:
+    if not rows or not view:
         return ""
     return f"""
-The PETS val persons (3, 11, 19; 681 labelled boxes) without boxes: found where a detection overlaps
+The PETS val persons ({", ".join(map(str, pets.VAL_PERSONS))}; {view["boxes"]} labelled boxes) without boxes: found where a detection overlaps
 the labelled box at IoU ≥ {PETS_IOU}; top-1 read as eye level (no camera model) and with PETS's camera
-model given (from its calibration: 7.1 m up, 16.5° down), over the persons found and over all of them.
+model given (from its calibration: {view["height_m"]:g} m up, {view["pitch_deg"]:g}° down), over the persons found and over all of them.
 
 {table(rows)}
 """
 
 
-def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str]) -> str:
+def markdown(report: dict[str, Any]) -> str:
     """The section of ``docs/benchmarks.md``, or nothing where the report has no robot rows."""
     found = report.get("robot")
     if not found:
@@ -292,7 +289,7 @@ def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str
         "a 7 fps stream of three people answers every frame with p95 age ≤ 150 ms": stream["age_p95_ms"] <= 150 and sent == answered,
     }
     verdicts = "; ".join(f"{what}: {'met' if ok else 'not met'}" for what, ok in met.items())
-    made = f"Made by `{report['robot_command']}` on {report['robot_date']}. " if "robot_command" in report else ""
+    made = made_by(report, "robot")
     return f"""## The default route at eye level: no boxes given
 
 {made}The server finds the people itself. On the eye-level dev set a labelled person is found where
@@ -303,7 +300,7 @@ people not found as wrong. Milliseconds per image on one thread (dev images up t
 detector shrinks none of them below its own input).
 
 {table(found["detection"])}
-{pets_val_section(found.get("pets_val"), table)}
+{pets_val_section(found.get("pets_val"), found.get("pets_view"))}
 On a real server, side by side, with the dev set's {found["three_person_images"]} three-person images letterboxed to 640×480:
 
 {table(found["latency"])}

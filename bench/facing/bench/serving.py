@@ -20,17 +20,22 @@ def percentile(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values), q)) if values else float("nan")
 
 
-def start_server(extra_args: list[str] | None = None) -> tuple[subprocess.Popen[bytes], str]:
+def start_server(
+    extra_args: list[str] | None = None, tree: Path = REPO, env: dict[str, str] | None = None, port_flag: str = "--server.port"
+) -> tuple[subprocess.Popen[bytes], str]:
+    """``python -m facing.service`` on a free loopback port, once it answers /readyz: this tree's by
+    default, or another ``tree``'s (its ``env`` naming its sources, its own ``port_flag``)."""
     import socket
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
+    log_flag = "--server.log-level" if port_flag == "--server.port" else "--log-level"  # flat before settings were nested
     process = subprocess.Popen(
-        [sys.executable, "-m", "facing.service", "--port", str(port), "--log-level", "warning", *(extra_args or [])], cwd=REPO
+        [sys.executable, "-m", "facing.service", port_flag, str(port), log_flag, "warning", *(extra_args or [])], cwd=tree, env=env
     )
     url = f"http://127.0.0.1:{port}"
-    for _ in range(600):
+    for _ in range(1200):
         try:
             if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
                 return process, url
@@ -38,7 +43,7 @@ def start_server(extra_args: list[str] | None = None) -> tuple[subprocess.Popen[
             pass
         time.sleep(0.1)
     process.kill()
-    raise RuntimeError("the server did not become ready")
+    raise RuntimeError(f"the server of {tree} did not become ready")
 
 
 def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float, size: tuple[int, int]) -> dict[str, Any]:

@@ -39,6 +39,7 @@ from facing.bench.eyelevel import (
     served_orientations,
 )
 from facing.bench.faces import FaceDetector, face_turned_theta, head_square
+from facing.bench.report import made_by, table
 from facing.core.metrics import class_distance
 from facing.core.orientation import (
     BLAZEPOSE_HIPS,
@@ -51,7 +52,7 @@ from facing.core.orientation import (
     shoulder_theta,
     theta_from_facing,
 )
-from facing.service.perception.landmark_orientation import NET_MAX_HEIGHT_PX, fuse_landmarks
+from facing.service.perception.landmark_orientation import ELEVATED_CAMERA_M, NET_MAX_HEIGHT_PX, fuse_landmarks
 from facing.service.perception.landmarks import BodyLandmarker, BodyLandmarks, mirrored_mean
 
 V1_PERSONS = 179  # the dev set's first version: its first rows (README)
@@ -590,12 +591,13 @@ def target_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
     return [{"target": t, "wanted": w, "measured": m, "met": "–" if ok is None else "yes" if ok else "**no**"} for t, w, m, ok in checks]
 
 
-def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str]) -> str:
+def markdown(report: dict[str, Any]) -> str:
     """The section of ``docs/benchmarks.md``, or nothing where the report has no variants."""
     found = report.get("variants")
     if not found:
         return ""
-    made = f"Made by `{report['variants_command']}` on {report['variants_date']}. " if "variants_command" in report else ""
+    made = made_by(report, "variants")
+    sources_n = found["sources"]
     routes = found["routes"]
     served = routes[SERVED]
     peer = routes.get(MEDIAPIPE_SHOULDERS)
@@ -620,7 +622,7 @@ def markdown(report: dict[str, Any], table: Callable[[list[dict[str, Any]]], str
     choices = [
         {
             "question": q,
-            "chosen on all 26 sources": found[key]["chosen"],
+            f"chosen on all {sources_n} sources": found[key]["chosen"],
             "its top-1": pct(found[key]["chosen_top1"]),
             "leave-one-source-out top-1": pct(found[key]["loso_top1"]),
             "folds that chose it": f"{found[key]['folds_choosing_it']} of {found[key]['folds']}",
@@ -652,12 +654,12 @@ A person without an answer is wrong; MAE is over the persons answered. Height ba
 
 {table(route_rows(routes))}
 
-The choices, each with its leave-one-source-out figure (chosen on 25 sources, scored on the one left out):
+The choices, each with its leave-one-source-out figure (chosen on {sources_n - 1} sources, scored on the one left out):
 
 {table(choices)}
 
-Question A's rules on the PETS val persons ({found["pets_val"]["persons"]} labelled boxes; camera 7 m up), where the net
-was trained: the served rule keeps A1 there, for a camera model 2.5 m up or higher.
+Question A's rules on the PETS val persons ({found["pets_val"]["persons"]} labelled boxes, PETS's camera model given), where
+the net was trained: the served rule keeps A1 there, for a camera model {ELEVATED_CAMERA_M:g} m up or higher.
 
 {table(pets_rows)}
 

@@ -23,8 +23,8 @@ from facing.bench.__main__ import bench_detection
 from facing.bench.orientation import REPO, bench_orientation
 from facing.core.classifier import OrientationClassifier
 from facing.model import pets
-from facing.service.serving.detectors import build_detectors
 from facing.service.serving.perceiver import Perceiver
+from facing.service.serving.runtime import detectors_for
 from facing.service.serving.settings import load_settings
 
 TIMING_WORDS = ("ms", "fps", "faster", "seconds")
@@ -67,10 +67,12 @@ def measure(every: int, mediapipe_python: str | None) -> dict[str, Any]:
     frames = pets.read_frames(pets.default_video_path(), set(range(1, last + 1, every)))
     settings = load_settings([])
     report: dict[str, Any] = {"detection": bench_detection(frames, gt, data_dir)}
-    rows = bench_orientation(settings.model_path, mediapipe_python)
+    rows = bench_orientation(settings.server.model_path, mediapipe_python)
     report["orientation"] = rows
     perceiver = Perceiver.configured(
-        settings, OrientationClassifier.load(settings.model_path, settings.onnx_threads), build_detectors(settings)[settings.detector]
+        settings,
+        OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads),
+        detectors_for(settings)[settings.detectors.default],
     )
     tracked = tracking.replay(pets.read_frames(pets.default_video_path(), set(range(1, last + 1))), perceiver)
     report["tracking"] = {

@@ -5,7 +5,7 @@
     facing-client stream vtest.avi --out annotated.webm     # streams at the video's rate, writes an annotated video
     facing-client stream --camera 0 --max-frames 300
 
-The server is ``--server`` (or FACING_SERVER, default http://127.0.0.1:8000), the API key
+The server is ``--server`` (or FACING_URL, default http://127.0.0.1:8000), the API key
 ``--api-key`` (or FACING_API_KEY). Exit codes: 0 done, 1 the server refused or is unreachable,
 2 a bad argument or file.
 """
@@ -183,13 +183,11 @@ def write_annotated(sent: list[bytes], results: dict[int, StreamResult], fps: fl
 
 def parser() -> argparse.ArgumentParser:
     main_parser = argparse.ArgumentParser(prog="facing-client", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    main_parser.add_argument("--server", default=os.environ.get("FACING_SERVER", "http://127.0.0.1:8000"))
+    main_parser.add_argument("--server", default=os.environ.get("FACING_URL", "http://127.0.0.1:8000"))
     main_parser.add_argument("--api-key", default=os.environ.get("FACING_API_KEY"))
     # The same two options after the subcommand, where people type them; given there, they win.
     connection = argparse.ArgumentParser(add_help=False)
-    connection.add_argument(
-        "--server", default=argparse.SUPPRESS, help="the Facing server (default: FACING_SERVER or http://127.0.0.1:8000)"
-    )
+    connection.add_argument("--server", default=argparse.SUPPRESS, help="the Facing server (default: FACING_URL or http://127.0.0.1:8000)")
     connection.add_argument("--api-key", default=argparse.SUPPRESS, help="the server's API key (default: FACING_API_KEY)")
     commands = main_parser.add_subparsers(dest="command", required=True)
     image = commands.add_parser("image", help="classify one image", parents=[connection])

@@ -1,14 +1,18 @@
 """Typed REST clients, sync and async, for ``/v1/frames``, ``/v1/crops``, ``/v1/plan`` and maps.
 
-Both build the same requests (``_Requests``) and read the same answers; only the transport differs.
+One core: each API call is a ``Call`` (method, path, request, how its answer is read) made by
+one function in ``_Calls``; the two clients only send it, each over its own transport, and take
+their methods' signatures and docstrings from those functions.
 """
 
 from __future__ import annotations
 
+import inspect
 import json
-from collections.abc import Sequence
+from collections.abc import Awaitable, Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Concatenate, Generic, ParamSpec, TypeVar
 
 import httpx
 
@@ -52,6 +56,73 @@ def check(response: httpx.Response) -> dict[str, Any]:
     except (ValueError, KeyError, TypeError):
         raise FacingClientError(f"{response.status_code}: {response.text[:200]}", response.status_code) from None
     raise FacingClientError(f"{response.status_code} {error['code']}: {error['message']}", response.status_code, error["code"])
+
+
+T = TypeVar("T")
+P = ParamSpec("P")
+
+
+@dataclass(frozen=True)
+class Call(Generic[T]):
+    """One request and how its JSON answer becomes a result."""
+
+    method: str
+    path: str
+    read: Callable[[dict[str, Any]], T]
+    request: dict[str, Any] = field(default_factory=dict)  # httpx.request's keyword arguments
+
+
+def _as_dict(body: dict[str, Any]) -> dict[str, Any]:
+    return body
+
+
+def _is_ready(body: dict[str, Any]) -> bool:
+    return True
+
+
+class _Calls:
+    """Every call of the API, for either transport."""
+
+    @staticmethod
+    def is_ready() -> Call[bool]:
+        """Whether the server answers /readyz with success (False where it refuses or cannot be reached)."""
+        return Call("GET", "/readyz", _is_ready)
+
+    @staticmethod
+    def classify_frame(
+        image: ImageInput,
+        boxes: Sequence[Sequence[float]] | None = None,
+        camera: dict[str, float] | None = None,
+        robot: dict[str, float] | None = None,
+        map_id: str | None = None,
+        budget_ms: float | None = None,
+    ) -> Call[FrameResult]:
+        """Every person in a JPEG or PNG (bytes or a path); with ``boxes``, exactly those. With a
+        ``camera`` model, floor positions; with the ``robot`` pose too, a goal per person. With
+        ``budget_ms``, the landmark pass reads the tallest people while the analysis has taken less."""
+        return Call("POST", "/v1/frames", FrameResult.from_json, _Requests.frame(image, boxes, camera, robot, map_id, budget_ms))
+
+    @staticmethod
+    def classify_crops(images: Sequence[ImageInput]) -> Call[list[Orientation]]:
+        """One orientation per pre-cut person crop, in order."""
+        return Call("POST", "/v1/crops", crops_result, _Requests.crops(images))
+
+    @staticmethod
+    def plan(
+        person: dict[str, float] | None,
+        robot: dict[str, float],
+        map_id: str | None = None,
+        grid: dict[str, Any] | None = None,
+        sightings: Sequence[dict[str, Any]] | None = None,
+    ) -> Call[PlanResult]:
+        """Where to stand to see the person's face (``person``: x, y and facing_yaw, class
+        or continuous_deg; or, with ``person`` None, ``sightings`` such as ``Person.sighting`` makes)."""
+        return Call("POST", "/v1/plan", PlanResult.from_json, _Requests.plan(person, robot, map_id, grid, sightings))
+
+    @staticmethod
+    def put_map(map_id: str, grid: dict[str, Any]) -> Call[dict[str, Any]]:
+        """Store a map (a dict shaped like nav_msgs/OccupancyGrid) under ``map_id``."""
+        return Call("PUT", f"/v1/maps/{map_id}", _as_dict, {"json": grid})
 
 
 class _Requests:
@@ -108,6 +179,36 @@ def crops_result(body: dict[str, Any]) -> list[Orientation]:
     return [Orientation.from_json(c) for c in body["crops"]]
 
 
+M = TypeVar("M", bound=Callable[..., Any])
+
+
+def _named_as(method: M, make: Callable[..., Any]) -> M:
+    """``method`` with the name, docstring and signature help of the call it sends."""
+    method.__name__, method.__qualname__, method.__doc__ = make.__name__, make.__name__, make.__doc__
+    call = inspect.signature(make)
+    self = inspect.Parameter("self", inspect.Parameter.POSITIONAL_ONLY)
+    method.__signature__ = call.replace(parameters=[self, *call.parameters.values()], return_annotation=inspect.Signature.empty)  # type: ignore[attr-defined]
+    return method
+
+
+def _sync(make: Callable[P, Call[T]]) -> Callable[Concatenate[FacingClient, P], T]:
+    def method(self: FacingClient, /, *args: P.args, **kwargs: P.kwargs) -> T:
+        return self.send(make(*args, **kwargs))
+
+    return _named_as(method, make)
+
+
+def _async(make: Callable[P, Call[T]]) -> Callable[Concatenate[AsyncFacingClient, P], Awaitable[T]]:
+    async def method(self: AsyncFacingClient, /, *args: P.args, **kwargs: P.kwargs) -> T:
+        return await self.send(make(*args, **kwargs))
+
+    return _named_as(method, make)
+
+
+def _unreachable(base_url: str, exc: httpx.TransportError) -> FacingClientError:
+    return FacingClientError(f"cannot reach the Facing server at {base_url}: {exc}")
+
+
 class FacingClient:
     """``with FacingClient("http://127.0.0.1:8000") as client: client.classify_frame(path)``."""
 
@@ -124,53 +225,25 @@ class FacingClient:
     def close(self) -> None:
         self._http.close()
 
-    def _call(self, method: str, path: str, **kwargs: Any) -> dict[str, Any]:
+    def send(self, call: Call[T]) -> T:
+        """One call over this client's connection; a refusal or an unreachable server raises FacingClientError."""
         try:
-            return check(self._http.request(method, path, **kwargs))
+            body = check(self._http.request(call.method, call.path, **call.request))
         except httpx.TransportError as exc:
-            raise FacingClientError(f"cannot reach the Facing server at {self.base_url}: {exc}") from exc
+            raise _unreachable(self.base_url, exc) from exc
+        return call.read(body)
 
     def is_ready(self) -> bool:
+        """Whether the server answers /readyz with success (False where it refuses or cannot be reached)."""
         try:
-            self._call("GET", "/readyz")
+            return self.send(_Calls.is_ready())
         except FacingClientError:
             return False
-        return True
 
-    def classify_frame(
-        self,
-        image: ImageInput,
-        boxes: Sequence[Sequence[float]] | None = None,
-        camera: dict[str, float] | None = None,
-        robot: dict[str, float] | None = None,
-        map_id: str | None = None,
-        budget_ms: float | None = None,
-    ) -> FrameResult:
-        """Every person in a JPEG or PNG (bytes or a path); with ``boxes``, exactly those. With a
-        ``camera`` model, floor positions; with the ``robot`` pose too, a goal per person. With
-        ``budget_ms``, the landmark pass reads the tallest people while the analysis has taken less."""
-        request = _Requests.frame(image, boxes, camera, robot, map_id, budget_ms)
-        return FrameResult.from_json(self._call("POST", "/v1/frames", **request))
-
-    def classify_crops(self, images: Sequence[ImageInput]) -> list[Orientation]:
-        """One orientation per pre-cut person crop, in order."""
-        return crops_result(self._call("POST", "/v1/crops", **_Requests.crops(images)))
-
-    def plan(
-        self,
-        person: dict[str, float] | None,
-        robot: dict[str, float],
-        map_id: str | None = None,
-        grid: dict[str, Any] | None = None,
-        sightings: Sequence[dict[str, Any]] | None = None,
-    ) -> PlanResult:
-        """Where to stand to see the person's face (``person``: x, y and facing_yaw, class
-        or continuous_deg; or, with ``person`` None, ``sightings`` such as ``Person.sighting`` makes)."""
-        return PlanResult.from_json(self._call("POST", "/v1/plan", **_Requests.plan(person, robot, map_id, grid, sightings)))
-
-    def put_map(self, map_id: str, grid: dict[str, Any]) -> dict[str, Any]:
-        """Store a map (a dict shaped like nav_msgs/OccupancyGrid) under ``map_id``."""
-        return self._call("PUT", f"/v1/maps/{map_id}", json=grid)
+    classify_frame = _sync(_Calls.classify_frame)
+    classify_crops = _sync(_Calls.classify_crops)
+    plan = _sync(_Calls.plan)
+    put_map = _sync(_Calls.put_map)
 
 
 class AsyncFacingClient:
@@ -189,43 +262,22 @@ class AsyncFacingClient:
     async def aclose(self) -> None:
         await self._http.aclose()
 
-    async def _call(self, method: str, path: str, **kwargs: Any) -> dict[str, Any]:
+    async def send(self, call: Call[T]) -> T:
+        """One call over this client's connection; a refusal or an unreachable server raises FacingClientError."""
         try:
-            return check(await self._http.request(method, path, **kwargs))
+            body = check(await self._http.request(call.method, call.path, **call.request))
         except httpx.TransportError as exc:
-            raise FacingClientError(f"cannot reach the Facing server at {self.base_url}: {exc}") from exc
+            raise _unreachable(self.base_url, exc) from exc
+        return call.read(body)
 
     async def is_ready(self) -> bool:
+        """Whether the server answers /readyz with success (False where it refuses or cannot be reached)."""
         try:
-            await self._call("GET", "/readyz")
+            return await self.send(_Calls.is_ready())
         except FacingClientError:
             return False
-        return True
 
-    async def classify_frame(
-        self,
-        image: ImageInput,
-        boxes: Sequence[Sequence[float]] | None = None,
-        camera: dict[str, float] | None = None,
-        robot: dict[str, float] | None = None,
-        map_id: str | None = None,
-        budget_ms: float | None = None,
-    ) -> FrameResult:
-        request = _Requests.frame(image, boxes, camera, robot, map_id, budget_ms)
-        return FrameResult.from_json(await self._call("POST", "/v1/frames", **request))
-
-    async def classify_crops(self, images: Sequence[ImageInput]) -> list[Orientation]:
-        return crops_result(await self._call("POST", "/v1/crops", **_Requests.crops(images)))
-
-    async def plan(
-        self,
-        person: dict[str, float] | None,
-        robot: dict[str, float],
-        map_id: str | None = None,
-        grid: dict[str, Any] | None = None,
-        sightings: Sequence[dict[str, Any]] | None = None,
-    ) -> PlanResult:
-        return PlanResult.from_json(await self._call("POST", "/v1/plan", **_Requests.plan(person, robot, map_id, grid, sightings)))
-
-    async def put_map(self, map_id: str, grid: dict[str, Any]) -> dict[str, Any]:
-        return await self._call("PUT", f"/v1/maps/{map_id}", json=grid)
+    classify_frame = _async(_Calls.classify_frame)
+    classify_crops = _async(_Calls.classify_crops)
+    plan = _async(_Calls.plan)
+    put_map = _async(_Calls.put_map)

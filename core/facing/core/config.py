@@ -10,7 +10,7 @@ import json
 from dataclasses import asdict, dataclass, field
 from typing import Literal
 
-from facing.core.orientation import class_centres_deg
+from facing.core.orientation import NUM_CLASSES, class_centres_deg
 
 CropMode = Literal["square", "stretch"]
 Normalisation = Literal["fixed", "per_image"]
@@ -37,6 +37,16 @@ class ModelConfig:
     # into the exported graph, so the service needs to know nothing about it.
     test_time_mirror: bool = False
     class_centres_deg: tuple[float, ...] = field(default_factory=lambda: tuple(float(c) for c in class_centres_deg()))
+
+    def __post_init__(self) -> None:
+        # Every label, fusion, metric and response reads classes in docs/orientation.md's one
+        # convention, 8 of 45° centred on 45k; a model that says otherwise would be read wrong everywhere.
+        convention = tuple(float(c) for c in class_centres_deg())
+        if tuple(self.class_centres_deg) != convention:
+            raise ValueError(
+                f"class_centres_deg must be the convention's {NUM_CLASSES} classes centred on 45k degrees"
+                f" {list(convention)} (docs/orientation.md), not {list(self.class_centres_deg)}"
+            )
 
     @property
     def num_classes(self) -> int:

@@ -22,16 +22,16 @@ import argparse
 import json
 import time
 import tomllib
-from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import torch
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
 from torch import nn
 from tqdm import tqdm
 
-from facing.core.config import ModelConfig
+from facing.core.config import CropMode, ModelConfig, Normalisation
 from facing.core.crop import to_network_input
 from facing.core.metrics import orientation_metrics
 from facing.model.dataset import CropSet, build_crop_set
@@ -39,64 +39,95 @@ from facing.model.net import build_net
 from facing.model.pets import load_labels, split_labels
 
 
-@dataclass
-class TrainConfig:
+def _exists_where_given(path: str) -> str:
+    if path and not Path(path).exists():
+        raise ValueError(f"{path} does not exist")
+    return path
+
+
+ExistingOrNone = Annotated[str, AfterValidator(_exists_where_given)]  # "" where not given
+Share = Annotated[float, Field(ge=0.0, lt=1.0)]
+
+
+class TrainConfig(BaseModel):
+    """Every setting of a run: defaults here, a TOML file over them, flags over that; checked when
+    it is built, all problems at once, before any data is built or file written."""
+
+    model_config = ConfigDict(extra="forbid")
+
     out: Path = Path("runs/paper")  # where checkpoint, curves and metrics go
-    synth: str = ""  # a `facing synth` directory to train on instead of the PETS train persons
-    data: str = ""  # your own labelled crops instead (model/loaders.py): a folder of class folders or a CSV manifest
-    mix_real: float = 0.0  # with --synth or --data: this fraction of every batch comes from the PETS train persons
-    init: str = ""  # a checkpoint whose weights (and model config) this run starts from
+    synth: ExistingOrNone = ""  # a `facing synth` directory to train on instead of the PETS train persons
+    data: ExistingOrNone = ""  # your own labelled crops instead (model/loaders.py): a folder of class folders or a CSV manifest
+    mix_real: Share = 0.0  # with --synth or --data: this fraction of every batch comes from the PETS train persons
+    init: ExistingOrNone = ""  # a checkpoint whose weights (and model config) this run starts from
     resume: bool = False  # continue from out/last.pt where a run stopped
-    steps: int = 1500  # optimiser steps (the paper: 3,000 of 100; real-only overfits long before)
-    batch_size: int = 100  # the paper's minibatch
-    lr: float = 1e-3  # AdamW learning rate
-    weight_decay: float = 1e-4  # decoupled (AdamW); the net has no dropout, as in the paper
-    jitter_copies: int = 4  # extra jittered-box crops per PETS train box (detector boxes are loose)
-    eval_every: int = 50  # steps between val evaluations; the best one is kept
+    steps: int = Field(1500, ge=1)  # optimiser steps (the paper: 3,000 of 100; real-only overfits long before)
+    batch_size: int = Field(100, ge=1)  # the paper's minibatch
+    lr: float = Field(1e-3, gt=0.0)  # AdamW learning rate
+    weight_decay: float = Field(1e-4, ge=0.0)  # decoupled (AdamW); the net has no dropout, as in the paper
+    jitter_copies: int = Field(4, ge=0)  # extra jittered-box crops per PETS train box (detector boxes are loose)
+    eval_every: int = Field(50, ge=1)  # steps between val evaluations; the best one is kept
     seed: int = 0  # fixes init, batches, jitter and augmentation
-    threads: int = 2  # torch intra-op threads (these machines have two cores)
+    threads: int = Field(2, ge=1)  # torch intra-op threads (these machines have two cores)
     # The model config's own fields (facing.core.config.ModelConfig), with its defaults: they are
-    # stated there once, and the exported model carries them.
-    crop_mode: str = ModelConfig.crop_mode
-    crop_context: float = ModelConfig.crop_context
-    input_size: int = ModelConfig.input_size
-    normalisation: str = ModelConfig.normalisation
+    # stated there once, and the exported model carries them (a checkpoint given by --init brings its own).
+    crop_mode: CropMode = ModelConfig.crop_mode
+    crop_context: float = Field(ModelConfig.crop_context, ge=0.0)
+    input_size: int = Field(ModelConfig.input_size, ge=8, multiple_of=4)  # the net halves it twice
+    normalisation: Normalisation = ModelConfig.normalisation
     # Degrees: targets spread over the classes near the true angle (see circular_targets); 0 is
     # the paper's one-hot cross-entropy. Chosen on the val persons from 12, 20, 30 and 45 (docs/training.md).
-    label_sigma: float = 30.0
+    label_sigma: float = Field(30.0, ge=0.0)
     # Regularisers beyond the paper, for 13 training persons a net can memorise (docs/training.md):
     # the probability that a random rectangle of a crop is blanked out, and the decay of an
     # exponential moving average of the weights that is evaluated and kept instead of the raw
     # ones (0: off). Shuffling colours was tried too and cost 5 points: skin against hair is
     # much of what tells a face from the back of a head at 32 × 32.
-    erase: float = 0.0
-    ema: float = 0.0
-    dropout: float = 0.0  # share of the fully connected layers' outputs dropped in training (the paper: none)
+    erase: Share = 0.0
+    ema: Share = 0.0
+    dropout: Share = 0.0  # share of the fully connected layers' outputs dropped in training (the paper: none)
+
+    @model_validator(mode="after")
+    def _one_source_of_crops(self) -> TrainConfig:
+        if self.synth and self.data:
+            raise ValueError("give --synth or --data, not both")
+        return self
+
+
+def flag(field: str) -> str:
+    return "--" + field.replace("_", "-")
+
+
+def problems_of(error: ValidationError) -> str:
+    """A run's settings' problems, each by its flag, in one line."""
+    said = []
+    for problem in error.errors():
+        where = ".".join(str(part) for part in problem["loc"])
+        message = str(problem["msg"]).removeprefix("Value error, ")
+        said.append(f"{flag(where)}: {message}" if where else message)
+    return "; ".join(said)
 
 
 def parse_args(argv: list[str] | None = None) -> TrainConfig:
+    """The run's settings from ``argv`` (and ``--config FILE``); a problem exits with all of them said."""
     parser = argparse.ArgumentParser(prog="facing train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", type=Path, help="TOML file of the settings below; flags given on the command line win")
-    defaults = TrainConfig()
-    for f in fields(TrainConfig):
-        flag = f"--{f.name.replace('_', '-')}"
-        if f.type in ("bool", bool):
-            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=None)
+    for name, field in TrainConfig.model_fields.items():
+        if field.annotation is bool:
+            parser.add_argument(flag(name), action=argparse.BooleanOptionalAction, default=None)
         else:
-            parser.add_argument(flag, type=type(getattr(defaults, f.name)), default=None)
+            parser.add_argument(flag(name), default=None, help=f"default: {field.default}")
     args = vars(parser.parse_args(argv))
     values: dict[str, Any] = {}
     config_path = args.pop("config")
     if config_path is not None:
-        loaded = tomllib.loads(config_path.read_text())
-        unknown = set(loaded) - {f.name for f in fields(TrainConfig)}
-        if unknown:
-            parser.error(f"{config_path}: unknown settings {sorted(unknown)}")
-        values.update(loaded)
+        values.update(tomllib.loads(config_path.read_text()))
     values.update({k: v for k, v in args.items() if v is not None})
-    if "out" in values:
-        values["out"] = Path(values["out"])
-    return TrainConfig(**values)
+    try:
+        return TrainConfig.model_validate(values)
+    except ValidationError as exc:
+        where = f"{config_path}: " if config_path is not None else ""
+        raise SystemExit(f"facing train: {where}{problems_of(exc)}") from None
 
 
 def augment(
@@ -180,9 +211,9 @@ def model_config_for(cfg: TrainConfig) -> ModelConfig:
     if cfg.init:
         return ModelConfig.from_json(torch.load(cfg.init, map_location="cpu", weights_only=False)["model_config"])
     return ModelConfig(
-        crop_mode=cfg.crop_mode,  # type: ignore[arg-type]
+        crop_mode=cfg.crop_mode,
         crop_context=cfg.crop_context,
-        normalisation=cfg.normalisation,  # type: ignore[arg-type]
+        normalisation=cfg.normalisation,
         input_size=cfg.input_size,
     )
 
@@ -217,48 +248,7 @@ def training_set(cfg: TrainConfig, model_config: ModelConfig) -> tuple[CropSet, 
     }
 
 
-def check(cfg: TrainConfig) -> None:
-    """Every setting of a run, refused with what is wrong before any data is built or file written."""
-    problems = []
-    if cfg.synth and cfg.data:
-        problems.append("give --synth or --data, not both")
-    for flag, path in (("--synth", cfg.synth), ("--data", cfg.data), ("--init", cfg.init)):
-        if path and not Path(path).exists():
-            problems.append(f"{flag}: {path} does not exist")
-    if not cfg.init:  # a checkpoint brings its own model config
-        if cfg.crop_mode not in ("stretch", "square"):
-            problems.append(f"--crop-mode must be 'stretch' or 'square', not {cfg.crop_mode!r}")
-        if cfg.normalisation not in ("fixed", "per_image"):
-            problems.append(f"--normalisation must be 'fixed' or 'per_image', not {cfg.normalisation!r}")
-        if cfg.input_size < 8 or cfg.input_size % 4:
-            problems.append(f"--input-size must be a multiple of 4 of at least 8, not {cfg.input_size}")
-        if cfg.crop_context < 0:
-            problems.append(f"--crop-context must be 0 or more, not {cfg.crop_context}")
-    for flag, value in (
-        ("--steps", cfg.steps),
-        ("--batch-size", cfg.batch_size),
-        ("--eval-every", cfg.eval_every),
-        ("--threads", cfg.threads),
-    ):
-        if value < 1:
-            problems.append(f"{flag} must be at least 1, not {value}")
-    if cfg.jitter_copies < 0:
-        problems.append(f"--jitter-copies must be 0 or more, not {cfg.jitter_copies}")
-    if not cfg.lr > 0:
-        problems.append(f"--lr must be above 0, not {cfg.lr}")
-    if cfg.weight_decay < 0:
-        problems.append(f"--weight-decay must be 0 or more, not {cfg.weight_decay}")
-    if cfg.label_sigma < 0:
-        problems.append(f"--label-sigma must be 0 (one-hot) or a width in degrees, not {cfg.label_sigma}")
-    for flag, share in (("--mix-real", cfg.mix_real), ("--dropout", cfg.dropout), ("--ema", cfg.ema), ("--erase", cfg.erase)):
-        if not 0.0 <= share < 1.0:
-            problems.append(f"{flag} must be in [0, 1), not {share}")
-    if problems:
-        raise SystemExit("; ".join(problems))
-
-
 def train(cfg: TrainConfig) -> dict[str, Any]:
-    check(cfg)
     model_config = model_config_for(cfg)
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
@@ -378,7 +368,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             )
 
     summary = {
-        "train": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(cfg).items()},
+        "train": cfg.model_dump(mode="json"),
         "model_config": json.loads(model_config.to_json()),
         "data": data,
         "best_step": best["step"],

@@ -10,10 +10,10 @@ from pydantic import ValidationError
 
 from facing.core.classifier import ModelLoadError, OrientationClassifier
 from facing.core.errors import validation_message
-from facing.service.serving.detectors import build_detectors
 from facing.service.serving.http.app import create_app
 from facing.service.serving.logs import configure_logging
 from facing.service.serving.maps import MapStore
+from facing.service.serving.runtime import detectors_for
 from facing.service.serving.settings import Settings, load_settings
 
 
@@ -39,26 +39,26 @@ def main(argv: list[str] | None = None) -> int:
     except ValidationError as exc:
         print(f"facing: bad settings: {validation_message(exc.errors(), 'settings')}", file=sys.stderr)
         return 2
-    configure_logging(settings.log_level, settings.log_format)
+    configure_logging(settings.server.log_level, settings.server.log_format)
     bound_the_heap()
     try:
         # Opened here, before the port is bound, so a broken model fails the start loudly.
-        classifier = OrientationClassifier.load(settings.model_path, settings.onnx_threads)
-        detectors = build_detectors(settings)
-        maps = MapStore.configured(settings)
+        classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+        detectors = detectors_for(settings)
+        maps = MapStore.configured(settings.planner)
     except (ModelLoadError, ValueError, OSError) as exc:  # MapError is a ValueError
         print(f"facing: {exc}", file=sys.stderr)
         return 2
     uvicorn.run(
         create_app(settings, classifier, detectors, maps),
-        host=settings.host,
-        port=settings.port,
-        log_level=settings.log_level,
+        host=settings.server.host,
+        port=settings.server.port,
+        log_level=settings.server.log_level,
         log_config=None,  # keep our handlers: uvicorn's loggers then write through them
         access_log=False,  # the app logs each request itself, with its timings
         ws_per_message_deflate=False,  # per-message compression off: frames are JPEG or PNG already
-        ws_max_size=settings.max_request_bytes,  # a bigger message closes the stream with 1009
-        limit_concurrency=settings.max_connections,  # past it uvicorn answers 503: bodies held at once are bounded
+        ws_max_size=settings.limits.max_request_bytes,  # a bigger message closes the stream with 1009
+        limit_concurrency=settings.limits.max_connections,  # past it uvicorn answers 503: bodies held at once are bounded
     )
     return 0
 

@@ -13,7 +13,7 @@ from facing.service.serving.settings import Settings
 
 
 def main() -> int:
-    port = Settings().port
+    port = Settings().server.port
     try:
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/readyz", timeout=2) as response:
             return 0 if response.status == 200 else 1

@@ -11,9 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from facing.core.boxes import match_boxes
-from facing.service.perception.centernet import INPUT_SIDE, CenterNetDetector, padded_input, person_boxes
-from facing.service.serving.detectors import build_detectors
-from facing.service.serving.settings import BUNDLED_CENTERNET, BUNDLED_MODEL, load_settings
+from facing.service.perception.bundled import BUNDLED_CENTERNET, BUNDLED_MODEL
+from facing.service.perception.detectors.centernet import INPUT_SIDE, CenterNetDetector, padded_input, person_boxes
+from facing.service.serving.runtime import detectors_for
+from facing.service.serving.settings import load_settings
 from tests.frames import frame_rgb, gt_boxes
 
 OPENCV_DATA = Path("/usr/share/doc/opencv-doc/examples/data")
@@ -59,7 +60,7 @@ def test_close_people_that_hog_misses_are_found(centernet: CenterNetDetector) ->
     # opencv-doc's basketball1.png: two players filling the frame's height, the eye-level case.
     image = cv2.cvtColor(cv2.imread(str(OPENCV_DATA / "basketball1.png")), cv2.COLOR_BGR2RGB)
     found = centernet.detect(image)
-    hog = build_detectors(load_settings([]))["hog"].detect(image)
+    hog = detectors_for(load_settings([]))["hog"].detect(image)
     tall = found.boxes[found.boxes[:, 3] > 0.6 * image.shape[0]]
     assert len(tall) == 2 and len(hog) == 0
     assert sorted(tall[:, 0] + tall[:, 2] / 2) == pytest.approx([100, 545], abs=40)  # one at each side

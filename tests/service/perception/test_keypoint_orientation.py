@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from facing.service.perception.detectors.movenet import KEYPOINT
 from facing.service.perception.keypoint_orientation import fuse, keypoint_likelihood, keypoint_theta
-from facing.service.perception.movenet import KEYPOINT
 
 LEFT_RIGHT = [
     (KEYPOINT[f"left_{part}"], KEYPOINT[f"right_{part}"]) for part in ("eye", "ear", "shoulder", "elbow", "wrist", "hip", "knee", "ankle")

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from facing.core.orientation import circular_difference_deg
 from facing.model import pets
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE
 from facing.service.perception.landmarks import (
     LANDMARKS_OUTPUT,
     PRESENCE_OUTPUT,
@@ -26,7 +27,6 @@ from facing.service.perception.landmarks import (
     region_from_box,
     torso_theta,
 )
-from facing.service.serving.settings import BUNDLED_BLAZEPOSE
 
 pytestmark = pytest.mark.slow
 

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from facing.core.orientation import circular_difference_deg
 from facing.model import pets
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL
 from facing.service.perception.landmarks import (
     BODY_LANDMARKS,
     INPUT_SIZE,
@@ -27,7 +28,6 @@ from facing.service.perception.landmarks import (
     region_from_box,
     torso_theta,
 )
-from facing.service.serving.settings import BUNDLED_BLAZEPOSE, BUNDLED_MODEL
 from tests.frames import FRAME, frame_rgb
 
 # BlazePose's topology (the 33 landmarks of MediaPipe Pose).

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from facing.core.boxes import match_boxes
-from facing.service.perception.movenet import KEYPOINT, MoveNetDetector, decode_output, padded_input
-from facing.service.serving.settings import BUNDLED_MOVENET
+from facing.service.perception.bundled import BUNDLED_MOVENET
+from facing.service.perception.detectors.movenet import KEYPOINT, MoveNetDetector, decode_output, padded_input
 from tests.frames import frame_rgb, gt_boxes
 
 
@@ -75,7 +75,7 @@ def test_bad_sizes_and_files_are_refused(tmp_path: Path) -> None:
     junk.write_bytes(b"not a model")
     with pytest.raises(ValueError, match="not a loadable ONNX model"):
         MoveNetDetector(junk)
-    from facing.service.serving.settings import BUNDLED_MODEL
+    from facing.service.perception.bundled import BUNDLED_MODEL
 
     with pytest.raises(ValueError, match="not a MoveNet MultiPose model"):
         MoveNetDetector(BUNDLED_MODEL)  # the orientation net: float input, 8 outputs

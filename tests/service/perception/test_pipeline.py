@@ -18,11 +18,12 @@ from facing.core.crop import MAX_REGION_SCALE
 from facing.core.errors import InvalidBoxes
 from facing.core.metrics import orientation_metrics
 from facing.model import pets
-from facing.service.perception.detector import HogDetector
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL
+from facing.service.perception.detectors.hog import HogDetector
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, analyse_frame, landmark_share, landmark_turn, tallest
-from facing.service.serving.detectors import build_detector
-from facing.service.serving.settings import BUNDLED_BLAZEPOSE, BUNDLED_MODEL, load_settings
+from facing.service.serving.runtime import detector_for
+from facing.service.serving.settings import load_settings
 from tests.frames import frame_rgb, gt_boxes, iou
 
 
@@ -41,7 +42,7 @@ def test_given_boxes_skip_detection_and_keep_their_order(classifier: Orientation
 
 @pytest.mark.slow
 def test_the_default_detector_finds_people_in_a_real_frame(video_path: Path) -> None:
-    detections = build_detector(load_settings([])).detect(frame_rgb())
+    detections = detector_for(load_settings([])).detect(frame_rgb())
     truth = gt_boxes()
     overlap = iou(detections.boxes, truth)
     # With the calibrated boxes most people are found at the benchmark's IoU ≥ 0.5.
@@ -89,8 +90,8 @@ def test_classifier_describes_its_model(classifier: OrientationClassifier) -> No
 
 @pytest.mark.slow
 def test_the_haar_detector_finds_someone_in_a_real_frame(video_path: Path) -> None:
-    settings = load_settings(["--detector", "haar"])
-    detections = build_detector(settings).detect(frame_rgb())
+    settings = load_settings(["--detectors.default", "haar"])
+    detections = detector_for(settings).detect(frame_rgb())
     assert len(detections) > 0
     assert iou(detections.boxes, gt_boxes()).max() >= 0.5
 
@@ -98,19 +99,20 @@ def test_the_haar_detector_finds_someone_in_a_real_frame(video_path: Path) -> No
 @pytest.mark.parametrize("grayscale", [True, False])
 def test_hog_finds_the_walking_people_on_grey_and_on_colour(grayscale: bool) -> None:
     from facing.core.boxes import BoxCalibration, match_boxes
+    from facing.service.perception.detectors.hog import DETECTOR as HOG
     from facing.service.serving.settings import Settings
     from tests.frames import frame_rgb, gt_boxes
 
-    calibration = BoxCalibration(*Settings().hog_box_calibration)
+    calibration = BoxCalibration(*Settings().detectors.own(HOG).box_calibration)
     found = HogDetector(grayscale=grayscale, calibration=calibration).detect(frame_rgb())
     truth = gt_boxes()
     assert len(match_boxes(found.boxes, truth, min_iou=0.5)) > len(truth) / 2  # 5 of 7 on grey, 4 on colour
 
 
 def test_keypoints_are_weighed_in_only_where_the_detector_gives_them(classifier: OrientationClassifier, video_path: Path) -> None:
+    from facing.service.perception.bundled import BUNDLED_MOVENET
+    from facing.service.perception.detectors.movenet import MoveNetDetector
     from facing.service.perception.keypoint_orientation import fuse
-    from facing.service.perception.movenet import MoveNetDetector
-    from facing.service.serving.settings import BUNDLED_MOVENET
 
     movenet = MoveNetDetector(BUNDLED_MOVENET, size=512)
     fused = analyse_frame(frame_rgb(), classifier, movenet)

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from facing.service.perception.detector import Detections
+from facing.service.perception.detectors.base import Detections
 from facing.service.perception.strips import carried_over, detect_in_strip, overlap_for, strip, strip_count
 
 

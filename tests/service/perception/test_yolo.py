@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from facing.service.perception.yolo import YoloDetector, letterbox
-from facing.service.serving.settings import BUNDLED_MODEL
+from facing.service.perception.bundled import BUNDLED_MODEL
+from facing.service.perception.detectors.yolo import YoloDetector, letterbox
 from tests.yolo_model import build_tiny_yolo
 
 # In the 640×640 input of a 640×480 frame (scale 1, 80 px of grey above and below):

@@ -9,13 +9,14 @@ import pytest
 
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel, person_position
-from facing.service.perception.detector import HogDetector
+from facing.service.perception.bundled import BUNDLED_MODEL
+from facing.service.perception.detectors.hog import HogDetector
 from facing.service.perception.pipeline import KnownBoxes, analyse_frame
 from facing.service.planning.grid import OccupancyGrid, open_floor
 from facing.service.planning.planner import Pose2D, person_in_map, plan
 from facing.service.planning.second_look import second_viewpoint
 from facing.service.serving.perceiver import Perceiver, Surroundings
-from facing.service.serving.settings import BUNDLED_MODEL, load_settings
+from facing.service.serving.settings import load_settings
 from tests.frames import frame_rgb, gt_boxes
 
 # PETS09's camera looks down from about 7 m; this model puts the val persons a few metres away.

@@ -1,43 +1,101 @@
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 from pydantic import ValidationError
 
-from facing.service.serving.settings import BUNDLED_MODEL, PAPER_PRESET, PRESETS, ROBOT_PRESET, Settings, load_settings
+from facing.service.perception.bundled import BUNDLED_MODEL
+from facing.service.perception.detectors.hog import DETECTOR as HOG
+from facing.service.serving.settings import PAPER_PRESET, PRESETS, RENAMED, ROBOT_PRESET, Settings, environment, load_settings
 
 
 def test_defaults_serve_the_bundled_model_on_the_accurate_route() -> None:
     settings = load_settings([])
-    assert settings.model_path == BUNDLED_MODEL and settings.detector == "centernet"
+    assert settings.server.model_path == BUNDLED_MODEL and settings.detectors.default == "centernet"
     # Landmarks for as many of the tallest as the budget allows: the robot preset is the default, named.
-    assert settings.landmark_people == 32 and settings.frame_budget_ms is None  # no clock: the same frame, the same answer
-    assert {name: getattr(settings, name) for name in ROBOT_PRESET} == ROBOT_PRESET
+    assert settings.landmarks.people == 32 and settings.landmarks.frame_budget_ms is None  # no clock: the same frame, the same answer
+    assert settings.changed(ROBOT_PRESET) == settings
 
 
 def test_environment_variables_set_values(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("FACING_PORT", "9123")
-    monkeypatch.setenv("FACING_MAX_PIXELS", "1000")
+    monkeypatch.setenv("FACING_SERVER__PORT", "9123")
+    monkeypatch.setenv("FACING_LIMITS__MAX_PIXELS", "1000")
     settings = load_settings([])
-    assert settings.port == 9123 and settings.max_pixels == 1000
+    assert settings.server.port == 9123 and settings.limits.max_pixels == 1000
 
 
 def test_flags_win_over_environment_variables(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("FACING_PORT", "9123")
-    assert load_settings(["--port", "9200", "--hog-upscale", "1.5"]).port == 9200
+    monkeypatch.setenv("FACING_SERVER__PORT", "9123")
+    assert load_settings(["--server.port", "9200", "--detectors.hog.upscale", "1.5"]).server.port == 9200
 
 
-def test_a_missing_model_file_is_refused_at_start(tmp_path: Path) -> None:
+def test_a_group_is_changed_field_by_field_from_flags_variables_or_json(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("FACING_DETECTORS__HOG__LEVELS", "7")
+    settings = load_settings(["--detectors.hog.upscale", "1.2"])
+    hog = settings.detectors.own(HOG)
+    assert (hog.upscale, hog.levels, hog.scale_step) == (1.2, 7, 1.2)  # the rest of the group keeps its defaults
+    assert load_settings(["--server", '{"port": 9001}']).server.host == "127.0.0.1"
+
+
+@pytest.mark.parametrize(
+    "flags",
+    [
+        ["--server.model-path", "nothing.onnx"],
+        ["--detectors.centernet.model-path", "nothing.onnx"],
+        ["--landmarks.model-path", "nothing.onnx"],
+        ["--planner.maps-dir", "no/such/folder"],
+    ],
+)
+def test_a_missing_file_or_folder_is_refused_at_start(flags: list[str]) -> None:
     with pytest.raises(ValidationError, match="does not exist"):
-        Settings(model_path=tmp_path / "nothing.onnx")
+        load_settings(flags)
 
 
-def test_out_of_range_values_are_refused() -> None:
+def test_out_of_range_values_are_refused_with_the_group_named() -> None:
+    with pytest.raises(ValidationError, match="server.port"):
+        Settings(server={"port": 70000})  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="needs a model of your own"):
+        Settings(detectors={"default": "yolo"})  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="must be one of hog, haar, movenet, centernet, yolo"):
+        Settings(detectors={"default": "sonar"})  # type: ignore[arg-type]
+
+
+def test_a_variable_set_by_its_old_flat_name_stops_the_start_with_the_new_name(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("FACING_DETECTOR", "hog")
+    monkeypatch.setenv("FACING_API_KEY", "s3cret")  # silently ignored, it would leave the server open
+    with pytest.raises(ValueError, match="FACING_API_KEY is now FACING_SERVER__API_KEY; FACING_DETECTOR is now FACING_DETECTORS__DEFAULT"):
+        load_settings([])
+
+
+def test_the_clients_old_server_variable_is_told_apart_from_the_server_group(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("FACING_SERVER", "http://robot:8000")
+    with pytest.raises(ValueError, match="FACING_URL"):
+        load_settings([])
+    monkeypatch.setenv("FACING_SERVER", '{"port": 9002}')
+    assert load_settings([]).server.port == 9002
+
+
+def test_every_old_name_points_at_a_setting_that_exists() -> None:
+    settings = load_settings([])
+    for new in RENAMED.values():
+        group: object = settings
+        for part in new.split("."):
+            group = getattr(group, part)  # raises for a path that is not there
+
+
+def test_changed_rechecks_and_leaves_the_original_alone() -> None:
+    settings = load_settings([])
+    hog = settings.changed({"detectors": {"default": "hog"}})
+    assert (hog.detectors.default, settings.detectors.default) == ("hog", "centernet")
+    assert hog.detectors.own(HOG) == settings.detectors.own(HOG)
     with pytest.raises(ValidationError):
-        Settings(port=70000)
-    with pytest.raises(ValidationError):
-        Settings(detector="yolo")  # type: ignore[arg-type]
+        settings.changed({"stream": {"budget_ms": -1}})
+
+
+def test_environment_writes_the_variables_of_nested_changes() -> None:
+    changes = {"detectors": {"default": "movenet", "movenet": {"refine_people": 2}}, "landmarks": {"keypoint_kappa": 6.0}}
+    assert environment(changes) == (
+        "FACING_DETECTORS__DEFAULT=movenet FACING_DETECTORS__MOVENET__REFINE_PEOPLE=2 FACING_LANDMARKS__KEYPOINT_KAPPA=6"
+    )
 
 
 def test_every_validation_error_reads_as_one_line_with_where_and_what() -> None:
@@ -58,14 +116,14 @@ def test_every_validation_error_reads_as_one_line_with_where_and_what() -> None:
 def test_the_presets_set_their_settings_and_explicit_ones_win(monkeypatch: pytest.MonkeyPatch) -> None:
     for name, preset in PRESETS.items():
         chosen = load_settings(["--preset", name])
-        assert {field: getattr(chosen, field) for field in preset} == preset
-    assert PAPER_PRESET == {"detector": "hog", "landmark_people": 0}  # the paper's route: HOG and the net alone
-    assert load_settings(["--preset", "paper", "--detector", "movenet"]).detector == "movenet"
+        assert chosen.changed(preset) == chosen
+    assert PAPER_PRESET == {"detectors": {"default": "hog"}, "landmarks": {"people": 0}}  # the paper's route: HOG and the net alone
+    assert load_settings(["--preset", "paper", "--detectors.default", "movenet"]).detectors.default == "movenet"
     monkeypatch.setenv("FACING_PRESET", "paper")
-    monkeypatch.setenv("FACING_LANDMARK_PEOPLE", "1")
+    monkeypatch.setenv("FACING_LANDMARKS__PEOPLE", "1")
     from_env = load_settings([])
-    assert from_env.detector == "hog" and from_env.landmark_people == 1
-    assert load_settings(["--landmark-people", "2"]).landmark_people == 2  # a flag over the environment's preset
+    assert from_env.detectors.default == "hog" and from_env.landmarks.people == 1
+    assert load_settings(["--landmarks.people", "2"]).landmarks.people == 2  # a flag over the environment's preset
 
 
 def test_an_unknown_preset_is_refused_with_the_choices() -> None:

@@ -15,7 +15,7 @@ def run_service(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 def test_a_missing_model_stops_the_start_with_a_clear_message(tmp_path: Path) -> None:
-    result = run_service("--model-path", str(tmp_path / "absent.onnx"))
+    result = run_service("--server.model-path", str(tmp_path / "absent.onnx"))
     assert result.returncode == 2
     assert "does not exist" in result.stderr and "Traceback" not in result.stderr
 
@@ -23,13 +23,13 @@ def test_a_missing_model_stops_the_start_with_a_clear_message(tmp_path: Path) ->
 def test_a_corrupt_model_stops_the_start_with_a_clear_message(tmp_path: Path) -> None:
     corrupt = tmp_path / "corrupt.onnx"
     corrupt.write_bytes(b"this is not an onnx file")
-    result = run_service("--model-path", str(corrupt))
+    result = run_service("--server.model-path", str(corrupt))
     assert result.returncode == 2
     assert "cannot load ONNX model" in result.stderr and "Traceback" not in result.stderr
 
 
 def test_bad_settings_stop_the_start(tmp_path: Path) -> None:
-    result = run_service("--port", "not-a-port")
+    result = run_service("--server.port", "not-a-port")
     assert result.returncode != 0 and "port" in result.stderr.lower()
 
 
@@ -61,20 +61,20 @@ def test_nothing_generic_is_importable_from_the_installed_package() -> None:
 
 
 def test_the_yolo_detector_needs_its_model(tmp_path: Path) -> None:
-    result = run_service("--detector", "yolo")
-    assert result.returncode == 2 and "needs yolo_model_path" in result.stderr
+    result = run_service("--detectors.default", "yolo")
+    assert result.returncode == 2 and "needs a model of your own: --detectors.yolo.model-path" in result.stderr
     not_yolo = tmp_path / "not-yolo.onnx"
     not_yolo.write_bytes(b"garbage")
-    result = run_service("--detector", "yolo", "--yolo-model-path", str(not_yolo))
+    result = run_service("--detectors.default", "yolo", "--detectors.yolo.model-path", str(not_yolo))
     assert result.returncode == 2 and "not a loadable ONNX model" in result.stderr and "Traceback" not in result.stderr
 
 
 def test_a_broken_map_in_the_maps_dir_stops_the_start(tmp_path: Path) -> None:
     (tmp_path / "home.yaml").write_text("image: home.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")  # the image is missing
-    result = run_service("--maps-dir", str(tmp_path))
+    result = run_service("--planner.maps-dir", str(tmp_path))
     assert result.returncode == 2 and "home.pgm" in result.stderr and "Traceback" not in result.stderr
     (tmp_path / "home.yaml").write_text("image: [unclosed\n")  # not YAML at all
-    result = run_service("--maps-dir", str(tmp_path))
+    result = run_service("--planner.maps-dir", str(tmp_path))
     assert result.returncode == 2 and "not a readable map_server map" in result.stderr and "Traceback" not in result.stderr
-    result = run_service("--maps-dir", str(tmp_path / "absent"))
+    result = run_service("--planner.maps-dir", str(tmp_path / "absent"))
     assert result.returncode == 2 and "does not exist" in result.stderr

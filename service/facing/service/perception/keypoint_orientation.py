@@ -32,7 +32,7 @@ keypoints (seeds 1, 11, 12, 13 and 14 of `bench.home`, all tuning seeds) it is `
 NLL 0.58 against 0.72 at κ = 2 and 0.98 for the net alone (the net itself is nearly calibrated
 there: the best temperature, 0.7, sharpens it and lowers its NLL only to 0.96). On the whole frame's keypoints (886
 views, seeds 1, 11, 12) the best κ is 4–6 (NLL 0.74 against 0.81 at κ = 2). A robot that refines
-its nearest people (``--movenet-refine-people 2``) runs with ``--keypoint-kappa 6``: on those
+its nearest people (``--detectors.movenet.refine-people 2``) runs with ``--landmarks.keypoint-kappa 6``: on those
 tuning seeds it then sees the face after its move in 93.9 % of the trials with a reachable
 frontal candidate, against 92.6 % at κ = 2. The default stays 2: the PETS val persons, whose
 keypoints are those of small, blurred people seen from above, are the real-data check of both.

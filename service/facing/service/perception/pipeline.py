@@ -15,9 +15,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facing.core.classifier import OrientationClassifier
-from facing.core.crop import cut_crops
+from facing.core.crop import cut_crops, cut_whole
 from facing.core.orientation import angle_from_probabilities, class_to_angle
-from facing.service.perception.detector import Detector
+from facing.service.perception.detectors.base import Detector
 from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
 from facing.service.perception.landmark_orientation import fuse_landmarks, net_is_weighed_in
 from facing.service.perception.landmarks import BodyLandmarker, BodyLandmarks
@@ -210,3 +210,21 @@ def analyse_frame(
         for box, s, o, k in zip(boxes, scores, orientations, rounded_keypoints)
     ]
     return FrameAnalysis(persons, int(image.shape[1]), int(image.shape[0]), timings)
+
+
+def analyse_crops(
+    crops: Sequence[NDArray[np.uint8]],
+    classifier: OrientationClassifier,
+    landmarks: LandmarkPass | None = None,
+    started: float | None = None,
+) -> list[Orientation]:
+    """Each pre-cut crop (RGB) is one person, the whole crop their box: one orientation each, in
+    order; with a ``landmarks`` pass the tallest crops get 3D landmarks, as the tallest of a frame do,
+    within its budget counted from ``started`` (a ``perf_counter`` time; None: now)."""
+    started = time.perf_counter() if started is None else started
+    if not crops:
+        return []
+    net = classifier.classify(np.stack([cut_whole(crop, classifier.config) for crop in crops]))
+    whole = np.array([[0.0, 0.0, crop.shape[1], crop.shape[0]] for crop in crops], dtype=np.float64)
+    read = {} if landmarks is None else landmarks.read(whole, started, lambda i: crops[i])
+    return [fused_orientation(p, float(whole[i][3]), None, 0.0, read.get(i)) for i, p in enumerate(net)]

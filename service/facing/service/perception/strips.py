@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facing.core.boxes import iou_matrix
-from facing.service.perception.detector import Detections, Detector
+from facing.service.perception.detectors.base import Detections, Detector
 
 MAX_STRIPS = 3
 

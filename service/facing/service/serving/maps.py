@@ -1,4 +1,4 @@
-"""The maps the planner plans on, stored in memory by id (``PUT /v1/maps/{id}``, ``--maps-dir``)."""
+"""The maps the planner plans on, stored in memory by id (``PUT /v1/maps/{id}``, ``--planner.maps-dir``)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 from facing.core import errors
 from facing.service.planning.grid import OccupancyGrid, load_map_server
-from facing.service.serving.settings import Settings
+from facing.service.serving.settings import PlannerSettings
 
 MAP_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
 
@@ -29,11 +29,11 @@ class MapStore:
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     @classmethod
-    def configured(cls, settings: Settings) -> MapStore:
+    def configured(cls, planner: PlannerSettings) -> MapStore:
         """The store, with the maps of ``maps_dir`` in it; a bad map file raises MapError."""
-        store = cls(settings.max_maps, settings.max_map_cells)
-        if settings.maps_dir is not None:
-            store.load_directory(settings.maps_dir)
+        store = cls(planner.max_maps, planner.max_map_cells)
+        if planner.maps_dir is not None:
+            store.load_directory(planner.maps_dir)
         return store
 
     def put(self, map_id: str, grid: OccupancyGrid) -> bool:

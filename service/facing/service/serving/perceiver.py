@@ -8,6 +8,7 @@ and the place to look again first. The HTTP schemas only convert what this retur
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -15,10 +16,10 @@ from numpy.typing import NDArray
 
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel, FloorPosition, person_position
-from facing.service.perception.detector import Detector
+from facing.service.perception.detectors.base import Detector
 from facing.service.perception.landmark_orientation import elevated_view
 from facing.service.perception.landmarks import BodyLandmarker
-from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, Person, analyse_frame
+from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, Orientation, Person, analyse_crops, analyse_frame
 from facing.service.planning.grid import OccupancyGrid, open_floor
 from facing.service.planning.planner import Candidate, Pose2D, person_in_map, plan
 from facing.service.planning.second_look import second_viewpoint
@@ -70,9 +71,11 @@ class Perceiver:
         """The path as the service's settings configure it; landmarks where ``landmark_people`` asks
         for them and a landmarker is given."""
         landmarks = None
-        if landmarker is not None and settings.landmark_people > 0:
-            landmarks = LandmarkPass(landmarker, settings.landmark_people, settings.landmark_refine, budget_ms=settings.frame_budget_ms)
-        return cls(classifier, detector, settings.keypoint_kappa, settings.robot_radius_m, landmarks)
+        if landmarker is not None and settings.landmarks.people > 0:
+            landmarks = LandmarkPass(
+                landmarker, settings.landmarks.people, settings.landmarks.refine, budget_ms=settings.landmarks.frame_budget_ms
+            )
+        return cls(classifier, detector, settings.landmarks.keypoint_kappa, settings.planner.robot_radius_m, landmarks)
 
     def with_detector(self, detector: Detector) -> Perceiver:
         return replace(self, detector=detector)
@@ -102,6 +105,11 @@ class Perceiver:
         analysis = analyse_frame(image, self.classifier, self.detector, known, self.keypoint_kappa, self.landmarks, elevated)
         persons = [self.place(person, surroundings) for person in analysis.persons]
         return Perception(persons, analysis.width, analysis.height, dict(analysis.timings_ms))
+
+    def perceive_crops(self, crops: Sequence[NDArray[np.uint8]], started: float | None = None) -> list[Orientation]:
+        """One orientation per pre-cut crop (RGB), each crop one person (``pipeline.analyse_crops``);
+        the landmark budget counts from ``started`` (a ``perf_counter`` time; None: now)."""
+        return analyse_crops(crops, self.classifier, self.landmarks, started)
 
     def place(self, person: Person, surroundings: Surroundings) -> SeenPerson:
         camera, robot = surroundings.camera, surroundings.robot

@@ -35,6 +35,7 @@ from pydantic_core import PydanticCustomError
 
 from facing.core.errors import FacingError, validation_message
 from facing.core.geometry import CameraModel
+from facing.service.perception.detectors.registry import DETECTOR_NAMES
 from facing.service.serving.plan_schemas import RobotPoseIn
 from facing.service.serving.schemas import ErrorBody, ImageOut, TrackedPersonOut
 
@@ -102,7 +103,9 @@ class ConfigMessage(BaseModel):
         None, description="the latency budget answers are judged against (`late`), and strips sized by"
     )
     detector: Annotated[StrictStr | SkipJsonSchema[None], must_be("a detector's name", null=False)] = Field(
-        None, description="one of the server's detectors: hog, haar, movenet, centernet and, where the server has its model, yolo"
+        None,
+        description=f"one of the server's detectors ({', '.join(DETECTOR_NAMES)}) that it can build: GET /v1/model lists them",
+        json_schema_extra={"enum": list(DETECTOR_NAMES)},
     )
     detect_every: Annotated[DetectEvery | SkipJsonSchema[None], must_be(DETECT_EVERY_RULE, null=False)] = Field(
         None,
@@ -197,7 +200,7 @@ class StreamResult(BaseModel):
     received: int = Field(description="binary messages received on this stream")
     processed: int = Field(description="frames answered with a result")
     dropped: int = Field(description="frames not processed: replaced by a newer one while waiting, or rate-limited")
-    rate_limited: int = Field(description="frames refused for coming faster than the server's max_stream_fps")
+    rate_limited: int = Field(description="frames refused for coming faster than the server's stream.max_fps")
 
 
 ServerMessage = Annotated[ConfigAck | StreamError | StreamResult, Field(discriminator="type")]

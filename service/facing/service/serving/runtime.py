@@ -11,13 +11,23 @@ import anyio
 import numpy as np
 
 from facing.core.classifier import OrientationClassifier
-from facing.service.perception.detector import Detector
+from facing.service.perception.detectors.base import Detector
+from facing.service.perception.detectors.registry import build_detectors
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.perception.pipeline import KnownBoxes
-from facing.service.serving.detectors import build_detectors
 from facing.service.serving.maps import MapStore
 from facing.service.serving.perceiver import Perceiver
 from facing.service.serving.settings import Settings
+
+
+def detectors_for(settings: Settings) -> dict[str, Detector]:
+    """Every detector the settings can build, by name."""
+    return build_detectors(settings.detectors, settings.server.onnx_threads, settings.limits.detection_max_side)
+
+
+def detector_for(settings: Settings) -> Detector:
+    """The settings' default detector, alone."""
+    return detectors_for(settings)[settings.detectors.default]
 
 
 @dataclass
@@ -42,18 +52,18 @@ def build_runtime(
     maps: MapStore | None = None,
 ) -> Runtime:
     """The runtime, opening the ONNX sessions and loading the maps that are not given."""
-    model = classifier or OrientationClassifier.load(settings.model_path, settings.onnx_threads)
-    detectors = detectors or build_detectors(settings)
-    detector = detectors[settings.detector]
-    landmarker = BodyLandmarker.load(settings.landmark_model_path, settings.onnx_threads) if settings.landmark_people > 0 else None
+    model = classifier or OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+    detectors = detectors or detectors_for(settings)
+    detector = detectors[settings.detectors.default]
+    landmarker = BodyLandmarker.load(settings.landmarks.model_path, settings.server.onnx_threads) if settings.landmarks.people > 0 else None
     return Runtime(
         settings=settings,
         classifier=model,
         detector=detector,
         detectors=detectors,
         perceiver=Perceiver.configured(settings, model, detector, landmarker),
-        maps=maps or MapStore.configured(settings),
-        frame_slots=anyio.CapacityLimiter(settings.max_concurrent_frames),
+        maps=maps or MapStore.configured(settings.planner),
+        frame_slots=anyio.CapacityLimiter(settings.limits.max_concurrent_frames),
     )
 
 

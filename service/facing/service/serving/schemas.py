@@ -9,7 +9,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from facing.core.orientation import angle_to_class
-from facing.service.perception.movenet import KEYPOINT_NAMES
+from facing.service.perception.detectors.movenet import KEYPOINT_NAMES
 from facing.service.perception.pipeline import Orientation, Source
 from facing.service.serving.perceiver import Perception, SeenPerson
 from facing.service.serving.plan_schemas import GoalOut, PoseOut
@@ -35,7 +35,7 @@ class OrientationOut(BaseModel):
         None, description="θ from the shoulders, hips and nose alone (detector 'movenet'); null without them or with keypoint_kappa 0"
     )
     landmark_deg: float | None = Field(
-        None, description="θ from the 3D body landmarks alone (landmark_people > 0, for the tallest people); null where none were read"
+        None, description="θ from the 3D body landmarks alone (landmarks.people > 0, for the tallest people); null where none were read"
     )
     landmark_confidence: float | None = Field(
         None, ge=0, le=1, description="how far landmark_deg can be trusted: the person's presence × the shoulders' visibility"
@@ -206,7 +206,10 @@ class ServingOut(BaseModel):
     @classmethod
     def of(cls, settings: Settings, detectors: Iterable[str]) -> ServingOut:
         return cls(
-            preset=settings.preset, detector=settings.detector, detectors=sorted(detectors), landmark_people=settings.landmark_people
+            preset=settings.preset,
+            detector=settings.detectors.default,
+            detectors=sorted(detectors),
+            landmark_people=settings.landmarks.people,
         )
 
     def describe(self) -> str:

@@ -19,7 +19,7 @@ NEWEST_WEIGHT = 0.3
 
 @dataclass
 class LandmarkBudget:
-    people: int  # the most people a frame reads landmarks for (``landmark_people``)
+    people: int  # the most people a frame reads landmarks for (``landmarks.people``)
     ms_per_person: float | None = None  # the landmarks' cost per person, smoothed over frames; None before any
     rest_of_frame_ms: float = 0.0  # the last frame's cost but for its landmarks and its detection
 

@@ -88,7 +88,7 @@ def test_the_stream_schema_is_served(app: FastAPI) -> None:
 
 
 def test_a_declared_body_over_the_limit_is_refused_and_counted_under_its_route(app: FastAPI) -> None:
-    big = str(Settings().max_request_bytes + 1)
+    big = str(Settings().limits.max_request_bytes + 1)
     answer = anyio.run(call, app, "POST", "/v1/plan", [b"{}"], [("Content-Length", big), ("Content-Type", "application/json")])
     assert answer.status == 413 and answer.json()["error"]["code"] == "payload_too_large"
     metrics = anyio.run(call, app, "GET", "/metrics").body.decode()

@@ -10,7 +10,6 @@ from starlette.routing import Mount, Route
 from starlette.types import Receive, Scope, Send
 
 from facing.service.serving.http.middleware import BodyLimit, authorised, route_label
-from facing.service.serving.settings import Settings
 from tests.service.serving.http.asgi import call
 
 
@@ -51,12 +50,12 @@ def test_an_app_that_fails_on_the_cut_body_still_answers_413() -> None:
 
 
 def test_the_api_key_is_a_bearer_token_or_a_query_parameter() -> None:
-    settings = Settings(api_key=SecretStr("s3cret"))
-    assert authorised(settings, {"authorization": "Bearer s3cret"}, {})
-    assert authorised(settings, {}, {"access_token": "s3cret"})
-    assert not authorised(settings, {"authorization": "Bearer nope"}, {})
-    assert not authorised(settings, {}, {})
-    assert authorised(Settings(), {}, {})
+    key = SecretStr("s3cret")
+    assert authorised(key, {"authorization": "Bearer s3cret"}, {})
+    assert authorised(key, {}, {"access_token": "s3cret"})
+    assert not authorised(key, {"authorization": "Bearer nope"}, {})
+    assert not authorised(key, {}, {})
+    assert authorised(None, {}, {})
 
 
 def test_unrouted_requests_are_labelled_by_matching_again() -> None:

@@ -15,7 +15,7 @@ from fastapi_offline import FastAPIOffline
 from starlette.concurrency import run_in_threadpool
 
 from facing.core.classifier import OrientationClassifier
-from facing.service.perception.detector import Detector
+from facing.service.perception.detectors.base import Detector
 from facing.service.serving.http import crops, frames, health, plan, stream
 from facing.service.serving.http import maps as map_routes
 from facing.service.serving.http.errors import add_handlers
@@ -46,9 +46,11 @@ def create_app(
         runtime = build_runtime(settings, classifier, detectors, maps)
         app.state.runtime = runtime
         await run_in_threadpool(warm_up, runtime)
-        metrics.model.info({"path": str(settings.model_path), "version": runtime.classifier.metadata.get("facing.version", "unknown")})
+        metrics.model.info(
+            {"path": str(settings.server.model_path), "version": runtime.classifier.metadata.get("facing.version", "unknown")}
+        )
         runtime.ready = True
-        log.info("model %s loaded and warmed up; ready", settings.model_path)
+        log.info("model %s loaded and warmed up; ready", settings.server.model_path)
         log.info("serving with %s", ServingOut.of(settings, runtime.detectors).describe())
         yield
         runtime.ready = False
@@ -63,10 +65,10 @@ def create_app(
     )
     app.state.metrics = metrics
     # The last added runs first: the key and the count, then CORS, then the body limit.
-    app.add_middleware(BodyLimit, limit=settings.max_request_bytes)
-    if settings.cors_origins:
-        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"], allow_headers=["*"])
-    app.add_middleware(GuardAndCount, settings=settings, metrics=metrics)
+    app.add_middleware(BodyLimit, limit=settings.limits.max_request_bytes)
+    if settings.server.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.server.cors_origins, allow_methods=["*"], allow_headers=["*"])
+    app.add_middleware(GuardAndCount, api_key=settings.server.api_key, metrics=metrics)
     add_handlers(app)
     for module in (health, frames, crops, plan, map_routes, stream):
         app.include_router(module.router)

@@ -88,7 +88,7 @@ async def post_frame(
     """
     started = time.perf_counter()
     settings = runtime.settings
-    camera_model = parse_camera(camera) if camera is not None else settings.camera
+    camera_model = parse_camera(camera) if camera is not None else settings.planner.camera
     robot_pose = parse_robot(robot) if robot is not None else None
     grid = None if map_id is None else runtime.maps.get(map_id)  # a missing map is a 404 before any work
     if content_type == MULTIPART:
@@ -102,10 +102,10 @@ async def post_frame(
 
     def run() -> FrameOut:
         t_decode = time.perf_counter()
-        pixels = decode_image(image_bytes, settings.max_pixels)
+        pixels = decode_image(image_bytes, settings.limits.max_pixels)
         decode_ms = (time.perf_counter() - t_decode) * 1000
         height, width = pixels.shape[:2]
-        given = None if boxes_text is None else parse_boxes(boxes_text, width, height, settings.max_boxes)
+        given = None if boxes_text is None else parse_boxes(boxes_text, width, height, settings.limits.max_boxes)
         surroundings = Surroundings(camera_model, None if robot_pose is None else robot_pose.pose(), grid)
         perceiver = runtime.perceiver.with_budget(budget_ms)
         perception = perceiver.perceive(pixels, surroundings, None if given is None else KnownBoxes(given))

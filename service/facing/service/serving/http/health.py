@@ -30,7 +30,7 @@ async def readyz(runtime: RuntimeDep) -> StatusOut:
 async def model_info(runtime: RuntimeDep) -> ModelOut:
     """What is served: the preset, detector and landmark pass in force, and the net's configuration, data and val metrics (its ONNX metadata)."""
     serving = ServingOut.of(runtime.settings, runtime.detectors)
-    return ModelOut(path=str(runtime.settings.model_path), serving=serving, **runtime.classifier.describe())
+    return ModelOut(path=str(runtime.settings.server.model_path), serving=serving, **runtime.classifier.describe())
 
 
 @router.get("/metrics", tags=["observability"], response_class=Response)

@@ -9,6 +9,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from fastapi import Request, Response
+from pydantic import SecretStr
 from starlette.datastructures import Headers
 from starlette.middleware.base import BaseHTTPMiddleware, RequestResponseEndpoint
 from starlette.routing import BaseRoute, Match, Mount, Route
@@ -17,7 +18,6 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from facing.core import errors
 from facing.service.serving.http.errors import error_response, internal_error
 from facing.service.serving.metrics import Metrics
-from facing.service.serving.settings import Settings
 
 log = logging.getLogger("facing")
 
@@ -28,12 +28,12 @@ def is_open(path: str) -> bool:
     return path in OPEN_PATHS or path.startswith("/static/")
 
 
-def authorised(settings: Settings, headers: Mapping[str, str], query: Mapping[str, str]) -> bool:
-    """The API key, when one is set, as 'Authorization: Bearer KEY' (or ?access_token=KEY for
-    WebSockets, which browsers cannot give headers)."""
-    if settings.api_key is None:
+def authorised(api_key: SecretStr | None, headers: Mapping[str, str], query: Mapping[str, str]) -> bool:
+    """The one check of HTTP and WebSocket alike: the API key, when one is set, as 'Authorization:
+    Bearer KEY' (or ?access_token=KEY for WebSockets, which browsers cannot give headers)."""
+    if api_key is None:
         return True
-    expected = settings.api_key.get_secret_value()
+    expected = api_key.get_secret_value()
     given = headers.get("authorization", "")
     token = given[7:] if given.lower().startswith("bearer ") else query.get("access_token", "")
     return hmac.compare_digest(token.encode(), expected.encode())
@@ -54,15 +54,15 @@ def route_label(routes: Sequence[BaseRoute], scope: Mapping[str, Any], arrived: 
 class GuardAndCount(BaseHTTPMiddleware):
     """401 without the API key; every request counted by route and status in /metrics and logged."""
 
-    def __init__(self, app: ASGIApp, settings: Settings, metrics: Metrics) -> None:
+    def __init__(self, app: ASGIApp, api_key: SecretStr | None, metrics: Metrics) -> None:
         super().__init__(app)
-        self.settings = settings
+        self.api_key = api_key
         self.metrics = metrics
 
     async def dispatch(self, request: Request, call_next: RequestResponseEndpoint) -> Response:
         started = time.perf_counter()
         arrived = dict(request.scope)  # as it came: routing rewrites the scope's paths for mounts
-        if not is_open(request.url.path) and not authorised(self.settings, request.headers, request.query_params):
+        if not is_open(request.url.path) and not authorised(self.api_key, request.headers, request.query_params):
             response: Response = error_response(401, "unauthorized", "this server needs an API key: send 'Authorization: Bearer KEY'")
             response.headers["WWW-Authenticate"] = "Bearer"
         else:

@@ -80,7 +80,7 @@ def run_plan(request: PlanIn, store: MapStore, default_radius_m: float) -> PlanR
 @router.post("/v1/plan", response_model=PlanOut, responses=PLAN_ERRORS)
 async def post_plan(body: PlanIn, runtime: RuntimeDep) -> PlanOut:
     """Where to stand to see the person's face: the goal pose (map frame, REP-103) and every candidate's score."""
-    run = await run_in_threadpool(run_plan, body, runtime.maps, runtime.settings.robot_radius_m)
+    run = await run_in_threadpool(run_plan, body, runtime.maps, runtime.settings.planner.robot_radius_m)
     return PlanOut.from_plan(run.plan, run.person, run.second_look, run.elapsed_ms)
 
 
@@ -89,7 +89,7 @@ async def post_plan_image(body: PlanIn, runtime: RuntimeDep) -> Response:
     """The same plan drawn on its map, as PNG: candidates from grey (zero) to red (best), the goal a star."""
 
     def draw() -> bytes:
-        run = run_plan(body, runtime.maps, runtime.settings.robot_radius_m)
+        run = run_plan(body, runtime.maps, runtime.settings.planner.robot_radius_m)
         return draw_plan(run.grid, run.plan, run.person, run.robot)
 
     return Response(await run_in_threadpool(draw), media_type="image/png")

@@ -18,11 +18,11 @@ router = APIRouter(tags=["stream"])
 async def stream(websocket: WebSocket, runtime: RuntimeDep, metrics: MetricsDep) -> None:
     settings = runtime.settings
     await websocket.accept()
-    if not authorised(settings, websocket.headers, websocket.query_params):
+    if not authorised(settings.server.api_key, websocket.headers, websocket.query_params):
         await websocket.close(code=1008, reason="this server needs an API key")
         return
-    if runtime.active_streams >= settings.max_streams:
-        await websocket.close(code=1013, reason=f"too many streams: at most {settings.max_streams} at once; try again later")
+    if runtime.active_streams >= settings.stream.max_streams:
+        await websocket.close(code=1013, reason=f"too many streams: at most {settings.stream.max_streams} at once; try again later")
         return
     runtime.active_streams += 1
     metrics.active_streams.inc()

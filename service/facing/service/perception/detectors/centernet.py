@@ -28,11 +28,21 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import BaseModel, Field
 from scipy.ndimage import maximum_filter
 
 from facing.core.boxes import BoxCalibration
 from facing.core.onnx_sessions import cpu_session
-from facing.service.perception.detector import Detections, clip_to_frame, non_maximum_suppression, scaled_and_padded
+from facing.core.paths import ExistingFile
+from facing.service.perception.bundled import BUNDLED_CENTERNET
+from facing.service.perception.detectors.base import (
+    Detections,
+    DetectorSpec,
+    clip_to_frame,
+    network_builder,
+    non_maximum_suppression,
+    scaled_and_padded,
+)
 
 INPUT_SIDE = 512  # the long side at the input, as the network was trained
 STRIDE = 4  # input pixels per heatmap cell
@@ -110,3 +120,22 @@ class CenterNetDetector:
         if len(boxes) == 0:
             return Detections(np.zeros((0, 4)), np.zeros(0))
         return clip_to_frame(self.calibration.apply(boxes), scores, image.shape[1], image.shape[0])
+
+
+class CenterNetSettings(BaseModel):
+    model_path: ExistingFile = Field(
+        BUNDLED_CENTERNET, description="MobileNetV3-CenterNet (COCO people) as ONNX (scripts/convert_centernet makes it)"
+    )
+    # Both fitted on PETS09-S2L1's train persons by `python -m facing.bench.centernet_fit`.
+    score_threshold: float = Field(FITTED_SCORE_THRESHOLD, ge=0.0, le=1.0, description="lowest person score kept")
+    min_height: float = Field(
+        FITTED_MIN_HEIGHT, ge=0.0, description="shortest person reported, in pixels (its false positives are small objects)"
+    )
+
+
+DETECTOR = DetectorSpec(
+    "centernet",
+    "bundled MobileNetV3-CenterNet: people close, sitting and in crowds (F1 0.91 on PETS; the default)",
+    CenterNetSettings,
+    network_builder(CenterNetDetector),
+)

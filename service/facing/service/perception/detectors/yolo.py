@@ -21,10 +21,12 @@ import cv2
 import numpy as np
 import onnxruntime as ort
 from numpy.typing import NDArray
+from pydantic import BaseModel, Field
 
 from facing.core.boxes import BoxCalibration
 from facing.core.onnx_sessions import cpu_session
-from facing.service.perception.detector import Detections, clip_to_frame, non_maximum_suppression
+from facing.core.paths import ExistingFile
+from facing.service.perception.detectors.base import Detections, DetectorSpec, clip_to_frame, network_builder, non_maximum_suppression
 
 LETTERBOX_GREY = 114
 
@@ -127,3 +129,21 @@ class YoloDetector:
         boxes = (boxes - np.array([pad_x, pad_y, 0.0, 0.0])) / scale
         keep = non_maximum_suppression(boxes, scores, self.nms_iou)
         return clip_to_frame(self.calibration.apply(boxes[keep]), scores[keep], image.shape[1], image.shape[0])
+
+
+class YoloSettings(BaseModel):
+    model_path: ExistingFile | None = Field(
+        None, description="a YOLO model in the Ultralytics ONNX export format (yolo export format=onnx); enables detector 'yolo'"
+    )
+    score_threshold: float = Field(0.25, ge=0.0, le=1.0, description="lowest person score kept")
+
+
+def unavailable(settings: YoloSettings) -> str | None:
+    return (
+        None
+        if settings.model_path is not None
+        else "it needs a model of your own: --detectors.yolo.model-path or FACING_DETECTORS__YOLO__MODEL_PATH"
+    )
+
+
+DETECTOR = DetectorSpec("yolo", "your own Ultralytics YOLO model as ONNX", YoloSettings, network_builder(YoloDetector), unavailable)

@@ -22,10 +22,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import BaseModel, Field
 
 from facing.core.boxes import BoxCalibration
 from facing.core.onnx_sessions import cpu_session
-from facing.service.perception.detector import Detections, clip_to_frame, non_maximum_suppression, scaled_and_padded
+from facing.core.paths import ExistingFile
+from facing.service.perception.bundled import BUNDLED_MOVENET
+from facing.service.perception.detectors.base import (
+    Detections,
+    DetectorSpec,
+    clip_to_frame,
+    network_builder,
+    non_maximum_suppression,
+    scaled_and_padded,
+)
 
 KEYPOINT_NAMES = (
     "nose",
@@ -137,3 +147,26 @@ class MoveNetDetector:
             return keypoints
         own = found_keypoints[centred_person(found, CROP_SIZE)]
         return np.stack([(own[:, 0] - shift_x) / zoom, (own[:, 1] - shift_y) / zoom, own[:, 2]], axis=1)
+
+
+class MoveNetSettings(BaseModel):
+    model_path: ExistingFile = Field(BUNDLED_MOVENET, description="MoveNet MultiPose Lightning as ONNX (scripts/convert_movenet makes it)")
+    size: int = Field(
+        256,
+        ge=64,
+        le=1024,
+        multiple_of=32,
+        description="the frame's long side at the network's input: 256 for people over about 100 px tall, 512 for PETS-like crowds",
+    )
+    score_threshold: float = Field(0.2, ge=0.0, le=1.0, description="lowest person score kept")
+    refine_people: int = Field(
+        0,
+        ge=0,
+        le=6,
+        description="how many of the tallest people get their keypoints again from a crop of their own, one pass each (2 for a robot)",
+    )
+
+
+DETECTOR = DetectorSpec(
+    "movenet", "bundled MoveNet MultiPose: people and their 17 keypoints, at most six", MoveNetSettings, network_builder(MoveNetDetector)
+)

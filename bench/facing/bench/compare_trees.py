@@ -1,0 +1,117 @@
+"""``python -m facing.bench.compare_trees BEFORE [AFTER]``: the served speed of two source trees
+(``git worktree add BEFORE COMMIT``), measured in one run and interleaved.
+
+    python -m facing.bench.compare_trees /tmp/before              # AFTER is this tree
+    python -m facing.bench.compare_trees /tmp/before --rounds 4 --json /tmp/ratios.json
+
+Each tree serves with its own defaults from this venv (its source roots first on ``PYTHONPATH``),
+one at a time. A round is REST (``POST /v1/frames`` with 640×480 PETS JPEGs) and a 7 fps stream;
+the rounds go ABBA ABBA…, so neither tree always goes second into a machine warmed or loaded by
+the other. It prints each round and the ratios after / before of REST p50 and p95 (over all of a
+tree's requests) and of the stream's mean answer age p50 and p95.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+
+from facing.bench.__main__ import pets_every, stream_jpegs
+from facing.bench.serving import bench_stream, percentile, start_server
+
+REPO = Path(__file__).resolve().parents[3]
+ROOTS = ("core", "service", "model", "client", "bench")  # the card's source roots (pyproject.toml)
+SIZE = (640, 480)
+
+
+def tree_environment(tree: Path) -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(str(tree / root) for root in ROOTS)}
+
+
+def port_flag(tree: Path) -> str:
+    """The tree's flag for the port: ``--server.port`` since settings were nested, ``--port`` before."""
+    shown = subprocess.run(
+        [sys.executable, "-m", "facing.service", "--help"], env=tree_environment(tree), capture_output=True, text=True, timeout=120
+    )
+    return "--server.port" if "--server.port" in shown.stdout else "--port"
+
+
+def one_round(tree: Path, flag: str, jpegs: list[bytes], requests: int, stream_seconds: float) -> dict[str, Any]:
+    process, url = start_server(tree=tree, env=tree_environment(tree), port_flag=flag)
+    try:
+        with httpx.Client(base_url=url, timeout=60) as client:
+            for jpeg in jpegs[:3]:  # warm up
+                client.post("/v1/frames", content=jpeg, headers={"Content-Type": "image/jpeg"}).raise_for_status()
+            times = []
+            for i in range(requests):
+                started = time.perf_counter()
+                client.post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"}).raise_for_status()
+                times.append((time.perf_counter() - started) * 1000)
+        stream = bench_stream(url, jpegs, 7.0, stream_seconds, SIZE)
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
+    return {
+        "rest_ms": times,
+        "age_p50_ms": stream["age_p50_ms"],
+        "age_p95_ms": stream["age_p95_ms"],
+        "answered": stream["answered"],
+        "sent": stream["frames_sent"],
+    }
+
+
+def compare(before: Path, after: Path, rounds: int, requests: int, stream_seconds: float) -> dict[str, Any]:
+    trees = {"before": before, "after": after}
+    flags = {name: port_flag(tree) for name, tree in trees.items()}
+    _, frames = pets_every(8)
+    jpegs = stream_jpegs(frames, SIZE)
+    done: dict[str, list[dict[str, Any]]] = {"before": [], "after": []}
+    for n in range(rounds):
+        order = ["before", "after"] if n % 4 in (0, 3) else ["after", "before"]  # ABBA ABBA …
+        for name in order:
+            measured = one_round(trees[name], flags[name], jpegs, requests, stream_seconds)
+            done[name].append(measured)
+            print(name, n, round(percentile(measured["rest_ms"], 50), 1), measured["age_p50_ms"], measured["age_p95_ms"], flush=True)
+    summary: dict[str, Any] = {"trees": {k: str(v) for k, v in trees.items()}, "rounds": rounds, "requests_per_round": requests}
+    for name, tree_rounds in done.items():
+        rest = [t for m in tree_rounds for t in m["rest_ms"]]
+        summary[name] = {
+            "rest_p50_ms": round(percentile(rest, 50), 1),
+            "rest_p95_ms": round(percentile(rest, 95), 1),
+            "age_p50_ms": round(float(np.mean([m["age_p50_ms"] for m in tree_rounds])), 1),
+            "age_p95_ms": round(float(np.mean([m["age_p95_ms"] for m in tree_rounds])), 1),
+            "stream_answered": f"{sum(m['answered'] for m in tree_rounds)} of {sum(m['sent'] for m in tree_rounds)}",
+        }
+    summary["ratio_after_over_before"] = {
+        k: round(summary["after"][k] / summary["before"][k], 3) for k in ("rest_p50_ms", "rest_p95_ms", "age_p50_ms", "age_p95_ms")
+    }
+    return summary
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m facing.bench.compare_trees", description=__doc__.splitlines()[0])
+    parser.add_argument("before", type=Path, help="the tree measured against (a git worktree of the commit before)")
+    parser.add_argument("after", type=Path, nargs="?", default=REPO, help="the tree measured (default: this one)")
+    parser.add_argument("--rounds", type=int, default=4, help="rounds per tree, in ABBA order")
+    parser.add_argument("--requests", type=int, default=60, help="REST requests per round")
+    parser.add_argument("--stream-seconds", type=float, default=8.0)
+    parser.add_argument("--json", type=Path, help="write the summary here too")
+    args = parser.parse_args(argv)
+    summary = compare(args.before.resolve(), args.after.resolve(), args.rounds, args.requests, args.stream_seconds)
+    text = json.dumps(summary, indent=1)
+    print(text)
+    if args.json:
+        args.json.write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()

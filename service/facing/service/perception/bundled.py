@@ -1,0 +1,11 @@
+"""The networks the service serves, bundled with it, and their cards (``service/facing/service/models/``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+BUNDLED_MODEL = MODELS_DIR / "orientation.onnx"  # the orientation net (facing.model's export writes it)
+BUNDLED_MOVENET = MODELS_DIR / "movenet-multipose.onnx"
+BUNDLED_BLAZEPOSE = MODELS_DIR / "blazepose-full.onnx"
+BUNDLED_CENTERNET = MODELS_DIR / "centernet.onnx"

@@ -1,0 +1,106 @@
+"""A stream's scheduler: for each frame, where to detect (the whole frame, one strip of it, or
+nowhere, the tracks carrying on) and how many people get landmarks, from what the frames before
+it cost.
+
+It holds no socket and reads no clock: the session asks ``plan`` before a frame and tells ``done``
+what the frame cost, so a sequence of timings gives one sequence of plans, and the tests drive it
+frame by frame (``tests/service/serving/test_scheduling.py``) instead of through a loaded server.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from facing.service.perception import strips
+from facing.service.serving.stream_budget import LandmarkBudget
+
+
+class Detection(StrEnum):
+    FULL = "full"  # detect on the whole frame
+    STRIP = "strip"  # detect on one strip of it; tracks elsewhere carry on on their predicted boxes
+    TRACKS = "none"  # no detection: classify the tracks' predicted boxes
+
+
+@dataclass(frozen=True)
+class FramePlan:
+    """What one frame does, decided before it runs."""
+
+    detection: Detection
+    strip_index: int  # for Detection.STRIP: which strip, of strip_count
+    strip_count: int
+    detect_ms: float  # what its detection is expected to cost
+    landmark_people: int  # how many of its tallest people get landmarks (this frame's share)
+    turn: int  # the frame's place in the stream, for whose turn a share of one is
+
+    @property
+    def label(self) -> str:
+        """The answer's ``detection``: 'full', 'strip k/n' or 'none'."""
+        if self.detection is Detection.STRIP:
+            return f"strip {self.strip_index + 1}/{self.strip_count}"
+        return self.detection.value
+
+    def strip(self, width: int, tracked: NDArray[np.float64]) -> strips.Strip:
+        """The columns a Detection.STRIP frame searches, overlapping more than the widest tracked person."""
+        return strips.strip(width, self.strip_index, self.strip_count, strips.overlap_for(width, tracked))
+
+
+@dataclass
+class StreamScheduler:
+    """Detection mode by ``detect_every``: with N, the whole frame every N-th frame and the tracks in
+    between. With None ('auto'): every frame, on the whole of it while that costs at most half the
+    budget, else on one of 2 or 3 strips in turn (``perception.strips``), so that no answer waits
+    for a whole frame; for a detector whose cost does not follow the area (a network that scales any
+    input to its own size), a strip would cost what the frame does, so the whole frame every 2nd or
+    3rd frame instead. A frame with no tracks is always detected whole."""
+
+    budget_ms: float
+    cost_follows_area: bool  # the detector's: whether part of a frame costs less than the whole
+    landmark_people: int  # the most people a frame reads landmarks for (0: no landmark pass)
+    detect_every: int | None = None  # None: 'auto'
+    full_frame_ms: float = 0.0  # the last whole frame's detection, or a strip's scaled up to the frame
+    frames_since_detection: int = 0
+    strip_turn: int = 0
+    answered: int = 0
+    landmarks: LandmarkBudget = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.landmarks = LandmarkBudget(self.landmark_people)
+
+    def plan(self, has_tracks: bool) -> FramePlan:
+        """The next frame's plan; asking changes nothing."""
+        count = strips.strip_count(self.full_frame_ms, self.budget_ms)
+        detection = self.detection(has_tracks, count)
+        detect_ms = {Detection.FULL: self.full_frame_ms, Detection.STRIP: self.full_frame_ms / count, Detection.TRACKS: 0.0}[detection]
+        share = self.landmarks.share(self.budget_ms, detect_ms) if self.landmark_people else 0
+        return FramePlan(detection, self.strip_turn % count, count, detect_ms, share, self.answered)
+
+    def detection(self, has_tracks: bool, strip_count: int) -> Detection:
+        if not has_tracks:
+            return Detection.FULL
+        if self.detect_every is not None:
+            return Detection.FULL if self.frames_since_detection + 1 >= self.detect_every else Detection.TRACKS
+        if strip_count == 1:
+            return Detection.FULL
+        if not self.cost_follows_area:
+            return Detection.FULL if self.frames_since_detection + 1 >= strip_count else Detection.TRACKS
+        return Detection.STRIP
+
+    def done(self, plan: FramePlan, timings_ms: Mapping[str, float], landmarks_read: int, searched_fraction: float = 1.0) -> None:
+        """What the planned frame cost: its stage timings (``total``, and ``detect`` and ``landmarks``
+        where they ran), how many people it read landmarks for, and for a strip the fraction of the
+        frame's width it searched."""
+        if plan.detection is Detection.TRACKS:
+            self.frames_since_detection += 1
+        else:
+            # What a whole frame would cost, from what this one (or its strip) cost: keeps the strip count honest.
+            self.full_frame_ms = timings_ms["detect"] / max(searched_fraction, 1e-6)
+            self.frames_since_detection = 0
+        if plan.detection is Detection.STRIP:
+            self.strip_turn += 1
+        self.landmarks.note(timings_ms, landmarks_read)
+        self.answered += 1
