@@ -1,0 +1,102 @@
+"""The bag command on a real bag of vtest.avi frames: its output bag read back with rosbags (a
+plain type store, so the bag carries Facing's message definitions) and the mcap reader, against
+what the served path answers for the same frames."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from facing.service.robots.bag import main, run_bag
+from facing.service.robots.bag_frames import BagError, Intrinsics, read_frames
+from facing.service.robots.camera_bag import video_frames, write_camera_bag
+from facing.service.serving.plan_schemas import RobotPoseIn
+from facing.service.serving.runtime import build_runtime
+from facing.service.serving.settings import load_settings
+
+# PETS's camera looks down from about 7 m; these put the walkers a few metres away, as a robot's would.
+INTRINSICS = Intrinsics(fx=700.0, fy=700.0, cx=384.0, cy=288.0, width=768, height=576)
+
+
+@pytest.fixture(scope="module")
+def source(tmp_path_factory: pytest.TempPathFactory, video_path: Path) -> Path:
+    bag = tmp_path_factory.mktemp("in") / "bag"
+    write_camera_bag(bag, video_frames(video_path, 6), compressed=True, intrinsics=INTRINSICS)
+    return bag
+
+
+def messages_by_topic(bag: Path) -> dict[str, list[object]]:
+    found: dict[str, list[object]] = {}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+        for connection, _, raw in reader.messages():
+            found.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
+    return found
+
+
+def test_the_output_bag_holds_what_the_served_path_answers(tmp_path: Path, source: Path, video_path: Path) -> None:
+    done = run_bag(
+        source, tmp_path / "out", camera_height_m=2.0, camera_pitch_rad=0.35, robot=RobotPoseIn(x=1.0, y=2.0, yaw=0.3), progress=False
+    )
+    assert done.frames == 6 and done.topic == "/camera/image_raw"
+    out = messages_by_topic(tmp_path / "out")
+    assert {t: len(m) for t, m in out.items() if t != "/facing/second_look"} == {
+        "/facing/persons": 6,
+        "/facing/positions": 6,
+        "/facing/markers": 6,
+        "/facing/goal": 6,
+    }
+    runtime = build_runtime(load_settings([]))
+    for sent, frame in zip(out["/facing/persons"], read_frames(source)):
+        served = runtime.perceiver.perceive(frame.image).persons  # as POST /v1/frames analyses the bag's frame
+        persons = sent.persons  # type: ignore[attr-defined]
+        assert [list(p.box) for p in persons] == [list(s.person.box) for s in served]
+        assert [p.orientation_class for p in persons] == [s.person.orientation.class_ for s in served]
+        assert all(p.has_position and p.sources for p in persons)
+    positions = out["/facing/positions"][0]
+    assert positions.header.frame_id == "base_link" and len(positions.poses) == len(out["/facing/persons"][0].persons)  # type: ignore[attr-defined]
+    markers = out["/facing/markers"][0].markers  # type: ignore[attr-defined]
+    assert markers[0].action == 3 and {m.type for m in markers[1:]} == {0, 9}  # delete-all, then arrows and labels
+    assert out["/facing/goal"][0].header.frame_id == "map"  # type: ignore[attr-defined]
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in out["/facing/persons"]]  # type: ignore[attr-defined]
+    assert stamps == pytest.approx([when for when, _ in video_frames(video_path, 6)])  # the bag's time, not the clock's
+
+
+def test_the_command_says_a_missing_topic_and_leaves_no_output(tmp_path: Path, source: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([str(source), str(tmp_path / "out"), "--topic", "/front/image"]) == 2
+    assert "no topic /front/image; its image topics are /camera/image_raw" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_output_bag_must_be_new(tmp_path: Path, source: Path) -> None:
+    (tmp_path / "out").mkdir()
+    with pytest.raises(BagError, match="must be a new folder"):
+        run_bag(source, tmp_path / "out", progress=False)
+
+
+def test_with_images_the_output_bag_plays_alone(tmp_path: Path, source: Path) -> None:
+    run_bag(source, tmp_path / "out", copy_images=True, progress=False)
+    frames = messages_by_topic(tmp_path / "out")["/camera/image_raw"]
+    assert len(frames) == 6 and frames[0].encoding == "rgb8"  # type: ignore[attr-defined]
+    assert np.asarray(frames[0].data).size == 768 * 576 * 3  # type: ignore[attr-defined]
+
+
+def test_a_bad_frame_midway_stops_the_run_and_the_frames_before_stay_readable(tmp_path: Path, video_path: Path) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from facing.service.robots.camera_bag import TYPESTORE, image_message
+
+    source = tmp_path / "in"
+    with Writer(source, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection("/camera/image_raw", "sensor_msgs/msg/Image", typestore=TYPESTORE)
+        for n, (when, rgb) in enumerate(video_frames(video_path, 3)):
+            message = image_message(rgb, when, "camera")
+            if n == 2:
+                message = type(message)(**{**message.__dict__, "encoding": "bayer_rggb8"})
+            writer.write(connection, int(when * 1e9) + 1, TYPESTORE.serialize_cdr(message, "sensor_msgs/msg/Image"))
+    with pytest.raises(BagError, match="/camera/image_raw, message 2: encoding 'bayer_rggb8'"):
+        run_bag(source, tmp_path / "out", progress=False)
+    assert len(messages_by_topic(tmp_path / "out")["/facing/persons"]) == 2
