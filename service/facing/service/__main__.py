@@ -10,6 +10,7 @@ from pydantic import ValidationError
 
 from facing.core.classifier import ModelLoadError, OrientationClassifier
 from facing.core.errors import validation_message
+from facing.service.serving.foxglove_view import FoxgloveView
 from facing.service.serving.http.app import create_app
 from facing.service.serving.logs import configure_logging
 from facing.service.serving.maps import MapStore
@@ -46,11 +47,12 @@ def main(argv: list[str] | None = None) -> int:
         classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
         detectors = detectors_for(settings)
         maps = MapStore.configured(settings.planner)
+        foxglove = FoxgloveView.configured(settings.foxglove)  # its port taken before the server's, its failure as clear
     except (ModelLoadError, ValueError, OSError) as exc:  # MapError is a ValueError
         print(f"facing: {exc}", file=sys.stderr)
         return 2
     uvicorn.run(
-        create_app(settings, classifier, detectors, maps),
+        create_app(settings, classifier, detectors, maps, foxglove),
         host=settings.server.host,
         port=settings.server.port,
         log_level=settings.server.log_level,

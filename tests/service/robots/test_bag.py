@@ -17,6 +17,7 @@ from facing.service.robots.camera_bag import video_frames, write_camera_bag
 from facing.service.serving.plan_schemas import RobotPoseIn
 from facing.service.serving.runtime import build_runtime
 from facing.service.serving.settings import load_settings
+from tests.foxglove_client import read_recording
 
 # PETS's camera looks down from about 7 m; these put the walkers a few metres away, as a robot's would.
 INTRINSICS = Intrinsics(fx=700.0, fy=700.0, cx=384.0, cy=288.0, width=768, height=576)
@@ -100,3 +101,29 @@ def test_a_bad_frame_midway_stops_the_run_and_the_frames_before_stay_readable(tm
     with pytest.raises(BagError, match="/camera/image_raw, message 2: encoding 'bayer_rggb8'"):
         run_bag(source, tmp_path / "out", progress=False)
     assert len(messages_by_topic(tmp_path / "out")["/facing/persons"]) == 2
+
+
+def test_the_bag_commands_foxglove_recording_shows_the_bags_answers(tmp_path: Path, source: Path) -> None:
+    recording = tmp_path / "view.mcap"
+    assert (
+        main([str(source), str(tmp_path / "out"), "--camera-height-m", "2", "--robot", "1,2,0.3", "--foxglove-record", str(recording)]) == 0
+    )
+    persons = [len(m.persons) for m in messages_by_topic(tmp_path / "out")["/facing/persons"]]  # type: ignore[attr-defined]
+    recorded = read_recording(recording)
+    counts: dict[str, int] = {}
+    for r in recorded:
+        counts[r.topic] = counts.get(r.topic, 0) + 1
+    assert {t: n for t, n in counts.items() if t != "/facing/bag/second_look"} == {
+        f"/facing/bag/{name}": 6 for name in ("image", "annotations", "scene", "goal", "calibration", "tf")
+    }
+    assert [len(r.message.texts) for r in recorded if r.topic == "/facing/bag/annotations"] == persons
+    assert all(r.message.format == "jpeg" for r in recorded if r.topic == "/facing/bag/image")
+
+
+def test_a_recording_that_exists_is_refused_before_the_bag_is_read(
+    tmp_path: Path, source: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "view.mcap").write_bytes(b"mine")
+    assert main([str(source), str(tmp_path / "out"), "--foxglove-record", str(tmp_path / "view.mcap")]) == 2
+    assert "exists: a recording is never written over" in capsys.readouterr().err
+    assert (tmp_path / "view.mcap").read_bytes() == b"mine" and not (tmp_path / "out").exists()

@@ -17,21 +17,23 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pydantic import ValidationError
 from rosbags.rosbag2 import StoragePlugin, Writer
 from tqdm import tqdm
 
-from facing.core.errors import FacingError
+from facing.core.errors import FacingError, validation_message
 from facing.core.geometry import CameraModel
 from facing.service.robots.bag_frames import IMAGE, BagError, BagFrame, camera_intrinsics, chosen_topic_of, read_frames
 from facing.service.robots.bag_output import MARKER_ARRAY, PERSON_ARRAY, POSE_ARRAY, POSE_STAMPED, TOPICS, Messages, typestore
 from facing.service.robots.camera_bag import image_message
 from facing.service.serving.plan_schemas import RobotPoseIn
-from facing.service.serving.runtime import build_runtime
-from facing.service.serving.settings import load_settings
+from facing.service.serving.runtime import Runtime, build_runtime
+from facing.service.serving.settings import FoxgloveSettings, load_settings
 from facing.service.serving.stream_frames import FrameAnswer, StreamFrames
 
 UNHURRIED_BUDGET_MS = 1e9  # a bag is read at its own pace: landmarks for everyone, every frame detected
@@ -67,6 +69,20 @@ class AnswerBag:
             self.put(self.images, at, image_message(frame.image, at, frame.frame_id), IMAGE)
 
 
+class Pace:
+    """Waits so that frames go out as far apart as their stamps are (the first at once)."""
+
+    def __init__(self) -> None:
+        self.first: tuple[float, float] | None = None  # (stamp, monotonic clock) of the first frame
+
+    def wait_for(self, stamp_s: float) -> None:
+        now = time.monotonic()
+        if self.first is None:
+            self.first = (stamp_s, now)
+            return
+        time.sleep(max(0.0, self.first[1] + (stamp_s - self.first[0]) - now))
+
+
 @dataclass(frozen=True)
 class BagRun:
     frames: int
@@ -84,12 +100,39 @@ def run_bag(
     copy_images: bool = False,
     service_args: list[str] | None = None,
     progress: bool = True,
+    foxglove: FoxgloveSettings | None = None,
+    realtime: bool = False,
 ) -> BagRun:
-    """Read ``source``'s camera topic, write Facing's answers to the new bag ``out`` (MCAP)."""
+    """Read ``source``'s camera topic, write Facing's answers to the new bag ``out`` (MCAP); with
+    ``foxglove``, show them on a live Foxglove view (topics ``/facing/bag/…``) or record that view.
+    ``realtime`` paces the frames by the bag's stamps, for a live view to be watched."""
     if out.exists():
         raise BagError(f"{out} exists: the output bag must be a new folder")
     chosen = chosen_topic_of(source, topic)
-    frames = StreamFrames(build_runtime(load_settings(service_args or [])))
+    settings = load_settings(service_args or [])
+    if foxglove is not None:
+        settings = settings.changed({"foxglove": foxglove.model_dump()})
+    runtime = build_runtime(settings)
+    try:
+        return run_frames(runtime, source, out, chosen, camera_height_m, camera_pitch_rad, robot, copy_images, progress, realtime)
+    finally:
+        runtime.close()
+
+
+def run_frames(
+    runtime: Runtime,
+    source: Path,
+    out: Path,
+    chosen: str,
+    camera_height_m: float | None,
+    camera_pitch_rad: float,
+    robot: RobotPoseIn | None,
+    copy_images: bool,
+    progress: bool,
+    realtime: bool,
+) -> BagRun:
+    frames = StreamFrames(runtime)
+    view = None if runtime.foxglove is None else runtime.foxglove.stream("bag")
     frames.scheduler.detect_every, frames.scheduler.budget_ms = 1, UNHURRIED_BUDGET_MS
     frames.robot = robot
     intrinsics = camera_intrinsics(source, chosen)
@@ -102,9 +145,14 @@ def run_bag(
     with Writer(out, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
         answers = AnswerBag(writer, chosen if copy_images else None)
         try:
+            pace = Pace() if realtime else None
             for frame in tqdm(read_frames(source, chosen), desc=f"{source.name} {chosen}", unit="frame", disable=not progress):
+                if pace is not None:
+                    pace.wait_for(frame.stamp_s)
                 answer = frames.process(frame.image, frame.stamp_s)
                 answers.write(frame, answer)
+                if view is not None:
+                    view.publish(frame.stamp_s, answer.persons, frame.image, frames.camera, robot)
                 count, persons = count + 1, persons + len(answer.persons)
         except Exception as exc:  # the bag is closed first, so that the frames written before stay readable
             failure = exc
@@ -130,10 +178,30 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--camera-pitch-rad", type=float, default=0.0, help="the camera's downward tilt (positive looks down)")
     parser.add_argument("--robot", type=robot_pose, help="the robot's pose in the map frame, x,y,yaw: goals for each person")
     parser.add_argument("--images", action="store_true", help="copy the camera frames into the output bag, so it plays alone")
+    parser.add_argument("--foxglove-port", type=int, help="show the answers live on a Foxglove WebSocket server on this port")
+    parser.add_argument("--foxglove-record", type=Path, help="record the Foxglove view (images, annotations, scene) to this new MCAP file")
+    parser.add_argument("--realtime", action="store_true", help="pace the frames by the bag's stamps, for a live view")
     args = parser.parse_args(argv)
+    foxglove = None
+    if args.foxglove_port is not None or args.foxglove_record is not None:
+        try:
+            foxglove = FoxgloveSettings(port=args.foxglove_port, record=args.foxglove_record)
+        except ValidationError as exc:
+            print(f"facing bag: {validation_message(exc.errors(), 'foxglove')}", file=sys.stderr)
+            return 2
     try:
-        done = run_bag(args.source, args.out, args.topic, args.camera_height_m, args.camera_pitch_rad, args.robot, args.images)
-    except FacingError as exc:
+        done = run_bag(
+            args.source,
+            args.out,
+            args.topic,
+            args.camera_height_m,
+            args.camera_pitch_rad,
+            args.robot,
+            args.images,
+            foxglove=foxglove,
+            realtime=args.realtime,
+        )
+    except (FacingError, OSError) as exc:
         print(f"facing bag: {exc}", file=sys.stderr)
         return 2
     print(f"{done.frames} frames of {done.topic}, {done.persons} persons, written to {args.out}")

@@ -1,4 +1,5 @@
-"""What serving needs, built once from the settings: the models, the detectors, the maps, the limits.
+"""What serving needs, built once from the settings: the models, the detectors, the maps, the limits,
+the Foxglove view.
 
 No HTTP here: the HTTP layer (``service/facing/service/serving/http/``) holds one ``Runtime`` and hands it to its routes.
 """
@@ -15,6 +16,7 @@ from facing.service.perception.detectors.base import Detector
 from facing.service.perception.detectors.registry import build_detectors
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.perception.pipeline import KnownBoxes
+from facing.service.serving.foxglove_view import FoxgloveView
 from facing.service.serving.maps import MapStore
 from facing.service.serving.perceiver import Perceiver
 from facing.service.serving.settings import Settings
@@ -41,8 +43,15 @@ class Runtime:
     # Frames decoded and analysed at once, REST and streams together: each holds a decoded image and
     # the detector's scratch, so this is what bounds the server's memory (README, "Limits").
     frame_slots: anyio.CapacityLimiter
+    foxglove: FoxgloveView | None = None  # the live Foxglove view and its recording, where the settings ask for them
     ready: bool = False
     active_streams: int = 0
+
+    def close(self) -> None:
+        """What must be finished on the way out: the Foxglove server and its recording."""
+        if self.foxglove is not None:
+            self.foxglove.close()
+            self.foxglove = None
 
 
 def build_runtime(
@@ -50,8 +59,9 @@ def build_runtime(
     classifier: OrientationClassifier | None = None,
     detectors: dict[str, Detector] | None = None,
     maps: MapStore | None = None,
+    foxglove: FoxgloveView | None = None,
 ) -> Runtime:
-    """The runtime, opening the ONNX sessions and loading the maps that are not given."""
+    """The runtime, opening the ONNX sessions, loading the maps and starting the Foxglove view that are not given."""
     model = classifier or OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
     detectors = detectors or detectors_for(settings)
     detector = detectors[settings.detectors.default]
@@ -64,6 +74,8 @@ def build_runtime(
         perceiver=Perceiver.configured(settings, model, detector, landmarker),
         maps=maps or MapStore.configured(settings.planner),
         frame_slots=anyio.CapacityLimiter(settings.limits.max_concurrent_frames),
+        # Last: a port or a file is taken only once everything before it has loaded.
+        foxglove=foxglove or FoxgloveView.configured(settings.foxglove),
     )
 
 

@@ -1,7 +1,7 @@
 """The service's one settings object: flags, ``FACING_*`` environment variables, defaults.
 
 Settings are nested by concern (``server``, ``limits``, ``detectors``, ``landmarks``, ``stream``,
-``planner``), and each group is handed to the code that uses it alone. Flags and variables
+``planner``, ``foxglove``), and each group is handed to the code that uses it alone. Flags and variables
 follow pydantic-settings' nested convention: ``--detectors.hog.upscale 1.2`` or
 ``FACING_DETECTORS__HOG__UPSCALE=1.2``; a whole group may be given as JSON (``--server '{"port": 9000}'``).
 Flags win over environment variables, which win over defaults. Everything is checked when the
@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, Literal, Self
 
-from pydantic import BaseModel, Field, SecretStr, model_validator
+from pydantic import BaseModel, Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from facing.core.geometry import CameraModel
@@ -121,6 +122,30 @@ class StreamSettings(BaseModel):
     )
 
 
+class FoxgloveSettings(BaseModel):
+    """The live Foxglove view (README, "Robots"): off unless a port or a recording is given."""
+
+    port: int | None = Field(
+        None, ge=0, le=65535, description="serve the Foxglove WebSocket protocol on this port (0 picks a free one); none: off"
+    )
+    host: str = Field("127.0.0.1", description="address the Foxglove server listens on")
+    record: Path | None = Field(
+        None, description="also record every stream's Foxglove messages to this new MCAP file (finished at shutdown)"
+    )
+
+    @field_validator("record")
+    @classmethod
+    def _new_file_in_a_folder(cls, path: Path | None) -> Path | None:
+        # Checked at start: a recording that cannot be opened would otherwise fail after the models load.
+        if path is None:
+            return None
+        if path.exists():
+            raise ValueError(f"{path} exists: a recording is never written over; give a new file")
+        if not path.parent.is_dir():
+            raise ValueError(f"{path.parent} is not a folder")
+        return path
+
+
 # The paper's route (README, "Presets"): HOG finds the people and the 32 × 32 net alone says which
 # way they face; near chance at eye level (19.7 % top-1 on the eye-level dev set), kept to
 # reproduce the paper and its PETS numbers. `robot` names the defaults, for settings that say it.
@@ -168,6 +193,7 @@ class Settings(BaseSettings):
     landmarks: LandmarkSettings = Field(default_factory=LandmarkSettings)
     stream: StreamSettings = Field(default_factory=StreamSettings)
     planner: PlannerSettings = Field(default_factory=PlannerSettings)
+    foxglove: FoxgloveSettings = Field(default_factory=FoxgloveSettings)
 
     @model_validator(mode="before")
     @classmethod

@@ -22,10 +22,13 @@ import time
 from dataclasses import dataclass
 
 import anyio
+import numpy as np
+from numpy.typing import NDArray
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from facing.core.errors import FacingError
 from facing.service.perception.imaging import decode_image
+from facing.service.serving.foxglove_view import StreamView
 from facing.service.serving.metrics import Metrics
 from facing.service.serving.plan_schemas import RobotPoseIn
 from facing.service.serving.protocol import (
@@ -73,6 +76,7 @@ class StreamSession:
         self.binary_count = 0
         self.received = self.processed = self.dropped = self.rate_limited = 0
         self.rate_limit = FrameRateLimit(self.settings.stream.max_fps, self.settings.stream.max_burst)
+        self.view: StreamView | None = None if runtime.foxglove is None else runtime.foxglove.stream()
 
     async def run(self) -> None:
         """Serve until the client goes; a client that vanishes mid-send ends the stream quietly.
@@ -95,6 +99,9 @@ class StreamSession:
                     await self.close_on_fault(exc)
         except* Exception as broken:
             await self.close_on_fault(broken)
+        finally:
+            if self.view is not None:
+                self.view.close()
 
     async def close_on_fault(self, exc: BaseException) -> None:
         log.error("stream failed; closing it with %d", INTERNAL_ERROR_CLOSE, exc_info=exc)
@@ -259,4 +266,16 @@ class StreamSession:
         image = decode_image(frame.data, self.settings.limits.max_pixels)
         decode_ms = (time.perf_counter() - started) * 1000
         when = frame.capture_timestamp if frame.capture_timestamp is not None else frame.received_s
-        return self.frames.process(image, when, frame.robot, started, decode_ms)
+        answer = self.frames.process(image, when, frame.robot, started, decode_ms)
+        if self.view is not None:
+            self.show(answer, image, when, frame)
+        return answer
+
+    def show(self, answer: FrameAnswer, image: NDArray[np.uint8], when: float, frame: PendingFrame) -> None:
+        """The answer on the Foxglove view; a view that fails is logged and counted, never the frame's failure."""
+        assert self.view is not None
+        try:
+            self.view.publish(when, answer.persons, image, self.frames.camera, frame.robot or self.frames.robot, sent=frame.data)
+        except Exception:
+            log.exception("stream: the Foxglove view of frame %d failed", frame.frame_id)
+            self.metrics.internal_errors.labels(where="foxglove").inc()

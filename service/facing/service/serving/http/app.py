@@ -16,6 +16,7 @@ from starlette.concurrency import run_in_threadpool
 
 from facing.core.classifier import OrientationClassifier
 from facing.service.perception.detectors.base import Detector
+from facing.service.serving.foxglove_view import FoxgloveView
 from facing.service.serving.http import crops, frames, health, plan, stream
 from facing.service.serving.http import maps as map_routes
 from facing.service.serving.http.errors import add_handlers
@@ -37,13 +38,14 @@ def create_app(
     classifier: OrientationClassifier | None = None,
     detectors: dict[str, Detector] | None = None,
     maps: MapStore | None = None,
+    foxglove: FoxgloveView | None = None,
 ) -> FastAPI:
     """The app; the ONNX sessions are opened in the lifespan unless they are injected."""
     metrics = Metrics()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        runtime = build_runtime(settings, classifier, detectors, maps)
+        runtime = build_runtime(settings, classifier, detectors, maps, foxglove)
         app.state.runtime = runtime
         await run_in_threadpool(warm_up, runtime)
         metrics.model.info(
@@ -52,8 +54,11 @@ def create_app(
         runtime.ready = True
         log.info("model %s loaded and warmed up; ready", settings.server.model_path)
         log.info("serving with %s", ServingOut.of(settings, runtime.detectors).describe())
-        yield
-        runtime.ready = False
+        try:
+            yield
+        finally:
+            runtime.ready = False
+            runtime.close()
 
     # Swagger UI from the fastapi-offline package, not a CDN: /docs works where a robot has no internet.
     app = FastAPIOffline(

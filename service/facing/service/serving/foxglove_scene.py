@@ -1,0 +1,297 @@
+"""One frame's answer as Foxglove messages, with no server: pure functions from the answer to
+``foxglove.messages`` (``foxglove_view.py`` publishes them).
+
+Frames (REP-103, as the answers): ``map`` → ``base_link`` is the robot's pose, where one is known;
+``base_link`` is the camera's foot point on the floor (x forward, y left, z up), where people's
+positions are; ``camera`` is the camera ``height_m`` above it, tilted down by ``pitch_rad``;
+``camera_optical`` is the same point with the image's axes (x right, y down, z forward), the frame
+of the image and its calibration. θ follows docs/orientation.md: on the image an arrow points down
+for a person facing the camera and right for one facing image-right, as the live page draws it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+from foxglove.messages import (
+    ArrowPrimitive,
+    CameraCalibration,
+    Color,
+    CompressedImage,
+    FrameTransform,
+    FrameTransforms,
+    ImageAnnotations,
+    LinePrimitive,
+    LinePrimitiveLineType,
+    Point2,
+    Point3,
+    PointsAnnotation,
+    PointsAnnotationType,
+    Pose,
+    PoseInFrame,
+    Quaternion,
+    SceneEntity,
+    SceneEntityDeletion,
+    SceneEntityDeletionType,
+    SceneUpdate,
+    TextAnnotation,
+    TextPrimitive,
+    Timestamp,
+    Vector3,
+)
+
+from facing.core.geometry import CameraModel
+from facing.service.serving.plan_schemas import PoseOut, RobotPoseIn
+from facing.service.serving.schemas import TrackedPersonOut
+
+MAP, BASE, CAMERA, OPTICAL = "map", "base_link", "camera", "camera_optical"
+# The live page's colours, by track id, so that a person has one colour in both views.
+COLOURS = ["#4287f5", "#f58230", "#3cb44b", "#e6194b", "#911eb4", "#46f0f0", "#f032e6", "#d2f53c"]
+LABEL_FONT_PX = 13.0
+LABEL_CHAR_PX = 7.5  # a label's width per character at LABEL_FONT_PX, near enough to keep labels apart
+# camera → camera_optical: the image's axes (x right, y down, z forward) in REP-103's (x forward, y left, z up).
+OPTICAL_ROTATION = Quaternion(x=-0.5, y=0.5, z=-0.5, w=0.5)
+
+
+def timestamp(seconds: float) -> Timestamp:
+    whole = math.floor(seconds)
+    return Timestamp(whole, min(int(round((seconds - whole) * 1e9)), 999_999_999))
+
+
+def colour(track_id: int, alpha: float = 1.0) -> Color:
+    hex_colour = COLOURS[track_id % len(COLOURS)]
+    r, g, b = (int(hex_colour[i : i + 2], 16) / 255 for i in (1, 3, 5))
+    return Color(r=r, g=g, b=b, a=alpha)
+
+
+def yaw_rotation(yaw: float) -> Quaternion:
+    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+
+
+def floor_pose(x: float, y: float, yaw: float, z: float = 0.0) -> Pose:
+    return Pose(position=Vector3(x=x, y=y, z=z), orientation=yaw_rotation(yaw))
+
+
+def transforms(at_s: float, robot: RobotPoseIn | None, camera: CameraModel | None) -> FrameTransforms:
+    """map → base_link where the robot's pose is known; base_link → camera → camera_optical where the camera is."""
+    stamp = timestamp(at_s)
+    made: list[FrameTransform] = []
+    if robot is not None:
+        made.append(
+            FrameTransform(
+                timestamp=stamp,
+                parent_frame_id=MAP,
+                child_frame_id=BASE,
+                translation=Vector3(x=robot.x, y=robot.y, z=0.0),
+                rotation=yaw_rotation(robot.yaw),
+            )
+        )
+    if camera is not None:
+        # A positive pitch about y turns +x (forward) down: the camera looks down (CameraModel).
+        pitch = Quaternion(x=0.0, y=math.sin(camera.pitch_rad / 2), z=0.0, w=math.cos(camera.pitch_rad / 2))
+        made.append(
+            FrameTransform(
+                timestamp=stamp,
+                parent_frame_id=BASE,
+                child_frame_id=CAMERA,
+                translation=Vector3(x=0.0, y=0.0, z=camera.height_m),
+                rotation=pitch,
+            )
+        )
+        made.append(
+            FrameTransform(
+                timestamp=stamp,
+                parent_frame_id=CAMERA,
+                child_frame_id=OPTICAL,
+                translation=Vector3(x=0.0, y=0.0, z=0.0),
+                rotation=OPTICAL_ROTATION,
+            )
+        )
+    return FrameTransforms(transforms=made)
+
+
+def calibration(at_s: float, camera: CameraModel, width: int, height: int) -> CameraCalibration:
+    """The pinhole model of ``camera`` (no distortion), so that Foxglove's 3D panel can show the image in the scene."""
+    fx, fy, cx, cy = camera.fx, camera.fy, camera.cx, camera.cy
+    return CameraCalibration(
+        timestamp=timestamp(at_s),
+        frame_id=OPTICAL,
+        width=width,
+        height=height,
+        distortion_model="plumb_bob",
+        D=[0.0] * 5,
+        K=[fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0],
+        R=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        P=[fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+    )
+
+
+def image_format(data: bytes) -> str | None:
+    """``jpeg`` or ``png`` for bytes Foxglove can show as they are, else None."""
+    if data.startswith(b"\xff\xd8\xff"):
+        return "jpeg"
+    if data.startswith(b"\x89PNG\r\n\x1a\n"):
+        return "png"
+    return None
+
+
+def compressed_image(at_s: float, data: bytes, format_name: str) -> CompressedImage:
+    return CompressedImage(timestamp=timestamp(at_s), frame_id=OPTICAL, data=data, format=format_name)
+
+
+def shown_theta(person: TrackedPersonOut) -> float:
+    """The θ the views show: the track's fused one, as the live page does."""
+    return person.fused.continuous_deg
+
+
+def label(person: TrackedPersonOut) -> str:
+    return f"#{person.track_id} {round(shown_theta(person))}° c{person.orientation.class_}"
+
+
+@dataclass(frozen=True)
+class LabelBox:
+    x: float
+    y: float  # the text's baseline
+    width: float
+    height: float
+
+    def overlaps(self, other: LabelBox) -> bool:
+        return (
+            self.x < other.x + other.width
+            and other.x < self.x + self.width
+            and self.y - self.height < other.y
+            and other.y - other.height < self.y
+        )
+
+
+def place_labels(boxes: Sequence[Sequence[float]], texts: Sequence[str], image_height: float) -> list[LabelBox]:
+    """Where each person's label goes: above its box where that is free, else the nearest free row
+    above or below it, so that neighbours' labels never print over each other. Taller people (nearer
+    the camera) are placed first and keep the place above their box."""
+    line = LABEL_FONT_PX + 3
+    order = sorted(range(len(boxes)), key=lambda i: -boxes[i][3])
+    placed: dict[int, LabelBox] = {}
+    for i in order:
+        x, y, _, _ = boxes[i]
+        width = LABEL_CHAR_PX * len(texts[i])
+        home = max(line, y - 4)
+        # Rows in turn away from the box's top: above first, then below.
+        for step in range(2 * len(boxes) + 1):
+            shift = (step + 1) // 2 * (-1 if step % 2 else 1)
+            baseline = home + shift * line
+            if baseline < line or baseline > max(image_height, line):
+                continue
+            candidate = LabelBox(x, baseline, width, line)
+            if not any(candidate.overlaps(other) for other in placed.values()):
+                placed[i] = candidate
+                break
+        else:
+            placed[i] = LabelBox(x, home, width, line)  # no free row in reach: overlap rather than vanish
+    return [placed[i] for i in range(len(boxes))]
+
+
+def image_annotations(at_s: float, persons: Sequence[TrackedPersonOut], image_height: int) -> ImageAnnotations:
+    """Each person's box, an arrow where they face and a label (track id, θ, class) on the image."""
+    stamp = timestamp(at_s)
+    texts = [label(p) for p in persons]
+    labels = place_labels([p.box for p in persons], texts, image_height)
+    points: list[PointsAnnotation] = []
+    texts_out: list[TextAnnotation] = []
+    for person, text, where in zip(persons, texts, labels):
+        x, y, w, h = person.box
+        tint = colour(person.track_id)
+        corners = [Point2(x=x, y=y), Point2(x=x + w, y=y), Point2(x=x + w, y=y + h), Point2(x=x, y=y + h)]
+        points.append(
+            PointsAnnotation(timestamp=stamp, type=PointsAnnotationType.LineLoop, points=corners, outline_color=tint, thickness=2.0)
+        )
+        theta = math.radians(shown_theta(person))
+        length = max(14.0, 0.6 * w + 8)
+        sx, sy = x + w / 2, y + h / 3
+        shaft = [Point2(x=sx, y=sy), Point2(x=sx + length * math.sin(theta), y=sy + length * math.cos(theta))]
+        points.append(
+            PointsAnnotation(timestamp=stamp, type=PointsAnnotationType.LineList, points=shaft, outline_color=tint, thickness=3.0)
+        )
+        texts_out.append(
+            TextAnnotation(
+                timestamp=stamp,
+                position=Point2(x=where.x, y=where.y),
+                text=text,
+                font_size=LABEL_FONT_PX,
+                text_color=tint,
+                background_color=Color(r=0.0, g=0.0, b=0.0, a=0.6),
+            )
+        )
+    return ImageAnnotations(points=points, texts=texts_out)
+
+
+def in_map(robot: RobotPoseIn | None, x: float, y: float) -> tuple[float, float]:
+    """A base_link point in the scene's frame: the map's where the robot's pose is known."""
+    if robot is None:
+        return x, y
+    c, s = math.cos(robot.yaw), math.sin(robot.yaw)
+    return robot.x + c * x - s * y, robot.y + s * x + c * y
+
+
+def scene_frame(robot: RobotPoseIn | None) -> str:
+    return BASE if robot is None else MAP
+
+
+def pose_arrow(pose: PoseOut, tint: Color) -> ArrowPrimitive:
+    return ArrowPrimitive(
+        pose=floor_pose(pose.x, pose.y, pose.yaw, 0.02),
+        shaft_length=0.35,
+        shaft_diameter=0.05,
+        head_length=0.15,
+        head_diameter=0.12,
+        color=tint,
+    )
+
+
+def person_entity(
+    at_s: float, person: TrackedPersonOut, robot: RobotPoseIn | None, trail: Iterable[tuple[float, float]]
+) -> SceneEntity | None:
+    """A person on the floor: an arrow where they face, their label, their trail, and their goal
+    (a bright arrow) and second look (a faint one) where the planner gave them; None off the floor."""
+    if person.position is None:
+        return None
+    at = person.position
+    x, y = in_map(robot, at.x, at.y)
+    yaw = at.facing_yaw + (robot.yaw if robot is not None else 0.0)
+    tint = colour(person.track_id)
+    arrows = [
+        ArrowPrimitive(
+            pose=floor_pose(x, y, yaw, 0.05), shaft_length=0.45, shaft_diameter=0.08, head_length=0.2, head_diameter=0.18, color=tint
+        )
+    ]
+    if person.goal is not None:
+        arrows.append(pose_arrow(person.goal, tint))
+    if person.second_look is not None:
+        arrows.append(pose_arrow(person.second_look, colour(person.track_id, 0.4)))
+    points = [Point3(x=px, y=py, z=0.01) for px, py in trail]
+    lines = [LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=0.04, points=points, color=tint)] if len(points) > 1 else []
+    text = TextPrimitive(
+        pose=floor_pose(x, y, 0.0, 1.9), billboard=True, font_size=14.0, scale_invariant=True, color=tint, text=label(person)
+    )
+    return SceneEntity(
+        timestamp=timestamp(at_s), frame_id=scene_frame(robot), id=f"person-{person.track_id}", arrows=arrows, lines=lines, texts=[text]
+    )
+
+
+def scene_update(
+    at_s: float, persons: Sequence[TrackedPersonOut], robot: RobotPoseIn | None, trails: dict[int, list[tuple[float, float]]]
+) -> SceneUpdate:
+    """Every person on the floor this frame; the people of the frame before are deleted first."""
+    entities = [e for p in persons if (e := person_entity(at_s, p, robot, trails.get(p.track_id, []))) is not None]
+    return SceneUpdate(deletions=[SceneEntityDeletion(timestamp=timestamp(at_s), type=SceneEntityDeletionType.All)], entities=entities)
+
+
+def pose_in_frame(at_s: float, pose: PoseOut) -> PoseInFrame:
+    return PoseInFrame(timestamp=timestamp(at_s), frame_id=pose.frame_id, pose=floor_pose(pose.x, pose.y, pose.yaw))
+
+
+def nearest_placed(persons: Sequence[TrackedPersonOut]) -> TrackedPersonOut | None:
+    """The nearest person with a goal: whose goal and second look the robot is sent to."""
+    placed = [p for p in persons if p.goal is not None and p.position is not None]
+    return min(placed, key=lambda p: p.position.range_m if p.position is not None else math.inf, default=None)
