@@ -12,6 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
+import httpx
 import pytest
 from playwright.sync_api import Browser, sync_playwright
 
@@ -163,3 +164,71 @@ def test_the_clients_annotated_webm_plays_in_the_browser(browser: Browser, tmp_p
     finally:
         page.close()
     assert size[:2] == [320, 240] and size[2] > 1.5
+
+
+# vtest.avi's camera (PETS09, about 7 m up, looking down) at the page's 640 × 480.
+PETS_CAMERA = '{"fx": 667, "fy": 667, "cx": 320, "cy": 240, "height_m": 7.0, "pitch_rad": 0.6}'
+FLOOR_SCREENSHOT = REPO / "runs" / "e2e" / "page-floor.png"
+
+COUNT_FLOOR_PIXELS = """() => {
+  const canvas = document.getElementById("floor");
+  const data = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
+  const palette = [[66, 135, 245], [245, 130, 48], [60, 180, 75], [230, 25, 75], [145, 30, 180], [70, 240, 240], [240, 50, 230], [210, 245, 60]];
+  const counts = { people: 0, gold: 0, mapFree: 0 };
+  for (let i = 0; i < data.length; i += 4) {
+    const [r, g, b] = [data[i], data[i + 1], data[i + 2]];
+    if (palette.some(([pr, pg, pb]) => r === pr && g === pg && b === pb)) counts.people++;
+    else if (r === 255 && g === 215 && b === 0) counts.gold++;
+    else if (r === g && g === b && r >= 120 && r <= 136) counts.mapFree++;  // free cells, white at 45 % over the background
+  }
+  return counts;
+}"""
+
+
+def test_the_bird_s_eye_view_draws_people_trails_goal_second_look_and_the_map(browser: Browser, server_url: str) -> None:
+    # A hall in front of the robot (x from −5 to 35 m, y ±15 m), a pillar in it 20 m ahead, beyond the people.
+    width, height = 400, 300
+    cells = [0] * (width * height)
+    for row in range(140, 160):
+        for column in range(250, 270):
+            cells[row * width + column] = 100
+    hall = {"resolution": 0.1, "origin": [-5.0, -15.0, 0.0], "width": width, "height": height, "data": cells}
+    assert httpx.put(f"{server_url}/v1/maps/e2e-hall", json=hall, timeout=30).status_code in (200, 201)
+    page = browser.new_page(viewport={"width": 1250, "height": 900})
+    errors: list[str] = []
+    page.on("pageerror", lambda error: errors.append(str(error)))
+    try:
+        page.goto(f"{server_url}/")
+        page.fill("#camera", PETS_CAMERA)
+        page.fill("#robot", "0,0,0")
+        page.fill("#map", "e2e-hall")
+        page.click("#start")
+        page.wait_for_function(
+            "facing.floor.arrows > 0 && facing.floor.trails > 0 && facing.floor.goal && facing.floor.secondLook && facing.floor.map",
+            timeout=120_000,
+        )
+        counts = page.evaluate(COUNT_FLOOR_PIXELS)
+        assert counts["people"] > 30 and counts["gold"] > 10 and counts["mapFree"] > 5_000, counts
+        labels = page.evaluate("facing.labels")
+        for i, a in enumerate(labels):  # on the camera view, no two labels print over each other
+            for b in labels[i + 1 :]:
+                assert not (a["x"] < b["x"] + b["w"] and b["x"] < a["x"] + a["w"] and abs(a["y"] - b["y"]) < 16), (a, b)
+        FLOOR_SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(FLOOR_SCREENSHOT))
+        assert FLOOR_SCREENSHOT.stat().st_size > 10_000
+        page.click("#stop")
+        assert not errors, errors
+    finally:
+        page.close()
+        httpx.delete(f"{server_url}/v1/maps/e2e-hall", timeout=30)
+
+
+def test_a_bad_camera_model_is_said_on_the_page(browser: Browser, server_url: str) -> None:
+    page = browser.new_page()
+    try:
+        page.goto(f"{server_url}/")
+        page.fill("#camera", "{not json")
+        page.click("#start")
+        page.wait_for_function("document.getElementById('status').textContent.startsWith('bad stream settings')", timeout=10_000)
+    finally:
+        page.close()

@@ -6,6 +6,7 @@ import io
 import math
 from pathlib import Path
 
+import cv2
 import httpx
 import numpy as np
 import pytest
@@ -176,3 +177,21 @@ def test_maps_in_the_maps_dir_are_served_from_the_start(tmp_path: Path) -> None:
         assert body.status_code == 200 and body.json()["goal"] is not None
     finally:
         stop(process)
+
+
+def test_a_stored_map_is_served_as_map_server_draws_it(http: httpx.Client) -> None:
+    walled = walled_map()
+    cells = np.array(walled["data"]).reshape(80, 80)
+    cells[:10, :10] = -1  # unknown near the origin: the picture's bottom-left corner
+    assert http.put("/v1/maps/picture-test", json={**walled, "data": cells.reshape(-1).tolist()}).status_code in (200, 201)
+    try:
+        response = http.get("/v1/maps/picture-test/image")
+        assert response.status_code == 200 and response.headers["content-type"] == "image/png"
+        picture = cv2.imdecode(np.frombuffer(response.content, np.uint8), cv2.IMREAD_UNCHANGED)
+        assert picture.shape == (80, 80)
+        assert (picture[:, 47:51] == 0).all() and (picture[:70, :10] == 254).all()
+        assert (picture[70:, :10] == 205).all()  # +y up: the grid's first rows are the picture's last
+    finally:
+        http.delete("/v1/maps/picture-test")
+    missing = http.get("/v1/maps/picture-test/image")
+    assert missing.status_code == 404 and "picture-test" in missing.json()["error"]["message"]

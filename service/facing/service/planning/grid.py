@@ -160,13 +160,19 @@ def load_map_server(yaml_path: Path, max_cells: int = 4096 * 4096) -> OccupancyG
         raise MapError(f"{yaml_path} is not a readable map_server map: {exc}") from exc
 
 
-def save_map_server(grid: OccupancyGrid, yaml_path: Path) -> None:
-    """map_server's files: free white (254), occupied black (0), unknown grey (205)."""
+def map_picture(grid: OccupancyGrid) -> NDArray[np.uint8]:
+    """The map as map_server draws it: free white (254), occupied black (0), unknown grey (205),
+    the top row at the far +y edge (the grid's last row)."""
     pixels = np.full(grid.cells.shape, 205, dtype=np.uint8)
     pixels[grid.cells == FREE] = 254
     pixels[grid.cells >= 65] = 0
+    return np.ascontiguousarray(pixels[::-1])
+
+
+def save_map_server(grid: OccupancyGrid, yaml_path: Path) -> None:
+    """map_server's files: ``map_picture`` as PGM, and its YAML."""
     image_path = yaml_path.with_suffix(".pgm")
-    Image.fromarray(pixels[::-1]).save(image_path)
+    Image.fromarray(map_picture(grid)).save(image_path)
     meta = {
         "image": image_path.name,
         "resolution": grid.resolution,

@@ -46,6 +46,11 @@ def draw_plan(grid: OccupancyGrid, plan: Plan, person: Pose2D, robot: Pose2D, ma
     if plan.goal is not None:
         cv2.drawMarker(image, pixel(plan.goal.x, plan.goal.y), (0, 0, 255), cv2.MARKER_STAR, 6 * scale, 2)
         arrow(image, pixel(plan.goal.x, plan.goal.y), plan.goal.yaw, 0.4 / grid.resolution * scale, (0, 0, 255))
+    return encode_png(image)
+
+
+def encode_png(image: NDArray[np.uint8]) -> bytes:
+    """PNG bytes of a grey or BGR image."""
     ok, png = cv2.imencode(".png", image)
     if not ok:
         raise RuntimeError("PNG encoding failed")

@@ -7,9 +7,11 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, File, Request, Response
 from pydantic import ValidationError
+from starlette.concurrency import run_in_threadpool
 
 from facing.core import errors
-from facing.service.planning.grid import MapError, OccupancyGrid, grid_from_map_server, grid_from_message
+from facing.service.planning.grid import MapError, OccupancyGrid, grid_from_map_server, grid_from_message, map_picture
+from facing.service.planning.plan_image import encode_png
 from facing.service.serving.http.deps import Accepts, RuntimeDep
 from facing.service.serving.maps import check_map_id
 from facing.service.serving.plan_schemas import MapIn, MapOut
@@ -93,6 +95,17 @@ async def list_maps(runtime: RuntimeDep) -> list[MapOut]:
 @router.get("/v1/maps/{map_id}", response_model=MapOut, responses=error_responses(404))
 async def get_map(map_id: str, runtime: RuntimeDep) -> MapOut:
     return MapOut.describe(map_id, runtime.maps.get(map_id))
+
+
+@router.get(
+    "/v1/maps/{map_id}/image", response_class=Response, responses={200: {"content": {"image/png": {}}}, **error_responses(404)}
+)
+async def get_map_image(map_id: str, runtime: RuntimeDep) -> Response:
+    """The stored map as PNG, as map_server draws it: free white, occupied black, unknown grey, +y up
+    (its bottom-left corner is the map's origin). The live page draws it under its bird's-eye view."""
+    grid = runtime.maps.get(map_id)
+    png = await run_in_threadpool(encode_png, map_picture(grid))
+    return Response(png, media_type="image/png")
 
 
 @router.delete("/v1/maps/{map_id}", status_code=204, response_class=Response, responses=error_responses(404))
