@@ -5,13 +5,21 @@ from __future__ import annotations
 import json
 import math
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
+import cv2
 import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+from websockets.sync.client import connect
 
+from tests.foxglove_client import connect_foxglove, read_recording
+from tests.frames import encode, frame_rgb
+from tests.integration.conftest import REPO, free_port, stop, wait_ready
 from tests.test_readme import README
 
 pytestmark = pytest.mark.slow
@@ -158,10 +166,69 @@ def test_the_cli_examples_run_where_the_machine_allows(server_url: str, tmp_path
     assert (tmp_path / "annotated.webm").stat().st_size > 0
 
 
-def test_the_robots_example_runs_as_written(tmp_path: Path) -> None:
-    (block,) = blocks(section("Robots: ROS 2 bags"), "sh")
+ROBOTS = "Robots: ROS 2 bags, Foxglove, a bird's-eye view"
+
+
+def subsection(text: str, heading: str) -> str:
+    start = text.index(f"\n### {heading}\n")
+    end = text.find("\n### ", start + 1)
+    return text[start : end if end > 0 else None]
+
+
+def served_as_written(command: str, tmp_path: Path) -> tuple[subprocess.Popen[bytes], str]:
+    """A README command that starts the server, started as written but on free ports (the README's
+    Foxglove port, 8765, replaced too), and ready."""
+    words = shlex.split(command.replace(".venv/bin/python", sys.executable))
+    foxglove = str(free_port())
+    words = [foxglove if w == "8765" else w for w in words]
+    port = free_port()
+    with (tmp_path / "server.log").open("wb") as log:
+        process = subprocess.Popen([*words, "--server.port", str(port)], cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{port}"
+    wait_ready(process, url)
+    return process, foxglove
+
+
+def test_the_bag_examples_run_as_written(tmp_path: Path) -> None:
+    robots = section(ROBOTS)
+    (bags,) = blocks(subsection(robots, "ROS 2 bags"), "sh")
     (tmp_path / "runs").mkdir()
-    output = run_example(block, "http://127.0.0.1:8000", tmp_path)
+    output = run_example(bags, "http://127.0.0.1:8000", tmp_path)
     assert "wrote 20 frames on /camera/image_raw to runs/vtest-bag" in output
     assert "20 frames of /camera/image_raw" in output and "written to runs/vtest-facing" in output
     assert list((tmp_path / "runs" / "vtest-facing").glob("*.mcap"))
+    with AnyReader([tmp_path / "runs" / "vtest-facing"], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+        topics = {c.topic: reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()}
+    assert {"/facing/persons", "/facing/positions", "/facing/markers", "/facing/goal", "/camera/image_raw"} <= set(topics)
+    assert topics["/facing/goal"].header.frame_id == "map"
+    # The Foxglove recording of the same bag, as the Foxglove part shows it.
+    _, record = blocks(subsection(robots, "A live Foxglove view"), "sh")
+    run_example(record, "http://127.0.0.1:8000", tmp_path)
+    recorded = {r.topic for r in read_recording(tmp_path / "runs" / "vtest-view.mcap")}
+    assert {"/facing/bag/image", "/facing/bag/annotations", "/facing/bag/scene", "/facing/bag/goal", "/facing/bag/tf"} <= recorded
+
+
+def test_the_foxglove_server_example_runs_as_written(tmp_path: Path) -> None:
+    live, _ = blocks(subsection(section(ROBOTS), "A live Foxglove view"), "sh")
+    assert "--foxglove.port 8765" in live
+    process, foxglove_port = served_as_written(live.strip(), tmp_path)
+    try:
+        with connect_foxglove(int(foxglove_port)) as client:
+            assert client.server_info["name"] == "facing"
+    finally:
+        stop(process)
+
+
+def test_the_birds_eye_example_gives_the_page_floor_positions_and_goals(tmp_path: Path) -> None:
+    (command,) = blocks(subsection(section(ROBOTS), "The bird's-eye view on the live page"), "sh")
+    process, _ = served_as_written(command.strip(), tmp_path)
+    port = process.args[-1]  # type: ignore[index]  # the --server.port given last
+    try:
+        with connect(f"ws://127.0.0.1:{port}/v1/stream", max_size=None) as ws:
+            ws.send(json.dumps({"type": "config", "robot": {"x": 0.0, "y": 0.0, "yaw": 0.0}}))  # as the page sends it
+            ws.recv(timeout=30)
+            ws.send(encode(cv2.resize(frame_rgb(100), (640, 480), interpolation=cv2.INTER_AREA)))
+            answer = json.loads(ws.recv(timeout=60))
+    finally:
+        stop(process)
+    assert answer["persons"] and all(p["position"] is not None and p["goal"] is not None for p in answer["persons"])

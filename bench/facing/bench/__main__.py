@@ -264,14 +264,16 @@ def bag_section(report: dict[str, Any]) -> str:
         return ""
     stream = next((r for r in report.get("stream", []) if r.get("resolution") == "768×576" and r.get("fps") == 30.0), None)
     beside = (
-        f" The stream at 768×576, sent at 30 fps, answered {stream['answered']} of {stream['frames_sent']} frames in that table's run."
+        f" In the stream table's run, the stream at 768×576 sent at 30 fps answered {stream['answered']} of {stream['frames_sent']} frames."
         if stream
         else ""
     )
-    return f"""## ROS bags: the bag command's frames per second
+    return f"""## ROS bags: the bag command's frames per second, beside the stream's
 
-{made_by(report, "bag")}`python -m facing.service.robots.bag` on bags of vtest.avi frames, in process, every frame
-detected whole and every person given landmarks (a bag is not read against the clock).{beside}
+{made_by(report, "bag")}`bag` rows: `python -m facing.service.robots.bag` on bags of vtest.avi frames, in process, every
+frame detected whole and every person given landmarks (a bag is not read against the clock).
+`stream` rows: the same frames through a real server's `WS /v1/stream`, each sent once the one
+before is answered.{beside}
 
 {table(report["bag"])}
 

@@ -1,6 +1,6 @@
 """The ROS bag command's speed on a bag of vtest.avi frames (``python -m facing.bench --only bag``):
 frames per second through ``facing.service.robots.bag``, raw and JPEG frames, MCAP and sqlite3,
-beside what the stream table measures over the WebSocket."""
+beside the same frames through a real server's stream, each sent once the one before is answered."""
 
 from __future__ import annotations
 
@@ -9,6 +9,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+import cv2
+
+from facing.bench.serving import start_server, stream_lockstep
 from facing.model import pets
 from facing.service.robots.bag import run_bag
 from facing.service.robots.camera_bag import video_frames, write_camera_bag
@@ -28,11 +31,35 @@ def bench_bags(frames: int = FRAMES) -> list[dict[str, Any]]:
                 seconds = time.perf_counter() - started
                 rows.append(
                     {
-                        "bag": f"{frames} vtest.avi frames, 768×576, {'JPEG (CompressedImage)' if compressed else 'rgb8 (Image)'}, {storage}",
+                        "run": f"bag: {frames} vtest.avi frames, 768×576, {'JPEG (CompressedImage)' if compressed else 'rgb8 (Image)'}, {storage}",
                         "frames": done.frames,
                         "persons": done.persons,
                         "fps": round(done.frames / seconds, 2),
                     }
                 )
                 print(rows[-1])
+    rows += bench_stream_beside(frames)
+    return rows
+
+
+def bench_stream_beside(frames: int) -> list[dict[str, Any]]:
+    """The same frames as JPEG through a real server's stream, lock-step: as it schedules them by
+    default (its 150 ms budget: strips, landmarks as the budget allows), and detecting every frame whole."""
+    jpegs = [
+        cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes()
+        for _, rgb in video_frames(pets.default_video_path(), frames)
+    ]
+    process, url = start_server()
+    rows = []
+    try:
+        stream_lockstep(url, jpegs[:5])  # warm the server's first-call costs away
+        for label, config in (
+            ("stream: the same frames (JPEG), each sent once the one before is answered, as the stream schedules them", None),
+            ("stream: the same, detecting every frame whole (detect_every 1)", {"detect_every": 1}),
+        ):
+            rows.append({"run": label, **stream_lockstep(url, jpegs, config)})
+            print(rows[-1])
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
     return rows

@@ -90,3 +90,25 @@ def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float, size:
         "age_p50_ms": round(percentile(ages, 50), 1),
         "age_p95_ms": round(percentile(ages, 95), 1),
     }
+
+
+def stream_lockstep(url: str, jpegs: list[bytes], config: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Every frame through a stream, each sent once the one before is answered: the stream's own
+    pace, as a bag is read at its. Frames per second, and the persons answered."""
+    from websockets.sync.client import connect
+
+    persons = 0
+    with connect(url.replace("http", "ws") + "/v1/stream", max_size=None) as ws:
+        if config:
+            ws.send(json.dumps({"type": "config", **config}))
+            json.loads(ws.recv(timeout=30))
+        started = time.perf_counter()
+        for i, jpeg in enumerate(jpegs):
+            ws.send(json.dumps({"type": "frame", "frame_id": i, "timestamp": i / 10}))
+            ws.send(jpeg)
+            answer = json.loads(ws.recv(timeout=60))
+            if answer.get("type") != "result":
+                raise RuntimeError(f"the stream refused frame {i}: {answer}")
+            persons += len(answer["persons"])
+        seconds = time.perf_counter() - started
+    return {"frames": len(jpegs), "persons": persons, "fps": round(len(jpegs) / seconds, 2)}

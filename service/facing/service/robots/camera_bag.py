@@ -109,6 +109,14 @@ def video_frames(video: Path, count: int, fps: float | None = None) -> Iterable[
         capture.release()
 
 
+def intrinsics_of(text: str) -> tuple[float, float, float, float]:
+    try:
+        fx, fy, cx, cy = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--intrinsics takes fx,fy,cx,cy in pixels, not {text!r}") from None
+    return fx, fy, cx, cy
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m facing.service.robots.camera_bag", description=__doc__.splitlines()[0])
     parser.add_argument("video", type=Path)
@@ -117,8 +125,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--topic", default="/camera/image_raw")
     parser.add_argument("--compressed", action="store_true", help="sensor_msgs/msg/CompressedImage (JPEG) instead of Image (rgb8)")
     parser.add_argument("--storage", choices=sorted(STORAGES), default="mcap")
+    parser.add_argument(
+        "--intrinsics", type=intrinsics_of, help="fx,fy,cx,cy in pixels: a sensor_msgs/msg/CameraInfo beside the images (floor positions)"
+    )
     args = parser.parse_args(argv)
-    written = write_camera_bag(args.out, video_frames(args.video, args.frames), args.topic, args.compressed, args.storage)
+    frames = list(video_frames(args.video, args.frames))
+    intrinsics = None
+    if args.intrinsics is not None and frames:
+        height, width = frames[0][1].shape[:2]
+        fx, fy, cx, cy = args.intrinsics
+        intrinsics = Intrinsics(fx, fy, cx, cy, width, height)
+    written = write_camera_bag(args.out, frames, args.topic, args.compressed, args.storage, intrinsics)
     print(f"wrote {written} frames on {args.topic} to {args.out}")
 
 

@@ -97,9 +97,7 @@ async def get_map(map_id: str, runtime: RuntimeDep) -> MapOut:
     return MapOut.describe(map_id, runtime.maps.get(map_id))
 
 
-@router.get(
-    "/v1/maps/{map_id}/image", response_class=Response, responses={200: {"content": {"image/png": {}}}, **error_responses(404)}
-)
+@router.get("/v1/maps/{map_id}/image", response_class=Response, responses={200: {"content": {"image/png": {}}}, **error_responses(404)})
 async def get_map_image(map_id: str, runtime: RuntimeDep) -> Response:
     """The stored map as PNG, as map_server draws it: free white, occupied black, unknown grey, +y up
     (its bottom-left corner is the map's origin). The live page draws it under its bird's-eye view."""
