@@ -86,7 +86,7 @@ def bench_detection(frames: dict[int, np.ndarray], gt: pets.GroundTruth, data_di
 
 def bench_classifier(model_path: Path, repeats: int = 200) -> list[dict[str, Any]]:
     """ONNX Runtime latency and throughput of the bundled net on random crops, one thread."""
-    classifier = OrientationClassifier.load(model_path, threads=1)
+    classifier = OrientationClassifier.load(model_path)
     size = classifier.config.input_size
     rng = np.random.default_rng(0)
     rows = []
@@ -116,7 +116,7 @@ def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, An
     """The bare pipeline and one REST client, interleaved call by call (so drifts in the shared
     machine's load fall on both alike), then REST at concurrency 4 and 16."""
     settings = load_settings([])
-    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
     perceiver = Perceiver.configured(settings, classifier, detectors_for(settings)[settings.detectors.default])
     bare: list[float] = []
     served: list[float] = []
@@ -336,7 +336,7 @@ honest measure of the net.
 def tracking_report() -> dict[str, Any]:
     """Every PETS frame as a stream that detects on each, with the default settings: identity and orientation."""
     settings = load_settings([])
-    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
     all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
     tracked = tracking.replay(all_frames, Perceiver.configured(settings, classifier, detectors_for(settings)[settings.detectors.default]))
@@ -437,7 +437,7 @@ def main(argv: list[str] | None = None) -> None:
     print(json.dumps(eyelevel_report, indent=1))
     variants_report = variants.run(args.mediapipe_python, heavy_landmark_model=args.heavy_landmark_model, face_model=args.face_model)
     robot_report = robot.bench_robot()
-    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
     tracked_report = tracking_report()
     print(json.dumps(tracked_report, indent=1))
 

@@ -42,7 +42,7 @@ def fit(every: int = 4) -> dict[str, Any]:
     from facing.service.serving.settings import load_settings
 
     settings = load_settings([])
-    detector = CenterNetDetector(settings.detectors.own(CENTERNET).model_path, threads=settings.server.onnx_threads)
+    detector = CenterNetDetector(settings.detectors.own(CENTERNET).model_path, onnx=settings.server.onnx())
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
     numbers = sorted(set(range(1, int(gt.frame.max()) + 1, every)))
     frames = pets.read_frames(pets.default_video_path(), set(numbers))

@@ -336,9 +336,9 @@ class Models:
     @classmethod
     def bundled(cls) -> Models:
         return cls(
-            OrientationClassifier.load(BUNDLED_MODEL, threads=1),
-            MoveNetDetector(BUNDLED_MOVENET, threads=1),
-            BodyLandmarker.load(BUNDLED_BLAZEPOSE, threads=1),
+            OrientationClassifier.load(BUNDLED_MODEL),
+            MoveNetDetector(BUNDLED_MOVENET),
+            BodyLandmarker.load(BUNDLED_BLAZEPOSE),
         )
 
 

@@ -23,7 +23,7 @@ import numpy as np
 import onnxruntime as ort
 from numpy.typing import NDArray
 
-from facing.core.onnx_sessions import cpu_session
+from facing.core.onnx_sessions import OnnxOptions, open_session
 from facing.service.perception.landmarks import Region, sigmoid
 
 FACE_INPUT = 128
@@ -67,8 +67,8 @@ class FaceDetector:
         self.anchors = face_anchors()
 
     @classmethod
-    def load(cls, path: Path, threads: int = 1) -> FaceDetector:
-        return cls(cpu_session(path, threads))
+    def load(cls, path: Path, onnx: OnnxOptions | None = None) -> FaceDetector:
+        return cls(open_session(path, onnx))
 
     @staticmethod
     def input_tensor(image: NDArray[np.uint8], square: Region) -> NDArray[np.float32]:

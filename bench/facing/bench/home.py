@@ -628,7 +628,7 @@ def perceptions(settings: Settings, names: list[str]) -> list[Sight]:
     FACING_LANDMARKS__KEYPOINT_KAPPA=6``), looking twice (the plan's ``second_look``) or once; the same at
     the service's default κ, MoveNet with the whole frame's keypoints, MoveNet's boxes alone, and
     HOG at close range: all of these look once."""
-    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
     movenet = detector_for(settings.changed({"detectors": {"default": "movenet"}}))
     refining = detector_for(settings.changed(ROBOT_MOVENET))
 

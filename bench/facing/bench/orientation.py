@@ -54,7 +54,7 @@ def square_crops(labels: pets.Labels, context: float = 1.3) -> NDArray[np.uint8]
 
 def cnn_row(model_path: Path, labels: pets.Labels) -> tuple[dict[str, Any], NDArray[np.float32]]:
     """The CNN's row, and its probabilities for each labelled box."""
-    classifier = OrientationClassifier.load(model_path, threads=1)
+    classifier = OrientationClassifier.load(model_path)
     crops = build_crop_set(labels, classifier.config)
     classifier.classify(crops.images[:32])
 
@@ -168,7 +168,7 @@ def movenet_rows(
 def landmark_rows(labels: pets.Labels, probabilities: NDArray[np.floating], keypoints: list[float | None]) -> list[dict[str, Any]]:
     """BlazePose's θ on each labelled box, alone and weighed in as the service weighs it in
     (``pipeline.fused_orientation``), with and without MoveNet's whole-frame keypoints."""
-    landmarker = BodyLandmarker.load(BUNDLED_BLAZEPOSE, threads=1)
+    landmarker = BodyLandmarker.load(BUNDLED_BLAZEPOSE)
     frames = pets.read_frames(pets.default_video_path(), {int(f) for f in labels.frame})
     readings, times = [], []
     for number, box in zip(labels.frame, labels.box):

@@ -275,7 +275,7 @@ def run(
         "question_a": question_a,
         "question_b": question_b,
     }
-    heavy = None if heavy_landmark_model is None else BodyLandmarker.load(heavy_landmark_model, threads=1)
+    heavy = None if heavy_landmark_model is None else BodyLandmarker.load(heavy_landmark_model)
     if heavy is not None:
         heavy_pass, heavy_ms = landmark_readings(persons, images, heavy)
         progress(f"F2: BlazePose heavy, {heavy_ms:.1f} ms a person")
@@ -290,7 +290,7 @@ def run(
         )
         ms_f = {"F1": round(one_ms, 1), "F2": round(heavy_ms, 1), "F3": round(one_ms + heavy_ms, 1)}
         report["question_f"] = {**question_f, "ms_per_person": ms_f}
-    faces = None if face_model is None else FaceDetector.load(face_model, threads=1)
+    faces = None if face_model is None else FaceDetector.load(face_model)
     if faces is not None:
         scored_faces, face_ms = face_scores(persons, images, one_pass, faces)
         progress(f"G: faces in {sum(s >= 0.5 for s, _ in scored_faces)} of {len(persons)} head squares, {face_ms:.1f} ms a person")

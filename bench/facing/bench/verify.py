@@ -71,7 +71,7 @@ def measure(every: int, mediapipe_python: str | None) -> dict[str, Any]:
     report["orientation"] = rows
     perceiver = Perceiver.configured(
         settings,
-        OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads),
+        OrientationClassifier.load(settings.server.model_path, settings.server.onnx()),
         detectors_for(settings)[settings.detectors.default],
     )
     tracked = tracking.replay(pets.read_frames(pets.default_video_path(), set(range(1, last + 1))), perceiver)

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from facing.core.config import METADATA_KEY, ModelConfig
 from facing.core.crop import to_network_input
-from facing.core.onnx_sessions import cpu_session
+from facing.core.onnx_sessions import OnnxOptions, ProviderError, open_session
 
 # ONNX Runtime's arena keeps the largest batch it has ever run: a request of 256 boxes grew the
 # server by 100 MiB for good. 32 crops a run cost the same per crop (docs/benchmarks.md).
@@ -36,10 +36,12 @@ class OrientationClassifier:
         self._output_name = session.get_outputs()[0].name
 
     @classmethod
-    def load(cls, path: Path, threads: int = 1) -> OrientationClassifier:
+    def load(cls, path: Path, onnx: OnnxOptions | None = None) -> OrientationClassifier:
         """Open ``path`` and check that it is a Facing orientation model; ModelLoadError if not."""
         try:
-            session = cpu_session(path, threads)
+            session = open_session(path, onnx)
+        except ProviderError:
+            raise
         except ValueError as exc:
             raise ModelLoadError(f"cannot load ONNX model {path}: {exc.__cause__}") from exc
         metadata = dict(session.get_modelmeta().custom_metadata_map)

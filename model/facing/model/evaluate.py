@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from facing.core.classifier import OrientationClassifier
 from facing.core.crop import to_network_input
 from facing.core.metrics import confusion_matrix, orientation_metrics
+from facing.core.onnx_sessions import OnnxOptions
 from facing.model.dataset import CropSet, build_crop_set
 from facing.model.pets import load_labels, split_labels
 
@@ -49,7 +50,7 @@ def model_probabilities(path: Path, split: str = "val") -> tuple[NDArray[np.floa
     """Probabilities of an ONNX file (ONNX Runtime) or a checkpoint (torch) on a PETS split."""
     if path.suffix == ".onnx":
         # The service's own classifier: what the evaluation measures is what the service runs.
-        classifier = OrientationClassifier.load(path, threads=os.cpu_count() or 1)
+        classifier = OrientationClassifier.load(path, OnnxOptions(threads=os.cpu_count() or 1))
         crops = build_crop_set(split_labels(load_labels(), split), classifier.config)  # type: ignore[arg-type]
         return classifier.classify(crops.images), crops
     from facing.model.net import load_checkpoint

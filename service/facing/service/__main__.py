@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     bound_the_heap()
     try:
         # Opened here, before the port is bound, so a broken model fails the start loudly.
-        classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+        classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
         detectors = detectors_for(settings)
         maps = MapStore.configured(settings.planner)
         foxglove = FoxgloveView.configured(settings.foxglove)  # its port taken before the server's, its failure as clear

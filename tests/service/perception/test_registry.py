@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, Field, create_model
 
 from facing.core.boxes import BoxCalibration
+from facing.core.onnx_sessions import OnnxOptions
 from facing.service.perception.detectors.base import Detections, DetectorSpec, Shared, WithinSide
 from facing.service.perception.detectors.registry import DETECTOR_NAMES, DETECTORS, build_detectors, detector_settings, detectors_table
 from facing.service.serving.settings import Settings, load_settings
@@ -29,6 +30,7 @@ class FakeDetector:
 
     name = "fake"
     cost_follows_area = False
+    runs_on = "cpu"
 
     def __init__(self, width: float) -> None:
         self.width = width
@@ -56,7 +58,7 @@ def settings_with_fake() -> type[Settings]:
 
 def test_the_names_the_registry_makes_are_its_modules_own() -> None:
     assert DETECTOR_NAMES == ("hog", "haar", "movenet", "centernet", "yolo")
-    built = build_detectors(load_settings([]).detectors, threads=1, max_side=1280)
+    built = build_detectors(load_settings([]).detectors, OnnxOptions(), max_side=1280)
     assert set(built) == set(DETECTOR_NAMES) - {"yolo"}  # yolo needs a model of the user's own
     assert all(isinstance(d, WithinSide) and d.name == d.inner.name == name for name, d in built.items())  # type: ignore[attr-defined]
 
@@ -65,7 +67,7 @@ def test_a_registered_detector_gets_its_settings_group_from_flags_and_variables(
     monkeypatch.setenv("FACING_DETECTORS__DEFAULT", "fake")
     settings = settings_with_fake()(_cli_parse_args=["--detectors.fake.width", "55"])
     assert settings.detectors.default == "fake" and settings.detectors.own(FAKE).width == 55.0
-    built = build_detectors(settings.detectors, threads=1, max_side=1280)
+    built = build_detectors(settings.detectors, OnnxOptions(), max_side=1280)
     assert set(built) == {*DETECTOR_NAMES, "fake"} - {"yolo"}
     assert built["fake"].detect(np.zeros((100, 200, 3), dtype=np.uint8)).boxes.tolist() == [[0.0, 0.0, 55.0, 100.0]]
     with pytest.raises(ValueError, match="greater than 0"):
@@ -91,7 +93,7 @@ def test_a_registered_detector_is_served(tmp_path: Any) -> None:
     from tests.integration.conftest import serve_in_thread
 
     settings = settings_with_fake()(_cli_parse_args=["--detectors.default", "fake", "--landmarks.people", "0"])
-    detectors = build_detectors(settings.detectors, threads=1, max_side=1280)
+    detectors = build_detectors(settings.detectors, OnnxOptions(), max_side=1280)
     jpeg = cv2.imencode(".jpg", cv2.cvtColor(frame_rgb(), cv2.COLOR_RGB2BGR))[1].tobytes()
     with serve_in_thread(create_app(settings, detectors=detectors)) as url:
         model = httpx.get(f"{url}/v1/model").json()

@@ -126,7 +126,7 @@ boxes = st.lists(
 )
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(boxes)
 def test_labels_never_overlap_where_the_image_has_room_for_them(people: list[tuple[float, float, float, float]]) -> None:
     texts = [f"#{i} 123° c4" for i in range(len(people))]

@@ -129,3 +129,13 @@ def test_the_presets_set_their_settings_and_explicit_ones_win(monkeypatch: pytes
 def test_an_unknown_preset_is_refused_with_the_choices() -> None:
     with pytest.raises(ValidationError, match="robot"):
         load_settings(["--preset", "drone"])
+
+
+def test_providers_are_named_comma_separated_or_as_json(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert load_settings([]).server.onnx().providers == ("cpu",)
+    monkeypatch.setenv("FACING_SERVER__PROVIDERS", "tensorrt, cuda,cpu")
+    assert load_settings([]).server.onnx().providers == ("tensorrt", "cuda", "cpu")
+    assert load_settings(["--server.providers", '["openvino"]']).server.onnx().providers == ("openvino",)
+    monkeypatch.setenv("FACING_SERVER__PROVIDERS", "gpu")
+    with pytest.raises(ValidationError, match="'tensorrt', 'cuda', 'openvino' or 'cpu'"):
+        load_settings([])

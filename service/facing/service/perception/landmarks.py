@@ -32,7 +32,7 @@ import numpy as np
 import onnxruntime as ort
 from numpy.typing import NDArray
 
-from facing.core.onnx_sessions import cpu_session
+from facing.core.onnx_sessions import OnnxOptions, open_session
 from facing.core.orientation import BLAZEPOSE_SHOULDERS, shoulder_theta
 
 INPUT_SIZE = 256
@@ -140,8 +140,8 @@ class BodyLandmarker:
         self.input_name = inputs[0].name
 
     @classmethod
-    def load(cls, path: Path, threads: int = 1) -> BodyLandmarker:
-        return cls(cpu_session(path, threads))
+    def load(cls, path: Path, onnx: OnnxOptions | None = None) -> BodyLandmarker:
+        return cls(open_session(path, onnx))
 
     @staticmethod
     def input_tensor(image: NDArray[np.uint8], region: Region, mirror: bool = False) -> NDArray[np.float32]:

@@ -177,8 +177,9 @@ def place_labels(boxes: Sequence[Sequence[float]], texts: Sequence[str], image_h
         x, y, _, _ = boxes[i]
         width = LABEL_CHAR_PX * len(texts[i])
         home = max(line, y - 4)
-        # Rows in turn away from the box's top: above first, then below.
-        for step in range(2 * len(boxes) + 1):
+        # Rows in turn away from the box's top, above first, then below. A label placed before blocks
+        # at most two of these rows (they need not line up), so 2n each way always hold a free one.
+        for step in range(4 * len(boxes) + 1):
             shift = (step + 1) // 2 * (-1 if step % 2 else 1)
             baseline = home + shift * line
             if baseline < line or baseline > max(image_height, line):

@@ -30,6 +30,9 @@ class Metrics:
         )
         self.active_streams = Gauge("facing_active_streams", "WebSocket streams open now", registry=self.registry)
         self.model = Info("facing_model", "the served model", registry=self.registry)
+        self.networks = Gauge(
+            "facing_network_provider", "1 for the execution provider each network runs on", ["network", "provider"], registry=self.registry
+        )
 
     def observe_timings(self, timings_ms: dict[str, float]) -> None:
         for stage, ms in timings_ms.items():

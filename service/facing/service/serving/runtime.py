@@ -12,6 +12,7 @@ import anyio
 import numpy as np
 
 from facing.core.classifier import OrientationClassifier
+from facing.core.onnx_sessions import runs_on
 from facing.service.perception.detectors.base import Detector
 from facing.service.perception.detectors.registry import build_detectors
 from facing.service.perception.landmarks import BodyLandmarker
@@ -24,7 +25,7 @@ from facing.service.serving.settings import Settings
 
 def detectors_for(settings: Settings) -> dict[str, Detector]:
     """Every detector the settings can build, by name."""
-    return build_detectors(settings.detectors, settings.server.onnx_threads, settings.limits.detection_max_side)
+    return build_detectors(settings.detectors, settings.server.onnx(), settings.limits.detection_max_side)
 
 
 def detector_for(settings: Settings) -> Detector:
@@ -47,6 +48,15 @@ class Runtime:
     ready: bool = False
     active_streams: int = 0
 
+    def networks(self) -> dict[str, str]:
+        """Where each network runs: its ONNX Runtime execution provider (the detectors that are no
+        networks: opencv), by name; logged at start, in /v1/model and in /metrics."""
+        where = {"orientation": runs_on(self.classifier.session)}
+        where |= {f"detector.{name}": detector.runs_on for name, detector in sorted(self.detectors.items())}
+        if self.perceiver.landmarks is not None:
+            where["landmarks"] = runs_on(self.perceiver.landmarks.landmarker.session)
+        return where
+
     def close(self) -> None:
         """What must be finished on the way out: the Foxglove server and its recording."""
         if self.foxglove is not None:
@@ -62,10 +72,10 @@ def build_runtime(
     foxglove: FoxgloveView | None = None,
 ) -> Runtime:
     """The runtime, opening the ONNX sessions, loading the maps and starting the Foxglove view that are not given."""
-    model = classifier or OrientationClassifier.load(settings.server.model_path, settings.server.onnx_threads)
+    model = classifier or OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
     detectors = detectors or detectors_for(settings)
     detector = detectors[settings.detectors.default]
-    landmarker = BodyLandmarker.load(settings.landmarks.model_path, settings.server.onnx_threads) if settings.landmarks.people > 0 else None
+    landmarker = BodyLandmarker.load(settings.landmarks.model_path, settings.server.onnx()) if settings.landmarks.people > 0 else None
     return Runtime(
         settings=settings,
         classifier=model,

@@ -202,20 +202,25 @@ class ServingOut(BaseModel):
     detector: str = Field(description="the detector for frames and streams that give no boxes (a stream may pick another)")
     detectors: list[str] = Field(description="the detectors a stream's config may pick")
     landmark_people: int = Field(description="how many of a frame's tallest people get 3D landmarks (0: the landmark pass is off)")
+    networks: dict[str, str] = Field(
+        description="where each network runs: its ONNX Runtime execution provider (cpu, cuda, tensorrt, openvino; server.providers), or opencv"
+    )
 
     @classmethod
-    def of(cls, settings: Settings, detectors: Iterable[str]) -> ServingOut:
+    def of(cls, settings: Settings, detectors: Iterable[str], networks: dict[str, str]) -> ServingOut:
         return cls(
             preset=settings.preset,
             detector=settings.detectors.default,
             detectors=sorted(detectors),
             landmark_people=settings.landmarks.people,
+            networks=networks,
         )
 
     def describe(self) -> str:
         """One line for the log."""
         landmarks = f"3D landmarks for the {self.landmark_people} tallest" if self.landmark_people else "no landmark pass"
-        return f"preset {self.preset or '(none)'}, detector {self.detector} (of {', '.join(self.detectors)}), {landmarks}"
+        where = ", ".join(f"{name} on {provider}" for name, provider in self.networks.items())
+        return f"preset {self.preset or '(none)'}, detector {self.detector} (of {', '.join(self.detectors)}), {landmarks}; {where}"
 
 
 class ModelOut(BaseModel):

@@ -11,15 +11,17 @@ object is built, so a bad value stops the server at start with a message, not mi
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Literal, Self
+from typing import Annotated, Any, Literal, Self
 
 from pydantic import BaseModel, Field, SecretStr, field_validator, model_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from facing.core.geometry import CameraModel
+from facing.core.onnx_sessions import OnnxOptions, ProviderName
 from facing.core.paths import ExistingDir, ExistingFile
 from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL
 from facing.service.perception.detectors.registry import DetectorSettings
@@ -29,6 +31,10 @@ ENV_PREFIX = "FACING_"
 ENV_NESTING = "__"
 
 
+def only_cpu() -> list[ProviderName]:
+    return ["cpu"]
+
+
 class ServerSettings(BaseModel):
     """Where it listens, who may call it, the orientation model and the logs."""
 
@@ -36,10 +42,39 @@ class ServerSettings(BaseModel):
     port: int = Field(8000, ge=0, le=65535, description="TCP port (0 picks a free one)")
     model_path: ExistingFile = Field(BUNDLED_MODEL, description="exported ONNX orientation model")
     onnx_threads: int = Field(1, ge=0, description="ONNX Runtime intra-op threads per call, for every network (0: one per core)")
+    providers: Annotated[list[ProviderName], NoDecode] = Field(
+        default_factory=only_cpu,
+        description=(
+            "ONNX Runtime execution providers tried in order for every network, comma-separated (tensorrt, cuda, openvino,"
+            " cpu); the CPU is always the last resort. tensorrt and cuda need the gpu extra, openvino the openvino extra"
+        ),
+    )
+    provider_fallback: bool = Field(
+        False, description="a provider asked for that is not installed or does not start: logged and skipped, instead of stopping the start"
+    )
+    tensorrt_cache_dir: ExistingDir | None = Field(None, description="TensorRT engines are kept in this folder between starts")
     api_key: SecretStr | None = Field(None, description="if set, every route but /healthz and /readyz needs 'Authorization: Bearer KEY'")
     cors_origins: list[str] = Field(default_factory=list, description="origins allowed to call the API from a browser (JSON list)")
     log_format: Literal["text", "json"] = Field("text", description="log lines as text, or one JSON object per line")
     log_level: Literal["critical", "error", "warning", "info", "debug"] = Field("info", description="log level")
+
+    @field_validator("providers", mode="before")
+    @classmethod
+    def _comma_separated(cls, value: Any) -> Any:
+        # FACING_SERVER__PROVIDERS=cuda,cpu as the issue and the README write it; a JSON list works too.
+        if isinstance(value, str):
+            text = value.strip()
+            return json.loads(text) if text.startswith("[") else [name.strip() for name in text.split(",") if name.strip()]
+        return value
+
+    def onnx(self) -> OnnxOptions:
+        """How every network's ONNX Runtime session is opened."""
+        return OnnxOptions(
+            threads=self.onnx_threads,
+            providers=tuple(self.providers),
+            fallback=self.provider_fallback,
+            tensorrt_cache=self.tensorrt_cache_dir,
+        )
 
 
 class LimitSettings(BaseModel):

@@ -71,6 +71,7 @@ def test_every_route_is_documented(openapi: dict[str, Any]) -> None:
         "/v1/plan/image",
         "/v1/maps",
         "/v1/maps/{map_id}",
+        "/v1/maps/{map_id}/image",
         "/v1/stream/schema",
     }
     assert "docs/stream-protocol.md" in openapi["paths"]["/v1/stream/schema"]["get"]["summary"]

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel
 
 from facing.core.boxes import BoxCalibration, clip_boxes
+from facing.core.onnx_sessions import OnnxOptions
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,7 @@ class Detector(Protocol):
     # Whether a part of the frame costs less than the whole: true for HOG's and Haar's windows
     # over the pixels, false for a network that scales any input to its own size (MoveNet, CenterNet, YOLO).
     cost_follows_area: bool
+    runs_on: str  # an ONNX Runtime execution provider (cpu, cuda, tensorrt, openvino), or opencv
 
     def detect(self, image: NDArray[np.uint8]) -> Detections: ...
 
@@ -84,6 +86,7 @@ class WithinSide:
         self.max_side = max_side
         self.name = name or inner.name
         self.cost_follows_area = inner.cost_follows_area
+        self.runs_on = inner.runs_on
 
     @property
     def calibration(self) -> BoxCalibration:
@@ -111,7 +114,7 @@ class Shared:
     """What every detector is built with besides its own settings."""
 
     nms_iou: float  # non-maximum suppression overlap
-    threads: int  # ONNX Runtime intra-op threads per call, for the detectors that are networks
+    onnx: OnnxOptions  # how the detectors that are networks open their ONNX Runtime sessions
 
 
 DetectorSettingsT = TypeVar("DetectorSettingsT", bound=BaseModel)
@@ -123,11 +126,11 @@ def always_available(_: BaseModel) -> str | None:
 
 def network_builder(detector: Callable[..., Detector]) -> Callable[[Any, Shared], Detector]:
     """The ``build`` of a detector that is an ONNX network: ``detector(model_path, **its other
-    settings, nms_iou=…, threads=…)``, so a network's settings fields are its constructor's keywords."""
+    settings, nms_iou=…, onnx=…)``, so a network's settings fields are its constructor's keywords."""
 
     def build(settings: Any, shared: Shared) -> Detector:
         own = settings.model_dump(exclude={"model_path"})
-        return detector(settings.model_path, **own, nms_iou=shared.nms_iou, threads=shared.threads)
+        return detector(settings.model_path, **own, nms_iou=shared.nms_iou, onnx=shared.onnx)
 
     return build
 

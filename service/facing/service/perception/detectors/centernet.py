@@ -32,7 +32,7 @@ from pydantic import BaseModel, Field
 from scipy.ndimage import maximum_filter
 
 from facing.core.boxes import BoxCalibration
-from facing.core.onnx_sessions import cpu_session
+from facing.core.onnx_sessions import OnnxOptions, open_session, runs_on
 from facing.core.paths import ExistingFile
 from facing.service.perception.bundled import BUNDLED_CENTERNET
 from facing.service.perception.detectors.base import (
@@ -89,9 +89,10 @@ class CenterNetDetector:
         min_height: float = FITTED_MIN_HEIGHT,
         nms_iou: float = 0.4,
         calibration: BoxCalibration | None = None,
-        threads: int = 1,
+        onnx: OnnxOptions | None = None,
     ) -> None:
-        self.session = cpu_session(path, threads)
+        self.session = open_session(path, onnx)
+        self.runs_on = runs_on(self.session)
         inputs, outputs = self.session.get_inputs(), {output.name: output.shape for output in self.session.get_outputs()}
         if (
             len(inputs) != 1

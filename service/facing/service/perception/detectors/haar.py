@@ -18,6 +18,7 @@ class HaarDetector:
 
     name = "haar"
     cost_follows_area = True
+    runs_on = "opencv"
 
     def __init__(
         self, upscale: float = 1.0, min_neighbours: int = 2, nms_iou: float = 0.4, calibration: BoxCalibration | None = None

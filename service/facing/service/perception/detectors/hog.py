@@ -28,6 +28,7 @@ class HogDetector:
 
     name = "hog"
     cost_follows_area = True
+    runs_on = "opencv"
 
     def __init__(
         self,

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, Field
 
 from facing.core.boxes import BoxCalibration
-from facing.core.onnx_sessions import cpu_session
+from facing.core.onnx_sessions import OnnxOptions, open_session, runs_on
 from facing.core.paths import ExistingFile
 from facing.service.perception.bundled import BUNDLED_MOVENET
 from facing.service.perception.detectors.base import (
@@ -102,12 +102,13 @@ class MoveNetDetector:
         score_threshold: float = 0.2,
         nms_iou: float = 0.4,
         calibration: BoxCalibration | None = None,
-        threads: int = 1,
+        onnx: OnnxOptions | None = None,
         refine_people: int = 0,
     ) -> None:
         if size % 32 or size < 64:
             raise ValueError(f"MoveNet's input side must be a multiple of 32 and at least 64, not {size}")
-        self.session = cpu_session(path, threads)
+        self.session = open_session(path, onnx)
+        self.runs_on = runs_on(self.session)
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         if len(inputs) != 1 or inputs[0].type != "tensor(int32)" or len(outputs) != 1 or outputs[0].shape[-1] != 56:
             raise ValueError(f"{path} is not a MoveNet MultiPose model: one int32 image in, 1 × 6 × 56 out")

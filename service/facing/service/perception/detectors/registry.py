@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 from pydantic import BaseModel, Field, create_model, model_validator
 
+from facing.core.onnx_sessions import OnnxOptions
 from facing.service.perception.detectors import centernet, haar, hog, movenet, yolo
 from facing.service.perception.detectors.base import Detector, DetectorSettingsT, DetectorSpec, Shared, WithinSide
 
@@ -65,10 +66,10 @@ else:
     DetectorSettings = detector_settings(DETECTORS)
 
 
-def build_detectors(settings: DetectorChoice, threads: int, max_side: int) -> dict[str, Detector]:
+def build_detectors(settings: DetectorChoice, onnx: OnnxOptions, max_side: int) -> dict[str, Detector]:
     """Every detector these settings can build, by name (streams may switch between them), each
     seeing frames no longer than ``max_side`` pixels (``WithinSide``)."""
-    shared = Shared(nms_iou=settings.nms_iou, threads=threads)
+    shared = Shared(nms_iou=settings.nms_iou, onnx=onnx)
     built: dict[str, Detector] = {}
     for spec in settings.specs:
         own = settings.own(spec)

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, Field
 
 from facing.core.boxes import BoxCalibration
-from facing.core.onnx_sessions import cpu_session
+from facing.core.onnx_sessions import OnnxOptions, open_session, runs_on
 from facing.core.paths import ExistingFile
 from facing.service.perception.detectors.base import Detections, DetectorSpec, clip_to_frame, network_builder, non_maximum_suppression
 
@@ -106,9 +106,10 @@ class YoloDetector:
         nms_iou: float = 0.45,
         person_class: int = 0,
         calibration: BoxCalibration | None = None,
-        threads: int = 1,
+        onnx: OnnxOptions | None = None,
     ) -> None:
-        self.session = cpu_session(path, threads)
+        self.session = open_session(path, onnx)
+        self.runs_on = runs_on(self.session)
         self.input_name = self.session.get_inputs()[0].name
         outputs = self.session.get_outputs()
         if len(self.session.get_inputs()) != 1 or not outputs or len(outputs[0].shape) != 3:

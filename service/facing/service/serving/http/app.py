@@ -53,7 +53,10 @@ def create_app(
         )
         runtime.ready = True
         log.info("model %s loaded and warmed up; ready", settings.server.model_path)
-        log.info("serving with %s", ServingOut.of(settings, runtime.detectors).describe())
+        networks = runtime.networks()
+        for network, provider in networks.items():
+            metrics.networks.labels(network=network, provider=provider).set(1)
+        log.info("serving with %s", ServingOut.of(settings, runtime.detectors, networks).describe())
         try:
             yield
         finally:

@@ -87,7 +87,7 @@ function placeLabels(boxes, widths, height, line) {
     const [x, y] = boxes[i];
     const home = Math.max(line, y - 4);
     let chosen = { x, y: home, w: widths[i] };
-    for (let step = 0; step <= 2 * boxes.length; step++) {
+    for (let step = 0; step <= 4 * boxes.length; step++) {  // 2n rows each way: each label placed blocks at most two
       const shift = Math.ceil(step / 2) * (step % 2 ? -1 : 1);
       const candidate = { x, y: home + shift * line, w: widths[i] };
       if (candidate.y < line || candidate.y > Math.max(height, line)) continue;
