@@ -34,7 +34,7 @@ import cv2
 import httpx
 import numpy as np
 
-from facing.bench import eyelevel, robot, tracking, variants
+from facing.bench import eyelevel, providers, robot, tracking, variants
 from facing.bench.bags import bench_bags
 from facing.bench.box_calibration import detection_f1
 from facing.bench.memory import stream_memory
@@ -258,6 +258,38 @@ def stream_note(rows: list[dict[str, Any]]) -> str:
     )
 
 
+def rest_of_providers(report: dict[str, Any]) -> str:
+    if not report.get("providers_rest"):
+        return ""
+    return f"""
+On real servers, the CPU build's and the OpenVINO build's side by side, requests interleaved:
+
+{table(report["providers_rest"])}
+"""
+
+
+def providers_section(report: dict[str, Any]) -> str:
+    """Execution providers side by side, and a frame's people in one pass or one each."""
+    if not report.get("providers"):
+        return ""
+    return f"""## Execution providers: the default route on each, and a frame's people in one pass
+
+{made_by(report, "providers")}The default route (CenterNet, the net, landmarks for everyone) over 40 vtest.avi frames at
+640 × 480, each provider in one process with its ONNX Runtime build, interleaved frame by frame;
+`same_people`, `same_class` and `theta_shift` compare each provider's answers with the CPU
+provider's of the same build (`python -m facing.bench.providers`). No NVIDIA GPU was at hand:
+the cuda and tensorrt providers are untested here.
+
+{table(report["providers"])}
+{rest_of_providers(report)}
+Milliseconds per call at batch 1 and at a frame's batch, on the CPU provider, one thread
+(`same_answers`: the batch's outputs equal the single calls', exactly):
+
+{table(report.get("batches", []))}
+
+"""
+
+
 def bag_section(report: dict[str, Any]) -> str:
     """The bag command's speed beside the stream's, where this report has it."""
     if not report.get("bag"):
@@ -314,7 +346,7 @@ refused above the stream's rate limit; `errors` counts every other error answer.
 
 {table(report["stream"])}
 
-{bag_section(report)}## Tracking: all {report["tracking_frames"]} frames as a stream that detects on each, in process
+{bag_section(report)}{providers_section(report)}## Tracking: all {report["tracking_frames"]} frames as a stream that detects on each, in process
 
 {made_by(report, "tracking", paragraph=True)}Track identity against every ground-truth person (`motmetrics`, IoU ≥ 0.5):
 
@@ -376,6 +408,13 @@ def measure_table(name: str, report: dict[str, Any], args: argparse.Namespace) -
         return tracking_report()
     if name == "bag":
         return {"bag": bench_bags()}
+    if name == "providers":
+        rows = providers.measure(["cpu"])
+        rest = []
+        if args.openvino_python:
+            rows += providers.in_venv(args.openvino_python, ["openvino"])
+            rest = providers.rest_side_by_side(args.openvino_python)
+        return {"providers": rows, "providers_rest": rest, "batches": providers.batch_rows()}
     if name == "variants":
         return {"variants": variants.run(args.mediapipe_python, heavy_landmark_model=args.heavy_landmark_model, face_model=args.face_model)}
     return {"robot": robot.bench_robot()}
@@ -405,13 +444,16 @@ def main(argv: list[str] | None = None) -> None:
         "--heavy-landmark-model", type=Path, help="BlazePose heavy as ONNX (scripts/convert_blazepose heavy PATH): adds question F"
     )
     parser.add_argument("--face-model", type=Path, help="BlazeFace as ONNX (scripts/convert_blazeface PATH): adds question G")
+    parser.add_argument(
+        "--openvino-python", help="a Python whose ONNX Runtime is the OpenVINO build (scripts/openvino-venv): adds its provider's rows"
+    )
     parser.add_argument("--memory-minutes", type=float, default=10.0, help="length of the memory stream")
     parser.add_argument("--out", type=Path, default=REPO / "docs")
     parser.add_argument("--render-only", action="store_true", help="rewrite benchmarks.md from benchmarks.json, measuring nothing")
     parser.add_argument(
         "--only",
         action="append",
-        choices=["detection", "stream", "eyelevel", "robot", "orientation", "variants", "tracking", "bag"],
+        choices=["detection", "stream", "eyelevel", "robot", "orientation", "variants", "tracking", "bag", "providers"],
         help="measure this table alone and update it in benchmarks.json (given more than once: those tables, in one run)",
     )
     args = parser.parse_args(argv)

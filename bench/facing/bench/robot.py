@@ -103,9 +103,9 @@ def pets_val_row(name: str, labels: pets.Labels, frames: dict[int, NDArray[np.ui
     settings = Settings(**config)
     perceiver = Perceiver.configured(
         settings,
-        OrientationClassifier.load(settings.server.model_path),
+        OrientationClassifier.load(settings.server.model_path, settings.server.onnx()),
         detectors_for(settings)[settings.detectors.default],
-        BodyLandmarker.load(settings.landmarks.model_path) if settings.landmarks.people > 0 else None,
+        BodyLandmarker.load(settings.landmarks.model_path, settings.server.onnx()) if settings.landmarks.people > 0 else None,
     )
     row: dict[str, Any] = {"settings": name, "description": description}
     for view, surroundings in (("eye_level", Surroundings()), ("camera_given", Surroundings(camera=pets_camera()))):
@@ -143,8 +143,8 @@ def config_row(
     description, config = CONFIGS[name]
     settings = Settings(**config)
     detector = detectors_for(settings)[settings.detectors.default]
-    classifier = OrientationClassifier.load(settings.server.model_path)
-    landmarker = BodyLandmarker.load(settings.landmarks.model_path) if settings.landmarks.people > 0 else None
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
+    landmarker = BodyLandmarker.load(settings.landmarks.model_path, settings.server.onnx()) if settings.landmarks.people > 0 else None
     perceiver = Perceiver.configured(settings, classifier, detector, landmarker)
     names = list(dict.fromkeys(persons.image))
     perceiver.perceive(images[names[0]])  # warm up

@@ -21,10 +21,15 @@ def percentile(values: list[float], q: float) -> float:
 
 
 def start_server(
-    extra_args: list[str] | None = None, tree: Path = REPO, env: dict[str, str] | None = None, port_flag: str = "--server.port"
+    extra_args: list[str] | None = None,
+    tree: Path = REPO,
+    env: dict[str, str] | None = None,
+    port_flag: str = "--server.port",
+    python: str = sys.executable,
 ) -> tuple[subprocess.Popen[bytes], str]:
     """``python -m facing.service`` on a free loopback port, once it answers /readyz: this tree's by
-    default, or another ``tree``'s (its ``env`` naming its sources, its own ``port_flag``)."""
+    default, or another ``tree``'s (its ``env`` naming its sources, its own ``port_flag``), run by
+    this venv's Python or another's."""
     import socket
 
     with socket.socket() as s:
@@ -32,7 +37,7 @@ def start_server(
         port = s.getsockname()[1]
     log_flag = "--server.log-level" if port_flag == "--server.port" else "--log-level"  # flat before settings were nested
     process = subprocess.Popen(
-        [sys.executable, "-m", "facing.service", port_flag, str(port), log_flag, "warning", *(extra_args or [])], cwd=tree, env=env
+        [python, "-m", "facing.service", port_flag, str(port), log_flag, "warning", *(extra_args or [])], cwd=tree, env=env
     )
     url = f"http://127.0.0.1:{port}"
     for _ in range(1200):

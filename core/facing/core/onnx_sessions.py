@@ -2,7 +2,7 @@
 name, tried in order, with the CPU as the last resort.
 
 A provider asked for must be installed (``onnxruntime-gpu`` brings CUDA and TensorRT,
-``onnxruntime-openvino`` OpenVINO: the ``gpu`` and ``openvino`` extras) and must take the network:
+``onnxruntime-openvino`` OpenVINO, each in place of the CPU build: README, Execution providers) and must take the network:
 ONNX Runtime drops a provider that fails to start (CUDA without its libraries) with no more than
 a log line, so each session is checked for the providers it was given. Either failure is a
 ``ProviderError`` that names the provider and what is installed, unless ``fallback`` is set: then
@@ -81,6 +81,9 @@ def open_session(path: Path, options: OnnxOptions | None = None) -> ort.Inferenc
     session_options.intra_op_num_threads = options.threads
     session_options.inter_op_num_threads = 1
     tried = installed_of(requested(options), ort.get_available_providers(), options, path)
+    if {PROVIDERS["cuda"], PROVIDERS["tensorrt"]} & set(tried) and hasattr(ort, "preload_dlls"):
+        # onnxruntime-gpu finds CUDA and cuDNN installed from pip (nvidia-* wheels) only once told to.
+        ort.preload_dlls()
     try:
         session = ort.InferenceSession(
             str(path), sess_options=session_options, providers=[(p, provider_options(p, options)) for p in tried]

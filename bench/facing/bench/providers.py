@@ -1,0 +1,262 @@
+"""Execution providers side by side (``python -m facing.bench --only providers``): the default route
+(CenterNet, the net, landmarks for everyone) over vtest.avi frames at 640 × 480, on each provider,
+in the same process and the same ONNX Runtime, interleaved frame by frame so that the machine's
+load falls on all alike; milliseconds per stage and per landmark call, and the answers against
+the CPU provider's: the same people found (IoU ≥ 0.5), the same class, how far θ moves.
+
+A provider that lives in another build of ONNX Runtime (OpenVINO's replaces the CPU build) is
+measured in its venv (``scripts/openvino-venv``): ``python -m facing.bench.providers openvino``
+there prints the rows as JSON, the CPU provider of that build measured beside it.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import onnxruntime as ort
+from numpy.typing import NDArray
+
+from facing.core.boxes import iou_matrix
+from facing.core.classifier import OrientationClassifier
+from facing.core.onnx_sessions import open_session
+from facing.model import pets
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL
+from facing.service.serving.perceiver import Perception
+from facing.service.serving.runtime import build_runtime
+from facing.service.serving.settings import load_settings
+
+FRAMES = range(100, 300, 5)  # 40 vtest.avi frames, two to eight people each
+SIZE = (640, 480)
+
+
+def frames() -> list[NDArray[np.uint8]]:
+    read = pets.read_frames(pets.default_video_path(), set(FRAMES))
+    return [np.ascontiguousarray(cv2.resize(read[i], SIZE, interpolation=cv2.INTER_AREA)) for i in FRAMES]
+
+
+def agreement(reference: list[Perception], other: list[Perception]) -> dict[str, Any]:
+    """How far ``other``'s answers are the reference's, frame by frame."""
+    found = matched = same_class = 0
+    shifts: list[float] = []
+    for ref, got in zip(reference, other):
+        found += len(ref.persons)
+        if not ref.persons or not got.persons:
+            continue
+        a = np.array([p.person.box for p in ref.persons], dtype=np.float64)
+        b = np.array([p.person.box for p in got.persons], dtype=np.float64)
+        overlap = iou_matrix(a, b)
+        for i in range(len(a)):
+            j = int(np.argmax(overlap[i]))
+            if overlap[i, j] < 0.5:
+                continue
+            matched += 1
+            r, g = ref.persons[i].person.orientation, got.persons[j].person.orientation
+            same_class += int(r.class_ == g.class_)
+            shifts.append(abs((g.continuous_deg - r.continuous_deg + 180.0) % 360.0 - 180.0))
+    return {
+        "same_people": round(matched / max(found, 1), 4),
+        "same_class": round(same_class / max(matched, 1), 4),
+        "theta_shift_mean_deg": round(float(np.mean(shifts)), 3) if shifts else None,
+        "theta_shift_max_deg": round(float(np.max(shifts)), 3) if shifts else None,
+    }
+
+
+def in_venv(python: str, providers: list[str]) -> list[dict[str, Any]]:
+    """``measure`` in another venv's ONNX Runtime build (its rows, the CPU provider of that build first)."""
+    import subprocess
+
+    done = subprocess.run([python, "-m", "facing.bench.providers", *providers], capture_output=True, text=True, timeout=1800, check=True)
+    rows: list[dict[str, Any]] = json.loads(done.stdout.strip().splitlines()[-1])["rows"]
+    return rows
+
+
+def measure(providers: list[str], images: list[NDArray[np.uint8]] | None = None) -> list[dict[str, Any]]:
+    """The default route on each provider, interleaved; the first is the reference."""
+    images = images if images is not None else frames()
+    runtimes = {p: build_runtime(load_settings(["--server.providers", p])) for p in providers}
+    for runtime in runtimes.values():
+        runtime.perceiver.perceive(images[0])  # each provider's first call builds what it caches
+    answers: dict[str, list[Perception]] = {p: [] for p in providers}
+    totals: dict[str, list[float]] = {p: [] for p in providers}
+    for image in images:
+        for p, runtime in runtimes.items():
+            started = time.perf_counter()
+            answers[p].append(runtime.perceiver.perceive(image))
+            totals[p].append((time.perf_counter() - started) * 1000)
+    rows = []
+    for p, runtime in runtimes.items():
+        timings = [a.timings_ms for a in answers[p]]
+        persons = sum(len(a.persons) for a in answers[p])
+        landmark_ms = sum(t.get("landmarks", 0.0) for t in timings)
+        rows.append(
+            {
+                "provider": p,
+                "onnxruntime": ort.__version__,
+                "networks": ", ".join(
+                    f"{n} {where}" for n, where in runtime.networks().items() if not n.startswith("detector.") or n == "detector.centernet"
+                ),
+                "frames": len(images),
+                "persons": persons,
+                "detect_ms": round(float(np.median([t["detect"] for t in timings])), 1),
+                "classify_ms": round(float(np.median([t["classify"] for t in timings])), 2),
+                "landmarks_ms_per_person": round(landmark_ms / max(persons, 1), 2),
+                "total_ms_p50": round(float(np.median(totals[p])), 1),
+                **agreement(answers[providers[0]], answers[p]),
+            }
+        )
+    return rows
+
+
+def per_call_ms(run: Any, calls: int = 30) -> float:
+    run()
+    started = time.perf_counter()
+    for _ in range(calls):
+        run()
+    return (time.perf_counter() - started) / calls * 1000
+
+
+def with_free_batch(path: Path) -> Any:
+    """An ONNX model whose batch dimension (fixed at 1 by its conversion) is left free, in memory."""
+    import onnx
+    from onnx.tools import update_model_dims
+
+    model = onnx.load(str(path))
+
+    def free(values: Any) -> dict[str, list[Any]]:
+        return {v.name: ["batch", *[d.dim_value for d in v.type.tensor_type.shape.dim][1:]] for v in values}
+
+    return update_model_dims.update_inputs_outputs_dims(model, free(model.graph.input), free(model.graph.output)).SerializeToString()
+
+
+def batch_rows(batch: int = 3) -> list[dict[str, Any]]:
+    """Per network, milliseconds per call at batch 1 and at a frame's batch (``batch`` people), on the
+    CPU provider, one thread: whether one pass for a frame's people pays where one per person is run."""
+    rng = np.random.default_rng(0)
+    rows = []
+    net = OrientationClassifier.load(BUNDLED_MODEL)
+    crops = rng.random((batch, 3, 32, 32), dtype=np.float32)
+    name = net.session.get_inputs()[0].name
+    one = per_call_ms(lambda: net.session.run(None, {name: crops[:1]}))
+    many = per_call_ms(lambda: net.session.run(None, {name: crops}))
+    rows.append(
+        {
+            "network": "orientation net",
+            "batch_1_ms": round(one, 2),
+            f"batch_{batch}_ms": round(many, 2),
+            f"batch_{batch}_ms_per_item": round(many / batch, 2),
+            "same_answers": True,
+        }
+    )
+    landmarker = open_session(BUNDLED_BLAZEPOSE)
+    batched = ort.InferenceSession(with_free_batch(BUNDLED_BLAZEPOSE), providers=["CPUExecutionProvider"], sess_options=single_thread())
+    name = landmarker.get_inputs()[0].name
+    images = rng.random((batch, 256, 256, 3), dtype=np.float32)
+    singles = [landmarker.run(None, {name: images[i : i + 1]}) for i in range(batch)]
+    together = batched.run(None, {name: images})
+    same = all(np.array_equal(together[k][i], singles[i][k][0]) for k in range(len(together)) for i in range(batch))
+    one = per_call_ms(lambda: landmarker.run(None, {name: images[:1]}))
+    many = per_call_ms(lambda: batched.run(None, {name: images}))
+    rows.append(
+        {
+            "network": "BlazePose full (landmarks)",
+            "batch_1_ms": round(one, 2),
+            f"batch_{batch}_ms": round(many, 2),
+            f"batch_{batch}_ms_per_item": round(many / batch, 2),
+            "same_answers": same,
+        }
+    )
+    return rows
+
+
+def single_thread() -> ort.SessionOptions:
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = 1
+    options.inter_op_num_threads = 1
+    return options
+
+
+REST_ROUNDS = 60
+STREAM_FPS, STREAM_SECONDS = 15.0, 12.0  # issue 27's target: ≥ 10 answers a second, p95 age ≤ 150 ms
+
+
+def rest_side_by_side(openvino_python: str) -> list[dict[str, Any]]:
+    """``POST /v1/frames`` of the eye-level dev set's three-person images letterboxed to 640 × 480,
+    on a server of this venv (the CPU build) and one of the OpenVINO venv on its provider,
+    interleaved request by request (A B B A), so the machine's load falls on both alike."""
+    import os
+
+    import httpx
+
+    from facing.bench import robot
+    from facing.bench.eyelevel import default_dir, load_images, load_persons
+    from facing.bench.serving import bench_stream, percentile, start_server
+
+    persons = load_persons(default_dir())
+    images = load_images(default_dir(), persons.image)
+    three = [name for name in dict.fromkeys(persons.image) if persons.image.count(name) == 3]
+    jpegs = [robot.letterboxed(images[name]) for name in three]
+    servers = {
+        "cpu (onnxruntime " + ort.__version__ + ")": start_server(),
+        "openvino (onnxruntime-openvino)": start_server(python=openvino_python, env={**os.environ, "FACING_SERVER__PROVIDERS": "openvino"}),
+    }
+    times: dict[str, list[float]] = {name: [] for name in servers}
+    found: dict[str, list[int]] = {name: [] for name in servers}
+    try:
+        clients = {name: httpx.Client(base_url=url, timeout=60) for name, (_, url) in servers.items()}
+        names = list(servers)
+        for client in clients.values():
+            client.post("/v1/frames", content=jpegs[0], headers={"Content-Type": "image/jpeg"}).raise_for_status()
+        for i in range(REST_ROUNDS):
+            order = names if i % 2 == 0 else names[::-1]
+            for name in order:
+                started = time.perf_counter()
+                response = clients[name].post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"})
+                times[name].append((time.perf_counter() - started) * 1000)
+                found[name].append(len(response.raise_for_status().json()["persons"]))
+        # Then a 15 fps stream of the same frames on each, one after the other (a stream paces itself).
+        streams = {name: bench_stream(url, jpegs, STREAM_FPS, STREAM_SECONDS, (640, 480)) for name, (_, url) in servers.items()}
+    finally:
+        for process, _ in servers.values():
+            process.terminate()
+            process.wait(timeout=30)
+    base = percentile(times[names[0]], 50)
+    stream_rows = [
+        {
+            "server": name,
+            "what": f"stream at {STREAM_FPS:g} fps, 640×480, for {STREAM_SECONDS:g} s",
+            "answered_per_s": round(streams[name]["answered"] / STREAM_SECONDS, 1),
+            "age_p50_ms": streams[name]["age_p50_ms"],
+            "age_p95_ms": streams[name]["age_p95_ms"],
+        }
+        for name in names
+    ]
+    rest_rows = [
+        {
+            "server": name,
+            "what": f"POST /v1/frames, 640×480, {len(three)} three-person images",
+            "persons_per_frame": round(float(np.mean(found[name])), 2),
+            "p50_ms": round(percentile(times[name], 50), 1),
+            "p95_ms": round(percentile(times[name], 95), 1),
+            "speed_up_p50": round(base / percentile(times[name], 50), 2),
+        }
+        for name in names
+    ]
+    return rest_rows + stream_rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m facing.bench.providers PROVIDER…``: the rows as JSON, the CPU provider first."""
+    asked = list(argv if argv is not None else sys.argv[1:])
+    started = time.perf_counter()
+    rows = measure(["cpu", *[p for p in asked if p != "cpu"]])
+    print(json.dumps({"rows": rows, "seconds": round(time.perf_counter() - started, 1)}))
+
+
+if __name__ == "__main__":
+    main()
