@@ -1,4 +1,5 @@
 # docker compose -f docker/compose.yaml up --build
+# docker compose -f docker/compose.yaml --profile cuda up --build facing-cuda   # on an NVIDIA GPU
 # One Facing service on port 8000, settings by environment, health from the image's HEALTHCHECK.
 services:
   facing:
@@ -19,3 +20,23 @@ services:
         limits:
           cpus: "2"
           memory: 1g
+  # The same service on an NVIDIA GPU (docker/Dockerfile.cuda), started only with --profile cuda.
+  facing-cuda:
+    profiles: ["cuda"]
+    build:
+      context: ..
+      dockerfile: docker/Dockerfile.cuda
+    image: facing:cuda
+    ports:
+      - "8000:8000"
+    environment:
+      FACING_SERVER__LOG_FORMAT: json
+      FACING_STREAM__MAX_STREAMS: "4"
+    restart: unless-stopped
+    deploy:
+      resources:
+        reservations:
+          devices:
+            - driver: nvidia
+              count: 1
+              capabilities: [gpu]

@@ -1,4 +1,5 @@
-"""The Dockerfile passes hadolint and ships what the service needs and nothing of training."""
+"""The Dockerfiles pass hadolint and ship what the service needs and nothing of training; the CUDA
+one swaps in the GPU build of the very ONNX Runtime the lock pins."""
 
 from __future__ import annotations
 
@@ -7,23 +8,46 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[2]
 DOCKERFILE = REPO / "docker" / "Dockerfile"
+CUDA_DOCKERFILE = REPO / "docker" / "Dockerfile.cuda"
+BOTH = pytest.mark.parametrize("dockerfile", [DOCKERFILE, CUDA_DOCKERFILE], ids=["cpu", "cuda"])
 
 
-def test_hadolint_passes() -> None:
+def pins(path: Path) -> dict[str, str]:
+    lines = [line.split("#")[0].strip() for line in path.read_text().splitlines()]
+    return dict(line.split("==") for line in lines if line)
+
+
+@BOTH
+def test_hadolint_passes(dockerfile: Path) -> None:
     hadolint = shutil.which("hadolint") or str(Path(sys.executable).parent / "hadolint")
-    result = subprocess.run([hadolint, "--failure-threshold", "info", str(DOCKERFILE)], capture_output=True, text=True, timeout=60)
+    result = subprocess.run([hadolint, "--failure-threshold", "info", str(dockerfile)], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_the_image_runs_the_service_as_non_root_with_a_readiness_healthcheck() -> None:
-    text = DOCKERFILE.read_text()
+@BOTH
+def test_the_image_runs_the_service_as_non_root_with_a_readiness_healthcheck(dockerfile: Path) -> None:
+    text = dockerfile.read_text()
     assert "ARG BASE_IMAGE=" in text and "FROM ${BASE_IMAGE}" in text
     assert "USER 10001" in text and "HEALTHCHECK" in text and "facing.service.healthcheck" in text
     instructions = [line for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
     assert not any("torch" in line or "[train" in line for line in instructions)  # runtime dependencies only
     assert 'CMD ["python", "-m", "facing.service"]' in text
+
+
+def test_the_cuda_image_swaps_in_the_gpu_build_of_the_locked_onnxruntime() -> None:
+    main, cuda = pins(REPO / "requirements-lock.txt"), pins(REPO / "docker" / "requirements-cuda-lock.txt")
+    assert cuda["onnxruntime-gpu"] == main["onnxruntime"]
+    assert {name: version for name, version in cuda.items() if name in main} == {name: main[name] for name in cuda if name in main}
+    assert "onnxruntime-gpu[cuda,cudnn]==" + main["onnxruntime"] in (REPO / "docker" / "requirements-cuda.in").read_text()
+    assert "docker/requirements-cuda-lock.txt" in (REPO / "scripts" / "lock").read_text()
+    text = CUDA_DOCKERFILE.read_text()
+    swap = text.index("pip uninstall --yes onnxruntime")
+    assert text.index("bash docker/pip-install.sh .") < swap < text.index("--no-deps -r docker/requirements-cuda-lock.txt")
+    assert "FACING_SERVER__PROVIDERS=cuda" in text
 
 
 def test_the_kubernetes_manifests_validate() -> None:
@@ -51,3 +75,7 @@ def test_the_compose_file_builds_this_dockerfile() -> None:
     compose = yaml.safe_load((REPO / "docker" / "compose.yaml").read_text())
     facing = compose["services"]["facing"]
     assert facing["build"]["dockerfile"] == "docker/Dockerfile" and "8000:8000" in facing["ports"]
+    cuda = compose["services"]["facing-cuda"]
+    assert cuda["build"]["dockerfile"] == "docker/Dockerfile.cuda" and cuda["profiles"] == ["cuda"]
+    (device,) = cuda["deploy"]["resources"]["reservations"]["devices"]
+    assert device["driver"] == "nvidia" and device["capabilities"] == ["gpu"]

@@ -12,7 +12,6 @@ import re
 import shutil
 import subprocess
 import tempfile
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import httpx
 import pytest
 
 from tests.frames import encode, frame_rgb
-from tests.integration.conftest import free_port
+from tests.integration.conftest import free_port, is_ready
 from tests.test_readme import README
 
 pytestmark = pytest.mark.slow
@@ -79,6 +78,12 @@ def ensure_base() -> None:
         sh(as_written(tar, rootfs), timeout=600)  # tags the base as BASE
 
 
+def wait_ready(url: str, name: str, timeout_s: float = 120.0) -> None:
+    """Until the container ``name`` answers ``/readyz`` at ``url``; its log in the failure if it never does."""
+    if not is_ready(url, timeout_s):
+        raise AssertionError(f"the container was not ready in {timeout_s:g} s:\n" + podman("logs", name, check=False).stderr[-3000:])
+
+
 @pytest.fixture(scope="module")
 def image() -> str:
     """The README's build step as written, tagged for the test."""
@@ -103,16 +108,7 @@ def container(image: str) -> Iterator[str]:
     )
     try:
         sh(run, timeout=120)
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
-            try:
-                if httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=2).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            time.sleep(0.5)
-        else:
-            raise AssertionError("the container was not ready in 120 s:\n" + podman("logs", name, check=False).stderr[-3000:])
+        wait_ready(f"http://127.0.0.1:{port}", name)
         yield f"http://127.0.0.1:{port}|{name}"
     finally:
         podman("rm", "-f", name, check=False, timeout=60)

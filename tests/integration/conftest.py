@@ -8,7 +8,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -41,18 +41,25 @@ def start_server(
     return process, f"http://127.0.0.1:{port}"
 
 
-def wait_ready(process: subprocess.Popen[bytes], url: str, timeout_s: float = 60.0) -> None:
+def is_ready(url: str, timeout_s: float, gone: Callable[[], bool] = lambda: False) -> bool:
+    """Whether ``url`` answers ``/readyz`` within ``timeout_s``; False at once when ``gone()`` says
+    that what should answer is no longer there."""
     deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            raise RuntimeError(f"the server exited with {process.returncode} before it was ready")
+    while time.monotonic() < deadline and not gone():
         try:
             if httpx.get(f"{url}/readyz", timeout=1.0).status_code == 200:
-                return
+                return True
         except httpx.TransportError:
             pass
         time.sleep(0.1)
-    raise RuntimeError(f"the server at {url} was not ready within {timeout_s} s")
+    return False
+
+
+def wait_ready(process: subprocess.Popen[bytes], url: str, timeout_s: float = 60.0) -> None:
+    if not is_ready(url, timeout_s, lambda: process.poll() is not None):
+        if process.poll() is not None:
+            raise RuntimeError(f"the server exited with {process.returncode} before it was ready")
+        raise RuntimeError(f"the server at {url} was not ready within {timeout_s} s")
 
 
 def stop(process: subprocess.Popen[bytes]) -> None:
