@@ -1,5 +1,5 @@
-"""The execution-provider benchmark: rows that compare a provider with itself agree wholly, and a
-frame's people in one landmark pass give exactly the answers of one pass each."""
+"""The execution-provider benchmark: rows that compare a provider with itself agree wholly. (A frame's
+people in one pass: tests/bench/test_precision.py.)"""
 
 from __future__ import annotations
 
@@ -11,12 +11,9 @@ from facing.bench.__main__ import providers_section
 pytestmark = pytest.mark.slow
 
 
-def test_the_cpu_provider_agrees_with_itself_and_batches_change_no_answer() -> None:
+def test_the_cpu_provider_agrees_with_itself() -> None:
     (row,) = providers.measure(["cpu"], providers.frames()[:3])
     assert row["provider"] == "cpu" and row["persons"] > 0 and row["same_people"] == 1.0 and row["same_class"] == 1.0
     assert row["theta_shift_max_deg"] == 0.0 and row["total_ms_p50"] > 0
-    batches = providers.batch_rows()
-    assert {r["network"] for r in batches} == {"orientation net", "BlazePose full (landmarks)"}
-    assert all(r["same_answers"] for r in batches)
-    text = providers_section({"providers": [row], "batches": batches, "providers_command": "x", "providers_date": "d"})
-    assert "| cpu |" in text and "BlazePose full" in text
+    text = providers_section({"providers": [row], "providers_command": "x", "providers_date": "d"})
+    assert "| cpu |" in text and "Made by `x` on d." in text

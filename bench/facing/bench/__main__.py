@@ -11,6 +11,7 @@
     python -m facing.bench --only variants          # the whole eye-level dev set: the default route, issue 24's variants, LOSO
     python -m facing.bench --only tracking          # every PETS frame as a stream: identity and orientation of the tracks
     python -m facing.bench --only bag               # the ROS bag command's frames per second on a vtest.avi bag
+    python -m facing.bench --only precision         # fp16 and int8 variants: per call at batch 1 and 3, the route's accuracy
 
 Writes ``docs/benchmarks.md`` and ``docs/benchmarks.json`` with the machine's details. The
 server runs as a real ``python -m facing.service`` on loopback, and the bare pipeline runs in this
@@ -25,6 +26,7 @@ import os
 import platform
 import statistics
 import sys
+import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -34,7 +36,7 @@ import cv2
 import httpx
 import numpy as np
 
-from facing.bench import eyelevel, providers, robot, tracking, variants
+from facing.bench import eyelevel, precision, providers, robot, tracking, variants
 from facing.bench.bags import bench_bags
 from facing.bench.box_calibration import detection_f1
 from facing.bench.memory import stream_memory
@@ -269,10 +271,10 @@ On real servers, the CPU build's and the OpenVINO build's side by side, requests
 
 
 def providers_section(report: dict[str, Any]) -> str:
-    """Execution providers side by side, and a frame's people in one pass or one each."""
+    """Execution providers side by side."""
     if not report.get("providers"):
         return ""
-    return f"""## Execution providers: the default route on each, and a frame's people in one pass
+    return f"""## Execution providers: the default route on each
 
 {made_by(report, "providers")}The default route (CenterNet, the net, landmarks for everyone) over 40 vtest.avi frames at
 640 × 480, each provider in one process with its ONNX Runtime build, interleaved frame by frame;
@@ -282,11 +284,6 @@ the cuda and tensorrt providers are untested here.
 
 {table(report["providers"])}
 {rest_of_providers(report)}
-Milliseconds per call at batch 1 and at a frame's batch, on the CPU provider, one thread
-(`same_answers`: the batch's outputs equal the single calls', exactly):
-
-{table(report.get("batches", []))}
-
 """
 
 
@@ -346,7 +343,7 @@ refused above the stream's rate limit; `errors` counts every other error answer.
 
 {table(report["stream"])}
 
-{bag_section(report)}{providers_section(report)}## Tracking: all {report["tracking_frames"]} frames as a stream that detects on each, in process
+{bag_section(report)}{providers_section(report)}{precision.section(report)}## Tracking: all {report["tracking_frames"]} frames as a stream that detects on each, in process
 
 {made_by(report, "tracking", paragraph=True)}Track identity against every ground-truth person (`motmetrics`, IoU ≥ 0.5):
 
@@ -414,7 +411,9 @@ def measure_table(name: str, report: dict[str, Any], args: argparse.Namespace) -
         if args.openvino_python:
             rows += providers.in_venv(args.openvino_python, ["openvino"])
             rest = providers.rest_side_by_side(args.openvino_python)
-        return {"providers": rows, "providers_rest": rest, "batches": providers.batch_rows()}
+        return {"providers": rows, "providers_rest": rest}
+    if name == "precision":
+        return precision.bench_precision(args.variants_out or Path(tempfile.mkdtemp(prefix="facing-variants-")))
     if name == "variants":
         return {"variants": variants.run(args.mediapipe_python, heavy_landmark_model=args.heavy_landmark_model, face_model=args.face_model)}
     return {"robot": robot.bench_robot()}
@@ -447,13 +446,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--openvino-python", help="a Python whose ONNX Runtime is the OpenVINO build (scripts/openvino-venv): adds its provider's rows"
     )
+    parser.add_argument(
+        "--variants-out", type=Path, help="where --only precision writes its fp16 and int8 models (default: a new temporary folder)"
+    )
     parser.add_argument("--memory-minutes", type=float, default=10.0, help="length of the memory stream")
     parser.add_argument("--out", type=Path, default=REPO / "docs")
     parser.add_argument("--render-only", action="store_true", help="rewrite benchmarks.md from benchmarks.json, measuring nothing")
     parser.add_argument(
         "--only",
         action="append",
-        choices=["detection", "stream", "eyelevel", "robot", "orientation", "variants", "tracking", "bag", "providers"],
+        choices=["detection", "stream", "eyelevel", "robot", "orientation", "variants", "tracking", "bag", "providers", "precision"],
         help="measure this table alone and update it in benchmarks.json (given more than once: those tables, in one run)",
     )
     args = parser.parse_args(argv)

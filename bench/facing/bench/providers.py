@@ -23,10 +23,7 @@ import onnxruntime as ort
 from numpy.typing import NDArray
 
 from facing.core.boxes import iou_matrix
-from facing.core.classifier import OrientationClassifier
-from facing.core.onnx_sessions import open_session
 from facing.model import pets
-from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL
 from facing.service.serving.perceiver import Perception
 from facing.service.serving.runtime import build_runtime
 from facing.service.serving.settings import load_settings
@@ -121,64 +118,16 @@ def per_call_ms(run: Any, calls: int = 30) -> float:
     return (time.perf_counter() - started) / calls * 1000
 
 
-def with_free_batch(path: Path) -> Any:
-    """An ONNX model whose batch dimension (fixed at 1 by its conversion) is left free, in memory."""
+def with_free_batch(path: Path) -> bytes:
+    """An ONNX model whose batch dimension (fixed at 1 by its conversion) is left free, in memory.
+    The inner shapes recorded with batch 1 are dropped: ONNX Runtime infers them again."""
     import onnx
-    from onnx.tools import update_model_dims
 
     model = onnx.load(str(path))
-
-    def free(values: Any) -> dict[str, list[Any]]:
-        return {v.name: ["batch", *[d.dim_value for d in v.type.tensor_type.shape.dim][1:]] for v in values}
-
-    return update_model_dims.update_inputs_outputs_dims(model, free(model.graph.input), free(model.graph.output)).SerializeToString()
-
-
-def batch_rows(batch: int = 3) -> list[dict[str, Any]]:
-    """Per network, milliseconds per call at batch 1 and at a frame's batch (``batch`` people), on the
-    CPU provider, one thread: whether one pass for a frame's people pays where one per person is run."""
-    rng = np.random.default_rng(0)
-    rows = []
-    net = OrientationClassifier.load(BUNDLED_MODEL)
-    crops = rng.random((batch, 3, 32, 32), dtype=np.float32)
-    name = net.session.get_inputs()[0].name
-    one = per_call_ms(lambda: net.session.run(None, {name: crops[:1]}))
-    many = per_call_ms(lambda: net.session.run(None, {name: crops}))
-    rows.append(
-        {
-            "network": "orientation net",
-            "batch_1_ms": round(one, 2),
-            f"batch_{batch}_ms": round(many, 2),
-            f"batch_{batch}_ms_per_item": round(many / batch, 2),
-            "same_answers": True,
-        }
-    )
-    landmarker = open_session(BUNDLED_BLAZEPOSE)
-    batched = ort.InferenceSession(with_free_batch(BUNDLED_BLAZEPOSE), providers=["CPUExecutionProvider"], sess_options=single_thread())
-    name = landmarker.get_inputs()[0].name
-    images = rng.random((batch, 256, 256, 3), dtype=np.float32)
-    singles = [landmarker.run(None, {name: images[i : i + 1]}) for i in range(batch)]
-    together = batched.run(None, {name: images})
-    same = all(np.array_equal(together[k][i], singles[i][k][0]) for k in range(len(together)) for i in range(batch))
-    one = per_call_ms(lambda: landmarker.run(None, {name: images[:1]}))
-    many = per_call_ms(lambda: batched.run(None, {name: images}))
-    rows.append(
-        {
-            "network": "BlazePose full (landmarks)",
-            "batch_1_ms": round(one, 2),
-            f"batch_{batch}_ms": round(many, 2),
-            f"batch_{batch}_ms_per_item": round(many / batch, 2),
-            "same_answers": same,
-        }
-    )
-    return rows
-
-
-def single_thread() -> ort.SessionOptions:
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = 1
-    options.inter_op_num_threads = 1
-    return options
+    for value in [*model.graph.input, *model.graph.output]:
+        value.type.tensor_type.shape.dim[0].dim_param = "batch"
+    del model.graph.value_info[:]
+    return bytes(model.SerializeToString())
 
 
 REST_ROUNDS = 60

@@ -97,16 +97,24 @@ def pets_camera(path: Path | None = None) -> CameraModel:
     )
 
 
-def pets_val_row(name: str, labels: pets.Labels, frames: dict[int, NDArray[np.uint8]]) -> dict[str, Any]:
-    """One setting's orientation of the PETS val persons it finds, as eye level and with the camera given."""
-    description, config = CONFIGS[name]
+def perceiver_for(config: dict[str, Any]) -> Perceiver:
+    """The perception path that ``config`` (changes to the default settings) makes, its models loaded."""
     settings = Settings(**config)
-    perceiver = Perceiver.configured(
+    return Perceiver.configured(
         settings,
         OrientationClassifier.load(settings.server.model_path, settings.server.onnx()),
         detectors_for(settings)[settings.detectors.default],
         BodyLandmarker.load(settings.landmarks.model_path, settings.server.onnx()) if settings.landmarks.people > 0 else None,
     )
+
+
+def pets_val_row(
+    name: str, labels: pets.Labels, frames: dict[int, NDArray[np.uint8]], setup: tuple[str, dict[str, Any]] | None = None
+) -> dict[str, Any]:
+    """One setting's orientation of the PETS val persons it finds, as eye level and with the camera
+    given: the setting ``name`` of ``CONFIGS``, or ``setup`` (its description and its changes) under that name."""
+    description, config = setup or CONFIGS[name]
+    perceiver = perceiver_for(config)
     row: dict[str, Any] = {"settings": name, "description": description}
     for view, surroundings in (("eye_level", Surroundings()), ("camera_given", Surroundings(camera=pets_camera()))):
         predicted = np.full(len(labels), -1, dtype=np.int64)
@@ -139,13 +147,13 @@ def config_row(
     images: dict[str, NDArray[np.uint8]],
     pets_frames: dict[int, NDArray[np.uint8]],
     pets_truth: list[NDArray[np.float64]],
+    setup: tuple[str, dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
-    description, config = CONFIGS[name]
-    settings = Settings(**config)
-    detector = detectors_for(settings)[settings.detectors.default]
-    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
-    landmarker = BodyLandmarker.load(settings.landmarks.model_path, settings.server.onnx()) if settings.landmarks.people > 0 else None
-    perceiver = Perceiver.configured(settings, classifier, detector, landmarker)
+    """One setting's people found and their orientation on the dev set, and its PETS detection: the
+    setting ``name`` of ``CONFIGS``, or ``setup`` (its description and its changes) under that name."""
+    description, config = setup or CONFIGS[name]
+    perceiver = perceiver_for(config)
+    detector = perceiver.detector
     names = list(dict.fromkeys(persons.image))
     perceiver.perceive(images[names[0]])  # warm up
     detected, orientations, times = [], {}, []
@@ -226,20 +234,32 @@ def latency_rows(server: str, url: str, jpegs: list[bytes]) -> list[dict[str, An
     ]
 
 
-def bench_robot(directory: Path | None = None) -> dict[str, Any]:
-    directory = directory or default_dir()
-    persons = load_persons(directory)
-    images = load_images(directory, persons.image)
+def route_inputs(
+    directory: Path | None = None,
+) -> tuple[Persons, dict[str, NDArray[np.uint8]], dict[int, NDArray[np.uint8]], list[NDArray[np.float64]]]:
+    """What ``config_row`` measures on: the dev set's persons and images, and every
+    ``PETS_FRAME_STEP``-th PETS frame with its ground-truth boxes."""
+    persons = load_persons(directory or default_dir())
+    images = load_images(directory or default_dir(), persons.image)
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
     pets_numbers = sorted({int(f) for f in gt.frame})[::PETS_FRAME_STEP]
     pets_frames = pets.read_frames(pets.default_video_path(), set(pets_numbers))
-    pets_truth = [gt.box[gt.frame == f] for f in pets_numbers]
+    return persons, images, pets_frames, [gt.box[gt.frame == f] for f in pets_numbers]
+
+
+def pets_val_inputs() -> tuple[pets.Labels, dict[int, NDArray[np.uint8]]]:
+    """What ``pets_val_row`` measures on: the PETS val persons' labels and their frames."""
+    val = pets.split_labels(pets.load_labels(), "val")
+    return val, pets.read_frames(pets.default_video_path(), {int(f) for f in val.frame})
+
+
+def bench_robot(directory: Path | None = None) -> dict[str, Any]:
+    persons, images, pets_frames, pets_truth = route_inputs(directory)
     rows = []
     for name in CONFIGS:
         rows.append(config_row(name, persons, images, pets_frames, pets_truth))
         print(json.dumps(rows[-1]))
-    val = pets.split_labels(pets.load_labels(), "val")
-    val_frames = pets.read_frames(pets.default_video_path(), {int(f) for f in val.frame})
+    val, val_frames = pets_val_inputs()
     pets_val = []
     for name in PETS_VAL_ROWS:
         pets_val.append(pets_val_row(name, val, val_frames))
