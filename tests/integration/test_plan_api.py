@@ -195,3 +195,12 @@ def test_a_stored_map_is_served_as_map_server_draws_it(http: httpx.Client) -> No
         http.delete("/v1/maps/picture-test")
     missing = http.get("/v1/maps/picture-test/image")
     assert missing.status_code == 404 and "picture-test" in missing.json()["error"]["message"]
+
+
+@pytest.mark.parametrize("path", ["/v1/plan", "/v1/plan/image"])
+def test_a_person_too_far_for_an_open_floor_is_a_clear_error_and_the_server_keeps_serving(http: httpx.Client, path: str) -> None:
+    far = {**PERSON_AWAY, "x": -6.8e16}  # schemathesis sent this: the open floor took 99 GiB
+    response = http.post(path, json={"person": far, "robot": ROBOT})
+    assert response.status_code == 400, response.text
+    assert "apart" in response.json()["error"]["message"] and "map" in response.json()["error"]["message"]
+    assert http.post(path, json={"person": PERSON_AWAY, "robot": ROBOT}).status_code == 200

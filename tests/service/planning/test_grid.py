@@ -5,9 +5,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from facing.service.planning.grid import (
     OCCUPIED,
+    OPEN_FLOOR_SIDE_CELLS,
+    OPEN_FLOOR_SPAN_M,
     UNKNOWN,
     MapError,
     OccupancyGrid,
@@ -96,3 +100,20 @@ def test_free_regions_match_scipy_distances_and_labels(radius_m: float) -> None:
     # The same partition, whatever the numbering: each region maps to exactly one of scipy's.
     pairs = {(int(a), int(b)) for a, b in zip(regions[regions > 0], reference[reference > 0])}
     assert len(pairs) == count == len({a for a, _ in pairs})
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(finite, finite), min_size=1, max_size=3))
+def test_an_open_floor_holds_its_points_in_at_most_a_million_cells_or_says_why_not(points: list[tuple[float, float]]) -> None:
+    # Found by schemathesis: a person 7e16 m from the robot along x made a 1 × 10¹¹ floor (99 GiB).
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    if max(max(xs) - min(xs), max(ys) - min(ys)) > OPEN_FLOOR_SPAN_M:
+        with pytest.raises(MapError, match="apart"):
+            open_floor(points)
+        return
+    floor = open_floor(points)
+    assert floor.width * floor.height <= OPEN_FLOOR_SIDE_CELLS**2
+    assert all(floor.contains(*floor.to_cell(x, y)) for x, y in points)

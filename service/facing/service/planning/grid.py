@@ -92,12 +92,23 @@ class OccupancyGrid:
         }
 
 
+OPEN_FLOOR_SIDE_CELLS = 1000  # so an open floor holds at most a million cells
+OPEN_FLOOR_SPAN_M = 1000.0  # the farthest apart the points of an open floor may be
+
+
 def open_floor(points: list[tuple[float, float]], margin_m: float = 3.0, resolution: float = 0.05) -> OccupancyGrid:
     """A free rectangle around ``points`` (the person and the robot) with ``margin_m`` all round:
-    the map of a plan that gives none. Coarser cells for far-apart points keep it under 1M cells."""
+    the map of a plan that gives none. Coarser cells for far-apart points keep each side within
+    ``OPEN_FLOOR_SIDE_CELLS`` (a bound on the area alone let a long thin floor take 10¹¹ cells);
+    points more than ``OPEN_FLOOR_SPAN_M`` apart, where a cell would outgrow the robot, are a MapError."""
     xs, ys = [p[0] for p in points], [p[1] for p in points]
+    span_m = max(max(xs) - min(xs), max(ys) - min(ys))
+    if not span_m <= OPEN_FLOOR_SPAN_M:
+        raise MapError(
+            f"the person and the robot are {span_m:.4g} m apart; without a map they may be at most {OPEN_FLOOR_SPAN_M:g} m apart"
+        )
     width_m, height_m = max(xs) - min(xs) + 2 * margin_m, max(ys) - min(ys) + 2 * margin_m
-    resolution = max(resolution, math.sqrt(width_m * height_m / 1e6))
+    resolution = max(resolution, width_m / OPEN_FLOOR_SIDE_CELLS, height_m / OPEN_FLOOR_SIDE_CELLS)
     shape = (int(math.ceil(height_m / resolution)), int(math.ceil(width_m / resolution)))
     return OccupancyGrid(resolution, (min(xs) - margin_m, min(ys) - margin_m, 0.0), np.zeros(shape, dtype=np.int8))
 

@@ -70,7 +70,10 @@ def run_plan(request: PlanIn, store: MapStore, default_radius_m: float) -> PlanR
     robot = Pose2D(request.robot.x, request.robot.y, request.robot.yaw)
     person = planned_person(request, robot)
     given = resolve_map(request, store)
-    grid = given or open_floor([(person.x, person.y), (robot.x, robot.y)])
+    try:
+        grid = given or open_floor([(person.x, person.y), (robot.x, robot.y)])
+    except MapError as exc:
+        raise errors.InvalidRequest(f"{exc}: send a map (map or map_id) to plan over longer distances") from exc
     radius = request.robot_radius_m or default_radius_m
     result = plan(person, robot, grid, radius, request.bearings)
     look = second_viewpoint(given, (person.x, person.y), robot, radius)
