@@ -17,6 +17,7 @@ from packaging.version import Version
 
 REPO = Path(__file__).resolve().parents[1]
 LOCK = REPO / "requirements-lock.txt"
+CUDA_LOCK = ("docker/requirements-cuda.in", "docker/requirements-cuda-lock.txt")  # the CUDA image's, made by scripts/lock too
 NO_DEPS = {"anny"}  # installed with --no-deps (scripts/lock says why): its own requirements are not ours
 
 
@@ -116,7 +117,7 @@ def test_the_environment_the_tests_run_in_is_the_lock() -> None:
 def test_scripts_lock_remakes_the_committed_lock_from_pyproject(tmp_path: Path) -> None:
     """The refresh command as the README gives it, in a copy: with no upgrade asked for, it writes
     the lock that is committed, so the lock is what pyproject.toml says and nothing edited by hand."""
-    for name in ("pyproject.toml", "README.md", "requirements-lock.txt", "scripts/lock"):
+    for name in ("pyproject.toml", "README.md", "requirements-lock.txt", "scripts/lock", *CUDA_LOCK):
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(REPO / name, tmp_path / name)
     # pip-compile builds the project's metadata, which wants every package's folder to exist.
@@ -131,3 +132,4 @@ def test_scripts_lock_remakes_the_committed_lock_from_pyproject(tmp_path: Path) 
     done = subprocess.run(["bash", "scripts/lock"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert (tmp_path / "requirements-lock.txt").read_text() == LOCK.read_text()
+    assert (tmp_path / CUDA_LOCK[1]).read_text() == (REPO / CUDA_LOCK[1]).read_text()

@@ -185,8 +185,21 @@ def test_unknown_routes_and_methods_get_json_errors(http: httpx.Client) -> None:
 
 def test_model_endpoint_describes_the_bundled_model(http: httpx.Client) -> None:
     body = http.get("/v1/model").json()
-    assert body["serving"] == {"preset": None, "detector": "centernet", "detectors": body["serving"]["detectors"], "landmark_people": 32}
-    assert {"hog", "centernet", "movenet"} <= set(body["serving"]["detectors"])
+    serving = body["serving"]
+    assert serving == {
+        "preset": None,
+        "detector": "centernet",
+        "detectors": serving["detectors"],
+        "landmark_people": 32,
+        "networks": serving["networks"],
+    }
+    assert {"hog", "centernet", "movenet"} <= set(serving["detectors"])
+    # Where each network runs (issue 27): the CPU build here, OpenCV for the classical detectors.
+    assert serving["networks"] == {
+        "orientation": "cpu",
+        "landmarks": "cpu",
+        **{f"detector.{name}": "cpu" for name in ("centernet", "movenet")},
+    } | {f"detector.{name}": "opencv" for name in ("hog", "haar")}
     assert body["config"]["input_size"] == 32
     assert 0 < body["metrics"]["val"]["top1"] <= 1
     assert body["data"]["val_persons"] == [3, 11, 19]
