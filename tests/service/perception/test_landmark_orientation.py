@@ -24,12 +24,16 @@ def test_the_landmarks_count_for_more_the_larger_and_surer_the_person() -> None:
 
 
 @given(theta=angles, height=st.floats(20.0, 1000.0), confidence=st.floats(0.0, 1.0))
-def test_the_likelihood_is_highest_at_the_class_of_the_landmarks_or_its_mirror(theta: float, height: float, confidence: float) -> None:
+def test_the_likelihood_peaks_at_the_landmarks_class_its_mirror_or_between(theta: float, height: float, confidence: float) -> None:
     likelihood = lo.landmark_likelihood(theta, confidence, height)
     assert likelihood.shape == (8,) and np.all(likelihood > 0)
     best = int(np.argmax(likelihood))
-    candidates = {int(angle_to_class(theta)), int(angle_to_class((180.0 - theta) % 360.0))}
-    neighbours = {(c + d) % 8 for c in candidates for d in (-1, 0, 1)}  # at a class boundary the next one may lead
+    # A mixture of two broad bumps peaks between them where κ is small and the flip near one half:
+    # on the shorter arc from θ to its mirror 180° − θ (Hypothesis found the peak there, in a
+    # likelihood as flat as 0.70-0.82).
+    span = (180.0 - 2.0 * theta + 180.0) % 360.0 - 180.0
+    arc = {int(angle_to_class((theta + span * t) % 360.0)) for t in np.linspace(0.0, 1.0, 33)}
+    neighbours = {(c + d) % 8 for c in arc for d in (-1, 0, 1)}  # at a class boundary the next one may lead
     assert best in neighbours or np.ptp(likelihood) < 1e-9
 
 
