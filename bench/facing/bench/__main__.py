@@ -47,7 +47,7 @@ from facing.core.classifier import OrientationClassifier
 from facing.model import pets
 from facing.service.perception.imaging import decode_image
 from facing.service.serving.perceiver import Perceiver
-from facing.service.serving.runtime import detectors_for
+from facing.service.serving.runtime import detector_for, detectors_for
 from facing.service.serving.settings import load_settings
 
 REPO = Path(__file__).resolve().parents[3]
@@ -67,12 +67,12 @@ def bench_detection(frames: dict[int, np.ndarray], gt: pets.GroundTruth, data_di
     rows = []
     detectors = detectors_for(load_settings([]))
     # MoveNet's default 256 px input is for a robot's close views; PETS's small people want 512.
-    detectors["movenet (--detectors.movenet.size 512)"] = detectors_for(
-        load_settings([]).changed({"detectors": {"movenet": {"size": 512}}})
-    )["movenet"]
+    detectors["movenet (--detectors.movenet.size 512)"] = detector_for(
+        load_settings([]).changed({"detectors": {"movenet": {"size": 512}}}), "movenet"
+    )
     # The same boxes; what finding every person's keypoints again on their own crop costs.
     refining = load_settings([]).changed({"detectors": {"movenet": {"size": 512, "refine_people": 6}}})
-    detectors["movenet (--detectors.movenet.size 512 --detectors.movenet.refine-people 6)"] = detectors_for(refining)["movenet"]
+    detectors["movenet (--detectors.movenet.size 512 --detectors.movenet.refine-people 6)"] = detector_for(refining, "movenet")
     for name, detector in detectors.items():
         found, started = [], time.perf_counter()
         for f in sorted(frames):
@@ -119,7 +119,7 @@ def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, An
     machine's load fall on both alike), then REST at concurrency 4 and 16."""
     settings = load_settings([])
     classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
-    perceiver = Perceiver.configured(settings, classifier, detectors_for(settings)[settings.detectors.default])
+    perceiver = Perceiver.configured(settings, classifier, detector_for(settings))
     bare: list[float] = []
     served: list[float] = []
     rows: list[dict[str, Any]] = []
@@ -368,7 +368,7 @@ def tracking_report() -> dict[str, Any]:
     classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
     all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
-    tracked = tracking.replay(all_frames, Perceiver.configured(settings, classifier, detectors_for(settings)[settings.detectors.default]))
+    tracked = tracking.replay(all_frames, Perceiver.configured(settings, classifier, detector_for(settings)))
     return {
         "tracking_frames": len(tracked),
         "tracking": {

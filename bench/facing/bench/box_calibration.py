@@ -52,7 +52,7 @@ def detection_f1(detected: list[NDArray[np.float64]], truth: list[NDArray[np.flo
 
 def main(argv: list[str] | None = None) -> None:
     from facing.model import pets
-    from facing.service.serving.runtime import detectors_for
+    from facing.service.serving.runtime import detector_for
     from facing.service.serving.settings import load_settings
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> None:
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
     numbers = set(range(1, int(gt.frame.max()) + 1, args.every))
     frames = pets.read_frames(pets.default_video_path(), numbers)
-    detector = detectors_for(load_settings([]))[args.detector]  # the service's detector (FACING_* settings apply) …
+    detector = detector_for(load_settings([]), args.detector)  # the service's detector (FACING_* settings apply) …
     detector.calibration = BoxCalibration()  # … uncalibrated
     pairs: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
     raw: list[NDArray[np.float64]] = []

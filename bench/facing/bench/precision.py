@@ -57,7 +57,7 @@ from facing.model import pets
 from facing.service.perception.detectors.centernet import DETECTOR as CENTERNET
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.serving.perceiver import Perceiver
-from facing.service.serving.runtime import detectors_for
+from facing.service.serving.runtime import detector_for
 from facing.service.serving.settings import Settings
 
 NETWORKS = ("detector", "landmarks", "orientation")
@@ -150,7 +150,7 @@ def calibration_feeds(synthetic: int = SYNTHETIC_CROPS, frames: int = CALIBRATIO
     """Per network, the inputs the default route gives it on the calibration frames (and renders)."""
     settings = Settings()
     classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
-    detector = detectors_for(settings)["centernet"]
+    detector = detector_for(settings, "centernet")
     network: Any = getattr(detector, "inner", detector)  # the frame-size limit's wrapper holds the detector
     landmarker = BodyLandmarker.load(settings.landmarks.model_path, settings.server.onnx())
     recorders = {
@@ -358,10 +358,11 @@ def accuracy_rows(paths: dict[str, dict[str, Path]], speed: list[dict[str, Any]]
     reference = perceiver_for({})
     timed = [images[name] for name in list(dict.fromkeys(persons.image))[:ROUTE_IMAGES]]
     for name, setup in accuracy_setups(paths, speed).items():
-        row = config_row(name, persons, images, pets_frames, truth, setup)
-        val_row = pets_val_row(name, val, val_frames, setup)
+        perceiver = perceiver_for(setup[1])
+        row = config_row(name, persons, images, pets_frames, truth, setup, perceiver)
+        val_row = pets_val_row(name, val, val_frames, setup, perceiver)
         row |= {f"pets_val_{key}": value for key, value in val_row.items() if key.startswith("top1_of_found")}
-        row["route_speed_up"] = route_speed_up(reference, perceiver_for(setup[1]), timed)
+        row["route_speed_up"] = route_speed_up(reference, perceiver, timed)
         rows.append(row)
         print(json.dumps(row), flush=True)
     return rows

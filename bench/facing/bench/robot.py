@@ -42,7 +42,7 @@ from facing.core.geometry import CameraModel
 from facing.model import pets
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.serving.perceiver import Perceiver, Surroundings
-from facing.service.serving.runtime import detectors_for
+from facing.service.serving.runtime import detector_for
 from facing.service.serving.settings import Settings
 
 EYELEVEL_IOU = 0.3
@@ -103,18 +103,22 @@ def perceiver_for(config: dict[str, Any]) -> Perceiver:
     return Perceiver.configured(
         settings,
         OrientationClassifier.load(settings.server.model_path, settings.server.onnx()),
-        detectors_for(settings)[settings.detectors.default],
+        detector_for(settings),
         BodyLandmarker.load(settings.landmarks.model_path, settings.server.onnx()) if settings.landmarks.people > 0 else None,
     )
 
 
 def pets_val_row(
-    name: str, labels: pets.Labels, frames: dict[int, NDArray[np.uint8]], setup: tuple[str, dict[str, Any]] | None = None
+    name: str,
+    labels: pets.Labels,
+    frames: dict[int, NDArray[np.uint8]],
+    setup: tuple[str, dict[str, Any]] | None = None,
+    perceiver: Perceiver | None = None,
 ) -> dict[str, Any]:
     """One setting's orientation of the PETS val persons it finds, as eye level and with the camera
-    given: the setting ``name`` of ``CONFIGS``, or ``setup`` (its description and its changes) under that name."""
+    given: the setting ``name`` of ``CONFIGS``, or ``setup`` (its description and its changes) under that name; ``perceiver``: that setting's path, already loaded."""
     description, config = setup or CONFIGS[name]
-    perceiver = perceiver_for(config)
+    perceiver = perceiver or perceiver_for(config)
     row: dict[str, Any] = {"settings": name, "description": description}
     for view, surroundings in (("eye_level", Surroundings()), ("camera_given", Surroundings(camera=pets_camera()))):
         predicted = np.full(len(labels), -1, dtype=np.int64)
@@ -148,11 +152,12 @@ def config_row(
     pets_frames: dict[int, NDArray[np.uint8]],
     pets_truth: list[NDArray[np.float64]],
     setup: tuple[str, dict[str, Any]] | None = None,
+    perceiver: Perceiver | None = None,
 ) -> dict[str, Any]:
     """One setting's people found and their orientation on the dev set, and its PETS detection: the
-    setting ``name`` of ``CONFIGS``, or ``setup`` (its description and its changes) under that name."""
+    setting ``name`` of ``CONFIGS``, or ``setup`` (its description and its changes) under that name; ``perceiver``: that setting's path, already loaded."""
     description, config = setup or CONFIGS[name]
-    perceiver = perceiver_for(config)
+    perceiver = perceiver or perceiver_for(config)
     detector = perceiver.detector
     names = list(dict.fromkeys(persons.image))
     perceiver.perceive(images[names[0]])  # warm up

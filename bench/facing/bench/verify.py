@@ -24,7 +24,7 @@ from facing.bench.orientation import REPO, bench_orientation
 from facing.core.classifier import OrientationClassifier
 from facing.model import pets
 from facing.service.serving.perceiver import Perceiver
-from facing.service.serving.runtime import detectors_for
+from facing.service.serving.runtime import detector_for
 from facing.service.serving.settings import load_settings
 
 TIMING_WORDS = ("ms", "fps", "faster", "seconds")
@@ -72,7 +72,7 @@ def measure(every: int, mediapipe_python: str | None) -> dict[str, Any]:
     perceiver = Perceiver.configured(
         settings,
         OrientationClassifier.load(settings.server.model_path, settings.server.onnx()),
-        detectors_for(settings)[settings.detectors.default],
+        detector_for(settings),
     )
     tracked = tracking.replay(pets.read_frames(pets.default_video_path(), set(range(1, last + 1))), perceiver)
     report["tracking"] = {

@@ -23,14 +23,15 @@ from facing.service.serving.perceiver import Perceiver
 from facing.service.serving.settings import Settings
 
 
-def detectors_for(settings: Settings) -> dict[str, Detector]:
-    """Every detector the settings can build, by name."""
-    return build_detectors(settings.detectors, settings.server.onnx(), settings.limits.detection_max_side)
+def detectors_for(settings: Settings, *names: str) -> dict[str, Detector]:
+    """Every detector the settings can build, by name; or those ``names`` alone."""
+    return build_detectors(settings.detectors, settings.server.onnx(), settings.limits.detection_max_side, names or None)
 
 
-def detector_for(settings: Settings) -> Detector:
-    """The settings' default detector, alone."""
-    return detectors_for(settings)[settings.detectors.default]
+def detector_for(settings: Settings, name: str | None = None) -> Detector:
+    """The detector ``name`` (default: the settings' default one), built alone."""
+    chosen = name or settings.detectors.default
+    return detectors_for(settings, chosen)[chosen]
 
 
 @dataclass

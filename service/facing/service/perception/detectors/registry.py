@@ -9,6 +9,7 @@ registers a fake one that way).
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from pydantic import BaseModel, Field, create_model, model_validator
@@ -66,12 +67,17 @@ else:
     DetectorSettings = detector_settings(DETECTORS)
 
 
-def build_detectors(settings: DetectorChoice, onnx: OnnxOptions, max_side: int) -> dict[str, Detector]:
-    """Every detector these settings can build, by name (streams may switch between them), each
-    seeing frames no longer than ``max_side`` pixels (``WithinSide``)."""
+def build_detectors(
+    settings: DetectorChoice, onnx: OnnxOptions, max_side: int, names: Collection[str] | None = None
+) -> dict[str, Detector]:
+    """Every detector these settings can build, by name (streams may switch between them), or those
+    of ``names`` alone (a session each network opens is not made for nothing), each seeing frames no
+    longer than ``max_side`` pixels (``WithinSide``)."""
     shared = Shared(nms_iou=settings.nms_iou, onnx=onnx)
     built: dict[str, Detector] = {}
     for spec in settings.specs:
+        if names is not None and spec.name not in names:
+            continue
         own = settings.own(spec)
         if spec.unavailable(own) is None:
             built[spec.name] = WithinSide(spec.build(own, shared), max_side, spec.name)
