@@ -10,6 +10,7 @@ import httpx
 import numpy as np
 import pytest
 
+from facing.core.onnx_sessions import usable_cores
 from tests.frames import encode, frame_rgb, gt_boxes, iou
 
 pytestmark = pytest.mark.slow
@@ -192,6 +193,7 @@ def test_model_endpoint_describes_the_bundled_model(http: httpx.Client) -> None:
         "detectors": serving["detectors"],
         "landmark_people": 32,
         "networks": serving["networks"],
+        "onnx_threads": {"alone": usable_cores(), "busy": 1},  # a thread a core for a call alone (issue 27)
     }
     assert {"hog", "centernet", "movenet"} <= set(serving["detectors"])
     # Where each network runs (issue 27): the CPU build here, OpenCV for the classical detectors.

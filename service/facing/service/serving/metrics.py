@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, Info
+from prometheus_client.core import CounterMetricFamily
+from prometheus_client.registry import Collector
+
+from facing.core.onnx_sessions import CALLS_IN_FLIGHT
 
 LATENCY_BUCKETS_S = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.075, 0.1, 0.15, 0.25, 0.5, 1.0, 2.5)
 
@@ -34,6 +39,26 @@ class Metrics:
             "facing_network_provider", "1 for the execution provider each network runs on", ["network", "provider"], registry=self.registry
         )
 
+        self.registry.register(NetworkCalls())
+
     def observe_timings(self, timings_ms: dict[str, float]) -> None:
         for stage, ms in timings_ms.items():
             self.stage_seconds.labels(stage=stage).observe(ms / 1000.0)
+
+
+class NetworkCalls(Collector):
+    """The process's network calls on the CPU by the threads they ran on: ``alone`` (no other call
+    running: server.onnx_threads) or ``busy`` (server.onnx_busy_threads). Many busy calls say the
+    frames analysed at once share the cores, and each frame takes longer than alone."""
+
+    def collect(self) -> Iterator[CounterMetricFamily]:
+        family = CounterMetricFamily(
+            "facing_network_calls",
+            "network calls on the CPU by the threads they ran on (alone in the process, or busy)",
+            labels=["threads"],
+        )
+        with CALLS_IN_FLIGHT.lock:
+            totals = dict(CALLS_IN_FLIGHT.totals)
+        for threads, calls in totals.items():
+            family.add_metric([threads], calls)
+        yield family

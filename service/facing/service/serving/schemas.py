@@ -8,6 +8,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from facing.core.onnx_sessions import busy_intra_op_threads, intra_op_threads
 from facing.core.orientation import angle_to_class
 from facing.service.perception.detectors.movenet import KEYPOINT_NAMES
 from facing.service.perception.pipeline import Orientation, Source
@@ -205,6 +206,12 @@ class ServingOut(BaseModel):
     networks: dict[str, str] = Field(
         description="where each network runs: its ONNX Runtime execution provider (cpu, cuda, tensorrt, openvino; server.providers), or opencv"
     )
+    onnx_threads: dict[str, int] = Field(
+        description=(
+            "ONNX Runtime intra-op threads of a network call on the CPU: 'alone' in the process (server.onnx_threads,"
+            " 0 made the cores this process may use) and while another call runs, 'busy' (server.onnx_busy_threads)"
+        )
+    )
 
     @classmethod
     def of(cls, settings: Settings, detectors: Iterable[str], networks: dict[str, str]) -> ServingOut:
@@ -214,13 +221,17 @@ class ServingOut(BaseModel):
             detectors=sorted(detectors),
             landmark_people=settings.landmarks.people,
             networks=networks,
+            onnx_threads={"alone": intra_op_threads(settings.server.onnx()), "busy": busy_intra_op_threads(settings.server.onnx())},
         )
 
     def describe(self) -> str:
         """One line for the log."""
         landmarks = f"3D landmarks for the {self.landmark_people} tallest" if self.landmark_people else "no landmark pass"
         where = ", ".join(f"{name} on {provider}" for name, provider in self.networks.items())
-        return f"preset {self.preset or '(none)'}, detector {self.detector} (of {', '.join(self.detectors)}), {landmarks}; {where}"
+        return (
+            f"preset {self.preset or '(none)'}, detector {self.detector} (of {', '.join(self.detectors)}), {landmarks}; {where};"
+            f" ONNX Runtime threads a call: {self.onnx_threads['alone']} alone, {self.onnx_threads['busy']} while another runs"
+        )
 
 
 class ModelOut(BaseModel):

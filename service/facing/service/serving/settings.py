@@ -41,12 +41,19 @@ class ServerSettings(BaseModel):
     host: str = Field("127.0.0.1", description="address to listen on (0.0.0.0 in a container)")
     port: int = Field(8000, ge=0, le=65535, description="TCP port (0 picks a free one)")
     model_path: ExistingFile = Field(BUNDLED_MODEL, description="exported ONNX orientation model")
-    onnx_threads: int = Field(1, ge=0, description="ONNX Runtime intra-op threads per call, for every network (0: one per core)")
+    onnx_threads: int = Field(
+        0, ge=0, description="ONNX Runtime intra-op threads for a network call alone in the process, for every network (0: one per core)"
+    )
+    onnx_busy_threads: int = Field(
+        1,
+        ge=0,
+        description="the same for a call while another network call runs, so that frames analysed at once do not take each other's cores (0: as onnx_threads)",
+    )
     providers: Annotated[list[ProviderName], NoDecode] = Field(
         default_factory=only_cpu,
         description=(
             "ONNX Runtime execution providers tried in order for every network, comma-separated (tensorrt, cuda, openvino,"
-            " cpu); the CPU is always the last resort. tensorrt and cuda need the gpu extra, openvino the openvino extra"
+            " cpu); the CPU is always the last resort. tensorrt and cuda need ONNX Runtime's GPU build, openvino its OpenVINO build"
         ),
     )
     provider_fallback: bool = Field(
@@ -71,6 +78,7 @@ class ServerSettings(BaseModel):
         """How every network's ONNX Runtime session is opened."""
         return OnnxOptions(
             threads=self.onnx_threads,
+            busy_threads=self.onnx_busy_threads,
             providers=tuple(self.providers),
             fallback=self.provider_fallback,
             tensorrt_cache=self.tensorrt_cache_dir,
