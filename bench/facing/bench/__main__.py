@@ -12,6 +12,7 @@
     python -m facing.bench --only tracking          # every PETS frame as a stream: identity and orientation of the tracks
     python -m facing.bench --only bag               # the ROS bag command's frames per second on a vtest.avi bag
     python -m facing.bench --only precision         # fp16 and int8 variants: per call at batch 1 and 3, the route's accuracy
+    python -m facing.bench --only threads           # one thread per network call or one per core, on real servers side by side
 
 Writes ``docs/benchmarks.md`` and ``docs/benchmarks.json`` with the machine's details. The
 server runs as a real ``python -m facing.service`` on loopback, and the bare pipeline runs in this
@@ -36,7 +37,7 @@ import cv2
 import httpx
 import numpy as np
 
-from facing.bench import eyelevel, precision, providers, robot, tracking, variants
+from facing.bench import eyelevel, precision, providers, robot, threads, tracking, variants
 from facing.bench.bags import bench_bags
 from facing.bench.box_calibration import detection_f1
 from facing.bench.memory import stream_memory
@@ -343,7 +344,7 @@ refused above the stream's rate limit; `errors` counts every other error answer.
 
 {table(report["stream"])}
 
-{bag_section(report)}{providers_section(report)}{precision.section(report)}## Tracking: all {report["tracking_frames"]} frames as a stream that detects on each, in process
+{bag_section(report)}{providers_section(report)}{threads.section(report)}{precision.section(report)}## Tracking: all {report["tracking_frames"]} frames as a stream that detects on each, in process
 
 {made_by(report, "tracking", paragraph=True)}Track identity against every ground-truth person (`motmetrics`, IoU ≥ 0.5):
 
@@ -412,6 +413,8 @@ def measure_table(name: str, report: dict[str, Any], args: argparse.Namespace) -
             rows += providers.in_venv(args.openvino_python, ["openvino"])
             rest = providers.rest_side_by_side(args.openvino_python)
         return {"providers": rows, "providers_rest": rest}
+    if name == "threads":
+        return threads.bench_threads()
     if name == "precision":
         return precision.bench_precision(args.variants_out or Path(tempfile.mkdtemp(prefix="facing-variants-")))
     if name == "variants":
@@ -455,7 +458,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--only",
         action="append",
-        choices=["detection", "stream", "eyelevel", "robot", "orientation", "variants", "tracking", "bag", "providers", "precision"],
+        choices=[
+            "detection",
+            "stream",
+            "eyelevel",
+            "robot",
+            "orientation",
+            "variants",
+            "tracking",
+            "bag",
+            "providers",
+            "threads",
+            "precision",
+        ],
         help="measure this table alone and update it in benchmarks.json (given more than once: those tables, in one run)",
     )
     args = parser.parse_args(argv)

@@ -137,66 +137,26 @@ STREAM_FPS, STREAM_SECONDS = 15.0, 12.0  # issue 27's target: ≥ 10 answers a s
 def rest_side_by_side(openvino_python: str) -> list[dict[str, Any]]:
     """``POST /v1/frames`` of the eye-level dev set's three-person images letterboxed to 640 × 480,
     on a server of this venv (the CPU build) and one of the OpenVINO venv on its provider,
-    interleaved request by request (A B B A), so the machine's load falls on both alike."""
+    interleaved request by request, then a 15 fps stream on each."""
     import os
-
-    import httpx
 
     from facing.bench import robot
     from facing.bench.eyelevel import default_dir, load_images, load_persons
-    from facing.bench.serving import bench_stream, percentile, start_server
+    from facing.bench.serving import side_by_side, start_server
 
     persons = load_persons(default_dir())
-    images = load_images(default_dir(), persons.image)
-    three = [name for name in dict.fromkeys(persons.image) if persons.image.count(name) == 3]
-    jpegs = [robot.letterboxed(images[name]) for name in three]
+    jpegs = robot.three_person_jpegs(persons, load_images(default_dir(), persons.image))
     servers = {
         "cpu (onnxruntime " + ort.__version__ + ")": start_server(),
         "openvino (onnxruntime-openvino)": start_server(python=openvino_python, env={**os.environ, "FACING_SERVER__PROVIDERS": "openvino"}),
     }
-    times: dict[str, list[float]] = {name: [] for name in servers}
-    found: dict[str, list[int]] = {name: [] for name in servers}
     try:
-        clients = {name: httpx.Client(base_url=url, timeout=60) for name, (_, url) in servers.items()}
-        names = list(servers)
-        for client in clients.values():
-            client.post("/v1/frames", content=jpegs[0], headers={"Content-Type": "image/jpeg"}).raise_for_status()
-        for i in range(REST_ROUNDS):
-            order = names if i % 2 == 0 else names[::-1]
-            for name in order:
-                started = time.perf_counter()
-                response = clients[name].post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"})
-                times[name].append((time.perf_counter() - started) * 1000)
-                found[name].append(len(response.raise_for_status().json()["persons"]))
-        # Then a 15 fps stream of the same frames on each, one after the other (a stream paces itself).
-        streams = {name: bench_stream(url, jpegs, STREAM_FPS, STREAM_SECONDS, (640, 480)) for name, (_, url) in servers.items()}
+        what = f"640×480, {len(jpegs)} three-person images"
+        return side_by_side({name: url for name, (_, url) in servers.items()}, jpegs, what, REST_ROUNDS, (STREAM_FPS, STREAM_SECONDS))
     finally:
         for process, _ in servers.values():
             process.terminate()
             process.wait(timeout=30)
-    base = percentile(times[names[0]], 50)
-    stream_rows = [
-        {
-            "server": name,
-            "what": f"stream at {STREAM_FPS:g} fps, 640×480, for {STREAM_SECONDS:g} s",
-            "answered_per_s": round(streams[name]["answered"] / STREAM_SECONDS, 1),
-            "age_p50_ms": streams[name]["age_p50_ms"],
-            "age_p95_ms": streams[name]["age_p95_ms"],
-        }
-        for name in names
-    ]
-    rest_rows = [
-        {
-            "server": name,
-            "what": f"POST /v1/frames, 640×480, {len(three)} three-person images",
-            "persons_per_frame": round(float(np.mean(found[name])), 2),
-            "p50_ms": round(percentile(times[name], 50), 1),
-            "p95_ms": round(percentile(times[name], 95), 1),
-            "speed_up_p50": round(base / percentile(times[name], 50), 2),
-        }
-        for name in names
-    ]
-    return rest_rows + stream_rows
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -209,6 +209,12 @@ def letterboxed(image: NDArray[np.uint8], size: tuple[int, int] = ROBOT_SIZE) ->
     return bytes(cv2.imencode(".jpg", cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes())
 
 
+def three_person_jpegs(persons: Persons, images: dict[str, NDArray[np.uint8]]) -> list[bytes]:
+    """The eye-level dev set's images of three people, letterboxed to a robot's 640 × 480 JPEG:
+    what the robot route's speed is measured on (issue 27's target)."""
+    return [letterboxed(images[name]) for name in dict.fromkeys(persons.image) if persons.image.count(name) == 3]
+
+
 def latency_rows(server: str, url: str, jpegs: list[bytes]) -> list[dict[str, Any]]:
     times = []
     persons = []
@@ -270,8 +276,7 @@ def bench_robot(directory: Path | None = None) -> dict[str, Any]:
         pets_val.append(pets_val_row(name, val, val_frames))
         print(json.dumps(pets_val[-1]))
     del val_frames
-    three = [name for name in dict.fromkeys(persons.image) if persons.image.count(name) == 3]
-    jpegs = [letterboxed(images[name]) for name in three]
+    jpegs = three_person_jpegs(persons, images)
     latency = []
     for server, args in SERVERS.items():
         process, url = start_server(args)
@@ -284,7 +289,7 @@ def bench_robot(directory: Path | None = None) -> dict[str, Any]:
         print(json.dumps(line))
     camera = pets_camera()
     pets_view = {"boxes": len(val), "height_m": round(camera.height_m, 2), "pitch_deg": round(math.degrees(camera.pitch_rad), 1)}
-    return {"detection": rows, "pets_val": pets_val, "pets_view": pets_view, "latency": latency, "three_person_images": len(three)}
+    return {"detection": rows, "pets_val": pets_val, "pets_view": pets_view, "latency": latency, "three_person_images": len(jpegs)}
 
 
 def pets_val_section(rows: list[dict[str, Any]] | None, view: dict[str, Any] | None) -> str:

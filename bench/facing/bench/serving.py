@@ -117,3 +117,102 @@ def stream_lockstep(url: str, jpegs: list[bytes], config: dict[str, Any] | None 
             persons += len(answer["persons"])
         seconds = time.perf_counter() - started
     return {"frames": len(jpegs), "persons": persons, "fps": round(len(jpegs) / seconds, 2)}
+
+
+def post_frame(client: httpx.Client, jpeg: bytes) -> tuple[float, int]:
+    """One ``POST /v1/frames``: its milliseconds and the persons answered."""
+    started = time.perf_counter()
+    response = client.post("/v1/frames", content=jpeg, headers={"Content-Type": "image/jpeg"})
+    return (time.perf_counter() - started) * 1000, len(response.raise_for_status().json()["persons"])
+
+
+def rest_interleaved(urls: dict[str, str], jpegs: list[bytes], rounds: int) -> dict[str, tuple[list[float], list[int]]]:
+    """``rounds`` requests to each server, one client, interleaved request by request (A B B A), so
+    the machine's load falls on all alike: per server its milliseconds and persons answered."""
+    clients = {name: httpx.Client(base_url=url, timeout=60) for name, url in urls.items()}
+    names = list(urls)
+    measured: dict[str, tuple[list[float], list[int]]] = {name: ([], []) for name in names}
+    for client in clients.values():
+        post_frame(client, jpegs[0])  # warm up
+    for i in range(rounds):
+        for name in names if i % 2 == 0 else names[::-1]:
+            ms, persons = post_frame(clients[name], jpegs[i % len(jpegs)])
+            measured[name][0].append(ms)
+            measured[name][1].append(persons)
+    for client in clients.values():
+        client.close()
+    return measured
+
+
+def rest_under_load(url: str, jpegs: list[bytes], clients: int, seconds: float) -> tuple[int, list[float]]:
+    """``clients`` clients posting frames back to back for ``seconds``: requests answered, their milliseconds."""
+    times: list[float] = []
+    deadline = time.perf_counter() + seconds
+
+    def client_loop(first: int) -> None:
+        with httpx.Client(base_url=url, timeout=60) as client:
+            i = first
+            while time.perf_counter() < deadline:
+                times.append(post_frame(client, jpegs[i % len(jpegs)])[0])  # list.append is atomic
+                i += clients
+
+    loops = [threading.Thread(target=client_loop, args=(c,)) for c in range(clients)]
+    for loop in loops:
+        loop.start()
+    for loop in loops:
+        loop.join()
+    return len(times), times
+
+
+def side_by_side(
+    servers: dict[str, str], jpegs: list[bytes], what: str, rounds: int, stream: tuple[float, float], load: tuple[int, float] | None = None
+) -> list[dict[str, Any]]:
+    """Servers (name → url) measured alike: one client's requests interleaved, then, where ``load``
+    (clients, seconds) is given, that many clients on each server in turn, twice (A B B A), and
+    last a stream at ``stream`` (fps, seconds) on each in turn; one row per server and measure,
+    speed-ups against the first server."""
+    names = list(servers)
+    measured = rest_interleaved(servers, jpegs, rounds)
+    base = percentile(measured[names[0]][0], 50)
+    rows: list[dict[str, Any]] = [
+        {
+            "server": name,
+            "what": f"POST /v1/frames, one client, {what}",
+            "persons_per_frame": round(float(np.mean(found)), 2),
+            "p50_ms": round(percentile(times, 50), 1),
+            "p95_ms": round(percentile(times, 95), 1),
+            "speed_up_p50": round(base / percentile(times, 50), 2),
+        }
+        for name, (times, found) in measured.items()
+    ]
+    if load is not None:
+        clients, seconds = load
+        loaded: dict[str, tuple[int, list[float]]] = {name: (0, []) for name in names}
+        for name in names + names[::-1]:
+            answered, times = rest_under_load(servers[name], jpegs, clients, seconds / 2)
+            loaded[name] = (loaded[name][0] + answered, loaded[name][1] + times)
+        base_rps = loaded[names[0]][0] / seconds
+        rows += [
+            {
+                "server": name,
+                "what": f"POST /v1/frames, {clients} clients at once for {seconds:g} s, {what}",
+                "p50_ms": round(percentile(times, 50), 1),
+                "p95_ms": round(percentile(times, 95), 1),
+                "answered_per_s": round(answered / seconds, 1),
+                "speed_up_answered_per_s": round(answered / seconds / base_rps, 2),
+            }
+            for name, (answered, times) in loaded.items()
+        ]
+    fps, seconds = stream
+    for name, url in servers.items():
+        answers = bench_stream(url, jpegs, fps, seconds, (640, 480))
+        rows.append(
+            {
+                "server": name,
+                "what": f"stream at {fps:g} fps, {what}, for {seconds:g} s",
+                "answered_per_s": round(answers["answered"] / seconds, 1),
+                "age_p50_ms": answers["age_p50_ms"],
+                "age_p95_ms": answers["age_p95_ms"],
+            }
+        )
+    return rows

@@ -1,0 +1,156 @@
+"""Threads per network call, side by side (``python -m facing.bench --only threads``).
+
+Until issue 27 every ONNX Runtime call ran on one thread, whatever the machine has, so that the
+four frames a server may analyse at once took a core each; a robot's camera, though, sends one
+frame at a time, and one thread leaves the other cores idle while it waits. The variants, declared
+here before they were measured:
+
+- ``threads-1``: the settings before: one intra-op thread per call, four frames at once;
+- ``threads-per-core``: ``server.onnx_threads`` 0, a thread per core for every call;
+- ``threads-per-core-one-frame``: the same with one frame analysed at a time
+  (``limits.max_concurrent_frames`` 1), so that a frame's calls have the cores to themselves.
+
+Each is measured on a real server, side by side and interleaved (``serving.side_by_side``): one
+client's ``POST /v1/frames`` of the dev set's three-person images at 640 × 480 (issue 27's
+target), four clients at once for throughput, and a 15 fps stream; and in process over the robot
+bench's accuracy rows (the dev set, PETS detection, the PETS val persons), which threads may move
+only by the order of a sum. The default becomes the variant with the lowest one-client p50 whose
+answers hold (every gated figure within ``GATE_POINTS`` of ``threads-1``'s) and whose four-client
+throughput is at least ``THROUGHPUT_KEPT`` of ``threads-1``'s.
+
+The first run (2026-12-22) chose ``threads-1``: a thread per core was slower, one client 0.80×
+(0.69× one frame at a time), four clients 0.67× (0.47×), and in process the dev set's route took
+118 ms an image against 62. Each network's session has its own pool, whose workers spin for a
+while after a call; the route calls three networks in turn, so the pools' workers outnumbered the
+two cores. ONNX Runtime's ``session.force_spinning_stop`` stops them when a call returns, and with
+it two threads took 47 ms a route against 77 on one (median of 33 three-person images, one
+process each, twice). Measured again with it set for every session
+(``facing.core.onnx_sessions.session_options``), a thread per core was 1.15× for one client
+(1.22× one frame at a time) and the stream kept up better (13.8 and 14.8 answers a second against
+11.9), but four clients got 0.73× (0.79×) the answers a second: frames analysed at once each took
+the cores the others' calls were using. So a fourth variant was declared before it was measured:
+
+- ``threads-per-core-when-alone``: a thread per core for a call while it is the process's only
+  network call, one thread while another runs (``server.onnx_busy_threads`` 1; each network has a
+  second session for that, ``facing.core.onnx_sessions.ThreadedSession``).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from facing.bench import robot
+from facing.bench.eyelevel import default_dir, load_images, load_persons
+from facing.bench.precision import GATE_POINTS, GATED
+from facing.bench.report import made_by, table
+from facing.bench.serving import side_by_side, start_server
+
+VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "threads-1": ("one intra-op thread per call, four frames at once", {"server": {"onnx_threads": 1, "onnx_busy_threads": 1}}),
+    "threads-per-core": ("a thread per core for every call, four frames at once", {"server": {"onnx_threads": 0, "onnx_busy_threads": 0}}),
+    "threads-per-core-one-frame": (
+        "a thread per core for every call, one frame at a time",
+        {"server": {"onnx_threads": 0, "onnx_busy_threads": 0}, "limits": {"max_concurrent_frames": 1}},
+    ),
+    "threads-per-core-when-alone": (
+        "a thread per core for a call alone in the process, one while another runs, four frames at once",
+        {"server": {"onnx_threads": 0, "onnx_busy_threads": 1}},
+    ),
+}
+REFERENCE = "threads-1"
+REST_ROUNDS = 60
+LOAD = (4, 16.0)  # clients, seconds (two turns on each server)
+STREAM = (15.0, 12.0)  # issue 27's target: ≥ 10 answers a second, p95 age ≤ 150 ms
+THROUGHPUT_KEPT = 0.95
+
+
+def flags(config: dict[str, Any]) -> list[str]:
+    """A variant's settings as the server's command-line flags."""
+    return [f"--{group}.{key.replace('_', '-')}={value}" for group, values in config.items() for key, value in values.items()]
+
+
+def serving_rows() -> list[dict[str, Any]]:
+    persons = load_persons(default_dir())
+    jpegs = robot.three_person_jpegs(persons, load_images(default_dir(), persons.image))
+    servers = {name: start_server(flags(config)) for name, (_, config) in VARIANTS.items()}
+    try:
+        what = f"640×480, {len(jpegs)} three-person images"
+        return side_by_side({name: url for name, (_, url) in servers.items()}, jpegs, what, REST_ROUNDS, STREAM, LOAD)
+    finally:
+        for process, _ in servers.values():
+            process.terminate()
+            process.wait(timeout=30)
+
+
+def accuracy_rows() -> list[dict[str, Any]]:
+    """The robot bench's dev-set, PETS and PETS val rows under each variant's threads, in process."""
+    persons, images, pets_frames, truth = robot.route_inputs()
+    val, val_frames = robot.pets_val_inputs()
+    rows = []
+    for name, setup in VARIANTS.items():
+        perceiver = robot.perceiver_for(setup[1])
+        row = robot.config_row(name, persons, images, pets_frames, truth, setup, perceiver)
+        val_row = robot.pets_val_row(name, val, val_frames, setup, perceiver)
+        row |= {f"pets_val_{key}": value for key, value in val_row.items() if key.startswith("top1_of_found")}
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    return rows
+
+
+def verdicts(serving: list[dict[str, Any]], accuracy: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per variant: its one-client speed-up, four-client throughput kept, answers holding, and
+    which one the rule in this module's docstring picks."""
+    one_client = {r["server"]: r for r in serving if "one client" in r["what"]}
+    loaded = {r["server"]: r for r in serving if "clients at once" in r["what"]}
+    reference = next(r for r in accuracy if r["settings"] == REFERENCE)
+    rows = []
+    for row in accuracy:
+        name = row["settings"]
+        shift = max(abs(float(row[key]) - float(reference[key])) * 100 for key in GATED)
+        rows.append(
+            {
+                "variant": name,
+                "speed_up_p50": one_client[name]["speed_up_p50"],
+                "throughput_kept": loaded[name]["speed_up_answered_per_s"],
+                "worst_gated_shift_points": round(shift, 1),
+                "answers_hold": shift <= GATE_POINTS,
+            }
+        )
+    eligible = [r for r in rows if r["answers_hold"] and r["throughput_kept"] >= THROUGHPUT_KEPT]
+    chosen = max(eligible, key=lambda r: r["speed_up_p50"])["variant"] if eligible else REFERENCE
+    for r in rows:
+        r["chosen"] = r["variant"] == chosen
+    return rows
+
+
+def bench_threads() -> dict[str, Any]:
+    serving = serving_rows()
+    for row in serving:
+        print(json.dumps(row), flush=True)
+    accuracy = accuracy_rows()
+    return {"threads_serving": serving, "threads_accuracy": accuracy, "threads_verdicts": verdicts(serving, accuracy)}
+
+
+def section(report: dict[str, Any]) -> str:
+    """The threads tables of ``report``, where it has them."""
+    if not report.get("threads_serving"):
+        return ""
+    chosen = next(v["variant"] for v in report["threads_verdicts"] if v["chosen"])
+    return f"""## Threads per network call: one, or one per core
+
+{made_by(report, "threads")}Variants as `bench/facing/bench/threads.py` declares them, each a real server with the
+default route, measured side by side: one client's requests interleaved server by server, then
+{LOAD[0]} clients at once on each in turn ({LOAD[1] / 2:g} s a turn, two turns each), then a {STREAM[0]:g} fps stream on each:
+
+{table(report["threads_serving"])}
+
+The robot bench's accuracy rows under each variant's threads, in process:
+
+{table(report["threads_accuracy"])}
+
+A variant may be chosen where every gated figure is within {GATE_POINTS} points of `{REFERENCE}`'s and four
+clients get at least {round(THROUGHPUT_KEPT * 100)} % of its answers a second; of those, the fastest for one client. Chosen: `{chosen}`.
+
+{table(report["threads_verdicts"])}
+"""
