@@ -5,10 +5,16 @@
     python -m facing.bench.compare_trees /tmp/before --rounds 4 --json /tmp/ratios.json
 
 Each tree serves with its own defaults from this venv (its source roots first on ``PYTHONPATH``),
-one at a time. A round is REST (``POST /v1/frames`` with 640×480 PETS JPEGs) and a 7 fps stream;
+one at a time. A round is REST (``POST /v1/frames`` with 640×480 PETS JPEGs, or with ``--images
+three-person`` the eye-level dev set's three-person images letterboxed to 640×480, the robot
+route's target) and a stream (7 fps, ``--fps``);
 the rounds go ABBA ABBA…, so neither tree always goes second into a machine warmed or loaded by
 the other. It prints each round and the ratios after / before of REST p50 and p95 (over all of a
 tree's requests) and of the stream's mean answer age p50 and p95.
+
+With ``--side-by-side`` both trees serve at once instead, and the requests go to them in turn,
+request by request (``serving.side_by_side``: one client, then four at once, then the stream), so
+that a load on the machine falls on both alike; it prints those rows.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ import httpx
 import numpy as np
 
 from facing.bench.__main__ import pets_every, stream_jpegs
-from facing.bench.serving import bench_stream, percentile, start_server
+from facing.bench.serving import bench_stream, percentile, side_by_side, start_server
 
 REPO = Path(__file__).resolve().parents[3]
 ROOTS = ("core", "service", "model", "client", "bench")  # the card's source roots (pyproject.toml)
@@ -45,7 +51,7 @@ def port_flag(tree: Path) -> str:
     return "--server.port" if "--server.port" in shown.stdout else "--port"
 
 
-def one_round(tree: Path, flag: str, jpegs: list[bytes], requests: int, stream_seconds: float) -> dict[str, Any]:
+def one_round(tree: Path, flag: str, jpegs: list[bytes], requests: int, stream_seconds: float, fps: float = 7.0) -> dict[str, Any]:
     process, url = start_server(tree=tree, env=tree_environment(tree), port_flag=flag)
     try:
         with httpx.Client(base_url=url, timeout=60) as client:
@@ -56,7 +62,7 @@ def one_round(tree: Path, flag: str, jpegs: list[bytes], requests: int, stream_s
                 started = time.perf_counter()
                 client.post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"}).raise_for_status()
                 times.append((time.perf_counter() - started) * 1000)
-        stream = bench_stream(url, jpegs, 7.0, stream_seconds, SIZE)
+        stream = bench_stream(url, jpegs, fps, stream_seconds, SIZE)
     finally:
         process.terminate()
         process.wait(timeout=30)
@@ -69,19 +75,38 @@ def one_round(tree: Path, flag: str, jpegs: list[bytes], requests: int, stream_s
     }
 
 
-def compare(before: Path, after: Path, rounds: int, requests: int, stream_seconds: float) -> dict[str, Any]:
+def frames_of(images: str) -> list[bytes]:
+    """The JPEGs a round sends: PETS frames, or the dev set's three-person images (``three-person``)."""
+    if images == "three-person":
+        from facing.bench.eyelevel import default_dir, load_images, load_persons
+        from facing.bench.robot import three_person_jpegs
+
+        persons = load_persons(default_dir())
+        return three_person_jpegs(persons, load_images(default_dir(), persons.image))
+    _, frames = pets_every(8)
+    return stream_jpegs(frames, SIZE)
+
+
+def compare(
+    before: Path, after: Path, rounds: int, requests: int, stream_seconds: float, images: str = "pets", fps: float = 7.0
+) -> dict[str, Any]:
     trees = {"before": before, "after": after}
     flags = {name: port_flag(tree) for name, tree in trees.items()}
-    _, frames = pets_every(8)
-    jpegs = stream_jpegs(frames, SIZE)
+    jpegs = frames_of(images)
     done: dict[str, list[dict[str, Any]]] = {"before": [], "after": []}
     for n in range(rounds):
         order = ["before", "after"] if n % 4 in (0, 3) else ["after", "before"]  # ABBA ABBA …
         for name in order:
-            measured = one_round(trees[name], flags[name], jpegs, requests, stream_seconds)
+            measured = one_round(trees[name], flags[name], jpegs, requests, stream_seconds, fps)
             done[name].append(measured)
             print(name, n, round(percentile(measured["rest_ms"], 50), 1), measured["age_p50_ms"], measured["age_p95_ms"], flush=True)
-    summary: dict[str, Any] = {"trees": {k: str(v) for k, v in trees.items()}, "rounds": rounds, "requests_per_round": requests}
+    summary: dict[str, Any] = {
+        "trees": {k: str(v) for k, v in trees.items()},
+        "images": images,
+        "stream_fps": fps,
+        "rounds": rounds,
+        "requests_per_round": requests,
+    }
     for name, tree_rounds in done.items():
         rest = [t for m in tree_rounds for t in m["rest_ms"]]
         summary[name] = {
@@ -97,6 +122,19 @@ def compare(before: Path, after: Path, rounds: int, requests: int, stream_second
     return summary
 
 
+def compare_side_by_side(before: Path, after: Path, requests: int, stream_seconds: float, images: str, fps: float) -> list[dict[str, Any]]:
+    """Both trees serving at once, measured request by request in turn (``serving.side_by_side``)."""
+    trees = {"before": before, "after": after}
+    servers = {name: start_server(tree=tree, env=tree_environment(tree), port_flag=port_flag(tree)) for name, tree in trees.items()}
+    try:
+        urls = {name: url for name, (_, url) in servers.items()}
+        return side_by_side(urls, frames_of(images), f"{SIZE[0]}×{SIZE[1]} {images} images", requests, (fps, stream_seconds), (4, 16.0))
+    finally:
+        for process, _ in servers.values():
+            process.terminate()
+            process.wait(timeout=30)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m facing.bench.compare_trees", description=__doc__.splitlines()[0])
     parser.add_argument("before", type=Path, help="the tree measured against (a git worktree of the commit before)")
@@ -104,9 +142,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--rounds", type=int, default=4, help="rounds per tree, in ABBA order")
     parser.add_argument("--requests", type=int, default=60, help="REST requests per round")
     parser.add_argument("--stream-seconds", type=float, default=8.0)
+    parser.add_argument("--images", choices=["pets", "three-person"], default="pets", help="what a round sends")
+    parser.add_argument("--fps", type=float, default=7.0, help="the stream's frames per second")
+    parser.add_argument("--side-by-side", action="store_true", help="both trees at once, requests in turn (see above)")
     parser.add_argument("--json", type=Path, help="write the summary here too")
     args = parser.parse_args(argv)
-    summary = compare(args.before.resolve(), args.after.resolve(), args.rounds, args.requests, args.stream_seconds)
+    if args.side_by_side:
+        rows = compare_side_by_side(args.before.resolve(), args.after.resolve(), args.requests, args.stream_seconds, args.images, args.fps)
+        text = json.dumps(rows, indent=1)
+        print(text)
+        if args.json:
+            args.json.write_text(text + "\n")
+        return
+    summary = compare(args.before.resolve(), args.after.resolve(), args.rounds, args.requests, args.stream_seconds, args.images, args.fps)
     text = json.dumps(summary, indent=1)
     print(text)
     if args.json:
