@@ -83,11 +83,8 @@ def test_a_call_runs_on_many_threads_alone_and_on_few_while_another_runs() -> No
     expected = plain.run(None, crops(4))[0]
     np.testing.assert_allclose(session.run(None, crops(4))[0], expected, rtol=1e-5, atol=1e-6)
     assert session.calls == {"alone": 1, "busy": 0}
-    CALLS_IN_FLIGHT.enter()  # another network's call, still running
-    try:
+    with CALLS_IN_FLIGHT.held():  # another network's call, still running
         np.testing.assert_allclose(session.run(None, crops(4))[0], expected, rtol=1e-5, atol=1e-6)
-    finally:
-        CALLS_IN_FLIGHT.leave()
     assert session.calls == {"alone": 1, "busy": 1} and CALLS_IN_FLIGHT.count == 0
 
 

@@ -15,7 +15,8 @@ import logging
 import math
 import os
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -56,8 +57,9 @@ CGROUP_CPU_MAX = Path("/sys/fs/cgroup/cpu.max")
 
 def usable_cores(cpu_max: Path = CGROUP_CPU_MAX) -> int:
     """The cores this process may run on: its CPU affinity, and a container's CPU quota (cgroup v2
-    ``cpu.max``, e.g. ``docker run --cpus 2``) where one is set. ONNX Runtime's own count is the
-    host's cores, so in a container held to two CPUs of 64 it would start 64 spinning threads."""
+    ``cpu.max``, e.g. ``docker run --cpus 2``) where one is set. ONNX Runtime's own default counts
+    the machine's cores and knows no quota: in a container held to two CPUs of 64 it would start a
+    thread for each of the 64."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     try:
         quota, period = cpu_max.read_text().split()[:2]
@@ -101,6 +103,15 @@ class CallsInFlight:
         with self.lock:
             self.count -= 1
 
+    @contextmanager
+    def held(self) -> Iterator[None]:
+        """Counted in for the block: the calls in it run as beside another (to warm those sessions up)."""
+        self.enter()
+        try:
+            yield
+        finally:
+            self.leave()
+
 
 CALLS_IN_FLIGHT = CallsInFlight()
 
@@ -109,7 +120,7 @@ class ThreadedSession(ort.InferenceSession):  # type: ignore[misc]  # onnxruntim
     """A network on the CPU with two sessions: a call alone in the process runs on the many threads
     of this one, a call while another runs on the few of ``busy``. Every thread a call gets speeds up
     one robot's frames, but frames analysed at once would each take them from the others: four
-    clients at once got 0.73× the answers a second of one thread a call (bench/facing/bench/threads.py)."""
+    clients at once got 0.74× the answers a second of one thread a call (bench/facing/bench/threads.py)."""
 
     def __init__(self, path: str, alone: ort.SessionOptions, busy: ort.SessionOptions, providers: list[Any]) -> None:
         super().__init__(path, sess_options=alone, providers=providers)

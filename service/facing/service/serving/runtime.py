@@ -6,13 +6,14 @@ No HTTP here: the HTTP layer (``service/facing/service/serving/http/``) holds on
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import anyio
 import numpy as np
 
 from facing.core.classifier import OrientationClassifier
-from facing.core.onnx_sessions import runs_on
+from facing.core.onnx_sessions import CALLS_IN_FLIGHT, runs_on
 from facing.service.perception.detectors.base import Detector
 from facing.service.perception.detectors.registry import build_detectors
 from facing.service.perception.landmarks import BodyLandmarker
@@ -93,5 +94,7 @@ def build_runtime(
 def warm_up(runtime: Runtime) -> None:
     """One real pass through detector and net, so the first client does not pay for it."""
     blank = np.full((256, 128, 3), 127, dtype=np.uint8)
-    runtime.perceiver.perceive(blank)
-    runtime.perceiver.perceive(blank, known=KnownBoxes(np.array([[32.0, 32.0, 64.0, 160.0]])))
+    for beside_another in (False, True):  # each network's sessions for a call alone and beside another
+        with CALLS_IN_FLIGHT.held() if beside_another else nullcontext():
+            runtime.perceiver.perceive(blank)
+            runtime.perceiver.perceive(blank, known=KnownBoxes(np.array([[32.0, 32.0, 64.0, 160.0]])))
