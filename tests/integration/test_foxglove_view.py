@@ -86,10 +86,11 @@ def check_view(messages: list[Received], answers: list[dict[str, Any]]) -> None:
         assert image.format == "jpeg" and image.data[:3] == b"\xff\xd8\xff"
         tf = by_time(messages, f"{PREFIX}/tf")[at]
         assert [(t.parent_frame_id, t.child_frame_id) for t in tf.transforms] == [
-            ("map", "base_link"),
-            ("base_link", "camera"),
-            ("camera", "camera_optical"),
+            ("map", "stream-1/base_link"),
+            ("stream-1/base_link", "stream-1/camera"),
+            ("stream-1/camera", "stream-1/camera_optical"),
         ]
+        assert image.frame_id == "stream-1/camera_optical"
         assert math.isclose(tf.transforms[1].translation.z, CAMERA["height_m"])
         nearest = min(placed, key=lambda p: p["position"]["range_m"])
         goal = by_time(messages, f"{PREFIX}/goal")[at]

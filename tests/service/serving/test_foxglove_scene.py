@@ -96,6 +96,22 @@ def test_a_camera_pitched_down_looks_down_and_its_optical_frame_looks_forward() 
     assert len(decoded(scene.transforms(0.0, None, None)).transforms) == 0
 
 
+def test_two_streams_hang_their_own_frames_under_the_one_map() -> None:
+    camera = CameraModel(fx=500, fy=500, cx=320, cy=240, height_m=1.2, pitch_rad=0.3)
+    robot = RobotPoseIn(x=1.0, y=2.0, yaw=0.5)
+    trees = []
+    for name in ("stream-1", "stream-2"):
+        frames = scene.Frames.of_stream(name)
+        tf = decoded(scene.transforms(0.0, robot, camera, frames)).transforms
+        trees.append([(t.parent_frame_id, t.child_frame_id) for t in tf])
+        assert decoded(scene.calibration(0.0, camera, 640, 480, frames)).frame_id == f"{name}/camera_optical"
+        assert decoded(scene.compressed_image(0.0, b"\xff\xd8\xff", "jpeg", frames)).frame_id == f"{name}/camera_optical"
+        assert frames.named("map") == "map" and frames.named("base_link") == f"{name}/base_link"
+    assert trees[0][0] == ("map", "stream-1/base_link") and trees[1][0] == ("map", "stream-2/base_link")
+    # Below the map, no frame is a child in both trees: neither stream's transforms overwrite the other's.
+    assert not {child for _, child in trees[0]} & {child for _, child in trees[1]}
+
+
 def test_the_nearest_placed_person_is_the_one_with_the_goal_that_is_sent() -> None:
     goal = {
         "frame_id": "map",

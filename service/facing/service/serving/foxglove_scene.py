@@ -5,7 +5,9 @@ Frames (REP-103, as the answers): ``map`` → ``base_link`` is the robot's pose,
 ``base_link`` is the camera's foot point on the floor (x forward, y left, z up), where people's
 positions are; ``camera`` is the camera ``height_m`` above it, tilted down by ``pitch_rad``;
 ``camera_optical`` is the same point with the image's axes (x right, y down, z forward), the frame
-of the image and its calibration. θ follows docs/orientation.md: on the image an arrow points down
+of the image and its calibration. A stream's own frames carry its name (``stream-1/base_link``,
+as a ROS tf prefix would): the map is every stream's, and two streams' robots and cameras each
+keep their own branch of the one tree that Foxglove's 3D panel draws. θ follows docs/orientation.md: on the image an arrow points down
 for a person facing the camera and right for one facing image-right, as the live page draws it.
 """
 
@@ -47,6 +49,26 @@ from facing.service.serving.plan_schemas import PoseOut, RobotPoseIn
 from facing.service.serving.schemas import TrackedPersonOut
 
 MAP, BASE, CAMERA, OPTICAL = "map", "base_link", "camera", "camera_optical"
+
+
+@dataclass(frozen=True)
+class Frames:
+    """A stream's frame names: the shared map, and its own robot base, camera and optical frame."""
+
+    map: str = MAP
+    base: str = BASE
+    camera: str = CAMERA
+    optical: str = OPTICAL
+
+    @classmethod
+    def of_stream(cls, name: str) -> Frames:
+        return cls(base=f"{name}/{BASE}", camera=f"{name}/{CAMERA}", optical=f"{name}/{OPTICAL}")
+
+    def named(self, frame_id: str) -> str:
+        """A frame of an answer (``map`` or ``base_link``) by this stream's name for it."""
+        return {MAP: self.map, BASE: self.base}.get(frame_id, frame_id)
+
+
 # The live page's colours, by track id, so that a person has one colour in both views.
 COLOURS = ["#4287f5", "#f58230", "#3cb44b", "#e6194b", "#911eb4", "#46f0f0", "#f032e6", "#d2f53c"]
 LABEL_FONT_PX = 13.0
@@ -74,7 +96,7 @@ def floor_pose(x: float, y: float, yaw: float, z: float = 0.0) -> Pose:
     return Pose(position=Vector3(x=x, y=y, z=z), orientation=yaw_rotation(yaw))
 
 
-def transforms(at_s: float, robot: RobotPoseIn | None, camera: CameraModel | None) -> FrameTransforms:
+def transforms(at_s: float, robot: RobotPoseIn | None, camera: CameraModel | None, frames: Frames = Frames()) -> FrameTransforms:
     """map → base_link where the robot's pose is known; base_link → camera → camera_optical where the camera is."""
     stamp = timestamp(at_s)
     made: list[FrameTransform] = []
@@ -82,8 +104,8 @@ def transforms(at_s: float, robot: RobotPoseIn | None, camera: CameraModel | Non
         made.append(
             FrameTransform(
                 timestamp=stamp,
-                parent_frame_id=MAP,
-                child_frame_id=BASE,
+                parent_frame_id=frames.map,
+                child_frame_id=frames.base,
                 translation=Vector3(x=robot.x, y=robot.y, z=0.0),
                 rotation=yaw_rotation(robot.yaw),
             )
@@ -94,8 +116,8 @@ def transforms(at_s: float, robot: RobotPoseIn | None, camera: CameraModel | Non
         made.append(
             FrameTransform(
                 timestamp=stamp,
-                parent_frame_id=BASE,
-                child_frame_id=CAMERA,
+                parent_frame_id=frames.base,
+                child_frame_id=frames.camera,
                 translation=Vector3(x=0.0, y=0.0, z=camera.height_m),
                 rotation=pitch,
             )
@@ -103,8 +125,8 @@ def transforms(at_s: float, robot: RobotPoseIn | None, camera: CameraModel | Non
         made.append(
             FrameTransform(
                 timestamp=stamp,
-                parent_frame_id=CAMERA,
-                child_frame_id=OPTICAL,
+                parent_frame_id=frames.camera,
+                child_frame_id=frames.optical,
                 translation=Vector3(x=0.0, y=0.0, z=0.0),
                 rotation=OPTICAL_ROTATION,
             )
@@ -112,12 +134,12 @@ def transforms(at_s: float, robot: RobotPoseIn | None, camera: CameraModel | Non
     return FrameTransforms(transforms=made)
 
 
-def calibration(at_s: float, camera: CameraModel, width: int, height: int) -> CameraCalibration:
+def calibration(at_s: float, camera: CameraModel, width: int, height: int, frames: Frames = Frames()) -> CameraCalibration:
     """The pinhole model of ``camera`` (no distortion), so that Foxglove's 3D panel can show the image in the scene."""
     fx, fy, cx, cy = camera.fx, camera.fy, camera.cx, camera.cy
     return CameraCalibration(
         timestamp=timestamp(at_s),
-        frame_id=OPTICAL,
+        frame_id=frames.optical,
         width=width,
         height=height,
         distortion_model="plumb_bob",
@@ -137,8 +159,8 @@ def image_format(data: bytes) -> str | None:
     return None
 
 
-def compressed_image(at_s: float, data: bytes, format_name: str) -> CompressedImage:
-    return CompressedImage(timestamp=timestamp(at_s), frame_id=OPTICAL, data=data, format=format_name)
+def compressed_image(at_s: float, data: bytes, format_name: str, frames: Frames = Frames()) -> CompressedImage:
+    return CompressedImage(timestamp=timestamp(at_s), frame_id=frames.optical, data=data, format=format_name)
 
 
 def shown_theta(person: TrackedPersonOut) -> float:
@@ -235,8 +257,8 @@ def in_map(robot: RobotPoseIn | None, x: float, y: float) -> tuple[float, float]
     return robot.x + c * x - s * y, robot.y + s * x + c * y
 
 
-def scene_frame(robot: RobotPoseIn | None) -> str:
-    return BASE if robot is None else MAP
+def scene_frame(robot: RobotPoseIn | None, frames: Frames = Frames()) -> str:
+    return frames.base if robot is None else frames.map
 
 
 def pose_arrow(pose: PoseOut, tint: Color) -> ArrowPrimitive:
@@ -251,7 +273,7 @@ def pose_arrow(pose: PoseOut, tint: Color) -> ArrowPrimitive:
 
 
 def person_entity(
-    at_s: float, person: TrackedPersonOut, robot: RobotPoseIn | None, trail: Iterable[tuple[float, float]]
+    at_s: float, person: TrackedPersonOut, robot: RobotPoseIn | None, trail: Iterable[tuple[float, float]], frames: Frames = Frames()
 ) -> SceneEntity | None:
     """A person on the floor: an arrow where they face, their label, their trail, and their goal
     (a bright arrow) and second look (a faint one) where the planner gave them; None off the floor."""
@@ -276,20 +298,29 @@ def person_entity(
         pose=floor_pose(x, y, 0.0, 1.9), billboard=True, font_size=14.0, scale_invariant=True, color=tint, text=label(person)
     )
     return SceneEntity(
-        timestamp=timestamp(at_s), frame_id=scene_frame(robot), id=f"person-{person.track_id}", arrows=arrows, lines=lines, texts=[text]
+        timestamp=timestamp(at_s),
+        frame_id=scene_frame(robot, frames),
+        id=f"person-{person.track_id}",
+        arrows=arrows,
+        lines=lines,
+        texts=[text],
     )
 
 
 def scene_update(
-    at_s: float, persons: Sequence[TrackedPersonOut], robot: RobotPoseIn | None, trails: dict[int, list[tuple[float, float]]]
+    at_s: float,
+    persons: Sequence[TrackedPersonOut],
+    robot: RobotPoseIn | None,
+    trails: dict[int, list[tuple[float, float]]],
+    frames: Frames = Frames(),
 ) -> SceneUpdate:
     """Every person on the floor this frame; the people of the frame before are deleted first."""
-    entities = [e for p in persons if (e := person_entity(at_s, p, robot, trails.get(p.track_id, []))) is not None]
+    entities = [e for p in persons if (e := person_entity(at_s, p, robot, trails.get(p.track_id, []), frames)) is not None]
     return SceneUpdate(deletions=[SceneEntityDeletion(timestamp=timestamp(at_s), type=SceneEntityDeletionType.All)], entities=entities)
 
 
-def pose_in_frame(at_s: float, pose: PoseOut) -> PoseInFrame:
-    return PoseInFrame(timestamp=timestamp(at_s), frame_id=pose.frame_id, pose=floor_pose(pose.x, pose.y, pose.yaw))
+def pose_in_frame(at_s: float, pose: PoseOut, frames: Frames = Frames()) -> PoseInFrame:
+    return PoseInFrame(timestamp=timestamp(at_s), frame_id=frames.named(pose.frame_id), pose=floor_pose(pose.x, pose.y, pose.yaw))
 
 
 def nearest_placed(persons: Sequence[TrackedPersonOut]) -> TrackedPersonOut | None:

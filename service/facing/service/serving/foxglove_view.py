@@ -11,8 +11,8 @@ its own topics, ``/facing/<stream>/…``:
 - ``goal`` and ``second_look`` (``foxglove.PoseInFrame``): the nearest person's, in the map's frame;
 - ``calibration`` (``foxglove.CameraCalibration``) where the stream has a camera model;
 
-and ``tf`` (``foxglove.FrameTransforms``) carries map → base_link → camera → camera_optical
-(``foxglove_scene.py`` says what each frame is). Messages are built only while someone subscribes
+and ``tf`` (``foxglove.FrameTransforms``) carries map → <stream>/base_link → <stream>/camera →
+<stream>/camera_optical (``foxglove_scene.py`` says what each frame is). Messages are built only while someone subscribes
 or a recording runs. The messages come from pure functions in ``foxglove_scene.py``.
 """
 
@@ -58,15 +58,17 @@ def encoded(image: NDArray[np.uint8]) -> bytes:
 class StreamView:
     """One stream's topics and its people's trails."""
 
-    def __init__(self, context: foxglove.Context, prefix: str) -> None:
+    def __init__(self, context: foxglove.Context, name: str) -> None:
+        prefix = f"/facing/{name}"
         self.prefix = prefix
+        self.frames = scene.Frames.of_stream(name)
         self.image = CompressedImageChannel(f"{prefix}/image", context=context)
         self.annotations = ImageAnnotationsChannel(f"{prefix}/annotations", context=context)
         self.scene = SceneUpdateChannel(f"{prefix}/scene", context=context)
         self.goal = PoseInFrameChannel(f"{prefix}/goal", context=context)
         self.second_look = PoseInFrameChannel(f"{prefix}/second_look", context=context)
         self.calibration = CameraCalibrationChannel(f"{prefix}/calibration", context=context)
-        # Per stream: each stream is its own camera (and robot), with the same frame names.
+        # Per stream: each stream is its own camera (and robot), with frames of its own under the map.
         self.tf = FrameTransformsChannel(f"{prefix}/tf", context=context)
         self.trails: dict[int, deque[tuple[float, float]]] = {}
 
@@ -99,20 +101,20 @@ class StreamView:
         if self.image.has_sinks():
             kind = None if sent is None else scene.image_format(sent)
             data = sent if sent is not None and kind is not None else encoded(image)
-            self.image.log(scene.compressed_image(at_s, data, kind or "jpeg"), log_time=log_time)
+            self.image.log(scene.compressed_image(at_s, data, kind or "jpeg", self.frames), log_time=log_time)
         if self.annotations.has_sinks():
             self.annotations.log(scene.image_annotations(at_s, persons, image.shape[0]), log_time=log_time)
         if self.scene.has_sinks():
-            self.scene.log(scene.scene_update(at_s, persons, robot, trails), log_time=log_time)
+            self.scene.log(scene.scene_update(at_s, persons, robot, trails, self.frames), log_time=log_time)
         if self.tf.has_sinks():
-            self.tf.log(scene.transforms(at_s, robot, camera), log_time=log_time)
+            self.tf.log(scene.transforms(at_s, robot, camera, self.frames), log_time=log_time)
         if camera is not None and self.calibration.has_sinks():
-            self.calibration.log(scene.calibration(at_s, camera, image.shape[1], image.shape[0]), log_time=log_time)
+            self.calibration.log(scene.calibration(at_s, camera, image.shape[1], image.shape[0], self.frames), log_time=log_time)
         nearest = scene.nearest_placed(persons)
         if nearest is not None and nearest.goal is not None:
-            self.goal.log(scene.pose_in_frame(at_s, nearest.goal), log_time=log_time)
+            self.goal.log(scene.pose_in_frame(at_s, nearest.goal, self.frames), log_time=log_time)
             if nearest.second_look is not None:
-                self.second_look.log(scene.pose_in_frame(at_s, nearest.second_look), log_time=log_time)
+                self.second_look.log(scene.pose_in_frame(at_s, nearest.second_look, self.frames), log_time=log_time)
 
     def close(self) -> None:
         for channel in self.channels():
@@ -157,7 +159,7 @@ class FoxgloveView:
     def stream(self, name: str | None = None) -> StreamView:
         """The topics of a new stream: ``/facing/<name>``, or ``/facing/stream-N`` numbered from 1."""
         with self.lock:
-            return StreamView(self.context, f"/facing/{name or f'stream-{next(self.numbers) + 1}'}")
+            return StreamView(self.context, name or f"stream-{next(self.numbers) + 1}")
 
     def stop_server(self) -> None:
         if self.server is not None:
