@@ -15,19 +15,25 @@ from facing.bench.serving import start_server, stream_lockstep
 from facing.model import pets
 from facing.service.robots.bag import run_bag
 from facing.service.robots.camera_bag import video_frames, write_camera_bag
+from facing.service.serving.runtime import build_runtime, warm_up
+from facing.service.serving.settings import load_settings
 
 FRAMES = 60
 
 
 def bench_bags(frames: int = FRAMES) -> list[dict[str, Any]]:
+    """Each bag through one runtime, loaded and warmed up once, so that the frames are timed and not
+    the models' loading (the stream beside it is a warm server's too)."""
     rows = []
+    runtime = build_runtime(load_settings([]))
+    warm_up(runtime)
     with tempfile.TemporaryDirectory() as work:
         for storage in ("mcap", "sqlite3"):
             for compressed in (False, True):
                 source = Path(work) / f"in-{storage}-{compressed}"
                 write_camera_bag(source, video_frames(pets.default_video_path(), frames), compressed=compressed, storage=storage)
                 started = time.perf_counter()
-                done = run_bag(source, Path(work) / f"out-{storage}-{compressed}", progress=False)
+                done = run_bag(source, Path(work) / f"out-{storage}-{compressed}", progress=False, runtime=runtime)
                 seconds = time.perf_counter() - started
                 rows.append(
                     {

@@ -127,3 +127,17 @@ def test_a_recording_that_exists_is_refused_before_the_bag_is_read(
     assert main([str(source), str(tmp_path / "out"), "--foxglove-record", str(tmp_path / "view.mcap")]) == 2
     assert "exists: a recording is never written over" in capsys.readouterr().err
     assert (tmp_path / "view.mcap").read_bytes() == b"mine" and not (tmp_path / "out").exists()
+
+
+def test_bags_read_through_one_given_runtime_answer_as_bags_read_alone(tmp_path: Path, source: Path) -> None:
+    """A caller's loaded runtime (the bag benchmark's) serves bag after bag and stays the caller's."""
+    alone = run_bag(source, tmp_path / "alone", progress=False)
+    runtime = build_runtime(load_settings([]))
+    first = run_bag(source, tmp_path / "first", progress=False, runtime=runtime)
+    second = run_bag(source, tmp_path / "second", progress=False, runtime=runtime)
+    assert (first.frames, first.persons) == (second.frames, second.persons) == (alone.frames, alone.persons)
+    expected = [[list(p.box) for p in m.persons] for m in messages_by_topic(tmp_path / "alone")["/facing/persons"]]  # type: ignore[attr-defined]
+    for out in ("first", "second"):
+        got = [[list(p.box) for p in m.persons] for m in messages_by_topic(tmp_path / out)["/facing/persons"]]  # type: ignore[attr-defined]
+        assert got == expected
+    assert runtime.perceiver.perceive(np.zeros((64, 64, 3), dtype=np.uint8)).persons == []  # still open

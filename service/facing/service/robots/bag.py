@@ -102,21 +102,25 @@ def run_bag(
     progress: bool = True,
     foxglove: FoxgloveSettings | None = None,
     realtime: bool = False,
+    runtime: Runtime | None = None,
 ) -> BagRun:
     """Read ``source``'s camera topic, write Facing's answers to the new bag ``out`` (MCAP); with
     ``foxglove``, show them on a live Foxglove view (topics ``/facing/bag/…``) or record that view.
-    ``realtime`` paces the frames by the bag's stamps, for a live view to be watched."""
+    ``realtime`` paces the frames by the bag's stamps, for a live view to be watched. ``runtime``:
+    models already loaded (the caller's, kept open), instead of the ones ``service_args`` make."""
     if out.exists():
         raise BagError(f"{out} exists: the output bag must be a new folder")
     chosen = chosen_topic_of(source, topic)
+    if runtime is not None:
+        return run_frames(runtime, source, out, chosen, camera_height_m, camera_pitch_rad, robot, copy_images, progress, realtime)
     settings = load_settings(service_args or [])
     if foxglove is not None:
         settings = settings.changed({"foxglove": foxglove.model_dump()})
-    runtime = build_runtime(settings)
+    built = build_runtime(settings)
     try:
-        return run_frames(runtime, source, out, chosen, camera_height_m, camera_pitch_rad, robot, copy_images, progress, realtime)
+        return run_frames(built, source, out, chosen, camera_height_m, camera_pitch_rad, robot, copy_images, progress, realtime)
     finally:
-        runtime.close()
+        built.close()
 
 
 def run_frames(
