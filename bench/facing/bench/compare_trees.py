@@ -24,7 +24,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +31,7 @@ import httpx
 import numpy as np
 
 from facing.bench.__main__ import pets_every, stream_jpegs
-from facing.bench.serving import bench_stream, percentile, side_by_side, start_server
+from facing.bench.serving import bench_stream, percentile, post_frame, servers_running, side_by_side
 
 REPO = Path(__file__).resolve().parents[3]
 ROOTS = ("core", "service", "model", "client", "bench")  # the card's source roots (pyproject.toml)
@@ -52,20 +51,12 @@ def port_flag(tree: Path) -> str:
 
 
 def one_round(tree: Path, flag: str, jpegs: list[bytes], requests: int, stream_seconds: float, fps: float = 7.0) -> dict[str, Any]:
-    process, url = start_server(tree=tree, env=tree_environment(tree), port_flag=flag)
-    try:
-        with httpx.Client(base_url=url, timeout=60) as client:
+    with servers_running({"tree": {"tree": tree, "env": tree_environment(tree), "port_flag": flag}}) as urls:
+        with httpx.Client(base_url=urls["tree"], timeout=60) as client:
             for jpeg in jpegs[:3]:  # warm up
-                client.post("/v1/frames", content=jpeg, headers={"Content-Type": "image/jpeg"}).raise_for_status()
-            times = []
-            for i in range(requests):
-                started = time.perf_counter()
-                client.post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"}).raise_for_status()
-                times.append((time.perf_counter() - started) * 1000)
-        stream = bench_stream(url, jpegs, fps, stream_seconds, SIZE)
-    finally:
-        process.terminate()
-        process.wait(timeout=30)
+                post_frame(client, jpeg)
+            times = [post_frame(client, jpegs[i % len(jpegs)])[0] for i in range(requests)]
+        stream = bench_stream(urls["tree"], jpegs, fps, stream_seconds, SIZE)
     return {
         "rest_ms": times,
         "age_p50_ms": stream["age_p50_ms"],
@@ -78,11 +69,9 @@ def one_round(tree: Path, flag: str, jpegs: list[bytes], requests: int, stream_s
 def frames_of(images: str) -> list[bytes]:
     """The JPEGs a round sends: PETS frames, or the dev set's three-person images (``three-person``)."""
     if images == "three-person":
-        from facing.bench.eyelevel import default_dir, load_images, load_persons
-        from facing.bench.robot import three_person_jpegs
+        from facing.bench.robot import robot_route_jpegs
 
-        persons = load_persons(default_dir())
-        return three_person_jpegs(persons, load_images(default_dir(), persons.image))
+        return robot_route_jpegs()
     _, frames = pets_every(8)
     return stream_jpegs(frames, SIZE)
 
@@ -125,14 +114,9 @@ def compare(
 def compare_side_by_side(before: Path, after: Path, requests: int, stream_seconds: float, images: str, fps: float) -> list[dict[str, Any]]:
     """Both trees serving at once, measured request by request in turn (``serving.side_by_side``)."""
     trees = {"before": before, "after": after}
-    servers = {name: start_server(tree=tree, env=tree_environment(tree), port_flag=port_flag(tree)) for name, tree in trees.items()}
-    try:
-        urls = {name: url for name, (_, url) in servers.items()}
+    launches = {name: {"tree": tree, "env": tree_environment(tree), "port_flag": port_flag(tree)} for name, tree in trees.items()}
+    with servers_running(launches) as urls:
         return side_by_side(urls, frames_of(images), f"{SIZE[0]}×{SIZE[1]} {images} images", requests, (fps, stream_seconds), (4, 16.0))
-    finally:
-        for process, _ in servers.values():
-            process.terminate()
-            process.wait(timeout=30)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -147,15 +131,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--side-by-side", action="store_true", help="both trees at once, requests in turn (see above)")
     parser.add_argument("--json", type=Path, help="write the summary here too")
     args = parser.parse_args(argv)
+    before, after = args.before.resolve(), args.after.resolve()
     if args.side_by_side:
-        rows = compare_side_by_side(args.before.resolve(), args.after.resolve(), args.requests, args.stream_seconds, args.images, args.fps)
-        text = json.dumps(rows, indent=1)
-        print(text)
-        if args.json:
-            args.json.write_text(text + "\n")
-        return
-    summary = compare(args.before.resolve(), args.after.resolve(), args.rounds, args.requests, args.stream_seconds, args.images, args.fps)
-    text = json.dumps(summary, indent=1)
+        measured: Any = compare_side_by_side(before, after, args.requests, args.stream_seconds, args.images, args.fps)
+    else:
+        measured = compare(before, after, args.rounds, args.requests, args.stream_seconds, args.images, args.fps)
+    text = json.dumps(measured, indent=1)
     print(text)
     if args.json:
         args.json.write_text(text + "\n")

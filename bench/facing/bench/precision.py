@@ -50,7 +50,7 @@ from onnx import numpy_helper
 
 from facing.bench.providers import per_call_ms, with_free_batch
 from facing.bench.report import and_list, made_by, table
-from facing.bench.robot import PETS_FRAME_STEP, config_row, perceiver_for, pets_val_inputs, pets_val_row, route_inputs
+from facing.bench.robot import PETS_FRAME_STEP, accuracy_row, perceiver_for, pets_val_inputs, route_inputs
 from facing.core.classifier import OrientationClassifier
 from facing.core.onnx_sessions import open_session
 from facing.model import pets
@@ -352,16 +352,14 @@ def route_speed_up(reference: Perceiver, other: Perceiver, images: list[NDArray[
 
 def accuracy_rows(paths: dict[str, dict[str, Path]], speed: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The robot bench's dev-set and PETS rows, and its PETS val rows, for each setup."""
-    persons, images, pets_frames, truth = route_inputs()
-    val, val_frames = pets_val_inputs()
+    route, val = route_inputs(), pets_val_inputs()
+    persons, images = route[0], route[1]
     rows = []
     reference = perceiver_for({})
     timed = [images[name] for name in list(dict.fromkeys(persons.image))[:ROUTE_IMAGES]]
     for name, setup in accuracy_setups(paths, speed).items():
         perceiver = perceiver_for(setup[1])
-        row = config_row(name, persons, images, pets_frames, truth, setup, perceiver)
-        val_row = pets_val_row(name, val, val_frames, setup, perceiver)
-        row |= {f"pets_val_{key}": value for key, value in val_row.items() if key.startswith("top1_of_found")}
+        row = accuracy_row(name, setup, perceiver, route, val)
         row["route_speed_up"] = route_speed_up(reference, perceiver, timed)
         rows.append(row)
         print(json.dumps(row), flush=True)

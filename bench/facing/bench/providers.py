@@ -141,22 +141,16 @@ def rest_side_by_side(openvino_python: str) -> list[dict[str, Any]]:
     import os
 
     from facing.bench import robot
-    from facing.bench.eyelevel import default_dir, load_images, load_persons
-    from facing.bench.serving import side_by_side, start_server
+    from facing.bench.serving import servers_running, side_by_side
 
-    persons = load_persons(default_dir())
-    jpegs = robot.three_person_jpegs(persons, load_images(default_dir(), persons.image))
-    servers = {
-        "cpu (onnxruntime " + ort.__version__ + ")": start_server(),
-        "openvino (onnxruntime-openvino)": start_server(python=openvino_python, env={**os.environ, "FACING_SERVER__PROVIDERS": "openvino"}),
+    jpegs = robot.robot_route_jpegs()
+    launches = {
+        "cpu (onnxruntime " + ort.__version__ + ")": {},
+        "openvino (onnxruntime-openvino)": {"python": openvino_python, "env": {**os.environ, "FACING_SERVER__PROVIDERS": "openvino"}},
     }
-    try:
+    with servers_running(launches) as urls:
         what = f"640×480, {len(jpegs)} three-person images"
-        return side_by_side({name: url for name, (_, url) in servers.items()}, jpegs, what, REST_ROUNDS, (STREAM_FPS, STREAM_SECONDS))
-    finally:
-        for process, _ in servers.values():
-            process.terminate()
-            process.wait(timeout=30)
+        return side_by_side(urls, jpegs, what, REST_ROUNDS, (STREAM_FPS, STREAM_SECONDS))
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from facing.bench.box_calibration import detection_f1
 from facing.bench.eyelevel import Persons, default_dir, load_images, load_persons, scores
 from facing.bench.report import made_by, table
-from facing.bench.serving import bench_stream, percentile, start_server
+from facing.bench.serving import bench_stream, percentile, post_frame, start_server
 from facing.core.boxes import match_boxes
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel
@@ -215,17 +215,21 @@ def three_person_jpegs(persons: Persons, images: dict[str, NDArray[np.uint8]]) -
     return [letterboxed(images[name]) for name in dict.fromkeys(persons.image) if persons.image.count(name) == 3]
 
 
+def robot_route_jpegs(directory: Path | None = None) -> list[bytes]:
+    """``three_person_jpegs`` of the dev set, loaded here."""
+    persons = load_persons(directory or default_dir())
+    return three_person_jpegs(persons, load_images(directory or default_dir(), persons.image))
+
+
 def latency_rows(server: str, url: str, jpegs: list[bytes]) -> list[dict[str, Any]]:
     times = []
     persons = []
     with httpx.Client(base_url=url, timeout=60) as client:
-        client.post("/v1/frames", content=jpegs[0], headers={"Content-Type": "image/jpeg"}).raise_for_status()
+        post_frame(client, jpegs[0])  # warm up
         for i in range(REST_REQUESTS):
-            started = time.perf_counter()
-            response = client.post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"})
-            times.append((time.perf_counter() - started) * 1000)
-            response.raise_for_status()
-            persons.append(len(response.json()["persons"]))
+            ms, found = post_frame(client, jpegs[i % len(jpegs)])
+            times.append(ms)
+            persons.append(found)
     stream = bench_stream(url, jpegs, STREAM_FPS, STREAM_SECONDS, ROBOT_SIZE)
     return [
         {
@@ -245,9 +249,11 @@ def latency_rows(server: str, url: str, jpegs: list[bytes]) -> list[dict[str, An
     ]
 
 
-def route_inputs(
-    directory: Path | None = None,
-) -> tuple[Persons, dict[str, NDArray[np.uint8]], dict[int, NDArray[np.uint8]], list[NDArray[np.float64]]]:
+# The dev set's persons and images, PETS frames and their ground-truth boxes (route_inputs).
+RouteInputs = tuple[Persons, dict[str, NDArray[np.uint8]], dict[int, NDArray[np.uint8]], list[NDArray[np.float64]]]
+
+
+def route_inputs(directory: Path | None = None) -> RouteInputs:
     """What ``config_row`` measures on: the dev set's persons and images, and every
     ``PETS_FRAME_STEP``-th PETS frame with its ground-truth boxes."""
     persons = load_persons(directory or default_dir())
@@ -262,6 +268,20 @@ def pets_val_inputs() -> tuple[pets.Labels, dict[int, NDArray[np.uint8]]]:
     """What ``pets_val_row`` measures on: the PETS val persons' labels and their frames."""
     val = pets.split_labels(pets.load_labels(), "val")
     return val, pets.read_frames(pets.default_video_path(), {int(f) for f in val.frame})
+
+
+def accuracy_row(
+    name: str,
+    setup: tuple[str, dict[str, Any]],
+    perceiver: Perceiver,
+    route: RouteInputs,
+    val: tuple[pets.Labels, dict[int, NDArray[np.uint8]]],
+) -> dict[str, Any]:
+    """``config_row`` with ``pets_val_row``'s top-1 of the persons found beside it (``pets_val_…``):
+    one setting's every gated accuracy figure, from one loaded path."""
+    row = config_row(name, *route, setup, perceiver)
+    val_row = pets_val_row(name, *val, setup, perceiver)
+    return row | {f"pets_val_{key}": value for key, value in val_row.items() if key.startswith("top1_of_found")}
 
 
 def bench_robot(directory: Path | None = None) -> dict[str, Any]:

@@ -7,6 +7,8 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +51,21 @@ def start_server(
         time.sleep(0.1)
     process.kill()
     raise RuntimeError(f"the server of {tree} did not become ready")
+
+
+@contextmanager
+def servers_running(launches: dict[str, dict[str, Any]]) -> Iterator[dict[str, str]]:
+    """Servers started by ``start_server(**launch)``, by name, their URLs for the block; each one
+    started is stopped after it, even where a later one fails to start."""
+    started: dict[str, tuple[subprocess.Popen[bytes], str]] = {}
+    try:
+        for name, launch in launches.items():
+            started[name] = start_server(**launch)
+        yield {name: url for name, (_, url) in started.items()}
+    finally:
+        for process, _ in started.values():
+            process.terminate()
+            process.wait(timeout=30)
 
 
 def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float, size: tuple[int, int]) -> dict[str, Any]:

@@ -41,10 +41,9 @@ import json
 from typing import Any
 
 from facing.bench import robot
-from facing.bench.eyelevel import default_dir, load_images, load_persons
 from facing.bench.precision import GATE_POINTS, GATED
 from facing.bench.report import made_by, table
-from facing.bench.serving import side_by_side, start_server
+from facing.bench.serving import servers_running, side_by_side
 
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "threads-1": ("one intra-op thread per call, four frames at once", {"server": {"onnx_threads": 1, "onnx_busy_threads": 1}}),
@@ -71,30 +70,18 @@ def flags(config: dict[str, Any]) -> list[str]:
 
 
 def serving_rows() -> list[dict[str, Any]]:
-    persons = load_persons(default_dir())
-    jpegs = robot.three_person_jpegs(persons, load_images(default_dir(), persons.image))
-    servers = {name: start_server(flags(config)) for name, (_, config) in VARIANTS.items()}
-    try:
-        what = f"640×480, {len(jpegs)} three-person images"
-        return side_by_side({name: url for name, (_, url) in servers.items()}, jpegs, what, REST_ROUNDS, STREAM, LOAD)
-    finally:
-        for process, _ in servers.values():
-            process.terminate()
-            process.wait(timeout=30)
+    jpegs = robot.robot_route_jpegs()
+    with servers_running({name: {"extra_args": flags(config)} for name, (_, config) in VARIANTS.items()}) as urls:
+        return side_by_side(urls, jpegs, f"640×480, {len(jpegs)} three-person images", REST_ROUNDS, STREAM, LOAD)
 
 
 def accuracy_rows() -> list[dict[str, Any]]:
     """The robot bench's dev-set, PETS and PETS val rows under each variant's threads, in process."""
-    persons, images, pets_frames, truth = robot.route_inputs()
-    val, val_frames = robot.pets_val_inputs()
+    route, val = robot.route_inputs(), robot.pets_val_inputs()
     rows = []
     for name, setup in VARIANTS.items():
-        perceiver = robot.perceiver_for(setup[1])
-        row = robot.config_row(name, persons, images, pets_frames, truth, setup, perceiver)
-        val_row = robot.pets_val_row(name, val, val_frames, setup, perceiver)
-        row |= {f"pets_val_{key}": value for key, value in val_row.items() if key.startswith("top1_of_found")}
-        rows.append(row)
-        print(json.dumps(row), flush=True)
+        rows.append(robot.accuracy_row(name, setup, robot.perceiver_for(setup[1]), route, val))
+        print(json.dumps(rows[-1]), flush=True)
     return rows
 
 
