@@ -1,8 +1,11 @@
 """The import graph of the tree: no circle, and the arrows one way between the rooms.
 
-serving → perception, tracking, planning → core; training → core; the client → nothing of ours;
-the benchmarks → anything but the HTTP and WebSocket layer; core → nothing of ours. Function-level imports count too: an import inside a function is an
-arrow all the same.
+The service, top to bottom: serving (HTTP, WebSocket, wire schemas) and robots (ROS bags) at the
+edges; foxglove (the live view) below both; frames (a frame's path: perceiver, scheduler, stream's
+frames, networks) below those; config (the settings) below frames; perception, tracking and
+planning below config; core at the bottom. Nothing imports serving but the entry points; training,
+the benchmarks and the client keep to the arrows below. Function-level imports count too: an
+import inside a function is an arrow all the same.
 """
 
 from __future__ import annotations
@@ -19,26 +22,36 @@ ROOTS = {f"facing.{name}": f"{name}/facing/{name}" for name in ("core", "model",
 # The HTTP and WebSocket layer: only the entry point may import it.
 HTTP_PREFIXES = ("facing.service.serving.http", "facing.service.__main__", "facing.service.serving.stream")
 GENERIC = {"core", "model", "service", "client", "bench"}
+DOMAIN = {"facing.service.perception", "facing.service.tracking", "facing.service.planning", "facing.core"}
 # Each room and the rooms it may import besides itself (facing.service's own docstring says why).
 ROOMS: dict[str, set[str]] = {
-    "facing.service.serving": {"facing.service.perception", "facing.service.tracking", "facing.service.planning", "facing.core"},
+    "facing.service.serving": {"facing.service.frames", "facing.service.foxglove", "facing.service.config", *DOMAIN},
+    # ROS bags in and out run a stream's frames over a bag, and may show them on the Foxglove view.
+    "facing.service.robots": {"facing.service.frames", "facing.service.foxglove", "facing.service.config", *DOMAIN},
+    # The one label layout is the client's, so that its own package carries it (facing.client.labels).
+    "facing.service.foxglove": {"facing.service.frames", "facing.service.config", "facing.client.labels", *DOMAIN},
+    "facing.service.frames": {"facing.service.config", *DOMAIN},
+    "facing.service.config": {"facing.service.perception", "facing.core"},
     "facing.service.perception": {"facing.core"},
     "facing.service.tracking": {"facing.core"},
     "facing.service.planning": {"facing.core"},
-    # ROS bags in and out run a stream's path over a bag: everything but the HTTP layer (checked apart).
-    "facing.service.robots": {
-        "facing.service.serving",
-        "facing.service.perception",
-        "facing.service.tracking",
-        "facing.service.planning",
-        "facing.core",
-    },
     "facing.model": {"facing.core"},
+    # The benchmarks measure what is served, through the frame path and its rooms; servers they start
+    # as processes (bench.serving), never by importing serving.
+    "facing.bench": {
+        "facing.service.robots",
+        "facing.service.frames",
+        "facing.service.config",
+        *DOMAIN,
+        "facing.model",
+    },
     "facing.client": set(),
     "facing.core": set(),
 }
 # The service's entry points (python -m facing.service, the container's probe) start the serving room.
 ENTRY_POINTS = {"facing.service", "facing.service.__main__", "facing.service.healthcheck"}
+# What they read before serving: the settings, and the networks and views opened before the port is bound.
+ENTRY_POINT_ROOMS = {"facing.service.serving", "facing.service.config", "facing.service.frames", "facing.service.foxglove", "facing.core"}
 
 
 def module_files() -> dict[str, Path]:
@@ -150,10 +163,46 @@ def test_the_arrows_between_rooms_run_one_way() -> None:
     for a, b in graph.edges:
         source, target = room_of(a), room_of(b)
         if a in ENTRY_POINTS:
-            if target not in {"facing.service.serving", "facing.core"} and b not in ENTRY_POINTS:
+            if target not in ENTRY_POINT_ROOMS and b not in ENTRY_POINTS:
                 wrong.append((a, b))
-        elif source is not None and target != source and target not in ROOMS[source]:
+        elif source is not None and target != source and target not in ROOMS[source] and b not in ROOMS[source]:
             wrong.append((a, b))
     assert not wrong, f"arrows against the rooms' order: {wrong}"
     rooms_seen = {room_of(a) for a, b in graph.edges} | {room_of(b) for a, b in graph.edges}
     assert set(ROOMS) <= rooms_seen  # every room is in the graph, so the rule was tested on it
+
+
+def test_nothing_but_the_entry_points_imports_serving() -> None:
+    graph = import_graph()
+    into = [(a, b) for a, b in graph.edges if room_of(b) == "facing.service.serving" and room_of(a) != "facing.service.serving"]
+    assert not [(a, b) for a, b in into if a not in ENTRY_POINTS], into
+    assert into  # the entry points do: the rule was tried on real arrows
+
+
+def test_the_frame_path_takes_the_settings_groups_it_needs_not_the_whole_settings() -> None:
+    files = module_files()
+    frame_path = {n: p for n, p in files.items() if n.startswith("facing.service.frames")}
+    assert {"facing.service.frames.perceiver", "facing.service.frames.stream", "facing.service.frames.scheduling"} <= set(frame_path)
+    whole = [n for n, p in frame_path.items() if "facing.service.config.settings.Settings" in set(imports_of(p))]
+    assert not whole, f"the frame path reads the whole Settings: {whole}"
+    groups = {t for p in frame_path.values() for t in imports_of(p) if t.startswith("facing.service.config.settings.")}
+    assert groups and all(t.endswith("Settings") for t in groups), groups
+
+
+def service_lines() -> dict[str, int]:
+    """Lines of the service's code by room, its page included (as a reader counts what a room holds)."""
+    folder = REPO / ROOTS["facing.service"]
+    lines: dict[str, int] = {}
+    for path in folder.rglob("*"):
+        if path.suffix in {".py", ".js", ".html", ".css"} and "build" not in path.relative_to(REPO).parts:
+            parts = path.relative_to(folder).parts
+            room = parts[0] if len(parts) > 1 else "(entry points)"
+            lines[room] = lines.get(room, 0) + len(path.read_text().splitlines())
+    return lines
+
+
+def test_serving_holds_at_most_two_fifths_of_the_service() -> None:
+    lines = service_lines()
+    assert {"serving", "frames", "perception", "tracking", "planning", "robots", "foxglove", "config"} <= set(lines)
+    share = lines["serving"] / sum(lines.values())
+    assert share <= 0.40, f"serving is {share:.0%} of the service's lines: {lines}"

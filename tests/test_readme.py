@@ -7,8 +7,8 @@ import re
 import subprocess
 from pathlib import Path
 
-from facing.service.serving.settings import RENAMED, Settings
-from facing.service.serving.settings_doc import rows
+from facing.service.config.settings import RENAMED, Settings
+from facing.service.config.settings_doc import rows
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 

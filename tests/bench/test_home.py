@@ -83,7 +83,7 @@ def test_the_visible_share_of_the_body_drops_behind_the_dining_table() -> None:
 @pytest.mark.slow
 def test_the_robots_compared_see_the_same_trials() -> None:
     from facing.bench.home import Scene, perceptions, run_trials
-    from facing.service.serving.settings import load_settings
+    from facing.service.config.settings import load_settings
 
     scene, grid = Scene(), home_map()
     runs = [run_trials(2, 5, scene, grid, p) for p in perceptions(load_settings([]), ["movenet", "movenet-boxes"])]
@@ -93,8 +93,8 @@ def test_the_robots_compared_see_the_same_trials() -> None:
 
 def test_the_robot_weighs_its_refined_keypoints_at_their_own_kappa() -> None:
     from facing.bench.home import ROBOT_ENV, perceptions
+    from facing.service.config.settings import load_settings
     from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA, REFINED_KAPPA
-    from facing.service.serving.settings import load_settings
 
     robot, at_default = perceptions(load_settings([]), ["movenet", "movenet-kappa2"])
     assert robot.perceiver.keypoint_kappa == REFINED_KAPPA != DEFAULT_KAPPA == at_default.perceiver.keypoint_kappa

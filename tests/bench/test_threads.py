@@ -11,7 +11,7 @@ import pytest
 from facing.bench import threads
 from facing.bench.precision import GATED
 from facing.bench.serving import side_by_side, start_server
-from facing.service.serving.settings import load_settings
+from facing.service.config.settings import load_settings
 from tests.frames import encode, frame_rgb
 
 

@@ -92,7 +92,7 @@ def test_a_stream_short_of_budget_reads_one_person_a_frame_in_turn(landmark_serv
     with connect(landmark_server.replace("http://", "ws://") + "/v1/stream", max_size=None) as ws:
         # A budget that every frame overruns on any machine, however idle or fast: after the first
         # frame's reading, the tallest person alone. (How the share follows a budget the frame only
-        # nearly spends is tested on given timings: tests/service/serving/test_stream_budget.py.)
+        # nearly spends is tested on given timings: tests/service/frames/test_budget.py.)
         ws.send(json.dumps({"type": "config", "budget_ms": 1}))
         assert json.loads(ws.recv(timeout=30))["budget_ms"] == 1
         for frame in range(100, 104):
@@ -123,7 +123,7 @@ def test_a_tight_budget_with_movenet_detects_the_whole_frame_every_few_frames_no
 
 
 def test_the_paper_preset_is_said_in_the_log_and_in_v1_model_and_serves_the_net_alone(tmp_path: Path) -> None:
-    from facing.service.serving.settings import PRESETS
+    from facing.service.config.settings import PRESETS
 
     log_path = tmp_path / "server.log"
     with running_server(["--preset", "paper"], log_path=log_path) as url:

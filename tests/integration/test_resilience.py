@@ -22,11 +22,11 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
 from facing.bench.memory import rss_mib
+from facing.service.config.settings import load_settings
+from facing.service.frames.networks import detectors_for
 from facing.service.perception.detectors.base import Detections
 from facing.service.perception.detectors.hog import HogDetector
 from facing.service.serving.http.app import create_app
-from facing.service.serving.runtime import detectors_for
-from facing.service.serving.settings import load_settings
 from tests.frames import encode, frame_rgb, video_jpegs
 from tests.integration.conftest import serve_in_thread, start_server, stop, wait_ready
 

@@ -11,7 +11,7 @@ import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
-from facing.service.serving.settings import Settings
+from facing.service.config.settings import Settings
 from tests.frames import encode, frame_rgb, gt_boxes
 from tests.integration.conftest import start_server, stop, wait_ready
 

@@ -46,10 +46,10 @@ from facing.bench.report import and_list, made_by, table
 from facing.bench.serving import bench_stream, percentile, start_server
 from facing.core.classifier import OrientationClassifier
 from facing.model import pets
+from facing.service.config.settings import load_settings
+from facing.service.frames.networks import detector_for, detectors_for
+from facing.service.frames.perceiver import Perceiver
 from facing.service.perception.imaging import decode_image
-from facing.service.serving.perceiver import Perceiver
-from facing.service.serving.runtime import detector_for, detectors_for
-from facing.service.serving.settings import load_settings
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -120,7 +120,7 @@ def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, An
     machine's load fall on both alike), then REST at concurrency 4 and 16."""
     settings = load_settings([])
     classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
-    perceiver = Perceiver.configured(settings, classifier, detector_for(settings))
+    perceiver = Perceiver.configured(settings.landmarks, settings.planner.robot_radius_m, classifier, detector_for(settings))
     bare: list[float] = []
     served: list[float] = []
     rows: list[dict[str, Any]] = []
@@ -369,7 +369,9 @@ def tracking_report() -> dict[str, Any]:
     classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
     gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
     all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
-    tracked = tracking.replay(all_frames, Perceiver.configured(settings, classifier, detector_for(settings)))
+    tracked = tracking.replay(
+        all_frames, Perceiver.configured(settings.landmarks, settings.planner.robot_radius_m, classifier, detector_for(settings))
+    )
     return {
         "tracking_frames": len(tracked),
         "tracking": {

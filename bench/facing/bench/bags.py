@@ -13,27 +13,27 @@ import cv2
 
 from facing.bench.serving import start_server, stream_lockstep
 from facing.model import pets
+from facing.service.config.settings import load_settings
+from facing.service.frames.networks import Networks
 from facing.service.robots.bag import run_bag
 from facing.service.robots.camera_bag import video_frames, write_camera_bag
-from facing.service.serving.runtime import build_runtime, warm_up
-from facing.service.serving.settings import load_settings
 
 FRAMES = 60
 
 
 def bench_bags(frames: int = FRAMES) -> list[dict[str, Any]]:
-    """Each bag through one runtime, loaded and warmed up once, so that the frames are timed and not
+    """Each bag through one set of networks, loaded and warmed up once, so that the frames are timed and not
     the models' loading (the stream beside it is a warm server's too)."""
     rows = []
-    runtime = build_runtime(load_settings([]))
-    warm_up(runtime)
+    networks = Networks.load(load_settings([]))
+    networks.warm_up()
     with tempfile.TemporaryDirectory() as work:
         for storage in ("mcap", "sqlite3"):
             for compressed in (False, True):
                 source = Path(work) / f"in-{storage}-{compressed}"
                 write_camera_bag(source, video_frames(pets.default_video_path(), frames), compressed=compressed, storage=storage)
                 started = time.perf_counter()
-                done = run_bag(source, Path(work) / f"out-{storage}-{compressed}", progress=False, runtime=runtime)
+                done = run_bag(source, Path(work) / f"out-{storage}-{compressed}", progress=False, networks=networks)
                 seconds = time.perf_counter() - started
                 rows.append(
                     {

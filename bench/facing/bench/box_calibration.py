@@ -52,8 +52,8 @@ def detection_f1(detected: list[NDArray[np.float64]], truth: list[NDArray[np.flo
 
 def main(argv: list[str] | None = None) -> None:
     from facing.model import pets
-    from facing.service.serving.runtime import detector_for
-    from facing.service.serving.settings import load_settings
+    from facing.service.config.settings import load_settings
+    from facing.service.frames.networks import detector_for
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--every", type=int, default=4, help="use every N-th frame")

@@ -39,7 +39,7 @@ def without_others(boxes: NDArray[np.float64], others: NDArray[np.float64]) -> N
 def fit(every: int = 4) -> dict[str, Any]:
     """The grid, the chosen threshold and height, and the box calibration they would take."""
     from facing.model import pets
-    from facing.service.serving.settings import load_settings
+    from facing.service.config.settings import load_settings
 
     settings = load_settings([])
     detector = CenterNetDetector(settings.detectors.own(CENTERNET).model_path, onnx=settings.server.onnx())

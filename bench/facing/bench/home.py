@@ -42,15 +42,15 @@ from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel
 from facing.core.metrics import class_distance
 from facing.core.orientation import angle_to_class, wrap_deg
+from facing.service.config.settings import Settings, environment, load_settings
+from facing.service.frames.networks import detector_for
+from facing.service.frames.perceiver import Perceiver, Surroundings
 from facing.service.perception.detectors.base import Detector
 from facing.service.perception.keypoint_orientation import REFINED_KAPPA
 from facing.service.planning.grid import OCCUPIED, OccupancyGrid, line_of_sight, robot_region
 from facing.service.planning.plan_image import draw_plan
 from facing.service.planning.planner import Pose2D, person_in_map, plan
 from facing.service.planning.second_look import Sighting, fuse_sightings, second_viewpoint
-from facing.service.serving.perceiver import Perceiver, Surroundings
-from facing.service.serving.runtime import detector_for
-from facing.service.serving.settings import Settings, environment, load_settings
 
 REPO = Path(__file__).resolve().parents[3]
 WIDTH, HEIGHT = 640, 480

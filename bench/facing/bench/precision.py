@@ -54,11 +54,11 @@ from facing.bench.robot import PETS_FRAME_STEP, accuracy_row, perceiver_for, pet
 from facing.core.classifier import OrientationClassifier
 from facing.core.onnx_sessions import open_session
 from facing.model import pets
+from facing.service.config.settings import Settings
+from facing.service.frames.networks import detector_for
+from facing.service.frames.perceiver import Perceiver
 from facing.service.perception.detectors.centernet import DETECTOR as CENTERNET
 from facing.service.perception.landmarks import BodyLandmarker
-from facing.service.serving.perceiver import Perceiver
-from facing.service.serving.runtime import detector_for
-from facing.service.serving.settings import Settings
 
 NETWORKS = ("detector", "landmarks", "orientation")
 VARIANTS = ("fp32", "fp16", "int8", "int8-conv")
@@ -159,7 +159,7 @@ def calibration_feeds(synthetic: int = SYNTHETIC_CROPS, frames: int = CALIBRATIO
         "orientation": Recording(classifier.session),
     }
     network.session, landmarker.session, classifier.session = recorders["detector"], recorders["landmarks"], recorders["orientation"]
-    perceiver = Perceiver.configured(settings, classifier, detector, landmarker)
+    perceiver = Perceiver.configured(settings.landmarks, settings.planner.robot_radius_m, classifier, detector, landmarker)
     for frame in painted_train_frames(frames):
         perceiver.perceive(frame)
     if synthetic:

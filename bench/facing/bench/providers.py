@@ -24,9 +24,9 @@ from numpy.typing import NDArray
 
 from facing.core.boxes import iou_matrix
 from facing.model import pets
-from facing.service.serving.perceiver import Perception
-from facing.service.serving.runtime import build_runtime
-from facing.service.serving.settings import load_settings
+from facing.service.config.settings import load_settings
+from facing.service.frames.networks import Networks
+from facing.service.frames.perceiver import Perception
 
 FRAMES = range(100, 300, 5)  # 40 vtest.avi frames, two to eight people each
 SIZE = (640, 480)
@@ -76,18 +76,18 @@ def in_venv(python: str, providers: list[str]) -> list[dict[str, Any]]:
 def measure(providers: list[str], images: list[NDArray[np.uint8]] | None = None) -> list[dict[str, Any]]:
     """The default route on each provider, interleaved; the first is the reference."""
     images = images if images is not None else frames()
-    runtimes = {p: build_runtime(load_settings(["--server.providers", p])) for p in providers}
-    for runtime in runtimes.values():
-        runtime.perceiver.perceive(images[0])  # each provider's first call builds what it caches
+    loaded = {p: Networks.load(load_settings(["--server.providers", p])) for p in providers}
+    for networks in loaded.values():
+        networks.perceiver.perceive(images[0])  # each provider's first call builds what it caches
     answers: dict[str, list[Perception]] = {p: [] for p in providers}
     totals: dict[str, list[float]] = {p: [] for p in providers}
     for image in images:
-        for p, runtime in runtimes.items():
+        for p, networks in loaded.items():
             started = time.perf_counter()
-            answers[p].append(runtime.perceiver.perceive(image))
+            answers[p].append(networks.perceiver.perceive(image))
             totals[p].append((time.perf_counter() - started) * 1000)
     rows = []
-    for p, runtime in runtimes.items():
+    for p, networks in loaded.items():
         timings = [a.timings_ms for a in answers[p]]
         persons = sum(len(a.persons) for a in answers[p])
         landmark_ms = sum(t.get("landmarks", 0.0) for t in timings)
@@ -96,7 +96,7 @@ def measure(providers: list[str], images: list[NDArray[np.uint8]] | None = None)
                 "provider": p,
                 "onnxruntime": ort.__version__,
                 "networks": ", ".join(
-                    f"{n} {where}" for n, where in runtime.networks().items() if not n.startswith("detector.") or n == "detector.centernet"
+                    f"{n} {where}" for n, where in networks.runs_on().items() if not n.startswith("detector.") or n == "detector.centernet"
                 ),
                 "frames": len(images),
                 "persons": persons,

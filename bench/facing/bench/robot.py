@@ -40,10 +40,10 @@ from facing.core.boxes import match_boxes
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel
 from facing.model import pets
+from facing.service.config.settings import Settings
+from facing.service.frames.networks import detector_for
+from facing.service.frames.perceiver import Perceiver, Surroundings
 from facing.service.perception.landmarks import BodyLandmarker
-from facing.service.serving.perceiver import Perceiver, Surroundings
-from facing.service.serving.runtime import detector_for
-from facing.service.serving.settings import Settings
 
 EYELEVEL_IOU = 0.3
 PETS_FRAME_STEP = 8
@@ -101,7 +101,8 @@ def perceiver_for(config: dict[str, Any]) -> Perceiver:
     """The perception path that ``config`` (changes to the default settings) makes, its models loaded."""
     settings = Settings(**config)
     return Perceiver.configured(
-        settings,
+        settings.landmarks,
+        settings.planner.robot_radius_m,
         OrientationClassifier.load(settings.server.model_path, settings.server.onnx()),
         detector_for(settings),
         BodyLandmarker.load(settings.landmarks.model_path, settings.server.onnx()) if settings.landmarks.people > 0 else None,

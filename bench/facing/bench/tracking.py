@@ -20,7 +20,7 @@ from facing.core.boxes import iou_matrix
 from facing.core.metrics import class_distance
 from facing.core.orientation import angle_to_class, circular_difference_deg
 from facing.model import pets
-from facing.service.serving.perceiver import Perceiver
+from facing.service.frames.perceiver import Perceiver
 from facing.service.tracking.tracking import Tracker
 
 PETS_FPS = 7.0

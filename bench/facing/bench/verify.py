@@ -23,9 +23,9 @@ from facing.bench.__main__ import bench_detection
 from facing.bench.orientation import REPO, bench_orientation
 from facing.core.classifier import OrientationClassifier
 from facing.model import pets
-from facing.service.serving.perceiver import Perceiver
-from facing.service.serving.runtime import detector_for
-from facing.service.serving.settings import load_settings
+from facing.service.config.settings import load_settings
+from facing.service.frames.networks import detector_for
+from facing.service.frames.perceiver import Perceiver
 
 TIMING_WORDS = ("ms", "fps", "faster", "seconds")
 
@@ -70,7 +70,8 @@ def measure(every: int, mediapipe_python: str | None) -> dict[str, Any]:
     rows = bench_orientation(settings.server.model_path, mediapipe_python)
     report["orientation"] = rows
     perceiver = Perceiver.configured(
-        settings,
+        settings.landmarks,
+        settings.planner.robot_radius_m,
         OrientationClassifier.load(settings.server.model_path, settings.server.onnx()),
         detector_for(settings),
     )

@@ -10,12 +10,12 @@ from pydantic import ValidationError
 
 from facing.core.classifier import ModelLoadError, OrientationClassifier
 from facing.core.errors import validation_message
-from facing.service.serving.foxglove_view import FoxgloveView
+from facing.service.config.settings import Settings, load_settings
+from facing.service.foxglove.view import FoxgloveView
+from facing.service.frames.networks import detectors_for
 from facing.service.serving.http.app import create_app
 from facing.service.serving.logs import configure_logging
-from facing.service.serving.maps import MapStore
-from facing.service.serving.runtime import detectors_for
-from facing.service.serving.settings import Settings, load_settings
+from facing.service.serving.runtime import load_maps
 
 
 def bound_the_heap() -> None:
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         # Opened here, before the port is bound, so a broken model fails the start loudly.
         classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
         detectors = detectors_for(settings)
-        maps = MapStore.configured(settings.planner)
+        maps = load_maps(settings)
         foxglove = FoxgloveView.configured(settings.foxglove)  # its port taken before the server's, its failure as clear
     except (ModelLoadError, ValueError, OSError) as exc:  # MapError is a ValueError
         print(f"facing: {exc}", file=sys.stderr)

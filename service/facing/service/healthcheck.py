@@ -9,7 +9,7 @@ import sys
 import urllib.error
 import urllib.request
 
-from facing.service.serving.settings import Settings
+from facing.service.config.settings import Settings
 
 
 def main() -> int:

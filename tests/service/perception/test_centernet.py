@@ -11,10 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from facing.core.boxes import match_boxes
+from facing.service.config.settings import load_settings
+from facing.service.frames.networks import detectors_for
 from facing.service.perception.bundled import BUNDLED_CENTERNET, BUNDLED_MODEL
 from facing.service.perception.detectors.centernet import INPUT_SIDE, CenterNetDetector, padded_input, person_boxes
-from facing.service.serving.runtime import detectors_for
-from facing.service.serving.settings import load_settings
 from tests.frames import frame_rgb, gt_boxes
 
 OPENCV_DATA = Path("/usr/share/doc/opencv-doc/examples/data")

@@ -16,15 +16,19 @@ from facing.core.boxes import parse_boxes
 from facing.core.classifier import MAX_BATCH, ModelLoadError, OrientationClassifier
 from facing.core.crop import MAX_REGION_SCALE
 from facing.core.errors import InvalidBoxes
+from facing.core.geometry import CameraModel
 from facing.core.metrics import orientation_metrics
 from facing.model import pets
+from facing.service.config.settings import load_settings
+from facing.service.frames.networks import detector_for
 from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL
 from facing.service.perception.detectors.hog import HogDetector
 from facing.service.perception.landmarks import BodyLandmarker
-from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, analyse_frame, landmark_share, landmark_turn, tallest
-from facing.service.serving.runtime import detector_for
-from facing.service.serving.settings import load_settings
+from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, analyse_frame, landmark_turn, tallest
 from tests.frames import frame_rgb, gt_boxes, iou
+
+# PETS09's camera, 7 m up: a view from above, where the net is weighed in for the small people it knows.
+PETS_CAMERA = CameraModel(fx=800.0, fy=800.0, cx=384.0, cy=288.0, height_m=7.0, pitch_rad=0.6)
 
 
 @pytest.fixture(scope="module")
@@ -99,8 +103,8 @@ def test_the_haar_detector_finds_someone_in_a_real_frame(video_path: Path) -> No
 @pytest.mark.parametrize("grayscale", [True, False])
 def test_hog_finds_the_walking_people_on_grey_and_on_colour(grayscale: bool) -> None:
     from facing.core.boxes import BoxCalibration, match_boxes
+    from facing.service.config.settings import Settings
     from facing.service.perception.detectors.hog import DETECTOR as HOG
-    from facing.service.serving.settings import Settings
     from tests.frames import frame_rgb, gt_boxes
 
     calibration = BoxCalibration(*Settings().detectors.own(HOG).box_calibration)
@@ -196,7 +200,7 @@ def test_given_boxes_get_landmarks_for_the_tallest_and_the_net_for_the_rest(
 ) -> None:
     boxes = gt_boxes()
     pass_ = LandmarkPass(landmarker, 2)
-    analysis = analyse_frame(frame_rgb(), classifier, HogDetector(), KnownBoxes(boxes), landmarks=pass_, elevated=True)
+    analysis = analyse_frame(frame_rgb(), classifier, HogDetector(), KnownBoxes(boxes), landmarks=pass_, camera=PETS_CAMERA)
     eye_level = analyse_frame(frame_rgb(), classifier, HogDetector(), KnownBoxes(boxes), landmarks=pass_)
     read = set(tallest(boxes, 2))
     for i, (person, level) in enumerate(zip(analysis.persons, eye_level.persons)):
@@ -231,32 +235,6 @@ def test_a_person_taller_than_the_net_knows_is_answered_by_the_landmarks(
     assert person.orientation.sources == ("landmarks",)
     assert person.orientation.landmark_deg is not None
     assert person.orientation.class_ == int(np.argmax(person.orientation.probabilities))
-
-
-@given(
-    budget=st.floats(10.0, 500.0),
-    rest=st.floats(0.0, 600.0),
-    per_person=st.one_of(st.none(), st.floats(1.0, 200.0)),
-    people=st.integers(0, 8),
-)
-def test_a_streams_landmark_share_fits_half_of_what_the_budget_leaves(
-    budget: float, rest: float, per_person: float | None, people: int
-) -> None:
-    share = landmark_share(budget, rest, per_person, people)
-    if people == 0:
-        assert share == 0
-        return
-    assert 1 <= share <= people
-    if per_person is None:
-        assert share == people  # nothing measured yet: read them all once
-    elif share > 1:
-        assert share * per_person <= 0.5 * (budget - rest) + 1e-9
-
-
-def test_the_share_grows_as_the_budget_allows_and_never_leaves_the_tallest_unread() -> None:
-    assert landmark_share(150.0, 100.0, 20.0, 3) == 1  # half of 50 ms: one person
-    assert landmark_share(150.0, 30.0, 20.0, 3) == 3
-    assert landmark_share(150.0, 400.0, 20.0, 3) == 1  # over budget already: still the tallest one
 
 
 @given(heights=st.lists(st.floats(1.0, 900.0), min_size=1, max_size=10), people=st.integers(1, 6), per_frame=st.integers(1, 6))

@@ -14,10 +14,10 @@ from pydantic import BaseModel, Field, create_model
 
 from facing.core.boxes import BoxCalibration
 from facing.core.onnx_sessions import OnnxOptions
+from facing.service.config.settings import Settings, load_settings
+from facing.service.config.settings_doc import markdown
 from facing.service.perception.detectors.base import Detections, DetectorSpec, Shared, WithinSide
 from facing.service.perception.detectors.registry import DETECTOR_NAMES, DETECTORS, build_detectors, detector_settings, detectors_table
-from facing.service.serving.settings import Settings, load_settings
-from facing.service.serving.settings_doc import markdown
 
 
 # --- what a new detector's module holds ----------------------------------------------------

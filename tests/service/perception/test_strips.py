@@ -3,13 +3,7 @@ from __future__ import annotations
 import numpy as np
 
 from facing.service.perception.detectors.base import Detections
-from facing.service.perception.strips import carried_over, detect_in_strip, overlap_for, strip, strip_count
-
-
-def test_strips_are_needed_only_past_half_the_budget() -> None:
-    assert strip_count(60.0, 150.0) == 1
-    assert strip_count(110.0, 150.0) == 2
-    assert strip_count(400.0, 150.0) == 3  # never more than three
+from facing.service.perception.strips import carried_over, detect_in_strip, overlap_for, strip
 
 
 def test_strips_cover_the_frame_with_overlap() -> None:

@@ -11,12 +11,12 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from facing.service.config.settings import load_settings
+from facing.service.frames.networks import Networks
+from facing.service.planning.planner import Pose2D
 from facing.service.robots.bag import main, run_bag
 from facing.service.robots.bag_frames import BagError, Intrinsics, read_frames
 from facing.service.robots.camera_bag import video_frames, write_camera_bag
-from facing.service.serving.plan_schemas import RobotPoseIn
-from facing.service.serving.runtime import build_runtime
-from facing.service.serving.settings import load_settings
 from tests.foxglove_client import read_recording
 
 # PETS's camera looks down from about 7 m; these put the walkers a few metres away, as a robot's would.
@@ -39,9 +39,7 @@ def messages_by_topic(bag: Path) -> dict[str, list[object]]:
 
 
 def test_the_output_bag_holds_what_the_served_path_answers(tmp_path: Path, source: Path, video_path: Path) -> None:
-    done = run_bag(
-        source, tmp_path / "out", camera_height_m=2.0, camera_pitch_rad=0.35, robot=RobotPoseIn(x=1.0, y=2.0, yaw=0.3), progress=False
-    )
+    done = run_bag(source, tmp_path / "out", camera_height_m=2.0, camera_pitch_rad=0.35, robot=Pose2D(1.0, 2.0, 0.3), progress=False)
     assert done.frames == 6 and done.topic == "/camera/image_raw"
     out = messages_by_topic(tmp_path / "out")
     assert {t: len(m) for t, m in out.items() if t != "/facing/second_look"} == {
@@ -50,9 +48,9 @@ def test_the_output_bag_holds_what_the_served_path_answers(tmp_path: Path, sourc
         "/facing/markers": 6,
         "/facing/goal": 6,
     }
-    runtime = build_runtime(load_settings([]))
+    networks = Networks.load(load_settings([]))
     for sent, frame in zip(out["/facing/persons"], read_frames(source)):
-        served = runtime.perceiver.perceive(frame.image).persons  # as POST /v1/frames analyses the bag's frame
+        served = networks.perceiver.perceive(frame.image).persons  # as POST /v1/frames analyses the bag's frame
         persons = sent.persons  # type: ignore[attr-defined]
         assert [list(p.box) for p in persons] == [list(s.person.box) for s in served]
         assert [p.orientation_class for p in persons] == [s.person.orientation.class_ for s in served]
@@ -129,15 +127,15 @@ def test_a_recording_that_exists_is_refused_before_the_bag_is_read(
     assert (tmp_path / "view.mcap").read_bytes() == b"mine" and not (tmp_path / "out").exists()
 
 
-def test_bags_read_through_one_given_runtime_answer_as_bags_read_alone(tmp_path: Path, source: Path) -> None:
-    """A caller's loaded runtime (the bag benchmark's) serves bag after bag and stays the caller's."""
+def test_bags_read_through_given_networks_answer_as_bags_read_alone(tmp_path: Path, source: Path) -> None:
+    """A caller's loaded networks (the bag benchmark's) serve bag after bag and stay the caller's."""
     alone = run_bag(source, tmp_path / "alone", progress=False)
-    runtime = build_runtime(load_settings([]))
-    first = run_bag(source, tmp_path / "first", progress=False, runtime=runtime)
-    second = run_bag(source, tmp_path / "second", progress=False, runtime=runtime)
+    networks = Networks.load(load_settings([]))
+    first = run_bag(source, tmp_path / "first", progress=False, networks=networks)
+    second = run_bag(source, tmp_path / "second", progress=False, networks=networks)
     assert (first.frames, first.persons) == (second.frames, second.persons) == (alone.frames, alone.persons)
     expected = [[list(p.box) for p in m.persons] for m in messages_by_topic(tmp_path / "alone")["/facing/persons"]]  # type: ignore[attr-defined]
     for out in ("first", "second"):
         got = [[list(p.box) for p in m.persons] for m in messages_by_topic(tmp_path / out)["/facing/persons"]]  # type: ignore[attr-defined]
         assert got == expected
-    assert runtime.perceiver.perceive(np.zeros((64, 64, 3), dtype=np.uint8)).persons == []  # still open
+    assert networks.perceiver.perceive(np.zeros((64, 64, 3), dtype=np.uint8)).persons == []  # still open

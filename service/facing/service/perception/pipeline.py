@@ -16,10 +16,11 @@ from numpy.typing import NDArray
 
 from facing.core.classifier import OrientationClassifier
 from facing.core.crop import cut_crops, cut_whole
+from facing.core.geometry import CameraModel
 from facing.core.orientation import angle_from_probabilities, class_to_angle
 from facing.service.perception.detectors.base import Detector
 from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
-from facing.service.perception.landmark_orientation import fuse_landmarks, net_is_weighed_in
+from facing.service.perception.landmark_orientation import elevated_view, fuse_landmarks, net_is_weighed_in, track_weight
 from facing.service.perception.landmarks import BodyLandmarker, BodyLandmarks
 
 Source = Literal["net", "keypoints", "landmarks"]
@@ -43,6 +44,7 @@ class Person:
     score: float | None  # detector confidence; None for boxes the client gave
     orientation: Orientation
     keypoints: tuple[tuple[float, float, float], ...] | None = None  # 17 × (x, y, score), COCO order; MoveNet only
+    track_weight: float = 1.0  # how far this reading should move a stream's track of the person (landmark_orientation.track_weight)
 
 
 @dataclass
@@ -88,19 +90,6 @@ def tallest(boxes: NDArray[np.floating], count: int) -> list[int]:
     """Indexes of the ``count`` tallest boxes, tallest first; the earlier box first among equals."""
     heights = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)[:, 3]
     return [int(i) for i in np.argsort(-heights, kind="stable")[: max(count, 0)]]
-
-
-def landmark_share(budget_ms: float, rest_of_frame_ms: float, per_person_ms: float | None, people: int) -> int:
-    """How many people a stream's frame can afford landmarks for: half of what its budget leaves
-    after the rest of the frame (decoding, detection, the net), at least one, at most ``people``.
-    Half, so that a frame's cost stays clear of both its budget and the frames' spacing when the
-    machine's load moves; before a first reading (``per_person_ms`` None), all of them."""
-    if people <= 0:
-        return 0
-    if per_person_ms is None or per_person_ms <= 0:
-        return people
-    affordable = 0.5 * max(budget_ms - rest_of_frame_ms, 0.0) / per_person_ms  # inf for a cost too small to divide by
-    return max(1, int(min(float(people), affordable)))
 
 
 def landmark_turn(boxes: NDArray[np.floating], people: int, per_frame: int | None, turn: int) -> list[int]:
@@ -171,15 +160,17 @@ def analyse_frame(
     known: KnownBoxes | None = None,
     keypoint_kappa: float = DEFAULT_KAPPA,
     landmarks: LandmarkPass | None = None,
-    elevated: bool = False,
+    camera: CameraModel | None = None,
 ) -> FrameAnalysis:
     """Every person in ``image`` (RGB) with their orientation.
 
     With ``known`` boxes the detector is skipped and exactly those are classified, in order.
     Where there are keypoints, their θ is weighed into the net's probabilities with concentration
     ``keypoint_kappa`` (0: not); with a ``landmarks`` pass, the tallest people's 3D landmarks too.
-    ``elevated``: the camera sees people from above (``landmark_orientation.elevated_view``).
+    ``camera``: the camera model where one is known, which says whether the camera sees people
+    from above (``landmark_orientation.elevated_view``); without one, a robot's eye level.
     """
+    elevated = elevated_view(camera)
     timings: dict[str, float] = {}
     start = time.perf_counter()
     if known is None:
@@ -205,8 +196,15 @@ def analyse_frame(
         fused_orientation(net[i], float(boxes[i][3]), keypoint_degs[i], keypoint_kappa, read.get(i), elevated) for i in range(len(boxes))
     ]
     rounded_keypoints = [None if person is None else tuple(tuple(round(float(v), 3) for v in k) for k in person) for person in per_person]
+    landmarks_on = landmarks is not None
     persons = [
-        Person(tuple(round(float(v), 2) for v in box), None if s is None else round(s, 4), o, k)  # type: ignore[arg-type]
+        Person(
+            tuple(round(float(v), 2) for v in box),  # type: ignore[arg-type]
+            None if s is None else round(s, 4),
+            o,
+            k,  # type: ignore[arg-type]
+            track_weight(o.sources, round(float(box[3]), 2), landmarks_on, elevated),
+        )
         for box, s, o, k in zip(boxes, scores, orientations, rounded_keypoints)
     ]
     return FrameAnalysis(persons, int(image.shape[1]), int(image.shape[0]), timings)

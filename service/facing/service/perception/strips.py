@@ -1,7 +1,8 @@
 """Detection in vertical strips, for streams that cannot afford a whole frame every time.
 
 A stream whose full-frame detection costs more than half its latency budget detects in one of
-n overlapping vertical strips per frame, in turn, so every part of the view is searched every n
+n overlapping vertical strips per frame, in turn (how many, and when, is the stream's scheduler's:
+``facing.service.frames.scheduling``), so every part of the view is searched every n
 frames and no frame pays for the whole. Tracks outside the searched strip are carried over on
 their predicted boxes. Strips overlap by more than the widest tracked person, so someone
 standing on a seam is whole in one of the two strips; boxes cut by a strip's inner edge are
@@ -19,8 +20,6 @@ from numpy.typing import NDArray
 from facing.core.boxes import iou_matrix
 from facing.service.perception.detectors.base import Detections, Detector
 
-MAX_STRIPS = 3
-
 
 @dataclass(frozen=True)
 class Strip:
@@ -34,13 +33,6 @@ class Strip:
     @property
     def label(self) -> str:
         return f"strip {self.index + 1}/{self.count}"
-
-
-def strip_count(full_frame_ms: float, budget_ms: float) -> int:
-    """How many strips keep one frame's detection within half the budget (1: the whole frame)."""
-    if full_frame_ms <= budget_ms / 2:
-        return 1
-    return min(MAX_STRIPS, math.ceil(full_frame_ms / (budget_ms / 2)))
 
 
 def strip(width: int, index: int, count: int, overlap: float) -> Strip:

@@ -61,6 +61,11 @@ class Candidate:
     def score(self) -> float:
         return self.orientation * self.distance * self.radius * self.occupancy * self.line_of_sight
 
+    @property
+    def pose(self) -> Pose2D:
+        """Where the robot stands there, and which way it looks: the goal pose."""
+        return Pose2D(self.x, self.y, self.yaw)
+
 
 @dataclass(frozen=True)
 class Plan:

@@ -28,15 +28,17 @@ from tqdm import tqdm
 
 from facing.core.errors import FacingError, validation_message
 from facing.core.geometry import CameraModel
+from facing.service.config.settings import FoxgloveSettings, load_settings
+from facing.service.foxglove.view import FoxgloveView
+from facing.service.frames.networks import Networks
+from facing.service.frames.stream import FrameAnswer, StreamChange, StreamFrames
+from facing.service.planning.planner import Pose2D
 from facing.service.robots.bag_frames import IMAGE, BagError, BagFrame, camera_intrinsics, chosen_topic_of, read_frames
 from facing.service.robots.bag_output import MARKER_ARRAY, PERSON_ARRAY, POSE_ARRAY, POSE_STAMPED, TOPICS, Messages, typestore
 from facing.service.robots.camera_bag import image_message
-from facing.service.serving.plan_schemas import RobotPoseIn
-from facing.service.serving.runtime import Runtime, build_runtime
-from facing.service.serving.settings import FoxgloveSettings, load_settings
-from facing.service.serving.stream_frames import FrameAnswer, StreamFrames
 
 UNHURRIED_BUDGET_MS = 1e9  # a bag is read at its own pace: landmarks for everyone, every frame detected
+MAP_FRAME = "map"  # goals and second looks are planned in the map frame (REP-105)
 
 
 class AnswerBag:
@@ -57,14 +59,13 @@ class AnswerBag:
         self.put(topics["/facing/persons"], at, m.persons(at, frame.frame_id, answer.persons), PERSON_ARRAY)
         self.put(topics["/facing/positions"], at, m.positions(at, answer.persons), POSE_ARRAY)
         self.put(topics["/facing/markers"], at, m.markers(at, answer.persons), MARKER_ARRAY)
-        placed = [p for p in answer.persons if p.goal is not None and p.position is not None]
-        nearest = min(placed, key=lambda p: p.position.range_m if p.position else math.inf, default=None)
-        if nearest is not None and nearest.goal is not None:
-            goal = nearest.goal
-            self.put(topics["/facing/goal"], at, m.pose_stamped(at, goal.frame_id, goal.x, goal.y, goal.yaw), POSE_STAMPED)
-            if nearest.second_look is not None:
-                look = nearest.second_look
-                self.put(topics["/facing/second_look"], at, m.pose_stamped(at, look.frame_id, look.x, look.y, look.yaw), POSE_STAMPED)
+        nearest = answer.nearest_with_goal()
+        if nearest is not None and nearest.seen.goal is not None:
+            goal = nearest.seen.goal
+            self.put(topics["/facing/goal"], at, m.pose_stamped(at, MAP_FRAME, goal.x, goal.y, goal.yaw), POSE_STAMPED)
+            if nearest.seen.second_look is not None:
+                look = nearest.seen.second_look
+                self.put(topics["/facing/second_look"], at, m.pose_stamped(at, MAP_FRAME, look.x, look.y, look.yaw), POSE_STAMPED)
         if self.images is not None:
             self.put(self.images, at, image_message(frame.image, at, frame.frame_id), IMAGE)
 
@@ -96,54 +97,53 @@ def run_bag(
     topic: str | None = None,
     camera_height_m: float | None = None,
     camera_pitch_rad: float = 0.0,
-    robot: RobotPoseIn | None = None,
+    robot: Pose2D | None = None,
     copy_images: bool = False,
     service_args: list[str] | None = None,
     progress: bool = True,
     foxglove: FoxgloveSettings | None = None,
     realtime: bool = False,
-    runtime: Runtime | None = None,
+    networks: Networks | None = None,
 ) -> BagRun:
     """Read ``source``'s camera topic, write Facing's answers to the new bag ``out`` (MCAP); with
     ``foxglove``, show them on a live Foxglove view (topics ``/facing/bag/…``) or record that view.
-    ``realtime`` paces the frames by the bag's stamps, for a live view to be watched. ``runtime``:
-    models already loaded (the caller's, kept open), instead of the ones ``service_args`` make."""
+    ``realtime`` paces the frames by the bag's stamps, for a live view to be watched. ``networks``:
+    models already loaded (the caller's), instead of the ones ``service_args`` make."""
     if out.exists():
         raise BagError(f"{out} exists: the output bag must be a new folder")
     chosen = chosen_topic_of(source, topic)
-    if runtime is not None:
-        return run_frames(runtime, source, out, chosen, camera_height_m, camera_pitch_rad, robot, copy_images, progress, realtime)
-    settings = load_settings(service_args or [])
-    if foxglove is not None:
-        settings = settings.changed({"foxglove": foxglove.model_dump()})
-    built = build_runtime(settings)
+    loaded = networks or Networks.load(load_settings(service_args or []))
+    # After the models: a port or a file is taken only once everything before it has loaded.
+    view = None if foxglove is None else FoxgloveView.configured(foxglove)
     try:
-        return run_frames(built, source, out, chosen, camera_height_m, camera_pitch_rad, robot, copy_images, progress, realtime)
+        return run_frames(loaded, view, source, out, chosen, camera_height_m, camera_pitch_rad, robot, copy_images, progress, realtime)
     finally:
-        built.close()
+        if view is not None:
+            view.close()
 
 
 def run_frames(
-    runtime: Runtime,
+    networks: Networks,
+    foxglove: FoxgloveView | None,
     source: Path,
     out: Path,
     chosen: str,
     camera_height_m: float | None,
     camera_pitch_rad: float,
-    robot: RobotPoseIn | None,
+    robot: Pose2D | None,
     copy_images: bool,
     progress: bool,
     realtime: bool,
 ) -> BagRun:
-    frames = StreamFrames(runtime)
-    view = None if runtime.foxglove is None else runtime.foxglove.stream("bag")
-    frames.scheduler.detect_every, frames.scheduler.budget_ms = 1, UNHURRIED_BUDGET_MS
-    frames.robot = robot
     intrinsics = camera_intrinsics(source, chosen)
+    camera = None
     if intrinsics is not None and camera_height_m is not None:
-        frames.camera = CameraModel(
+        camera = CameraModel(
             fx=intrinsics.fx, fy=intrinsics.fy, cx=intrinsics.cx, cy=intrinsics.cy, height_m=camera_height_m, pitch_rad=camera_pitch_rad
         )
+    frames = StreamFrames(networks, UNHURRIED_BUDGET_MS, camera)
+    frames.configure(StreamChange(detect_every=1, robot=robot))
+    view = None if foxglove is None else foxglove.stream("bag")
     count = persons = 0
     failure: Exception | None = None
     with Writer(out, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
@@ -156,7 +156,7 @@ def run_frames(
                 answer = frames.process(frame.image, frame.stamp_s)
                 answers.write(frame, answer)
                 if view is not None:
-                    view.publish(frame.stamp_s, answer.persons, frame.image, frames.camera, robot)
+                    view.publish(frame.stamp_s, answer)
                 count, persons = count + 1, persons + len(answer.persons)
         except Exception as exc:  # the bag is closed first, so that the frames written before stay readable
             failure = exc
@@ -165,12 +165,14 @@ def run_frames(
     return BagRun(count, persons, chosen)
 
 
-def robot_pose(text: str) -> RobotPoseIn:
+def robot_pose(text: str) -> Pose2D:
     try:
         x, y, yaw = (float(v) for v in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"--robot takes x,y,yaw in the map frame (metres, radians), not {text!r}") from None
-    return RobotPoseIn(x=x, y=y, yaw=yaw)
+    if not all(math.isfinite(v) for v in (x, y, yaw)):
+        raise argparse.ArgumentTypeError(f"--robot takes finite numbers, not {text!r}")
+    return Pose2D(x, y, yaw)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from facing.service.serving.schemas import TrackedPersonOut
+from facing.service.frames.stream import StreamPerson
 
 PERSON_MSG = """\
 # One person Facing sees in a camera frame (facing.service.robots.bag_output).
@@ -80,25 +80,25 @@ class Messages:
         q = t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
         return t["geometry_msgs/msg/Pose"](position=t["geometry_msgs/msg/Point"](x=x, y=y, z=z), orientation=q)
 
-    def person(self, p: TrackedPersonOut) -> Any:
-        position = p.position
+    def person(self, p: StreamPerson) -> Any:
+        position, orientation = p.seen.position, p.seen.person.orientation
         pose = self.pose(position.x, position.y, position.facing_yaw) if position else self.pose(0.0, 0.0, 0.0)
         return self.types[PERSON](
-            track_id=p.track_id,
-            box=np.asarray(p.box, dtype=np.float64),
-            orientation_class=p.orientation.class_,
-            theta_deg=p.orientation.continuous_deg,
-            confidence=float(max(p.orientation.probabilities)),
-            sources=list(p.orientation.sources),
+            track_id=p.track.track_id,
+            box=np.asarray(p.seen.person.box, dtype=np.float64),
+            orientation_class=orientation.class_,
+            theta_deg=orientation.continuous_deg,
+            confidence=float(max(orientation.probabilities)),
+            sources=list(orientation.sources),
             has_position=position is not None,
             pose=pose,
         )
 
-    def persons(self, seconds: float, frame_id: str, persons: list[TrackedPersonOut]) -> Any:
+    def persons(self, seconds: float, frame_id: str, persons: list[StreamPerson]) -> Any:
         return self.types[PERSON_ARRAY](header=self.header(seconds, frame_id), persons=[self.person(p) for p in persons])
 
-    def positions(self, seconds: float, persons: list[TrackedPersonOut]) -> Any:
-        placed = [p.position for p in persons if p.position is not None]
+    def positions(self, seconds: float, persons: list[StreamPerson]) -> Any:
+        placed = [p.seen.position for p in persons if p.seen.position is not None]
         return self.types[POSE_ARRAY](
             header=self.header(seconds, BASE_FRAME), poses=[self.pose(at.x, at.y, at.facing_yaw) for at in placed]
         )
@@ -106,28 +106,28 @@ class Messages:
     def pose_stamped(self, seconds: float, frame_id: str, x: float, y: float, yaw: float) -> Any:
         return self.types[POSE_STAMPED](header=self.header(seconds, frame_id), pose=self.pose(x, y, yaw))
 
-    def markers(self, seconds: float, persons: list[TrackedPersonOut]) -> Any:
+    def markers(self, seconds: float, persons: list[StreamPerson]) -> Any:
         t = self.types
         marker = t["visualization_msgs/msg/Marker"]
         vector = t["geometry_msgs/msg/Vector3"]
         # DELETEALL first: the people of the frame before are gone unless they are drawn again.
         made = [marker(**self._marker_fields(seconds, 0, 0, 3, self.pose(0.0, 0.0, 0.0), vector(x=1.0, y=1.0, z=1.0), ""))]
         for p in persons:
-            if p.position is None:
+            if p.seen.position is None:
                 continue
-            at = p.position
+            at, track_id = p.seen.position, p.track.track_id
             made.append(
                 marker(
                     **self._marker_fields(
-                        seconds, 2 * p.track_id + 1, 0, 0, self.pose(at.x, at.y, at.facing_yaw), vector(x=0.6, y=0.08, z=0.08), ""
+                        seconds, 2 * track_id + 1, 0, 0, self.pose(at.x, at.y, at.facing_yaw), vector(x=0.6, y=0.08, z=0.08), ""
                     )
                 )
             )
-            text = f"{p.track_id}: {p.orientation.continuous_deg:.0f}°"
+            text = f"{track_id}: {p.seen.person.orientation.continuous_deg:.0f}°"
             made.append(
                 marker(
                     **self._marker_fields(
-                        seconds, 2 * p.track_id + 2, 9, 0, self.pose(at.x, at.y, 0.0, 1.9), vector(x=0.0, y=0.0, z=0.25), text
+                        seconds, 2 * track_id + 2, 9, 0, self.pose(at.x, at.y, 0.0, 1.9), vector(x=0.0, y=0.0, z=0.25), text
                     )
                 )
             )

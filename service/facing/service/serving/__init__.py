@@ -1,9 +1,9 @@
-"""Serving: what the server holds and how clients reach it.
+"""Serving: how clients reach Facing, transport only.
 
-Owns the one settings object (``settings``), the networks built from it (``detectors``,
-``runtime``), the one path from a frame to its answer (``perceiver``: perception, then floor
-positions and plans), the maps a server keeps (``maps``), the REST schemas (``schemas``,
-``plan_schemas``), the WebSocket stream (``stream``, its typed messages ``protocol``, its landmark
-budget ``stream_budget``, its rate limit ``rate_limit``), logs and metrics, and the HTTP layer in
-``http/``. May import every room and ``facing.core``; nothing imports it but the entry points.
+Owns what the server holds (``runtime``: the networks, the stored maps, the frame slots, the
+Foxglove view), the REST schemas (``schemas``, ``plan_schemas``), the WebSocket stream's session
+(``stream``), its typed messages (``protocol``) and rate limit (``rate_limit``), logs and metrics,
+the HTTP layer in ``http/`` (the app, a router per resource, the key, the counting and the body
+limit, errors → status codes) and the live page in ``static/``. A frame's path is the frames
+room's; serving converts its answers to the wire. Nothing imports serving but the entry points.
 """

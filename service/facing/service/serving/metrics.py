@@ -41,9 +41,13 @@ class Metrics:
 
         self.registry.register(NetworkCalls())
 
-    def observe_timings(self, timings_ms: dict[str, float]) -> None:
+    def observe_frame(self, timings_ms: dict[str, float], persons: int, outcome: str | None = None) -> None:
+        """A frame answered: its stage latencies, the persons in it, and for a stream's frame what became of it."""
         for stage, ms in timings_ms.items():
             self.stage_seconds.labels(stage=stage).observe(ms / 1000.0)
+        self.persons.inc(persons)
+        if outcome is not None:
+            self.frames.labels(outcome=outcome).inc()
 
 
 class NetworkCalls(Collector):

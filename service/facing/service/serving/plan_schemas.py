@@ -46,6 +46,10 @@ class RobotPoseIn(BaseModel):
     def pose(self) -> Pose2D:
         return Pose2D(self.x, self.y, self.yaw)
 
+    @classmethod
+    def of(cls, pose: Pose2D | None) -> RobotPoseIn | None:
+        return None if pose is None else cls(x=pose.x, y=pose.y, yaw=pose.yaw)
+
 
 class SightingIn(BaseModel):
     """One look at the person: the robot's pose then, where it put the person, and what it saw."""

@@ -7,14 +7,17 @@ Client → server: a binary message is a frame; a text message is a ``FrameHeade
 capture time and robot pose of the binary frame that follows it) or a ``ConfigMessage`` (changes
 to the stream's settings: only the fields given change). Server → client: a ``ConfigAck`` (the whole
 configuration, after each config message), a ``StreamResult`` per processed frame, a
-``StreamError`` for whatever was refused. Checks that need the server's state (which detectors it
-has, which maps it stores) are the stream session's; everything else is checked here.
+``StreamError`` for whatever was refused. Checks that need the stream's state (which detectors it
+has, which maps it stores) are the stream's frames' (``frames.stream.StreamFrames.configure``);
+everything else is checked here. The messages are made from the frames' plain answers and back:
+``ConfigMessage.change``, ``ConfigAck.of``, ``StreamResult.of``.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -35,9 +38,10 @@ from pydantic_core import PydanticCustomError
 
 from facing.core.errors import FacingError, validation_message
 from facing.core.geometry import CameraModel
+from facing.service.frames.stream import KEEP, FrameAnswer, StreamChange, StreamConfiguration
 from facing.service.perception.detectors.registry import DETECTOR_NAMES
 from facing.service.serving.plan_schemas import RobotPoseIn
-from facing.service.serving.schemas import ErrorBody, ImageOut, TrackedPersonOut
+from facing.service.serving.schemas import ErrorBody, ImageOut, TrackedPersonOut, rounded_timings
 
 # Capture times are seconds on the client's clock (Unix time is about 1.8e9 now): larger ones are a
 # client's mistake, and they lose the precision that a frame's spacing needs.
@@ -121,6 +125,20 @@ class ConfigMessage(BaseModel):
         None, description="a map stored with PUT /v1/maps/{id}, for the goals; null: open floor"
     )
 
+    def change(self) -> StreamChange:
+        """What this message changes: the fields given (``camera``, ``robot`` and ``map_id`` may be
+        given as null, so the fields set tell, not their values)."""
+        given = self.model_fields_set
+        return StreamChange(
+            budget_ms=KEEP if self.budget_ms is None else self.budget_ms,
+            detector=KEEP if self.detector is None else self.detector,
+            detect_every=KEEP if self.detect_every is None else None if self.detect_every == "auto" else self.detect_every,
+            camera=self.camera if "camera" in given else KEEP,
+            walking_fusion=KEEP if self.walking_fusion is None else self.walking_fusion,
+            robot=(None if self.robot is None else self.robot.pose()) if "robot" in given else KEEP,
+            map_id=self.map_id if "map_id" in given else KEEP,
+        )
+
 
 ClientMessage = Annotated[FrameHeaderMessage | ConfigMessage, Field(discriminator="type")]
 CLIENT_MESSAGE: TypeAdapter[ClientMessage] = TypeAdapter(ClientMessage)
@@ -170,6 +188,18 @@ class ConfigAck(BaseModel):
     robot: RobotPoseIn | None
     map_id: str | None
 
+    @classmethod
+    def of(cls, config: StreamConfiguration) -> ConfigAck:
+        return cls(
+            budget_ms=config.budget_ms,
+            detector=config.detector,
+            detect_every=config.detect_every or "auto",
+            camera=config.camera,
+            walking_fusion=config.walking_fusion,
+            robot=RobotPoseIn.of(config.robot),
+            map_id=config.map_id,
+        )
+
 
 class StreamError(BaseModel):
     """Something refused: a control message (``frame_id`` null) or a frame (its id); the stream goes on."""
@@ -201,6 +231,37 @@ class StreamResult(BaseModel):
     processed: int = Field(description="frames answered with a result")
     dropped: int = Field(description="frames not processed: replaced by a newer one while waiting, or rate-limited")
     rate_limited: int = Field(description="frames refused for coming faster than the server's stream.max_fps")
+
+    @classmethod
+    def of(cls, answer: FrameAnswer, frame_id: int, capture_timestamp: float | None, age_ms: float, counts: StreamCounts) -> StreamResult:
+        """The frames' answer with the stream's counters, as it is sent."""
+        budget_ms = answer.plan.budget_ms
+        return cls(
+            frame_id=frame_id,
+            capture_timestamp=capture_timestamp,
+            detected=answer.plan.detected,
+            detection=answer.plan.label,
+            persons=[TrackedPersonOut.from_stream(p.seen, p.track) for p in answer.persons],
+            image=ImageOut(width=answer.width, height=answer.height),
+            timings_ms=rounded_timings(answer.timings_ms),
+            age_ms=round(age_ms, 2),
+            late=age_ms > budget_ms,
+            budget_ms=budget_ms,
+            received=counts.received,
+            processed=counts.processed,
+            dropped=counts.dropped,
+            rate_limited=counts.rate_limited,
+        )
+
+
+@dataclass
+class StreamCounts:
+    """A stream's counters, as each answer reports them."""
+
+    received: int = 0  # binary messages
+    processed: int = 0
+    dropped: int = 0  # replaced while waiting, or rate-limited
+    rate_limited: int = 0
 
 
 ServerMessage = Annotated[ConfigAck | StreamError | StreamResult, Field(discriminator="type")]

@@ -10,11 +10,11 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from facing.core.onnx_sessions import busy_intra_op_threads, intra_op_threads
 from facing.core.orientation import angle_to_class
+from facing.service.config.settings import Settings
+from facing.service.frames.perceiver import Perception, SeenPerson
 from facing.service.perception.detectors.movenet import KEYPOINT_NAMES
 from facing.service.perception.pipeline import Orientation, Source
-from facing.service.serving.perceiver import Perception, SeenPerson
 from facing.service.serving.plan_schemas import GoalOut, PoseOut
-from facing.service.serving.settings import Settings
 from facing.service.tracking.tracking import TrackedPerson
 
 
@@ -162,7 +162,7 @@ class TrackedPersonOut(PersonOut):
     still_s: float = Field(description="seconds since the person last moved")
 
     @classmethod
-    def from_track(cls, seen: SeenPerson, tracked: TrackedPerson) -> TrackedPersonOut:
+    def from_stream(cls, seen: SeenPerson, tracked: TrackedPerson) -> TrackedPersonOut:
         walking = (
             None
             if tracked.walking_deg is None

@@ -1,16 +1,14 @@
-"""One WebSocket video stream: frames in, one JSON answer per processed frame out.
+"""One WebSocket video stream, the socket's side: frames in, one JSON answer per processed frame out.
 
-The session reads the socket, hands each frame to the stream's frames (``stream_frames.py``: the
-scheduler's plan, the perception path and the tracks, with no socket) and sends a typed answer.
+The session reads the socket, keeps the rate limit and the one waiting frame, and sends typed
+answers; each frame goes to the stream's frames (``frames.stream.StreamFrames``: the scheduler's
+plan, the perception path, the tracks and the stream's configuration, with no socket).
 
 Latest frame wins: the stream holds at most one frame waiting to be processed, so when frames
 come faster than the pipeline runs, the older waiting frame is dropped and counted; nothing
 queues without bound, and a client that never reads only blocks its own answers.
 
-The messages (binary frames, frame headers and config messages in; config acknowledgements,
-results and errors out) are typed in ``service/facing/service/serving/protocol.py`` and described in
-``docs/stream-protocol.md``; this module holds the session: the waiting slot, the tracks, and the
-checks of a config message that need the server's state (its detectors, its stored maps).
+The messages are typed in ``serving/protocol.py`` and described in ``docs/stream-protocol.md``.
 """
 
 from __future__ import annotations
@@ -22,30 +20,16 @@ import time
 from dataclasses import dataclass
 
 import anyio
-import numpy as np
-from numpy.typing import NDArray
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from facing.core.errors import FacingError
-from facing.service.perception.imaging import decode_image
-from facing.service.serving.foxglove_view import StreamView
+from facing.service.frames.stream import FrameAnswer
 from facing.service.serving.metrics import Metrics
 from facing.service.serving.plan_schemas import RobotPoseIn
-from facing.service.serving.protocol import (
-    ConfigAck,
-    ConfigMessage,
-    FrameHeaderMessage,
-    InvalidMessage,
-    StreamError,
-    StreamResult,
-    parse_client_message,
-)
+from facing.service.serving.protocol import ConfigAck, FrameHeaderMessage, StreamCounts, StreamError, StreamResult, parse_client_message
 from facing.service.serving.rate_limit import FrameRateLimit
 from facing.service.serving.runtime import Runtime
-from facing.service.serving.scheduling import Detection
-from facing.service.serving.schemas import ErrorBody, rounded_timings
-from facing.service.serving.stream_frames import FrameAnswer, StreamFrames
-from facing.service.tracking.tracking import WALKING_WEIGHT
+from facing.service.serving.schemas import ErrorBody
 
 log = logging.getLogger("facing")
 # A server fault ends a stream with this close code only where the stream itself cannot go on;
@@ -64,19 +48,16 @@ class PendingFrame:
 
 class StreamSession:
     def __init__(self, websocket: WebSocket, runtime: Runtime, metrics: Metrics) -> None:
-        self.websocket = websocket
-        self.runtime = runtime
-        self.metrics = metrics
-        self.settings = runtime.settings
-        self.frames = StreamFrames(runtime, metrics)
+        self.websocket, self.runtime, self.metrics = websocket, runtime, metrics
+        self.frames = runtime.stream_frames()
         self.pending: PendingFrame | None = None
         self.wake = asyncio.Event()
         self.send_lock = asyncio.Lock()
         self.header: FrameHeaderMessage | None = None  # checked, waiting for the binary frame it describes
         self.binary_count = 0
-        self.received = self.processed = self.dropped = self.rate_limited = 0
-        self.rate_limit = FrameRateLimit(self.settings.stream.max_fps, self.settings.stream.max_burst)
-        self.view: StreamView | None = None if runtime.foxglove is None else runtime.foxglove.stream()
+        self.counts = StreamCounts()
+        self.rate_limit = FrameRateLimit(runtime.settings.stream.max_fps, runtime.settings.stream.max_burst)
+        self.view = None if runtime.foxglove is None else runtime.foxglove.stream()
 
     async def run(self) -> None:
         """Serve until the client goes; a client that vanishes mid-send ends the stream quietly.
@@ -129,11 +110,8 @@ class StreamSession:
                 if message.get("bytes") is not None:
                     refused = self.accept_frame(message["bytes"])
                     if refused is not None:
-                        await self.send_error(
-                            "rate_limited",
-                            f"frames come faster than {self.settings.stream.max_fps:g} per second; this one is dropped",
-                            refused,
-                        )
+                        limit = self.runtime.settings.stream.max_fps
+                        await self.send_error("rate_limited", f"frames come faster than {limit:g} per second; this one is dropped", refused)
                 elif message.get("text") is not None:
                     await self.handle_control(message["text"])
             except (WebSocketDisconnect, ConnectionError):
@@ -147,16 +125,15 @@ class StreamSession:
         header, self.header = self.header or FrameHeaderMessage(type="frame"), None
         frame_id = header.frame_id if header.frame_id is not None else self.binary_count
         self.binary_count += 1
-        self.received += 1
+        self.counts.received += 1
         self.metrics.frames.labels(outcome="received").inc()
-        if not self.rate_limit.admit(now):
-            self.rate_limited += 1
-            self.dropped += 1
+        admitted = self.rate_limit.admit(now)
+        if not admitted or self.pending is not None:  # refused, or the frame waiting is replaced: latest frame wins
+            self.counts.dropped += 1
             self.metrics.frames.labels(outcome="dropped").inc()
+        if not admitted:
+            self.counts.rate_limited += 1
             return frame_id
-        if self.pending is not None:  # latest frame wins
-            self.dropped += 1
-            self.metrics.frames.labels(outcome="dropped").inc()
         self.pending = PendingFrame(data, frame_id, now, header.timestamp, header.robot)
         self.wake.set()
         return None
@@ -169,51 +146,11 @@ class StreamSession:
             if isinstance(message, FrameHeaderMessage):
                 self.header = message
                 return
-            self.configure(message)
-        except InvalidMessage as exc:
+            configuration = self.frames.configure(message.change())
+        except FacingError as exc:
             await self.send_error(exc.code, str(exc))
             return
-        await self.send(self.configuration())
-
-    def configure(self, config: ConfigMessage) -> None:
-        """The fields given, checked against the server's state first, then applied all together.
-
-        ``budget_ms``, ``detector``, ``detect_every`` and ``walking_fusion`` are None exactly when
-        left out; ``camera``, ``robot`` and ``map_id`` may be given as null (none), so for them the
-        fields given (``model_fields_set``) tell."""
-        given = config.model_fields_set
-        if config.detector is not None and config.detector not in self.runtime.detectors:
-            raise InvalidMessage(f"detector must be one of {sorted(self.runtime.detectors)}")
-        if config.map_id is not None and config.map_id not in self.runtime.maps.maps:
-            raise InvalidMessage(f"no stored map {config.map_id!r}: store it with PUT /v1/maps/{{id}}")
-        frames = self.frames
-        if config.budget_ms is not None:
-            frames.scheduler.budget_ms = config.budget_ms
-        if config.detector is not None:
-            frames.detector = self.runtime.detectors[config.detector]
-            frames.scheduler.cost_follows_area = frames.detector.cost_follows_area
-        if config.detect_every is not None:
-            frames.scheduler.detect_every = None if config.detect_every == "auto" else config.detect_every
-        if config.walking_fusion is not None:
-            frames.tracker.walking_weight = WALKING_WEIGHT if config.walking_fusion else 0.0
-        if "camera" in given:
-            frames.camera = config.camera
-        if "robot" in given:
-            frames.robot = config.robot
-        if "map_id" in given:
-            frames.map_id = config.map_id
-
-    def configuration(self) -> ConfigAck:
-        frames = self.frames
-        return ConfigAck(
-            budget_ms=frames.scheduler.budget_ms,
-            detector=frames.detector.name,
-            detect_every=frames.scheduler.detect_every or "auto",
-            camera=frames.camera,
-            walking_fusion=frames.tracker.walking_weight > 0,
-            robot=frames.robot,
-            map_id=frames.map_id,
-        )
+        await self.send(ConfigAck.of(configuration))
 
     async def process_frames(self) -> None:
         while True:
@@ -230,9 +167,10 @@ class StreamSession:
             except Exception:
                 await self.report_internal_error(frame.frame_id)
                 continue
-            self.processed += 1
-            self.metrics.frames.labels(outcome="processed").inc()
-            await self.send(self.result(answer, frame))
+            self.counts.processed += 1
+            self.metrics.observe_frame(answer.timings_ms, len(answer.persons), "processed")
+            age_ms = (time.monotonic() - frame.received_s) * 1000
+            await self.send(StreamResult.of(answer, frame.frame_id, frame.capture_timestamp, age_ms, self.counts))
 
     async def report_internal_error(self, frame_id: int | None) -> None:
         """A failure nobody expected: logged with its traceback, counted, answered; the stream goes on."""
@@ -240,42 +178,15 @@ class StreamSession:
         self.metrics.internal_errors.labels(where="stream").inc()
         await self.send_error("internal_error", "the server failed to process this message; it has been logged", frame_id)
 
-    def result(self, answer: FrameAnswer, frame: PendingFrame) -> StreamResult:
-        """The answer with the stream's counters as it is sent."""
-        age_ms = (time.monotonic() - frame.received_s) * 1000
-        return StreamResult(
-            frame_id=frame.frame_id,
-            capture_timestamp=frame.capture_timestamp,
-            detected=answer.plan.detection is not Detection.TRACKS,
-            detection=answer.plan.label,
-            persons=answer.persons,
-            image=answer.image,
-            timings_ms=rounded_timings(answer.timings_ms),
-            age_ms=round(age_ms, 2),
-            late=age_ms > self.frames.scheduler.budget_ms,
-            budget_ms=self.frames.scheduler.budget_ms,
-            received=self.received,
-            processed=self.processed,
-            dropped=self.dropped,
-            rate_limited=self.rate_limited,
-        )
-
     def process(self, frame: PendingFrame) -> FrameAnswer:
-        """One frame of the socket, decoded, through the stream's frames."""
-        started = time.perf_counter()
-        image = decode_image(frame.data, self.settings.limits.max_pixels)
-        decode_ms = (time.perf_counter() - started) * 1000
+        """One frame of the socket through the stream's frames, and onto the Foxglove view where there is one."""
         when = frame.capture_timestamp if frame.capture_timestamp is not None else frame.received_s
-        answer = self.frames.process(image, when, frame.robot, started, decode_ms)
+        robot = None if frame.robot is None else frame.robot.pose()
+        answer = self.frames.process_encoded(frame.data, self.runtime.settings.limits.max_pixels, when, robot)
         if self.view is not None:
-            self.show(answer, image, when, frame)
+            try:  # a view that fails is logged and counted, never the frame's failure
+                self.view.publish(when, answer, sent=frame.data)
+            except Exception:
+                log.exception("stream: the Foxglove view of frame %d failed", frame.frame_id)
+                self.metrics.internal_errors.labels(where="foxglove").inc()
         return answer
-
-    def show(self, answer: FrameAnswer, image: NDArray[np.uint8], when: float, frame: PendingFrame) -> None:
-        """The answer on the Foxglove view; a view that fails is logged and counted, never the frame's failure."""
-        assert self.view is not None
-        try:
-            self.view.publish(when, answer.persons, image, self.frames.camera, frame.robot or self.frames.robot, sent=frame.data)
-        except Exception:
-            log.exception("stream: the Foxglove view of frame %d failed", frame.frame_id)
-            self.metrics.internal_errors.labels(where="foxglove").inc()

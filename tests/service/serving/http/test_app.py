@@ -9,8 +9,8 @@ import anyio
 import pytest
 from fastapi import FastAPI
 
+from facing.service.config.settings import Settings
 from facing.service.serving.http.app import create_app
-from facing.service.serving.settings import Settings
 from tests.service.serving.http.asgi import call
 
 

@@ -15,17 +15,17 @@ from fastapi_offline import FastAPIOffline
 from starlette.concurrency import run_in_threadpool
 
 from facing.core.classifier import OrientationClassifier
+from facing.service.config.settings import Settings
+from facing.service.foxglove.view import FoxgloveView
 from facing.service.perception.detectors.base import Detector
-from facing.service.serving.foxglove_view import FoxgloveView
+from facing.service.planning.maps import MapStore
 from facing.service.serving.http import crops, frames, health, plan, stream
 from facing.service.serving.http import maps as map_routes
 from facing.service.serving.http.errors import add_handlers
 from facing.service.serving.http.middleware import BodyLimit, GuardAndCount
-from facing.service.serving.maps import MapStore
 from facing.service.serving.metrics import Metrics
-from facing.service.serving.runtime import build_runtime, warm_up
+from facing.service.serving.runtime import build_runtime
 from facing.service.serving.schemas import ServingOut
-from facing.service.serving.settings import Settings
 
 log = logging.getLogger("facing")
 
@@ -47,16 +47,16 @@ def create_app(
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         runtime = build_runtime(settings, classifier, detectors, maps, foxglove)
         app.state.runtime = runtime
-        await run_in_threadpool(warm_up, runtime)
+        await run_in_threadpool(runtime.networks.warm_up)
         metrics.model.info(
-            {"path": str(settings.server.model_path), "version": runtime.classifier.metadata.get("facing.version", "unknown")}
+            {"path": str(settings.server.model_path), "version": runtime.networks.classifier.metadata.get("facing.version", "unknown")}
         )
         runtime.ready = True
         log.info("model %s loaded and warmed up; ready", settings.server.model_path)
-        networks = runtime.networks()
+        networks = runtime.networks.runs_on()
         for network, provider in networks.items():
             metrics.networks.labels(network=network, provider=provider).set(1)
-        log.info("serving with %s", ServingOut.of(settings, runtime.detectors, networks).describe())
+        log.info("serving with %s", ServingOut.of(settings, runtime.networks.detectors, networks).describe())
         try:
             yield
         finally:

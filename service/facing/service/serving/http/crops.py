@@ -35,7 +35,7 @@ async def post_crops(
 
     def run() -> CropsOut:
         decoded = [decode_image(data, runtime.settings.limits.max_pixels) for data in images]
-        orientations = runtime.perceiver.perceive_crops(decoded, started)
+        orientations = runtime.networks.perceiver.perceive_crops(decoded, started)
         metrics.persons.inc(len(orientations))
         return CropsOut(
             crops=[orientation_out(o) for o in orientations], timings_ms={"total": round((time.perf_counter() - started) * 1000, 3)}

@@ -12,10 +12,10 @@ from pydantic import ValidationError
 from facing.core import errors
 from facing.core.boxes import parse_boxes
 from facing.core.geometry import CameraModel
+from facing.service.frames.perceiver import Surroundings
 from facing.service.perception.imaging import IMAGE_TYPES, decode_image
 from facing.service.perception.pipeline import KnownBoxes
 from facing.service.serving.http.deps import Accepts, MetricsDep, RuntimeDep
-from facing.service.serving.perceiver import Surroundings
 from facing.service.serving.plan_schemas import RobotPoseIn
 from facing.service.serving.schemas import FrameOut, error_responses
 
@@ -107,11 +107,10 @@ async def post_frame(
         height, width = pixels.shape[:2]
         given = None if boxes_text is None else parse_boxes(boxes_text, width, height, settings.limits.max_boxes)
         surroundings = Surroundings(camera_model, None if robot_pose is None else robot_pose.pose(), grid)
-        perceiver = runtime.perceiver.with_budget(budget_ms)
+        perceiver = runtime.networks.perceiver.with_budget(budget_ms)
         perception = perceiver.perceive(pixels, surroundings, None if given is None else KnownBoxes(given))
         perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
-        metrics.observe_timings(perception.timings_ms)
-        metrics.persons.inc(len(perception.persons))
+        metrics.observe_frame(perception.timings_ms, len(perception.persons))
         return FrameOut.from_perception(perception)
 
     return await anyio.to_thread.run_sync(run, limiter=runtime.frame_slots)

@@ -29,8 +29,8 @@ async def readyz(runtime: RuntimeDep) -> StatusOut:
 @router.get("/v1/model", response_model=ModelOut, tags=["model"])
 async def model_info(runtime: RuntimeDep) -> ModelOut:
     """What is served: the preset, detector and landmark pass in force, and the net's configuration, data and val metrics (its ONNX metadata)."""
-    serving = ServingOut.of(runtime.settings, runtime.detectors, runtime.networks())
-    return ModelOut(path=str(runtime.settings.server.model_path), serving=serving, **runtime.classifier.describe())
+    serving = ServingOut.of(runtime.settings, runtime.networks.detectors, runtime.networks.runs_on())
+    return ModelOut(path=str(runtime.settings.server.model_path), serving=serving, **runtime.networks.classifier.describe())
 
 
 @router.get("/metrics", tags=["observability"], response_class=Response)

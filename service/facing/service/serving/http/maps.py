@@ -11,9 +11,9 @@ from starlette.concurrency import run_in_threadpool
 
 from facing.core import errors
 from facing.service.planning.grid import MapError, OccupancyGrid, grid_from_map_server, grid_from_message, map_picture
+from facing.service.planning.maps import check_map_id
 from facing.service.planning.plan_image import encode_png
 from facing.service.serving.http.deps import Accepts, RuntimeDep
-from facing.service.serving.maps import check_map_id
 from facing.service.serving.plan_schemas import MapIn, MapOut
 from facing.service.serving.schemas import error_responses
 

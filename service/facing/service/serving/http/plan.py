@@ -11,11 +11,11 @@ from starlette.concurrency import run_in_threadpool
 
 from facing.core import errors
 from facing.service.planning.grid import MapError, OccupancyGrid, grid_from_message, open_floor
+from facing.service.planning.maps import MapStore
 from facing.service.planning.plan_image import draw_plan
 from facing.service.planning.planner import Plan, Pose2D, facing_from_observation, plan
 from facing.service.planning.second_look import Sighting, fuse_sightings, second_viewpoint
 from facing.service.serving.http.deps import RuntimeDep
-from facing.service.serving.maps import MapStore
 from facing.service.serving.plan_schemas import PersonPoseIn, PlanIn, PlanOut
 from facing.service.serving.schemas import error_responses
 

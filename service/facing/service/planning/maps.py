@@ -9,7 +9,6 @@ from pathlib import Path
 
 from facing.core import errors
 from facing.service.planning.grid import OccupancyGrid, load_map_server
-from facing.service.serving.settings import PlannerSettings
 
 MAP_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
 
@@ -29,12 +28,15 @@ class MapStore:
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     @classmethod
-    def configured(cls, planner: PlannerSettings) -> MapStore:
-        """The store, with the maps of ``maps_dir`` in it; a bad map file raises MapError."""
-        store = cls(planner.max_maps, planner.max_map_cells)
-        if planner.maps_dir is not None:
-            store.load_directory(planner.maps_dir)
+    def loaded(cls, limit: int, max_cells: int, directory: Path | None = None) -> MapStore:
+        """The store, with the maps of ``directory`` in it; a bad map file raises MapError."""
+        store = cls(limit, max_cells)
+        if directory is not None:
+            store.load_directory(directory)
         return store
+
+    def __contains__(self, map_id: object) -> bool:
+        return map_id in self.maps
 
     def put(self, map_id: str, grid: OccupancyGrid) -> bool:
         """Store a map; True when it replaced one of the same id."""

@@ -1,5 +1,5 @@
-"""One frame's answer as Foxglove messages, with no server: pure functions from the answer to
-``foxglove.messages`` (``foxglove_view.py`` publishes them).
+"""One frame's answer as Foxglove messages, with no server: pure functions from the stream's plain
+answer (``frames.stream``) to ``foxglove.messages`` (``view.py`` publishes them).
 
 Frames (REP-103, as the answers): ``map`` → ``base_link`` is the robot's pose, where one is known;
 ``base_link`` is the camera's foot point on the floor (x forward, y left, z up), where people's
@@ -44,9 +44,10 @@ from foxglove.messages import (
     Vector3,
 )
 
+from facing.client.labels import place_labels
 from facing.core.geometry import CameraModel
-from facing.service.serving.plan_schemas import PoseOut, RobotPoseIn
-from facing.service.serving.schemas import TrackedPersonOut
+from facing.service.frames.stream import StreamPerson
+from facing.service.planning.planner import Pose2D
 
 MAP, BASE, CAMERA, OPTICAL = "map", "base_link", "camera", "camera_optical"
 
@@ -63,10 +64,6 @@ class Frames:
     @classmethod
     def of_stream(cls, name: str) -> Frames:
         return cls(base=f"{name}/{BASE}", camera=f"{name}/{CAMERA}", optical=f"{name}/{OPTICAL}")
-
-    def named(self, frame_id: str) -> str:
-        """A frame of an answer (``map`` or ``base_link``) by this stream's name for it."""
-        return {MAP: self.map, BASE: self.base}.get(frame_id, frame_id)
 
 
 # The live page's colours, by track id, so that a person has one colour in both views.
@@ -96,7 +93,7 @@ def floor_pose(x: float, y: float, yaw: float, z: float = 0.0) -> Pose:
     return Pose(position=Vector3(x=x, y=y, z=z), orientation=yaw_rotation(yaw))
 
 
-def transforms(at_s: float, robot: RobotPoseIn | None, camera: CameraModel | None, frames: Frames = Frames()) -> FrameTransforms:
+def transforms(at_s: float, robot: Pose2D | None, camera: CameraModel | None, frames: Frames = Frames()) -> FrameTransforms:
     """map → base_link where the robot's pose is known; base_link → camera → camera_optical where the camera is."""
     stamp = timestamp(at_s)
     made: list[FrameTransform] = []
@@ -163,68 +160,26 @@ def compressed_image(at_s: float, data: bytes, format_name: str, frames: Frames 
     return CompressedImage(timestamp=timestamp(at_s), frame_id=frames.optical, data=data, format=format_name)
 
 
-def shown_theta(person: TrackedPersonOut) -> float:
+def shown_theta(person: StreamPerson) -> float:
     """The θ the views show: the track's fused one, as the live page does."""
-    return person.fused.continuous_deg
+    return person.track.fused_deg
 
 
-def label(person: TrackedPersonOut) -> str:
-    return f"#{person.track_id} {round(shown_theta(person))}° c{person.orientation.class_}"
+def label(person: StreamPerson) -> str:
+    return f"#{person.track.track_id} {round(shown_theta(person))}° c{person.seen.person.orientation.class_}"
 
 
-@dataclass(frozen=True)
-class LabelBox:
-    x: float
-    y: float  # the text's baseline
-    width: float
-    height: float
-
-    def overlaps(self, other: LabelBox) -> bool:
-        return (
-            self.x < other.x + other.width
-            and other.x < self.x + self.width
-            and self.y - self.height < other.y
-            and other.y - other.height < self.y
-        )
-
-
-def place_labels(boxes: Sequence[Sequence[float]], texts: Sequence[str], image_height: float) -> list[LabelBox]:
-    """Where each person's label goes: above its box where that is free, else the nearest free row
-    above or below it, so that neighbours' labels never print over each other. Taller people (nearer
-    the camera) are placed first and keep the place above their box."""
-    line = LABEL_FONT_PX + 3
-    order = sorted(range(len(boxes)), key=lambda i: -boxes[i][3])
-    placed: dict[int, LabelBox] = {}
-    for i in order:
-        x, y, _, _ = boxes[i]
-        width = LABEL_CHAR_PX * len(texts[i])
-        home = max(line, y - 4)
-        # Rows in turn away from the box's top, above first, then below. A label placed before blocks
-        # at most two of these rows (they need not line up), so 2n each way always hold a free one.
-        for step in range(4 * len(boxes) + 1):
-            shift = (step + 1) // 2 * (-1 if step % 2 else 1)
-            baseline = home + shift * line
-            if baseline < line or baseline > max(image_height, line):
-                continue
-            candidate = LabelBox(x, baseline, width, line)
-            if not any(candidate.overlaps(other) for other in placed.values()):
-                placed[i] = candidate
-                break
-        else:
-            placed[i] = LabelBox(x, home, width, line)  # no free row in reach: overlap rather than vanish
-    return [placed[i] for i in range(len(boxes))]
-
-
-def image_annotations(at_s: float, persons: Sequence[TrackedPersonOut], image_height: int) -> ImageAnnotations:
+def image_annotations(at_s: float, persons: Sequence[StreamPerson], image_height: int) -> ImageAnnotations:
     """Each person's box, an arrow where they face and a label (track id, θ, class) on the image."""
     stamp = timestamp(at_s)
     texts = [label(p) for p in persons]
-    labels = place_labels([p.box for p in persons], texts, image_height)
+    widths = [LABEL_CHAR_PX * len(text) for text in texts]
+    labels = place_labels([p.seen.person.box for p in persons], widths, image_height, LABEL_FONT_PX + 3)
     points: list[PointsAnnotation] = []
     texts_out: list[TextAnnotation] = []
     for person, text, where in zip(persons, texts, labels):
-        x, y, w, h = person.box
-        tint = colour(person.track_id)
+        x, y, w, h = person.seen.person.box
+        tint = colour(person.track.track_id)
         corners = [Point2(x=x, y=y), Point2(x=x + w, y=y), Point2(x=x + w, y=y + h), Point2(x=x, y=y + h)]
         points.append(
             PointsAnnotation(timestamp=stamp, type=PointsAnnotationType.LineLoop, points=corners, outline_color=tint, thickness=2.0)
@@ -249,7 +204,7 @@ def image_annotations(at_s: float, persons: Sequence[TrackedPersonOut], image_he
     return ImageAnnotations(points=points, texts=texts_out)
 
 
-def in_map(robot: RobotPoseIn | None, x: float, y: float) -> tuple[float, float]:
+def in_map(robot: Pose2D | None, x: float, y: float) -> tuple[float, float]:
     """A base_link point in the scene's frame: the map's where the robot's pose is known."""
     if robot is None:
         return x, y
@@ -257,11 +212,11 @@ def in_map(robot: RobotPoseIn | None, x: float, y: float) -> tuple[float, float]
     return robot.x + c * x - s * y, robot.y + s * x + c * y
 
 
-def scene_frame(robot: RobotPoseIn | None, frames: Frames = Frames()) -> str:
+def scene_frame(robot: Pose2D | None, frames: Frames = Frames()) -> str:
     return frames.base if robot is None else frames.map
 
 
-def pose_arrow(pose: PoseOut, tint: Color) -> ArrowPrimitive:
+def pose_arrow(pose: Pose2D, tint: Color) -> ArrowPrimitive:
     return ArrowPrimitive(
         pose=floor_pose(pose.x, pose.y, pose.yaw, 0.02),
         shaft_length=0.35,
@@ -273,25 +228,26 @@ def pose_arrow(pose: PoseOut, tint: Color) -> ArrowPrimitive:
 
 
 def person_entity(
-    at_s: float, person: TrackedPersonOut, robot: RobotPoseIn | None, trail: Iterable[tuple[float, float]], frames: Frames = Frames()
+    at_s: float, person: StreamPerson, robot: Pose2D | None, trail: Iterable[tuple[float, float]], frames: Frames = Frames()
 ) -> SceneEntity | None:
     """A person on the floor: an arrow where they face, their label, their trail, and their goal
     (a bright arrow) and second look (a faint one) where the planner gave them; None off the floor."""
-    if person.position is None:
+    seen, track_id = person.seen, person.track.track_id
+    if seen.position is None:
         return None
-    at = person.position
+    at = seen.position
     x, y = in_map(robot, at.x, at.y)
     yaw = at.facing_yaw + (robot.yaw if robot is not None else 0.0)
-    tint = colour(person.track_id)
+    tint = colour(track_id)
     arrows = [
         ArrowPrimitive(
             pose=floor_pose(x, y, yaw, 0.05), shaft_length=0.45, shaft_diameter=0.08, head_length=0.2, head_diameter=0.18, color=tint
         )
     ]
-    if person.goal is not None:
-        arrows.append(pose_arrow(person.goal, tint))
-    if person.second_look is not None:
-        arrows.append(pose_arrow(person.second_look, colour(person.track_id, 0.4)))
+    if seen.goal is not None:
+        arrows.append(pose_arrow(seen.goal.pose, tint))
+    if seen.second_look is not None:
+        arrows.append(pose_arrow(seen.second_look, colour(track_id, 0.4)))
     points = [Point3(x=px, y=py, z=0.01) for px, py in trail]
     lines = [LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=0.04, points=points, color=tint)] if len(points) > 1 else []
     text = TextPrimitive(
@@ -300,7 +256,7 @@ def person_entity(
     return SceneEntity(
         timestamp=timestamp(at_s),
         frame_id=scene_frame(robot, frames),
-        id=f"person-{person.track_id}",
+        id=f"person-{track_id}",
         arrows=arrows,
         lines=lines,
         texts=[text],
@@ -309,21 +265,16 @@ def person_entity(
 
 def scene_update(
     at_s: float,
-    persons: Sequence[TrackedPersonOut],
-    robot: RobotPoseIn | None,
+    persons: Sequence[StreamPerson],
+    robot: Pose2D | None,
     trails: dict[int, list[tuple[float, float]]],
     frames: Frames = Frames(),
 ) -> SceneUpdate:
     """Every person on the floor this frame; the people of the frame before are deleted first."""
-    entities = [e for p in persons if (e := person_entity(at_s, p, robot, trails.get(p.track_id, []), frames)) is not None]
+    entities = [e for p in persons if (e := person_entity(at_s, p, robot, trails.get(p.track.track_id, []), frames)) is not None]
     return SceneUpdate(deletions=[SceneEntityDeletion(timestamp=timestamp(at_s), type=SceneEntityDeletionType.All)], entities=entities)
 
 
-def pose_in_frame(at_s: float, pose: PoseOut, frames: Frames = Frames()) -> PoseInFrame:
-    return PoseInFrame(timestamp=timestamp(at_s), frame_id=frames.named(pose.frame_id), pose=floor_pose(pose.x, pose.y, pose.yaw))
-
-
-def nearest_placed(persons: Sequence[TrackedPersonOut]) -> TrackedPersonOut | None:
-    """The nearest person with a goal: whose goal and second look the robot is sent to."""
-    placed = [p for p in persons if p.goal is not None and p.position is not None]
-    return min(placed, key=lambda p: p.position.range_m if p.position is not None else math.inf, default=None)
+def pose_in_frame(at_s: float, pose: Pose2D, frames: Frames = Frames()) -> PoseInFrame:
+    """A pose in the map (goals and second looks are planned there)."""
+    return PoseInFrame(timestamp=timestamp(at_s), frame_id=frames.map, pose=floor_pose(pose.x, pose.y, pose.yaw))

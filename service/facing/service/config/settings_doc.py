@@ -1,4 +1,4 @@
-"""``python -m facing.service.serving.settings_doc``: the table of every setting, made from the
+"""``python -m facing.service.config.settings_doc``: the table of every setting, made from the
 settings' own fields, and the table of detectors, made from the registry (``docs/settings.md``;
 a test checks that the file is what this prints)."""
 
@@ -15,9 +15,9 @@ from typing import Any
 from pydantic import BaseModel, SecretStr
 from pydantic_core import PydanticUndefined
 
+from facing.service.config.settings import Settings, env_name
 from facing.service.perception.bundled import MODELS_DIR
 from facing.service.perception.detectors.registry import detectors_table
-from facing.service.serving.settings import Settings, env_name
 
 SOURCE_ROOT = MODELS_DIR.parents[3]  # where the paths of bundled files are shown from
 
@@ -74,8 +74,8 @@ def markdown(model: type[BaseModel] = Settings) -> str:
     lines = [
         "# Settings",
         "",
-        "Made by `python -m facing.service.serving.settings_doc > docs/settings.md` from the settings' own",
-        "fields (`service/facing/service/serving/settings.py`) and the detector registry; a test checks it is current.",
+        "Made by `python -m facing.service.config.settings_doc > docs/settings.md` from the settings' own",
+        "fields (`service/facing/service/config/settings.py`) and the detector registry; a test checks it is current.",
         "Flags beat environment variables, which beat defaults. A group may also be given whole as JSON",
         "(`--planner '{\"robot_radius_m\": 0.4}'` or `FACING_PLANNER='{…}'`); the fields it leaves out keep their values.",
         "",

@@ -5,7 +5,7 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 
-from facing.service.serving.stream_budget import NEWEST_WEIGHT, LandmarkBudget
+from facing.service.frames.scheduling import NEWEST_WEIGHT, LandmarkBudget, landmark_share
 
 
 def frame(total: float, detect: float, landmarks: float) -> dict[str, float]:
@@ -64,3 +64,29 @@ def test_any_timings_give_a_share_of_at_least_one_and_at_most_the_people(
         budget.note(frame(total=rest + detect + landmarks, detect=detect, landmarks=landmarks), min(read, people))
         share = budget.share(budget_ms, detect_ms)
         assert share == 0 if people == 0 else 1 <= share <= people
+
+
+@given(
+    budget=st.floats(10.0, 500.0),
+    rest=st.floats(0.0, 600.0),
+    per_person=st.one_of(st.none(), st.floats(1.0, 200.0)),
+    people=st.integers(0, 8),
+)
+def test_a_streams_landmark_share_fits_half_of_what_the_budget_leaves(
+    budget: float, rest: float, per_person: float | None, people: int
+) -> None:
+    share = landmark_share(budget, rest, per_person, people)
+    if people == 0:
+        assert share == 0
+        return
+    assert 1 <= share <= people
+    if per_person is None:
+        assert share == people  # nothing measured yet: read them all once
+    elif share > 1:
+        assert share * per_person <= 0.5 * (budget - rest) + 1e-9
+
+
+def test_the_share_grows_as_the_budget_allows_and_never_leaves_the_tallest_unread() -> None:
+    assert landmark_share(150.0, 100.0, 20.0, 3) == 1  # half of 50 ms: one person
+    assert landmark_share(150.0, 30.0, 20.0, 3) == 3
+    assert landmark_share(150.0, 400.0, 20.0, 3) == 1  # over budget already: still the tallest one

@@ -1,9 +1,11 @@
-"""The one perception path: a decoded frame plus what the caller knows → every person in it, typed.
+"""The one perception path: a frame plus what the caller knows → every person in it, typed.
 
-REST (``/v1/frames``), the WebSocket stream and the benchmarks all call ``Perceiver.perceive``:
-people and their orientations (``pipeline.analyse_frame``), then, where a camera model is known,
-each one's floor position, and where the robot's pose is known too, the goal that sees their face
-and the place to look again first. The HTTP schemas only convert what this returns.
+REST (``/v1/frames``), the WebSocket stream, the ROS bag command and the benchmarks all call
+``Perceiver.perceive``: people and their orientations (``pipeline.analyse_frame``), then each one
+placed by the planner (``planning.placement``): where a camera model is known, their floor
+position, and where the robot's pose is known too, the goal that sees their face and the place to
+look again first. What it returns is plain data; the wire schemas (``serving``) and the bag's
+messages (``robots``) only convert it.
 """
 
 from __future__ import annotations
@@ -15,15 +17,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facing.core.classifier import OrientationClassifier
-from facing.core.geometry import CameraModel, FloorPosition, person_position
+from facing.core.geometry import CameraModel, FloorPosition
+from facing.service.config.settings import LandmarkSettings
 from facing.service.perception.detectors.base import Detector
-from facing.service.perception.landmark_orientation import elevated_view
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, Orientation, Person, analyse_crops, analyse_frame
-from facing.service.planning.grid import OccupancyGrid, open_floor
-from facing.service.planning.planner import Candidate, Pose2D, person_in_map, plan
-from facing.service.planning.second_look import second_viewpoint
-from facing.service.serving.settings import Settings
+from facing.service.planning.grid import OccupancyGrid
+from facing.service.planning.placement import place
+from facing.service.planning.planner import Candidate, Pose2D
 
 
 @dataclass(frozen=True)
@@ -66,16 +67,19 @@ class Perceiver:
 
     @classmethod
     def configured(
-        cls, settings: Settings, classifier: OrientationClassifier, detector: Detector, landmarker: BodyLandmarker | None = None
+        cls,
+        landmarks: LandmarkSettings,
+        robot_radius_m: float,
+        classifier: OrientationClassifier,
+        detector: Detector,
+        landmarker: BodyLandmarker | None = None,
     ) -> Perceiver:
-        """The path as the service's settings configure it; landmarks where ``landmark_people`` asks
-        for them and a landmarker is given."""
-        landmarks = None
-        if landmarker is not None and settings.landmarks.people > 0:
-            landmarks = LandmarkPass(
-                landmarker, settings.landmarks.people, settings.landmarks.refine, budget_ms=settings.landmarks.frame_budget_ms
-            )
-        return cls(classifier, detector, settings.landmarks.keypoint_kappa, settings.planner.robot_radius_m, landmarks)
+        """The path as the landmark settings and the planner's robot radius configure it; landmarks
+        where ``landmarks.people`` asks for them and a landmarker is given."""
+        landmark_pass = None
+        if landmarker is not None and landmarks.people > 0:
+            landmark_pass = LandmarkPass(landmarker, landmarks.people, landmarks.refine, budget_ms=landmarks.frame_budget_ms)
+        return cls(classifier, detector, landmarks.keypoint_kappa, robot_radius_m, landmark_pass)
 
     def with_detector(self, detector: Detector) -> Perceiver:
         return replace(self, detector=detector)
@@ -101,24 +105,15 @@ class Perceiver:
     ) -> Perception:
         """Every person in ``image`` (RGB). With ``known`` boxes the detector is skipped and exactly
         those are classified, in order."""
-        elevated = elevated_view(surroundings.camera)
-        analysis = analyse_frame(image, self.classifier, self.detector, known, self.keypoint_kappa, self.landmarks, elevated)
-        persons = [self.place(person, surroundings) for person in analysis.persons]
+        analysis = analyse_frame(image, self.classifier, self.detector, known, self.keypoint_kappa, self.landmarks, surroundings.camera)
+        camera, robot, grid = surroundings.camera, surroundings.robot, surroundings.grid
+        persons = []
+        for person in analysis.persons:
+            placed = place(person.box, person.orientation.continuous_deg, camera, robot, grid, self.robot_radius_m)
+            persons.append(SeenPerson(person, placed.position, placed.in_map, placed.goal, placed.second_look))
         return Perception(persons, analysis.width, analysis.height, dict(analysis.timings_ms))
 
     def perceive_crops(self, crops: Sequence[NDArray[np.uint8]], started: float | None = None) -> list[Orientation]:
         """One orientation per pre-cut crop (RGB), each crop one person (``pipeline.analyse_crops``);
         the landmark budget counts from ``started`` (a ``perf_counter`` time; None: now)."""
         return analyse_crops(crops, self.classifier, self.landmarks, started)
-
-    def place(self, person: Person, surroundings: Surroundings) -> SeenPerson:
-        camera, robot = surroundings.camera, surroundings.robot
-        position = person_position(camera, person.box, person.orientation.continuous_deg) if camera else None
-        if position is None or robot is None:
-            return SeenPerson(person, position)
-        target = person_in_map(robot, position.x, position.y, position.facing_yaw)
-        grid = surroundings.grid or open_floor([(target.x, target.y), (robot.x, robot.y)])
-        planned = plan(target, robot, grid, self.robot_radius_m)
-        # The second look only on the stored map (None: open floor), not the goal's made-up patch of floor.
-        look = second_viewpoint(surroundings.grid, (target.x, target.y), robot, self.robot_radius_m)
-        return SeenPerson(person, position, target, planned.goal, look)

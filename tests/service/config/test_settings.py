@@ -3,9 +3,9 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
+from facing.service.config.settings import PAPER_PRESET, PRESETS, RENAMED, ROBOT_PRESET, Settings, environment, load_settings
 from facing.service.perception.bundled import BUNDLED_MODEL
 from facing.service.perception.detectors.hog import DETECTOR as HOG
-from facing.service.serving.settings import PAPER_PRESET, PRESETS, RENAMED, ROBOT_PRESET, Settings, environment, load_settings
 
 
 def test_defaults_serve_the_bundled_model_on_the_accurate_route() -> None:

@@ -12,8 +12,9 @@ its own topics, ``/facing/<stream>/…``:
 - ``calibration`` (``foxglove.CameraCalibration``) where the stream has a camera model;
 
 and ``tf`` (``foxglove.FrameTransforms``) carries map → <stream>/base_link → <stream>/camera →
-<stream>/camera_optical (``foxglove_scene.py`` says what each frame is). Messages are built only while someone subscribes
-or a recording runs. The messages come from pure functions in ``foxglove_scene.py``.
+<stream>/camera_optical (``scene.py`` says what each frame is). Messages are built only while someone subscribes
+or a recording runs. The messages come from pure functions in ``scene.py``, from the stream's plain
+answers (``frames.stream.FrameAnswer``), so that the server's streams and the bag command show the same.
 """
 
 from __future__ import annotations
@@ -37,11 +38,10 @@ from foxglove.channels import (
 from foxglove.websocket import WebSocketServer
 from numpy.typing import NDArray
 
-from facing.core.geometry import CameraModel
-from facing.service.serving import foxglove_scene as scene
-from facing.service.serving.plan_schemas import RobotPoseIn
-from facing.service.serving.schemas import TrackedPersonOut
-from facing.service.serving.settings import FoxgloveSettings
+from facing.service.config.settings import FoxgloveSettings
+from facing.service.foxglove import scene
+from facing.service.frames.stream import FrameAnswer, StreamPerson
+from facing.service.planning.planner import Pose2D
 
 log = logging.getLogger("facing")
 TRAIL_POINTS = 60  # a trail's last floor positions: a few seconds of walking at a stream's rate
@@ -75,46 +75,40 @@ class StreamView:
     def channels(self) -> list[foxglove.Channel]:
         return [self.image, self.annotations, self.scene, self.goal, self.second_look, self.calibration, self.tf]  # type: ignore[list-item]
 
-    def follow(self, persons: list[TrackedPersonOut], robot: RobotPoseIn | None) -> dict[int, list[tuple[float, float]]]:
+    def follow(self, persons: list[StreamPerson], robot: Pose2D | None) -> dict[int, list[tuple[float, float]]]:
         """Each person's trail with this frame's position added; the trails of tracks gone are dropped."""
-        alive = {p.track_id for p in persons}
+        alive = {p.track.track_id for p in persons}
         for gone in set(self.trails) - alive:
             del self.trails[gone]
         for p in persons:
-            if p.position is not None:
-                self.trails.setdefault(p.track_id, deque(maxlen=TRAIL_POINTS)).append(scene.in_map(robot, p.position.x, p.position.y))
+            if p.seen.position is not None:
+                where = scene.in_map(robot, p.seen.position.x, p.seen.position.y)
+                self.trails.setdefault(p.track.track_id, deque(maxlen=TRAIL_POINTS)).append(where)
         return {track: list(points) for track, points in self.trails.items()}
 
-    def publish(
-        self,
-        at_s: float,
-        persons: list[TrackedPersonOut],
-        image: NDArray[np.uint8],
-        camera: CameraModel | None,
-        robot: RobotPoseIn | None,
-        sent: bytes | None = None,
-    ) -> None:
+    def publish(self, at_s: float, answer: FrameAnswer, sent: bytes | None = None) -> None:
         """One frame's answer on this stream's topics, at ``at_s`` (seconds: the frame's capture time).
-        The image goes out as the client ``sent`` it where that is JPEG or PNG, else ``image`` (RGB) as JPEG."""
+        The image goes out as the client ``sent`` it where that is JPEG or PNG, else the answer's frame as JPEG."""
         log_time = int(round(at_s * 1e9))
+        persons, robot, camera, image = answer.persons, answer.robot, answer.camera, answer.image
         trails = self.follow(persons, robot)
         if self.image.has_sinks():
             kind = None if sent is None else scene.image_format(sent)
             data = sent if sent is not None and kind is not None else encoded(image)
             self.image.log(scene.compressed_image(at_s, data, kind or "jpeg", self.frames), log_time=log_time)
         if self.annotations.has_sinks():
-            self.annotations.log(scene.image_annotations(at_s, persons, image.shape[0]), log_time=log_time)
+            self.annotations.log(scene.image_annotations(at_s, persons, answer.height), log_time=log_time)
         if self.scene.has_sinks():
             self.scene.log(scene.scene_update(at_s, persons, robot, trails, self.frames), log_time=log_time)
         if self.tf.has_sinks():
             self.tf.log(scene.transforms(at_s, robot, camera, self.frames), log_time=log_time)
         if camera is not None and self.calibration.has_sinks():
-            self.calibration.log(scene.calibration(at_s, camera, image.shape[1], image.shape[0], self.frames), log_time=log_time)
-        nearest = scene.nearest_placed(persons)
-        if nearest is not None and nearest.goal is not None:
-            self.goal.log(scene.pose_in_frame(at_s, nearest.goal, self.frames), log_time=log_time)
-            if nearest.second_look is not None:
-                self.second_look.log(scene.pose_in_frame(at_s, nearest.second_look, self.frames), log_time=log_time)
+            self.calibration.log(scene.calibration(at_s, camera, answer.width, answer.height, self.frames), log_time=log_time)
+        nearest = answer.nearest_with_goal()
+        if nearest is not None and nearest.seen.goal is not None:
+            self.goal.log(scene.pose_in_frame(at_s, nearest.seen.goal.pose, self.frames), log_time=log_time)
+            if nearest.seen.second_look is not None:
+                self.second_look.log(scene.pose_in_frame(at_s, nearest.seen.second_look, self.frames), log_time=log_time)
 
     def close(self) -> None:
         for channel in self.channels():

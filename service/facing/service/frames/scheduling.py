@@ -1,14 +1,15 @@
 """A stream's scheduler: for each frame, where to detect (the whole frame, one strip of it, or
-nowhere, the tracks carrying on) and how many people get landmarks, from what the frames before
-it cost.
+nowhere, the tracks carrying on) and how many people get landmarks (``LandmarkBudget``), from
+what the frames before it cost.
 
 It holds no socket and reads no clock: the session asks ``plan`` before a frame and tells ``done``
 what the frame cost, so a sequence of timings gives one sequence of plans, and the tests drive it
-frame by frame (``tests/service/serving/test_scheduling.py``) instead of through a loaded server.
+frame by frame (``tests/service/frames/test_scheduling.py``) instead of through a loaded server.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -17,7 +18,55 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facing.service.perception import strips
-from facing.service.serving.stream_budget import LandmarkBudget
+
+MAX_STRIPS = 3  # more strips would leave a part of the view unsearched for too many frames
+# The weight of the newest frame in the smoothed cost per person: a few frames' memory, so that
+# one slow frame (the machine's load) moves the share by little.
+NEWEST_WEIGHT = 0.3
+
+
+def landmark_share(budget_ms: float, rest_of_frame_ms: float, per_person_ms: float | None, people: int) -> int:
+    """How many people a stream's frame can afford landmarks for: half of what its budget leaves
+    after the rest of the frame (decoding, detection, the net), at least one, at most ``people``.
+    Half, so that a frame's cost stays clear of both its budget and the frames' spacing when the
+    machine's load moves; before a first reading (``per_person_ms`` None), all of them."""
+    if people <= 0:
+        return 0
+    if per_person_ms is None or per_person_ms <= 0:
+        return people
+    affordable = 0.5 * max(budget_ms - rest_of_frame_ms, 0.0) / per_person_ms  # inf for a cost too small to divide by
+    return max(1, int(min(float(people), affordable)))
+
+
+@dataclass
+class LandmarkBudget:
+    """What a stream's frame may spend on landmarks, learned from the frames before it: the
+    scheduler hands it each frame's timings (``note``) and asks its ``share`` before the next."""
+
+    people: int  # the most people a frame reads landmarks for (``landmarks.people``)
+    ms_per_person: float | None = None  # the landmarks' cost per person, smoothed over frames; None before any
+    rest_of_frame_ms: float = 0.0  # the last frame's cost but for its landmarks and its detection
+
+    def share(self, budget_ms: float, detect_ms: float) -> int:
+        """How many people the next frame reads landmarks for, given what its detection will cost."""
+        return landmark_share(budget_ms, self.rest_of_frame_ms + detect_ms, self.ms_per_person, self.people)
+
+    def note(self, timings_ms: Mapping[str, float], read: int) -> None:
+        """A frame's stage timings (``total``, and ``landmarks`` and ``detect`` where they ran) and
+        how many people it read landmarks for."""
+        landmarks_ms = timings_ms.get("landmarks", 0.0)
+        self.rest_of_frame_ms = timings_ms["total"] - landmarks_ms - timings_ms.get("detect", 0.0)
+        if read:
+            per_person = landmarks_ms / read
+            previous = self.ms_per_person
+            self.ms_per_person = per_person if previous is None else (1 - NEWEST_WEIGHT) * previous + NEWEST_WEIGHT * per_person
+
+
+def strip_count(full_frame_ms: float, budget_ms: float) -> int:
+    """How many strips keep one frame's detection within half the budget (1: the whole frame)."""
+    if full_frame_ms <= budget_ms / 2:
+        return 1
+    return min(MAX_STRIPS, math.ceil(full_frame_ms / (budget_ms / 2)))
 
 
 class Detection(StrEnum):
@@ -36,6 +85,12 @@ class FramePlan:
     detect_ms: float  # what its detection is expected to cost
     landmark_people: int  # how many of its tallest people get landmarks (this frame's share)
     turn: int  # the frame's place in the stream, for whose turn a share of one is
+    budget_ms: float  # the latency budget it was planned for, that its answer is judged against
+
+    @property
+    def detected(self) -> bool:
+        """Whether the detector runs on this frame (else the tracks' predicted boxes are classified)."""
+        return self.detection is not Detection.TRACKS
 
     @property
     def label(self) -> str:
@@ -73,11 +128,11 @@ class StreamScheduler:
 
     def plan(self, has_tracks: bool) -> FramePlan:
         """The next frame's plan; asking changes nothing."""
-        count = strips.strip_count(self.full_frame_ms, self.budget_ms)
+        count = strip_count(self.full_frame_ms, self.budget_ms)
         detection = self.detection(has_tracks, count)
         detect_ms = {Detection.FULL: self.full_frame_ms, Detection.STRIP: self.full_frame_ms / count, Detection.TRACKS: 0.0}[detection]
         share = self.landmarks.share(self.budget_ms, detect_ms) if self.landmark_people else 0
-        return FramePlan(detection, self.strip_turn % count, count, detect_ms, share, self.answered)
+        return FramePlan(detection, self.strip_turn % count, count, detect_ms, share, self.answered, self.budget_ms)
 
     def detection(self, has_tracks: bool, strip_count: int) -> Detection:
         if not has_tracks:

@@ -7,14 +7,14 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from facing.service.serving.settings import Settings, load_settings
-from facing.service.serving.settings_doc import markdown, rows
+from facing.service.config.settings import Settings, load_settings
+from facing.service.config.settings_doc import markdown, rows
 
 DOC = Path(__file__).resolve().parents[3] / "docs" / "settings.md"
 
 
 def test_the_settings_doc_is_what_the_code_makes() -> None:
-    assert DOC.read_text() == markdown(), "run: python -m facing.service.serving.settings_doc > docs/settings.md"
+    assert DOC.read_text() == markdown(), "run: python -m facing.service.config.settings_doc > docs/settings.md"
 
 
 def test_every_row_is_a_flag_of_the_help(capsys: pytest.CaptureFixture[str]) -> None:

@@ -9,14 +9,14 @@ import pytest
 
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel, person_position
+from facing.service.config.settings import load_settings
+from facing.service.frames.perceiver import Perceiver, Surroundings
 from facing.service.perception.bundled import BUNDLED_MODEL
 from facing.service.perception.detectors.hog import HogDetector
 from facing.service.perception.pipeline import KnownBoxes, analyse_frame
 from facing.service.planning.grid import OccupancyGrid, open_floor
 from facing.service.planning.planner import Pose2D, person_in_map, plan
 from facing.service.planning.second_look import second_viewpoint
-from facing.service.serving.perceiver import Perceiver, Surroundings
-from facing.service.serving.settings import load_settings
 from tests.frames import frame_rgb, gt_boxes
 
 # PETS09's camera looks down from about 7 m; this model puts the val persons a few metres away.
@@ -26,7 +26,10 @@ ROBOT = Pose2D(1.0, -2.0, 0.3)
 
 @pytest.fixture(scope="module")
 def perceiver() -> Perceiver:
-    return Perceiver.configured(load_settings([]), OrientationClassifier.load(BUNDLED_MODEL), HogDetector())
+    settings = load_settings([])
+    return Perceiver.configured(
+        settings.landmarks, settings.planner.robot_radius_m, OrientationClassifier.load(BUNDLED_MODEL), HogDetector()
+    )
 
 
 def test_pixels_alone_give_people_and_orientations_as_the_pipeline_does(perceiver: Perceiver, video_path: Path) -> None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 
-from facing.service.serving.scheduling import Detection, FramePlan, StreamScheduler
+from facing.service.frames.scheduling import Detection, FramePlan, StreamScheduler, strip_count
 
 
 def run(scheduler: StreamScheduler, detect_ms: float, frames: int, has_tracks: bool = True, landmarks_ms: float = 0.0) -> list[FramePlan]:
@@ -107,3 +107,9 @@ def test_no_stream_goes_longer_without_detection_than_its_mode_allows(
     assert longest <= (detect_every - 1 if detect_every is not None else 2)  # at most 3 strips' worth of frames
     assert all(0 <= plan.strip_index < plan.strip_count <= 3 for plan in plans)
     assert all(plan.landmark_people <= 2 for plan in plans)
+
+
+def test_strips_are_needed_only_past_half_the_budget() -> None:
+    assert strip_count(60.0, 150.0) == 1
+    assert strip_count(110.0, 150.0) == 2
+    assert strip_count(400.0, 150.0) == 3  # never more than three

@@ -1,0 +1,209 @@
+"""A stream's frames through the perception path, one after another, with no socket: the
+scheduler's plan for each, the tracks over them, each frame's answer, and the stream's
+configuration. The WebSocket session (``serving.stream``) and the ROS bag command
+(``facing.service.robots``) both run their frames here, so a bag is read exactly as a stream of its
+frames would be. Everything here is plain data; the session and the bag turn it into their own
+messages.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from facing.core.errors import FacingError
+from facing.core.geometry import CameraModel
+from facing.service.frames.networks import Networks
+from facing.service.frames.perceiver import Perceiver, Perception, SeenPerson, Surroundings
+from facing.service.frames.scheduling import Detection, FramePlan, StreamScheduler
+from facing.service.perception import strips
+from facing.service.perception.imaging import decode_image
+from facing.service.perception.pipeline import KnownBoxes
+from facing.service.planning.maps import MapStore
+from facing.service.planning.planner import Pose2D
+from facing.service.tracking.tracking import WALKING_WEIGHT, TrackedPerson, Tracker
+
+
+@dataclass(frozen=True)
+class StreamPerson:
+    """One person of a stream's frame: as the frame's path saw them, and their track."""
+
+    seen: SeenPerson
+    track: TrackedPerson
+
+
+@dataclass(frozen=True)
+class FrameAnswer:
+    """A processed frame: its plan, its people with their tracks, and what it cost."""
+
+    plan: FramePlan
+    persons: list[StreamPerson]
+    image: NDArray[np.uint8]  # the frame, RGB, for views that draw on it
+    timings_ms: dict[str, float]
+    camera: CameraModel | None  # what the people were placed with
+    robot: Pose2D | None
+
+    @property
+    def width(self) -> int:
+        return int(self.image.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self.image.shape[0])
+
+    def nearest_with_goal(self) -> StreamPerson | None:
+        """The nearest person the planner gave a goal: whose goal and second look the robot is sent to."""
+        placed = [(p.seen.position.range_m, n) for n, p in enumerate(self.persons) if p.seen.goal is not None and p.seen.position]
+        return self.persons[min(placed)[1]] if placed else None
+
+
+@dataclass(frozen=True)
+class StreamConfiguration:
+    """A stream's whole configuration, as each config message is answered."""
+
+    budget_ms: float
+    detector: str
+    detect_every: int | None  # None: 'auto'
+    camera: CameraModel | None
+    walking_fusion: bool
+    robot: Pose2D | None  # for frames that bring none
+    map_id: str | None  # None: open floor
+
+
+class Keep:
+    """A change's field left out: the setting stays as it is (None is a value: 'none', or 'auto')."""
+
+    def __repr__(self) -> str:
+        return "KEEP"
+
+
+KEEP = Keep()
+
+
+@dataclass(frozen=True)
+class StreamChange:
+    """What a config message changes: each field given, the rest ``KEEP``."""
+
+    budget_ms: float | Keep = KEEP
+    detector: str | Keep = KEEP
+    detect_every: int | None | Keep = KEEP
+    camera: CameraModel | None | Keep = KEEP
+    walking_fusion: bool | Keep = KEEP
+    robot: Pose2D | None | Keep = KEEP
+    map_id: str | None | Keep = KEEP
+
+
+class InvalidConfig(FacingError):
+    """A change the stream cannot take (a detector it does not have, a map it does not store)."""
+
+    code = "invalid_control"
+
+
+class StreamFrames:
+    """One stream's state: its detector, camera, robot pose and map, its scheduler and its tracks."""
+
+    def __init__(self, networks: Networks, budget_ms: float, camera: CameraModel | None = None, maps: MapStore | None = None) -> None:
+        self.perceiver: Perceiver = networks.perceiver
+        self.detectors = networks.detectors
+        self.detector = networks.detector
+        self.maps = maps
+        self.camera = camera
+        self.robot: Pose2D | None = None  # the robot's pose in the map frame: with a camera, answers carry goals
+        self.map_id: str | None = None
+        landmarks = self.perceiver.landmarks
+        self.scheduler = StreamScheduler(budget_ms, self.detector.cost_follows_area, landmarks.people if landmarks else 0)
+        self.tracker = Tracker()
+
+    def configure(self, change: StreamChange) -> StreamConfiguration:
+        """The fields given, checked against what the stream can have first, then applied all
+        together (a change refused with ``InvalidConfig`` changes nothing); the whole configuration after it."""
+        if not isinstance(change.detector, Keep) and change.detector not in self.detectors:
+            raise InvalidConfig(f"detector must be one of {sorted(self.detectors)}")
+        if isinstance(change.map_id, str) and (self.maps is None or change.map_id not in self.maps):
+            raise InvalidConfig(f"no stored map {change.map_id!r}: store it with PUT /v1/maps/{{id}}")
+        if not isinstance(change.budget_ms, Keep):
+            self.scheduler.budget_ms = change.budget_ms
+        if not isinstance(change.detector, Keep):
+            self.detector = self.detectors[change.detector]
+            self.scheduler.cost_follows_area = self.detector.cost_follows_area
+        if not isinstance(change.detect_every, Keep):
+            self.scheduler.detect_every = change.detect_every
+        if not isinstance(change.walking_fusion, Keep):
+            self.tracker.walking_weight = WALKING_WEIGHT if change.walking_fusion else 0.0
+        if not isinstance(change.camera, Keep):
+            self.camera = change.camera
+        if not isinstance(change.robot, Keep):
+            self.robot = change.robot
+        if not isinstance(change.map_id, Keep):
+            self.map_id = change.map_id
+        return self.configuration()
+
+    def configuration(self) -> StreamConfiguration:
+        return StreamConfiguration(
+            budget_ms=self.scheduler.budget_ms,
+            detector=self.detector.name,
+            detect_every=self.scheduler.detect_every,
+            camera=self.camera,
+            walking_fusion=self.tracker.walking_weight > 0,
+            robot=self.robot,
+            map_id=self.map_id,
+        )
+
+    def process_encoded(self, data: bytes, max_pixels: int, when: float, robot: Pose2D | None = None) -> FrameAnswer:
+        """``process`` of a JPEG or PNG (at most ``max_pixels``, checked from its header first)."""
+        started = time.perf_counter()
+        image = decode_image(data, max_pixels)
+        return self.process(image, when, robot, started, (time.perf_counter() - started) * 1000)
+
+    def process(
+        self, image: NDArray[np.uint8], when: float, robot: Pose2D | None = None, started: float | None = None, decode_ms: float = 0.0
+    ) -> FrameAnswer:
+        """One RGB frame, taken at ``when`` (seconds), through the perception path as the scheduler
+        plans it, and its tracks; ``robot`` is this frame's pose where it brings its own, ``started``
+        when its handling began (a ``perf_counter`` time) and ``decode_ms`` what decoding it cost."""
+        started = time.perf_counter() if started is None else started
+        self.tracker.advance_clock(when)
+        plan = self.scheduler.plan(has_tracks=bool(self.tracker.tracks))
+        perceiver = self.perceiver.with_detector(self.detector).with_landmark_share(plan.landmark_people, plan.turn)
+        robot = robot or self.robot
+        grid = None if self.map_id is None or self.maps is None else self.maps.get(self.map_id)
+        perception, searched = self.perceive(perceiver, image, when, plan, Surroundings(self.camera, robot, grid))
+        perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
+        read = sum(seen.person.orientation.landmark_confidence is not None for seen in perception.persons)
+        self.scheduler.done(plan, perception.timings_ms, read, searched)
+        people = [seen.person for seen in perception.persons]
+        tracks = self.tracker.update(
+            np.array([p.box for p in people], dtype=np.float64).reshape(-1, 4),
+            np.array([p.orientation.continuous_deg for p in people], dtype=np.float64),
+            when,
+            self.camera,
+            np.array([p.track_weight for p in people], dtype=np.float64),
+        )
+        persons = [StreamPerson(seen, track) for seen, track in zip(perception.persons, tracks)]
+        return FrameAnswer(plan, persons, image, perception.timings_ms, self.camera, robot)
+
+    def perceive(
+        self, perceiver: Perceiver, image: NDArray[np.uint8], when: float, plan: FramePlan, around: Surroundings
+    ) -> tuple[Perception, float]:
+        """The frame's people where the plan says to look: the whole frame, one strip of it (the
+        tracks elsewhere carried over on their predicted boxes), or the tracks' predicted boxes
+        alone; and the fraction of the frame's width the detector searched."""
+        if plan.detection is Detection.FULL:
+            return perceiver.perceive(image, around), 1.0
+        if plan.detection is Detection.TRACKS:
+            return perceiver.perceive(image, around, KnownBoxes(self.tracker.predicted_boxes(when, image.shape[1], image.shape[0]))), 1.0
+        detect_started = time.perf_counter()
+        predicted = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0])
+        region = plan.strip(image.shape[1], predicted)
+        found = strips.detect_in_strip(perceiver.detector, image, region)
+        detect_ms = (time.perf_counter() - detect_started) * 1000
+        carried = predicted[strips.carried_over(region, predicted, found.boxes)]
+        boxes = np.concatenate([found.boxes, carried]) if len(carried) else found.boxes
+        scores: list[float | None] = [round(float(v), 4) for v in found.scores] + [None] * len(carried)
+        keypoints = None if found.keypoints is None else [*found.keypoints, *[None] * len(carried)]
+        perception = perceiver.perceive(image, around, KnownBoxes(boxes, scores, keypoints))
+        perception.timings_ms["detect"] = detect_ms
+        return perception, max(region.x1 - region.x0, 1) / image.shape[1]
