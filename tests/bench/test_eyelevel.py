@@ -10,13 +10,11 @@ import pytest
 
 from facing.bench.eyelevel import (
     SERVED_ROUTE,
-    WITH_KEYPOINTS_ROUTE,
     Models,
     Persons,
     classes_and_angles,
     classes_of_orientations,
     classes_of_thetas,
-    conclusions,
     default_dir,
     landmark_readings,
     load_images,
@@ -26,9 +24,9 @@ from facing.bench.eyelevel import (
     scores,
     served_notes,
     served_orientations,
-    targets,
 )
 from facing.bench.mediapipe_peer import joints_theta
+from facing.bench.render import eyelevel_conclusions
 from facing.core.orientation import shoulder_theta
 from facing.service.perception.landmark_orientation import NET_MAX_HEIGHT_PX
 from facing.service.perception.pipeline import Orientation, fused_orientation
@@ -99,10 +97,10 @@ def test_the_notes_count_what_limits_the_chosen_route() -> None:
         "within one class (all)": 0.75,
         "MAE continuous (°, answered)": 50.0,
     }
-    prose = " ".join(conclusions(notes, [made]).split())  # wrapped at spaces
+    prose = " ".join(eyelevel_conclusions(notes, [made]).split())  # wrapped at spaces
     assert SERVED_ROUTE in prose and "0.333" in prose and "25%" in prose
     assert "left out wherever the landmarks answer (2 of the 4 persons" in prose  # eye level: the net where they do not
-    assert conclusions(notes, []) == ""
+    assert eyelevel_conclusions(notes, []) == ""
 
 
 def test_the_peers_rules_read_an_upright_body_alike() -> None:
@@ -111,29 +109,6 @@ def test_the_peers_rules_read_an_upright_body_alike() -> None:
     assert joints_theta(world) == pytest.approx(90.0)
     theta = shoulder_theta(world)
     assert theta is not None and theta == pytest.approx(90.0)
-
-
-def test_targets_are_checked_for_each_judged_fused_route() -> None:
-    def made(route: str, top1: float, within: float, mae: float) -> dict[str, object]:
-        return {"route": route, "top-1 (all)": top1, "within one class (all)": within, "MAE continuous (°, answered)": mae}
-
-    rows = [
-        made(SERVED_ROUTE, 0.8, 0.94, 20.0),
-        made("fused: something else", 0.9, 0.99, 10.0),  # not judged
-        made("mediapipe-heavy-joints", 0.7, 0.9, 30.0),
-        made("mediapipe-heavy-shoulders", 0.8, 0.9, 30.0),
-    ]
-    found = targets(rows)
-    met = {(t["route"], t["target"]): t["met"] for t in found}
-    assert met == {
-        (SERVED_ROUTE, "top-1 (all)"): "yes",
-        (SERVED_ROUTE, "within one class (all)"): "**no**",
-        (SERVED_ROUTE, "MAE continuous"): "yes",
-        (SERVED_ROUTE, "top-1 (all) against MediaPipe heavy's (its better rule)"): "**no**",  # equal is not above
-    }
-    assert found[-1]["measured"] == "0.8 against 0.8 (shoulder line)"
-    assert targets(rows[:1])[-1]["met"] == "–"  # MediaPipe not run
-    assert {t["route"] for t in targets([*rows, made(WITH_KEYPOINTS_ROUTE, 0.7, 0.96, 19.0)])} == {SERVED_ROUTE, WITH_KEYPOINTS_ROUTE}
 
 
 @pytest.mark.slow

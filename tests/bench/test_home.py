@@ -100,5 +100,32 @@ def test_the_robot_weighs_its_refined_keypoints_at_their_own_kappa() -> None:
     assert robot.perceiver.keypoint_kappa == REFINED_KAPPA != DEFAULT_KAPPA == at_default.perceiver.keypoint_kappa
     movenets = [p.perceiver.detector.inner for p in (robot, at_default)]  # type: ignore[attr-defined]  # inside the service's frame-size bound
     assert [m.refine_people for m in movenets] == [2, 2]
-    # The recipe the README says the simulated home runs is the one it runs.
-    assert ROBOT_ENV in (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    # The recipe the detectors' page says the simulated home runs is the one it runs.
+    assert ROBOT_ENV in (Path(__file__).resolve().parents[2] / "docs" / "routes.md").read_text()
+
+
+def test_the_report_reads_as_it_did_before_its_text_moved_to_render(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``expected/home_small.md`` is what ``write_report`` wrote for ``expected/home_small.json`` before
+    the page's text moved to ``render.home_markdown``."""
+    import json
+
+    import numpy as np
+
+    from facing.bench import home
+
+    expected = Path(__file__).with_name("expected")
+    given = json.loads((expected / "home_small.json").read_text())
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "benchmarks.json").write_text(json.dumps({"eyelevel": given["recorded_eyelevel"]}))
+    monkeypatch.setattr(home, "REPO", tmp_path)  # where the real people's numbers are read
+    image = np.zeros((2, 2, 3), dtype=np.uint8)
+    outcomes = [{**o, "images": (image, image if o["moved"] else None, b"png" if o["moved"] else None)} for o in given["outcomes"]]
+    out = tmp_path / "out"
+    home.write_report(
+        given["summary"], given["comparison"], given["seeds"], given["seed"], outcomes, out, given["command"], given["seconds"]
+    )
+    assert (out / "home.md").read_text() == (expected / "home_small.md").read_text()
+    assert sorted(p.name for p in (out / "home").iterdir()) == [
+        f"trial{i:03d}-{k}" for i in (0, 4, 5, 6) for k in ("after.jpg", "before.jpg", "plan.png")
+    ]
+    assert json.loads((out / "home.json").read_text()) == {"summary": given["summary"], "trials": given["outcomes"]}

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from facing.bench import providers
-from facing.bench.__main__ import providers_section
+from facing.bench.render import providers_section
 
 pytestmark = pytest.mark.slow
 

@@ -1,4 +1,4 @@
-"""bench.robot: people found one to one, the robot's camera frames, and the section's verdicts."""
+"""bench.robot: people found one to one, and the robot's camera frames (its section: tests/bench/test_render.py)."""
 
 from __future__ import annotations
 
@@ -49,25 +49,6 @@ def test_the_pets_camera_puts_the_ground_truths_feet_where_their_world_positions
         assert foot is not None  # every walker's feet are below the horizon
         ratios.append(np.hypot(*foot) / np.hypot(*(gt.world_xy[row] - centre[:2])))
     assert len(ratios) > 50 and np.median(ratios) == pytest.approx(1.0, abs=0.05) and np.percentile(np.abs(np.log(ratios)), 90) < 0.1
-
-
-def report(recall: float, p50: float, age: float, answered: str) -> dict[str, object]:
-    detection = [{"settings": robot.PRESET_ROW, "dev_recall": recall, "pets_precision": 0.95}]
-    latency = [
-        {"server": "default", "what": "POST", "p50_ms": p50},
-        {"server": "default", "what": "stream", "answered": answered, "age_p95_ms": age},
-    ]
-    return {"robot": {"detection": detection, "latency": latency, "three_person_images": 7}}
-
-
-def test_the_section_says_which_targets_are_met() -> None:
-    good = robot.markdown(report(0.92, 90.0, 140.0, "140 of 140"))
-    assert "not met" not in good and good.count(": met") == 4
-    bad = robot.markdown(report(0.88, 110.0, 140.0, "139 of 140"))
-    assert "finds ≥ 90 % of the dev set's people: not met" in bad
-    assert "/v1/frames with three people ≤ 100 ms p50: not met" in bad
-    assert "answers every frame with p95 age ≤ 150 ms: not met" in bad  # one frame unanswered
-    assert robot.markdown({}) == ""
 
 
 @pytest.mark.slow

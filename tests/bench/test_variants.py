@@ -1,5 +1,5 @@
-"""bench/facing/bench/variants.py: the fusion rules it compares, the leave-one-source-out choice, the breakdown
-and the section it writes, on persons built by hand (and, slow, a few real dev images)."""
+"""bench/facing/bench/variants.py: the fusion rules it compares, the leave-one-source-out choice and the
+breakdown, on persons built by hand (and, slow, a few real dev images); its section: tests/bench/test_render.py."""
 
 from __future__ import annotations
 
@@ -98,54 +98,6 @@ def test_the_breakdown_splits_by_version_height_source_and_confidence() -> None:
     assert [d["confidence"] for d in deciles] == sorted(d["confidence"] for d in deciles)
     # The swapped are the least confident, the unanswered ten the most (11 right and 10 wrong in the last group).
     assert deciles[0]["top1"] < deciles[5]["top1"] == 1.0 and deciles[-1]["top1"] == pytest.approx(11 / 21, abs=1e-3)
-
-
-def report_with(top1: float, loso: float, v2: float, peer_v2: float) -> dict[str, object]:
-    def route(t: float, v2_: float) -> dict[str, object]:
-        return {
-            "top1": t,
-            "within_one_class": 0.97,
-            "balanced_accuracy": 0.72,
-            "mae_deg": 16.0,
-            "top1_sure": 0.86,
-            "top1_unsure": 0.5,
-            "top1_v1": t,
-            "top1_v2": v2_,
-            "front_back_swaps": 1,
-            "recall_per_class": [0.5] * 8,
-            "height_bands": {"≤ 119 px": {"persons": 30, "top1": 0.8}, "120–300 px": {"persons": 200, "top1": t}},
-            "per_source": {"a": {"persons": 40, "top1": 0.6}, "b": {"persons": 5, "top1": 0.2}},
-            "calibration": [{"confidence": 0.5, "top1": 0.5, "persons": 33}],
-        }
-
-    question = {"chosen": "A2", "chosen_top1": top1, "loso_top1": loso, "folds_choosing_it": 25, "folds": 26, "fold_choices": {}}
-    return {
-        "persons": 330,
-        "sources": 26,
-        "ms_per_person": {"B1": 17.0, "B2": 30.0, "B3": 26.0},
-        "question_a": question,
-        "question_b": question,
-        "pets_val": {"persons": 681, "A1": {"top1": 0.667, "within_one_class": 0.95}},
-        "routes": {
-            variants.SERVED: route(top1, v2),
-            variants.MEDIAPIPE_SHOULDERS: route(0.5, peer_v2),
-            variants.MEDIAPIPE_JOINTS: route(0.4, 0.3),
-        },
-    }
-
-
-def test_the_targets_are_judged_from_the_numbers() -> None:
-    good = {r["target"]: r["met"] for r in variants.target_rows(report_with(0.77, 0.75, 0.75, 0.6))}
-    assert set(good.values()) == {"yes"}  # the source of 5 people is not judged
-    bad = {r["target"]: r["met"] for r in variants.target_rows(report_with(0.70, 0.60, 0.65, 0.6))}
-    assert bad["top-1"] == bad["leave-one-source-out against the full set"] == "**no**"
-    assert bad["v2 alone: ahead of MediaPipe heavy (its better rule)"] == "**no**"
-
-
-def test_the_section_renders_every_table_or_nothing() -> None:
-    text = variants.markdown({"variants": report_with(0.77, 0.75, 0.75, 0.6)})
-    assert text.startswith("## Orientation on the whole eye-level dev set") and text.count("\n| --- |") == 7
-    assert variants.markdown({}) == ""
 
 
 @pytest.mark.slow

@@ -30,7 +30,7 @@ from typing import Any
 import httpx
 import numpy as np
 
-from facing.bench.__main__ import pets_every, stream_jpegs
+from facing.bench.inputs import pets_every, stream_jpegs
 from facing.bench.serving import bench_stream, percentile, post_frame, servers_running, side_by_side
 
 REPO = Path(__file__).resolve().parents[3]

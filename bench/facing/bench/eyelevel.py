@@ -27,7 +27,6 @@ import shutil
 import subprocess
 import tarfile
 import tempfile
-import textwrap
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,7 +37,6 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from facing.bench.report import and_list, made_by, table
 from facing.core.classifier import OrientationClassifier
 from facing.core.crop import cut_crops
 from facing.core.metrics import class_distance, confusion_matrix
@@ -237,52 +235,6 @@ def classes_of_orientations(orientations: Sequence[Orientation]) -> tuple[NDArra
         np.array([o.class_ for o in orientations], dtype=np.int64),
         np.array([o.continuous_deg for o in orientations], dtype=np.float64),
     )
-
-
-def targets(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The issue's targets beside each judged fused route (and MediaPipe heavy's best top-1, by
-    either rule, where it ran)."""
-    heavy = max((r for r in rows if is_peer(r["route"], "heavy")), key=lambda r: r["top-1 (all)"], default=None)
-    found = []
-    for fused in (r for r in rows if r["route"] in JUDGED_ROUTES):
-        checks = [
-            ("top-1 (all)", f"≥ {TARGET_TOP1:.0%}", fused["top-1 (all)"], fused["top-1 (all)"] >= TARGET_TOP1),
-            (
-                "within one class (all)",
-                f"≥ {TARGET_WITHIN_ONE:.0%}",
-                fused["within one class (all)"],
-                fused["within one class (all)"] >= TARGET_WITHIN_ONE,
-            ),
-            (
-                "MAE continuous",
-                f"≤ {TARGET_MAE_DEG:g}°",
-                f"{fused['MAE continuous (°, answered)']}°",
-                fused["MAE continuous (°, answered)"] <= TARGET_MAE_DEG,
-            ),
-        ]
-        if heavy is not None:
-            rule = "shoulder line" if heavy["route"].endswith("-shoulders") else "joints rule"
-            checks.append(
-                (
-                    "top-1 (all) against MediaPipe heavy's (its better rule)",
-                    "above",
-                    f"{fused['top-1 (all)']} against {heavy['top-1 (all)']} ({rule})",
-                    fused["top-1 (all)"] > heavy["top-1 (all)"],
-                )
-            )
-        else:
-            checks.append(("top-1 (all) against MediaPipe heavy's", "above", "not measured (no --mediapipe-python)", None))
-        for measure, wanted, measured, met in checks:
-            found.append(
-                {
-                    "route": fused["route"],
-                    "target": measure,
-                    "wanted": wanted,
-                    "measured": measured,
-                    "met": "–" if met is None else "yes" if met else "**no**",
-                }
-            )
-    return found
 
 
 def served_notes(persons: Persons, orientations: Sequence[Orientation]) -> dict[str, Any]:
@@ -547,78 +499,3 @@ def bench_eyelevel(mediapipe_python: str | None, directory: Path | None = None) 
                 )
                 rows.append(row(peer_route(name, rule), from_thetas(thetas), peer.ms_per_person, description))
     return {"eyelevel": rows, "eyelevel_notes": served_notes(persons, served)}
-
-
-def conclusions(notes: dict[str, Any], rows: list[dict[str, Any]]) -> str:
-    """The prose under the table, from the measured numbers."""
-    chosen = next((r for r in rows if r["route"] == notes["route"]), None)
-    if chosen is None:
-        return ""
-    confusions = ", ".join(f"{c['label']} read as {c['read_as']} ({c['persons']})" for c in notes["confusions"])
-    thin = [(k, n) for k, n in enumerate(notes["class_persons"]) if 0 < n < 10]
-    thin_classes = and_list([f"{k} ({n} persons)" for k, n in thin])
-    thin_points = and_list([f"{100 / n:.0f}" for _, n in thin])
-    precision = f"{notes['label_precision_deg']:g}°"
-    most = max(notes["class_persons"])
-    largest = notes["class_persons"].index(most)
-    unsure_share = notes["unsure"] / max(1, notes["persons"])
-    sentences = [
-        f"The chosen route is `{notes['route']}`: top-1 {chosen['top-1 (all)']:.3f}, within one class"
-        f" {chosen['within one class (all)']:.3f} and continuous MAE {chosen['MAE continuous (°, answered)']}° over all"
-        f" {notes['persons']} persons.",
-        f"With no camera model the view is taken to be eye level, where the 32 × 32 net is near chance at every size, so its"
-        f" probabilities are left out wherever the landmarks answer ({notes['net_left_out']} of the {notes['persons']} persons;"
-        f" `landmark_orientation.py`, `docs/variants.md`).",
-        f"Over the {notes['sure']} `sure` labels its top-1 is {notes['top1_sure']:.3f}, over the {notes['unsure']} `unsure`"
-        f" ones {notes['top1_unsure']:.3f}.",
-        f"What limits the targets is the labels as much as the route: {notes['unsure']} of {notes['persons']} persons"
-        f" ({unsure_share:.0%}) are labelled unsure, θ is judged by eye to about {precision} (the set's README), so part of"
-        f" every continuous error is the label's own, and {notes['near_boundary']} labels lie within {precision} of a class"
-        f" boundary, where either class is a fair reading.",
-        f"Of the route's {notes['errors']} top-1 errors, {notes['errors_one_class']} are one class off"
-        f" ({notes['errors_one_class_near_boundary']} of them on a label near a boundary), {notes['errors_front_back']} are"
-        f" front–back swaps, and {notes['errors_unsure']} are on unsure labels.",
-        f"Its commonest confusions (label read as class, persons) are {confusions}"
-        + (
-            f"; in the thin classes {thin_classes} one person is {thin_points} points of recall, and the balanced accuracy"
-            f" weighs each such class as much as class {largest}'s {most} persons."
-            if thin
-            else "."
-        ),
-    ]
-    return textwrap.fill(" ".join(sentences), width=110, break_long_words=False, break_on_hyphens=False) + "\n\n"
-
-
-def markdown(report: dict[str, Any]) -> str:
-    """The section of ``docs/benchmarks.md``, or nothing where the report has no eye-level rows."""
-    rows = report.get("eyelevel")
-    notes = report.get("eyelevel_notes")
-    if not rows or not notes:
-        return ""
-    made = made_by(report, "eyelevel")
-    peers = any(is_peer(r["route"]) for r in rows)
-    persons = notes["persons"]
-    images = f" in {notes['images']} images"
-    sure = f"the {notes['sure']} persons"
-    counts = notes["class_persons"]
-    class_text = f"The classes hold {and_list([str(n) for n in counts])} persons: read the thin diagonal ones as noisy. " if counts else ""
-    return f"""## Orientation on the eye-level dev set ({persons} persons{images}, labelled boxes given)
-
-{made}Real people near eye level, large in the frame (`../shared/data/eyelevel-dev`, for measuring
-only; nothing is fitted to it). Every route gets the labelled boxes; the fused routes are the
-served path itself (`analyse_frame` on each image with its boxes and landmarks for all of them).
-Top-1, within one class, balanced accuracy (the mean of the eight per-class recalls) and the
-recalls count **all {persons} persons**, a person without an answer as wrong; the continuous angle's
-mean error is over the persons answered; `top-1 (sure labels)` is top-1 over {sure}
-labelled `sure`, again all of them. {class_text}Milliseconds per person on one thread, a route's time over the
-whole set over its persons: the net cuts and classifies an image's persons in one batch (median of
-{NET_PASSES} passes over the set); a served route's time is that of its `analyse_frame` calls (the net,
-the landmarks and the fusion), plus MoveNet's where it weighs the keypoints in.{"" if peers else " MediaPipe Pose is left out: run with `--mediapipe-python` to add it."}
-
-{table(rows)}
-
-{conclusions(notes, rows)}Against the eye-level issue's targets (the chosen route first):
-
-{table(targets(rows))}
-
-"""

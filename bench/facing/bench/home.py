@@ -35,8 +35,9 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from facing.bench.eyelevel import NET_ROUTE, SERVED_ROUTE
-from facing.bench.report import and_list, pairs, table
+# The one measuring module that imports render: its own command writes its page (render takes
+# what it states of this module's settings from write_report, so no import runs back).
+from facing.bench import render
 from facing.core.boxes import iou_matrix
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel
@@ -474,72 +475,6 @@ def summarise(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def real_people_note() -> str:
-    """What this report's people are, and the eye-level dev set's real-people numbers beside them."""
-    recorded = json.loads((REPO / "docs" / "benchmarks.json").read_text()).get("eyelevel", [])
-    rows = {r["route"]: r for r in recorded}
-    net, served = rows.get(NET_ROUTE), rows.get(SERVED_ROUTE)
-    real = (
-        f"On real people near eye level (the eye-level dev set, `docs/benchmarks.md`) the net alone reads "
-        f"{net['top-1 (all)']:.1%} top-1 and the served net + 3D landmarks {served['top-1 (all)']:.1%}."
-        if net and served
-        else "The eye-level dev set's real-people numbers are in `docs/benchmarks.md`."
-    )
-    return (
-        "**Read these numbers as the renderer's.** The people here are rendered by the same `facing synth` "
-        "renderer that the orientation net is trained on, so they flatter the net: they prove the planner, the "
-        f"looks and the driving, not the net's eye on real people. {real}"
-    )
-
-
-def target_note(summary: dict[str, Any], comparison: list[dict[str, Any]], seeds: list[int]) -> str:
-    """The repositioning issue's targets against this run's numbers."""
-    unreachable = summary["goals planned"] - summary["goals reachable"]
-    plan_ms = summary["plan on a 400×400 grid, first on a new map, median (ms)"]
-    return (
-        f"Against the targets of the repositioning issue: the face is seen after the move in"
-        f" {summary['face visible after, among those'] * 100:.1f} % of the trials with a reachable frontal candidate (target ≥ 95 %;"
-        f" {comparison[0]['face visible after, among those'] * 100:.1f} % pooled over the {len(seeds)} seeds below), {unreachable} goals"
-        f" are unreachable and {summary['goals inside obstacles']} inside obstacles (target 0), and a plan on a 400 × 400 grid"
-        f" takes {plan_ms} ms on a new map (target ≤ 5 ms)."
-    )
-
-
-def comparison_note(comparison: list[dict[str, Any]]) -> str:
-    """What the comparison table shows, read from its rows: who finds the people, who plans within one class."""
-    by_found = sorted(comparison, key=lambda r: -r[FOUND])
-    planned = "planned within one class, of those found (after the second look, where taken)"
-    by_planned = sorted(comparison, key=lambda r: -r[planned])
-    found = and_list([f"`{r['robot']}` {r[FOUND]}" for r in by_found])
-    within = and_list([f"`{r['robot']}` {r[planned]:.3f}" for r in by_planned])
-    return f"Persons found, most first: {found}. Planned within one class of those found, best first: {within}."
-
-
-def failure_note(outcomes: list[dict[str, Any]], summary: dict[str, Any]) -> str:
-    """What is left in the report's run: the failures with a reachable frontal candidate, and the planner's own record."""
-    frontal = summary["trials where a reachable frontal candidate exists"]
-    failed = [o for o in outcomes if o["frontal_exists"] and not o["face_after"]]
-    seen_but_failed = [o for o in failed if "class_error" in o]
-    from_behind = [o for o in seen_but_failed if math.cos(math.radians(o["theta_before"])) < -0.5]
-    backs = [o for o in outcomes if "class_error" in o and math.cos(math.radians(o["theta_before"])) < -0.5]
-    swapped = sum(o["class_error"] == 4 for o in backs)
-    causes = and_list([f"{n} {cause}" for cause, n in Counter(o["result"] for o in failed).most_common()])
-    planned, sound = summary["goals planned"], summary["goals reachable"] == summary["paths collision-free"] == summary["goals planned"]
-    planner = (
-        f"every one of the {planned} goals the planner gave was reachable along a collision-free path"
-        if sound
-        else f"of the {planned} goals the planner gave, {summary['goals reachable']} were reachable and"
-        f" {summary['paths collision-free']} had a collision-free path"
-    )
-    return (
-        f"What is left, in the report's run: {len(failed)} of the {frontal} trials with a reachable frontal candidate end without"
-        f" the face{': ' + causes if causes else ''}. Of the {len(seen_but_failed)} where the person was found, {len(from_behind)}"
-        f" had their back or a back quarter to the camera (θ between 120° and 240°); of all {len(backs)} people found so,"
-        f" {swapped} were read front for back (four classes off). The planner's own part: {planner}, and"
-        f" {summary['goals inside obstacles']} goals were inside an obstacle."
-    )
-
-
 def write_report(
     summary: dict[str, Any],
     comparison: list[dict[str, Any]],
@@ -550,76 +485,28 @@ def write_report(
     command: str,
     seconds: float,
 ) -> None:
+    """``home.md``, its example images in ``home/`` and ``home.json`` under ``out``."""
     images_dir = out / "home"
     images_dir.mkdir(parents=True, exist_ok=True)
     for stale in images_dir.glob("trial*"):  # an earlier run's examples
         stale.unlink()
-    examples: list[tuple[int, str, dict[str, Any]]] = []
+    examples: list[int] = []
     for i, o in enumerate(outcomes):
         before, after, plan_png = o["images"]
-        if after is None or len(examples) >= 4 or (examples and o["result"] == examples[-1][1]):
+        if after is None or len(examples) >= 4 or (examples and o["result"] == outcomes[examples[-1]]["result"]):
             continue
         cv2.imwrite(str(images_dir / f"trial{i:03d}-before.jpg"), cv2.cvtColor(before, cv2.COLOR_RGB2BGR))
         cv2.imwrite(str(images_dir / f"trial{i:03d}-after.jpg"), cv2.cvtColor(after, cv2.COLOR_RGB2BGR))
         (images_dir / f"trial{i:03d}-plan.png").write_bytes(plan_png)
-        examples.append((i, o["result"], o))
-    pictures = "\n\n".join(
-        f"Trial {i}: {result}; θ before {o['theta_before']}°, estimated {o.get('theta_estimate')}°, after {o.get('theta_after')}°.\n\n"
-        f"![before](home/trial{i:03d}-before.jpg) ![after](home/trial{i:03d}-after.jpg) ![plan](home/trial{i:03d}-plan.png)"
-        for i, result, o in examples
-    )
-    (out / "home.md").write_text(
-        f"""# The simulated home: repositioning to see the face
-
-{real_people_note()}
-
-Made by `{command}` in {seconds:.0f} s. The person is a synthetic body (the `facing synth`
-renderer) in a 10 × 8 m home map with three rooms and furniture; the robot's 640×480 camera
-(60° vertical field of view, 1 m high) sees them from 2.5–5 m. Detection (the bundled MoveNet
-MultiPose at its default 256 px input, with the two tallest people's keypoints found again on
-crops of their own; a detection is the person where it overlaps the body's true box at IoU ≥ 0.5,
-and the robot acts on the most confident of those), classification (the bundled ONNX net, with
-the refined keypoints' θ weighed in at κ = {REFINED_KAPPA:g}, chosen on tuning seeds, `keypoint_orientation.py`;
-`{ROBOT_ENV}`), floor position (the box's foot point and the camera model), planning
-(`planning.planner` on the home map, robot radius {ROBOT_RADIUS_M} m) and driving (a shortest
-path on the inflated grid) are the product's own code. The robot looks twice: it drives first to
-the plan's `second_look` (`planning.second_look`: the same range from the person, 20–90° round
-them, reachable and in sight), looks again, and plans from there on both sightings fused, as
-`POST /v1/plan` does with `"sightings"` (why twice, not once or three times: this module's docstring).
-Success: the true θ seen from the goal is within ±45° of face on.
-
-{target_note(summary, comparison, seeds)}
-
-{table(pairs({k: v for k, v in summary.items() if k != "outcomes"}, "measure", "value"))}
-
-"Face visible after" counts a robot that found no one, or got no goal, as seeing what it saw
-before: it stays where it is. Outcomes (a trial that ends with the face seen after a move counts
-as "face seen" whatever went before; "wrong class" is a class off by two or more in the facing
-the robot planned with; "position or angle error" is a facing within one class whose goal still
-did not see the face within ±45°):
-
-{table(pairs(summary["outcomes"], "outcome", "trials"))}
-
-## {len(comparison)} robots on the same trials
-
-The same people, places, poses and views ({len(seeds)} × {summary["trials"]} trials, seeds {", ".join(map(str, seeds))}, pooled), seen by
-each robot below (the report above is seed {seed} of the first); HOG runs at close range
-(`{environment(INDOOR_HOG)}`).
-
-{table(comparison)}
-
-{comparison_note(comparison)}
-
-{failure_note(outcomes, summary)}
-
-## Examples (before, after, and the plan on the map: candidates grey to red, goal a star)
-
-{pictures}
-"""
-    )
-    (out / "home.json").write_text(
-        json.dumps({"summary": summary, "trials": [{k: v for k, v in o.items() if k != "images"} for o in outcomes]}, indent=1)
-    )
+        examples.append(i)
+    trials = [{k: v for k, v in o.items() if k != "images"} for o in outcomes]
+    setup = {"keypoint_kappa": REFINED_KAPPA, "robot_env": ROBOT_ENV, "robot_radius_m": ROBOT_RADIUS_M, "hog_env": environment(INDOOR_HOG)}
+    run = {"command": command, "seconds": seconds, "seed": seed, "seeds": seeds, "summary": summary, "comparison": comparison}
+    run |= {"outcomes": trials, "examples": examples, "setup": setup}
+    # The real people's numbers beside these come from the benchmarks' own record.
+    recorded = json.loads((REPO / "docs" / "benchmarks.json").read_text()).get("eyelevel", [])
+    (out / "home.md").write_text(render.home_markdown(run, recorded))
+    (out / "home.json").write_text(json.dumps({"summary": summary, "trials": trials}, indent=1))
 
 
 def perceptions(settings: Settings, names: list[str]) -> list[Sight]:

@@ -49,8 +49,7 @@ from numpy.typing import NDArray
 from onnx import numpy_helper
 
 from facing.bench.providers import per_call_ms, with_free_batch
-from facing.bench.report import and_list, made_by, table
-from facing.bench.robot import PETS_FRAME_STEP, accuracy_row, perceiver_for, pets_val_inputs, route_inputs
+from facing.bench.robot import accuracy_row, perceiver_for, pets_val_inputs, route_inputs
 from facing.core.classifier import OrientationClassifier
 from facing.core.onnx_sessions import open_session
 from facing.model import pets
@@ -422,41 +421,3 @@ def bench_precision(out: Path) -> dict[str, Any]:
         "precision_verdicts": verdicts(speed, accuracy),
         "precision_calibration": calibration,
     }
-
-
-def section(report: dict[str, Any]) -> str:
-    """The precision tables of ``report``, where it has them."""
-    if not report.get("precision_speed"):
-        return ""
-    calibration = report["precision_calibration"]
-    bundled = [f"{v['network']} {v['variant']}" for v in report["precision_verdicts"] if v["bundle"]]
-    decision = (
-        f"By these gates these variants are bundled: {and_list(bundled)}."
-        if bundled
-        else "By these gates no variant is bundled: the float32 models stay."
-    )
-    return f"""## Lower precision: fp16 and int8 variants, their speed and the route's accuracy
-
-{made_by(report, "precision")}Variants as `bench/facing/bench/precision.py` declares them: `fp16` computes in float16;
-`int8` is ONNX Runtime's static QDQ quantization, `int8-conv` the same of the convolutions and
-matrix products alone, the heads left float32; both calibrated on the inputs the default route gave
-each network over {calibration["detector"]} PETS train frames with every other person painted out
-({calibration["landmarks"]} landmark regions, {calibration["orientation"]} batches of net crops,
-synthetic renders among them), never the dev set or the PETS val persons. Milliseconds per call
-with the server's session options, at batch 1 and at a frame's batch of {FRAME_BATCH}:
-
-{table(report["precision_speed"])}
-
-The robot bench's rows (dev set found and top-1, PETS detection every {PETS_FRAME_STEP}th frame, PETS val
-top-1 of the persons found as eye level and with the camera given) with each variant that is at
-least {round((FASTER - 1) * 100)} % faster at batch 1 swapped in alone:
-
-{table(report["precision_accuracy"])}
-
-Per network and variant: faster per call, the route with it faster per dev-set image (both by at
-least {round((FASTER - 1) * 100)} %), and every gated figure within {GATE_POINTS} points of the float32 route's
-({", ".join(f"`{k}`" for k in GATED)}); of those that pass, the fastest is bundled. {decision}
-
-{table(report["precision_verdicts"])}
-
-"""

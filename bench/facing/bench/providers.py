@@ -153,6 +153,16 @@ def rest_side_by_side(openvino_python: str) -> list[dict[str, Any]]:
         return side_by_side(urls, jpegs, what, REST_ROUNDS, (STREAM_FPS, STREAM_SECONDS))
 
 
+def bench_providers(openvino_python: str | None) -> dict[str, Any]:
+    """The CPU provider's rows, and with ``openvino_python`` the OpenVINO build's beside them, in process and on real servers."""
+    rows = measure(["cpu"])
+    rest: list[dict[str, Any]] = []
+    if openvino_python:
+        rows += in_venv(openvino_python, ["openvino"])
+        rest = rest_side_by_side(openvino_python)
+    return {"providers": rows, "providers_rest": rest}
+
+
 def main(argv: list[str] | None = None) -> None:
     """``python -m facing.bench.providers PROVIDER…``: the rows as JSON, the CPU provider first."""
     asked = list(argv if argv is not None else sys.argv[1:])

@@ -34,7 +34,6 @@ from numpy.typing import NDArray
 
 from facing.bench.box_calibration import detection_f1
 from facing.bench.eyelevel import Persons, default_dir, load_images, load_persons, scores
-from facing.bench.report import made_by, table
 from facing.bench.serving import bench_stream, percentile, post_frame, start_server
 from facing.core.boxes import match_boxes
 from facing.core.classifier import OrientationClassifier
@@ -311,51 +310,3 @@ def bench_robot(directory: Path | None = None) -> dict[str, Any]:
     camera = pets_camera()
     pets_view = {"boxes": len(val), "height_m": round(camera.height_m, 2), "pitch_deg": round(math.degrees(camera.pitch_rad), 1)}
     return {"detection": rows, "pets_val": pets_val, "pets_view": pets_view, "latency": latency, "three_person_images": len(jpegs)}
-
-
-def pets_val_section(rows: list[dict[str, Any]] | None, view: dict[str, Any] | None) -> str:
-    if not rows or not view:
-        return ""
-    return f"""
-The PETS val persons ({", ".join(map(str, pets.VAL_PERSONS))}; {view["boxes"]} labelled boxes) without boxes: found where a detection overlaps
-the labelled box at IoU ≥ {PETS_IOU}; top-1 read as eye level (no camera model) and with PETS's camera
-model given (from its calibration: {view["height_m"]:g} m up, {view["pitch_deg"]:g}° down), over the persons found and over all of them.
-
-{table(rows)}
-"""
-
-
-def markdown(report: dict[str, Any]) -> str:
-    """The section of ``docs/benchmarks.md``, or nothing where the report has no robot rows."""
-    found = report.get("robot")
-    if not found:
-        return ""
-    preset = next(r for r in found["detection"] if r["settings"] == PRESET_ROW)
-    rest, stream = found["latency"][:2]  # the default's own server
-    sent, answered = stream["answered"].split(" of ")[::-1]
-    met = {
-        "finds ≥ 90 % of the dev set's people": preset["dev_recall"] >= 0.9,
-        "precision ≥ 0.9 on PETS": preset["pets_precision"] >= 0.9,
-        "/v1/frames with three people ≤ 100 ms p50": rest["p50_ms"] <= 100,
-        "a 7 fps stream of three people answers every frame with p95 age ≤ 150 ms": stream["age_p95_ms"] <= 150 and sent == answered,
-    }
-    verdicts = "; ".join(f"{what}: {'met' if ok else 'not met'}" for what, ok in met.items())
-    made = made_by(report, "robot")
-    return f"""## The default route at eye level: no boxes given
-
-{made}The server finds the people itself. On the eye-level dev set a labelled person is found where
-one detection overlaps their box at IoU ≥ {EYELEVEL_IOU} (one to one; the set's boxes are not exhaustive, so
-precision comes from PETS09-S2L1's exhaustive ground truth, every {PETS_FRAME_STEP}th frame, IoU ≥ 0.5); the
-orientation columns are over the people found, through the served path, and `top1_of_all` counts the
-people not found as wrong. Milliseconds per image on one thread (dev images up to 1280 px; the
-detector shrinks none of them below its own input).
-
-{table(found["detection"])}
-{pets_val_section(found.get("pets_val"), found.get("pets_view"))}
-On a real server, side by side, with the dev set's {found["three_person_images"]} three-person images letterboxed to 640×480:
-
-{table(found["latency"])}
-
-Issue 24's targets for the default route: {verdicts}.
-
-"""

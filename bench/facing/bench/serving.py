@@ -3,17 +3,26 @@
 from __future__ import annotations
 
 import json
+import statistics
 import subprocess
 import sys
 import threading
 import time
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import httpx
 import numpy as np
+
+from facing.bench.inputs import stream_jpegs
+from facing.core.classifier import OrientationClassifier
+from facing.service.config.settings import load_settings
+from facing.service.frames.networks import detector_for
+from facing.service.frames.perceiver import Perceiver
+from facing.service.perception.imaging import decode_image
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -66,6 +75,17 @@ def servers_running(launches: dict[str, dict[str, Any]]) -> Iterator[dict[str, s
         for process, _ in started.values():
             process.terminate()
             process.wait(timeout=30)
+
+
+@contextmanager
+def default_server() -> Iterator[tuple[str, int]]:
+    """One server with the default settings for the block: its URL and its process id."""
+    process, url = start_server()
+    try:
+        yield url, process.pid
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
 
 
 def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float, size: tuple[int, int]) -> dict[str, Any]:
@@ -233,3 +253,83 @@ def side_by_side(
             }
         )
     return rows
+
+
+def bench_rest(url: str, jpegs: list[bytes], requests: int) -> list[dict[str, Any]]:
+    """The bare pipeline and one REST client, interleaved call by call (so drifts in the shared
+    machine's load fall on both alike), then REST at concurrency 4 and 16."""
+    settings = load_settings([])
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
+    perceiver = Perceiver.configured(settings.landmarks, settings.planner.robot_radius_m, classifier, detector_for(settings))
+    bare: list[float] = []
+    served: list[float] = []
+    rows: list[dict[str, Any]] = []
+    with httpx.Client(base_url=url, timeout=60) as client:
+
+        def post(i: int) -> float:
+            started = time.perf_counter()
+            response = client.post("/v1/frames", content=jpegs[i % len(jpegs)], headers={"Content-Type": "image/jpeg"})
+            response.raise_for_status()
+            return (time.perf_counter() - started) * 1000
+
+        for i in range(requests):
+            started = time.perf_counter()
+            perceiver.perceive(decode_image(jpegs[i % len(jpegs)], settings.limits.max_pixels))
+            bare.append((time.perf_counter() - started) * 1000)
+            served.append(post(i))
+        for what, times in (("bare pipeline (decode + detect + classify, in process)", bare), ("POST /v1/frames over loopback", served)):
+            rows.append(
+                {
+                    "what": what,
+                    "concurrency": 1,
+                    "p50_ms": round(percentile(times, 50), 1),
+                    "p99_ms": round(percentile(times, 99), 1),
+                    "rps": round(1000 / statistics.mean(times), 2),
+                }
+            )
+        for concurrency in (4, 16):
+            latencies: list[float] = []
+            started = time.perf_counter()
+            with ThreadPoolExecutor(concurrency) as pool:
+                latencies = list(pool.map(post, range(requests)))
+            wall = time.perf_counter() - started
+            rows.append(
+                {
+                    "what": "POST /v1/frames over loopback",
+                    "concurrency": concurrency,
+                    "p50_ms": round(percentile(latencies, 50), 1),
+                    "p99_ms": round(percentile(latencies, 99), 1),
+                    "rps": round(requests / wall, 2),
+                }
+            )
+    rows[1]["overhead_vs_bare_p50"] = round(float(rows[1]["p50_ms"]) / float(rows[0]["p50_ms"]) - 1, 3)
+    return rows
+
+
+def rest_report(jpegs: list[bytes], requests: int) -> dict[str, Any]:
+    """``bench_rest`` on a server of its own, and the settings it ran (which the table's heading states)."""
+    settings = load_settings([])
+    with default_server() as (url, _):
+        rows = bench_rest(url, jpegs, requests)
+    route = f"the default settings ({settings.detectors.default}, landmarks for up to {settings.landmarks.people} people)"
+    return {"rest": rows, "rest_route": route}
+
+
+STREAM_SIZES = [(640, 480), (768, 576), (1280, 720)]  # a robot's usual camera, vtest.avi's native size, HD
+
+
+def bench_streams(url: str, frames: dict[int, np.ndarray], seconds: float) -> list[dict[str, Any]]:
+    """The stream at each size and frame rate, one after another on one server."""
+    rows = []
+    for size in STREAM_SIZES:
+        jpegs = stream_jpegs(frames, size)
+        for fps in (7.0, 15.0, 30.0):
+            rows.append(bench_stream(url, jpegs, fps, seconds, size))
+            print(json.dumps(rows[-1]))
+    return rows
+
+
+def stream_report(frames: dict[int, np.ndarray], seconds: float) -> dict[str, Any]:
+    """``bench_streams`` on a server of its own."""
+    with default_server() as (url, _):
+        return {"stream": bench_streams(url, frames, seconds)}

@@ -42,7 +42,6 @@ from typing import Any
 
 from facing.bench import robot
 from facing.bench.precision import GATE_POINTS, GATED
-from facing.bench.report import made_by, table
 from facing.bench.serving import servers_running, side_by_side
 
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -117,27 +116,3 @@ def bench_threads() -> dict[str, Any]:
         print(json.dumps(row), flush=True)
     accuracy = accuracy_rows()
     return {"threads_serving": serving, "threads_accuracy": accuracy, "threads_verdicts": verdicts(serving, accuracy)}
-
-
-def section(report: dict[str, Any]) -> str:
-    """The threads tables of ``report``, where it has them."""
-    if not report.get("threads_serving"):
-        return ""
-    chosen = next(v["variant"] for v in report["threads_verdicts"] if v["chosen"])
-    return f"""## Threads per network call: one, or one per core
-
-{made_by(report, "threads")}Variants as `bench/facing/bench/threads.py` declares them, each a real server with the
-default route, measured side by side: one client's requests interleaved server by server, then
-{LOAD[0]} clients at once on each in turn ({LOAD[1] / 2:g} s a turn, two turns each), then a {STREAM[0]:g} fps stream on each:
-
-{table(report["threads_serving"])}
-
-The robot bench's accuracy rows under each variant's threads, in process:
-
-{table(report["threads_accuracy"])}
-
-A variant may be chosen where every gated figure is within {GATE_POINTS} points of `{REFERENCE}`'s and four
-clients get at least {round(THROUGHPUT_KEPT * 100)} % of its answers a second; of those, the fastest for one client. Chosen: `{chosen}`.
-
-{table(report["threads_verdicts"])}
-"""

@@ -17,9 +17,12 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from facing.core.boxes import iou_matrix
+from facing.core.classifier import OrientationClassifier
 from facing.core.metrics import class_distance
 from facing.core.orientation import angle_to_class, circular_difference_deg
 from facing.model import pets
+from facing.service.config.settings import load_settings
+from facing.service.frames.networks import detector_for
 from facing.service.frames.perceiver import Perceiver
 from facing.service.tracking.tracking import Tracker
 
@@ -118,4 +121,22 @@ def angle_scores(predicted_deg: NDArray[np.float64], theta_true_deg: NDArray[np.
         "top-1": round(float(np.mean(class_gap == 0)), 3),
         "within one class": round(float(np.mean(class_gap <= 1)), 3),
         "MAE continuous (°)": round(float(np.mean(np.abs(circular_difference_deg(predicted_deg, theta_true_deg)))), 1),
+    }
+
+
+def tracking_report() -> dict[str, Any]:
+    """Every PETS frame as a stream that detects on each, with the default settings: identity and orientation."""
+    settings = load_settings([])
+    classifier = OrientationClassifier.load(settings.server.model_path, settings.server.onnx())
+    gt = pets.load_ground_truth(pets.default_data_dir() / "gt.txt")
+    all_frames = pets.read_frames(pets.default_video_path(), set(range(1, int(gt.frame.max()) + 1)))
+    tracked = replay(
+        all_frames, Perceiver.configured(settings.landmarks, settings.planner.robot_radius_m, classifier, detector_for(settings))
+    )
+    return {
+        "tracking_frames": len(tracked),
+        "tracking": {
+            "identity": identity_metrics(tracked, gt),
+            "orientation": orientation_of_tracked(tracked, pets.split_labels(pets.load_labels(), "val")),
+        },
     }

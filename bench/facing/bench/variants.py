@@ -39,7 +39,6 @@ from facing.bench.eyelevel import (
     served_orientations,
 )
 from facing.bench.faces import FaceDetector, face_turned_theta, head_square
-from facing.bench.report import made_by, table
 from facing.core.metrics import class_distance
 from facing.core.orientation import (
     BLAZEPOSE_HIPS,
@@ -52,7 +51,7 @@ from facing.core.orientation import (
     shoulder_theta,
     theta_from_facing,
 )
-from facing.service.perception.landmark_orientation import ELEVATED_CAMERA_M, NET_MAX_HEIGHT_PX, fuse_landmarks
+from facing.service.perception.landmark_orientation import NET_MAX_HEIGHT_PX, fuse_landmarks
 from facing.service.perception.landmarks import BodyLandmarker, BodyLandmarks, mirrored_mean
 
 V1_PERSONS = 179  # the dev set's first version: its first rows (README)
@@ -490,9 +489,10 @@ def face_turned(readings: Sequence[BodyLandmarks], scored: Sequence[tuple[float,
     ]
 
 
-# --- The section of docs/benchmarks.md -------------------------------------------------------
+# --- The targets ----------------------------------------------------------------------------
 
-# Issue 24's targets on the whole dev set, labelled boxes, default settings.
+# Issue 24's targets on the whole dev set, labelled boxes, default settings (its section in
+# docs/benchmarks.md judges the default route by them).
 TARGETS = {
     "top1": 0.76,
     "within_one_class": 0.96,
@@ -504,182 +504,6 @@ TARGETS = {
     "loso_gap": 0.03,
     "v2_lead_over_mediapipe": 0.10,
 }
-
-
-def pct(value: float | None) -> str:
-    return "–" if value is None else f"{100 * value:.1f} %"
-
-
-def route_rows(routes: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
-    rows = []
-    for name, b in routes.items():
-        bands = b["height_bands"]
-        rows.append(
-            {
-                "route": name,
-                "top-1": pct(b["top1"]),
-                "within one": pct(b["within_one_class"]),
-                "balanced": pct(b["balanced_accuracy"]),
-                "MAE": f"{b['mae_deg']}°",
-                "sure": pct(b["top1_sure"]),
-                "unsure": pct(b["top1_unsure"]),
-                "v1": pct(b["top1_v1"]),
-                "v2": pct(b["top1_v2"]),
-                **{f"{band} ({bands[band]['persons']})": pct(bands[band]["top1"]) for band in bands},
-                "front–back swaps": b["front_back_swaps"],
-            }
-        )
-    return rows
-
-
-def target_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
-    served = report["routes"][SERVED]
-    small = served["height_bands"][HEIGHT_BANDS[0][2]]["top1"]
-    big_sources = {name: v for name, v in served["per_source"].items() if v["persons"] >= 10}
-    worst = min(big_sources.items(), key=lambda item: item[1]["top1"])
-    loso = report["question_a"]["loso_top1"], report["question_b"]["loso_top1"]
-    gap = served["top1"] - min(loso)
-    checks: list[tuple[str, str, str, bool | None]] = [
-        ("top-1", f"≥ {pct(TARGETS['top1'])}", pct(served["top1"]), served["top1"] >= TARGETS["top1"]),
-        (
-            "within one class",
-            f"≥ {pct(TARGETS['within_one_class'])}",
-            pct(served["within_one_class"]),
-            served["within_one_class"] >= TARGETS["within_one_class"],
-        ),
-        (
-            "balanced accuracy",
-            f"≥ {pct(TARGETS['balanced_accuracy'])}",
-            pct(served["balanced_accuracy"]),
-            served["balanced_accuracy"] >= TARGETS["balanced_accuracy"],
-        ),
-        ("MAE", f"≤ {TARGETS['mae_deg']:g}°", f"{served['mae_deg']}°", served["mae_deg"] <= TARGETS["mae_deg"]),
-        (
-            "top-1, labels marked sure",
-            f"≥ {pct(TARGETS['top1_sure'])}",
-            pct(served["top1_sure"]),
-            served["top1_sure"] >= TARGETS["top1_sure"],
-        ),
-        ("top-1, people ≤ 119 px", f"≥ {pct(TARGETS['small_top1'])}", pct(small), small is not None and small >= TARGETS["small_top1"]),
-        (
-            "every source with 10 or more people",
-            f"≥ {pct(TARGETS['source_top1'])}",
-            f"lowest {pct(worst[1]['top1'])} ({worst[0]}, {worst[1]['persons']})",
-            worst[1]["top1"] >= TARGETS["source_top1"],
-        ),
-        (
-            "leave-one-source-out against the full set",
-            f"within {100 * TARGETS['loso_gap']:.0f} points",
-            f"{pct(min(loso))} against {pct(served['top1'])}",
-            gap <= TARGETS["loso_gap"] + 1e-9,
-        ),
-    ]
-    peer = report["routes"].get(MEDIAPIPE_SHOULDERS), report["routes"].get(MEDIAPIPE_JOINTS)
-    if all(peer):
-        best = max(p["top1_v2"] for p in peer if p)
-        lead = served["top1_v2"] - best
-        checks.append(
-            (
-                "v2 alone: ahead of MediaPipe heavy (its better rule)",
-                f"by ≥ {100 * TARGETS['v2_lead_over_mediapipe']:.0f} points",
-                f"{pct(served['top1_v2'])} against {pct(best)}",
-                lead >= TARGETS["v2_lead_over_mediapipe"],
-            )
-        )
-    else:
-        checks.append(("v2 alone: ahead of MediaPipe heavy", "by ≥ 10 points", "not measured (no --mediapipe-python)", None))
-    return [{"target": t, "wanted": w, "measured": m, "met": "–" if ok is None else "yes" if ok else "**no**"} for t, w, m, ok in checks]
-
-
-def markdown(report: dict[str, Any]) -> str:
-    """The section of ``docs/benchmarks.md``, or nothing where the report has no variants."""
-    found = report.get("variants")
-    if not found:
-        return ""
-    made = made_by(report, "variants")
-    sources_n = found["sources"]
-    routes = found["routes"]
-    served = routes[SERVED]
-    peer = routes.get(MEDIAPIPE_SHOULDERS)
-    sources = [
-        {
-            "source": name,
-            "persons": v["persons"],
-            "the default route": pct(v["top1"]),
-            **({"MediaPipe heavy, shoulder line": pct(peer["per_source"][name]["top1"])} if peer else {}),
-        }
-        for name, v in served["per_source"].items()
-    ]
-    classes = [
-        {"route": name, **{str(k): pct(r) for k, r in enumerate(routes[name]["recall_per_class"])}}
-        for name in (SERVED, MEDIAPIPE_SHOULDERS)
-        if name in routes
-    ]
-    deciles = [
-        {"decile": k + 1, "persons": d["persons"], "mean confidence": round(d["confidence"], 3), "top-1": pct(d["top1"])}
-        for k, d in enumerate(served.get("calibration", []))
-    ]
-    choices = [
-        {
-            "question": q,
-            f"chosen on all {sources_n} sources": found[key]["chosen"],
-            "its top-1": pct(found[key]["chosen_top1"]),
-            "leave-one-source-out top-1": pct(found[key]["loso_top1"]),
-            "folds that chose it": f"{found[key]['folds_choosing_it']} of {found[key]['folds']}",
-        }
-        for q, key in (
-            ("A: where the net counts", "question_a"),
-            ("B: looks through the landmark model", "question_b"),
-            ("D: a side-view correction fitted on PETS train", "question_d"),
-            ("E: a head over more landmark cues (rendered people and PETS train)", "question_e"),
-            ("F: BlazePose full (F1), heavy (F2) or both (F3)", "question_f"),
-            ("G: the face turns a back into a front (G2), and the converse (G3)", "question_g"),
-        )
-        if key in found
-    ]
-    pets_rows = [
-        {"rule": rule, "top-1": pct(v["top1"]), "within one": pct(v["within_one_class"])}
-        for rule, v in found["pets_val"].items()
-        if rule != "persons"
-    ]
-    ms = found["ms_per_person"]
-    return f"""## Orientation on the whole eye-level dev set: the default route, the declared variants, MediaPipe
-
-{made}All {found["persons"]} persons of `../shared/data/eyelevel-dev` (v1: its first {V1_PERSONS}; v2: the rest) from
-{found["sources"]} sources, labelled boxes given. The set is measure-only; the variants and the rule choosing
-between them were declared in [`docs/variants.md`](variants.md) before this ran. The default route's row is the
-served path itself (`analyse_frame`); A1–A3 are the fusion's rules for where the net counts, B1–B3 one pass,
-the mirror test and the refined pass (landmark milliseconds per person: {ms["B1"]}, {ms["B2"]}, {ms["B3"]}).
-A person without an answer is wrong; MAE is over the persons answered. Height bands by the box's height.
-
-{table(route_rows(routes))}
-
-The choices, each with its leave-one-source-out figure (chosen on {sources_n - 1} sources, scored on the one left out):
-
-{table(choices)}
-
-Question A's rules on the PETS val persons ({found["pets_val"]["persons"]} labelled boxes, PETS's camera model given), where
-the net was trained: the served rule keeps A1 there, for a camera model {ELEVATED_CAMERA_M:g} m up or higher.
-
-{table(pets_rows)}
-
-Per source (top-1):
-
-{table(sources)}
-
-Recall per class:
-
-{table(classes)}
-
-Calibration of the default route: persons in ten equal groups by the largest probability it states.
-
-{table(deciles)}
-
-Against issue 24's targets (the whole dev set, labelled boxes, default settings):
-
-{table(target_rows(found))}
-
-"""
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from facing.bench import tracking
-from facing.bench.__main__ import bench_detection
+from facing.bench.detection import bench_detection
 from facing.bench.orientation import REPO, bench_orientation
 from facing.core.classifier import OrientationClassifier
 from facing.model import pets
