@@ -79,3 +79,24 @@ def test_the_compose_file_builds_this_dockerfile() -> None:
     assert cuda["build"]["dockerfile"] == "docker/Dockerfile.cuda" and cuda["profiles"] == ["cuda"]
     (device,) = cuda["deploy"]["resources"]["reservations"]["devices"]
     assert device["driver"] == "nvidia" and device["capabilities"] == ["gpu"]
+
+
+def docker_form(pattern: str) -> str:
+    """A .gitignore pattern as .dockerignore writes it: .dockerignore matches from the context's root
+    only, so a pattern git applies at any depth (no slash but a trailing one) needs ``**/``."""
+    if pattern.startswith("/"):
+        return pattern[1:]
+    return pattern if "/" in pattern.rstrip("/") else f"**/{pattern}"
+
+
+def ignore_lines(path: Path) -> list[str]:
+    return [line.strip() for line in path.read_text().splitlines() if line.strip() and not line.startswith("#")]
+
+
+def test_the_build_context_leaves_out_everything_git_ignores() -> None:
+    """What the docs' examples write in the clone (a 34 MB annotated.webm, frame.jpg), the venvs and
+    the site never reach the image's build context."""
+    wanted = {docker_form(p) for p in ignore_lines(REPO / ".gitignore")}
+    assert {"**/.venv/", "frame.jpg", "annotated.webm", "**/site/"} <= wanted  # the translation reads the file
+    missing = wanted - set(ignore_lines(REPO / ".dockerignore"))
+    assert not missing, f".dockerignore lets in what .gitignore ignores: {sorted(missing)}"

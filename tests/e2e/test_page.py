@@ -28,7 +28,7 @@ def chromium_executable() -> str:
     for candidate in ("/usr/lib/chromium/chromium", shutil.which("chromium") or ""):
         if candidate and Path(candidate).is_file():
             return candidate
-    pytest.fail("Chromium is missing: apt-get install -y chromium (the README's test command does it)")
+    pytest.fail("Chromium is missing: apt-get install -y chromium (scripts/test does it)")
 
 
 def write_y4m(path: Path, frames: int = 60, size: tuple[int, int] = (640, 480)) -> Path:
@@ -232,3 +232,33 @@ def test_a_bad_camera_model_is_said_on_the_page(browser: Browser, server_url: st
         page.wait_for_function("document.getElementById('status').textContent.startsWith('bad stream settings')", timeout=10_000)
     finally:
         page.close()
+
+
+def test_the_page_places_labels_exactly_as_the_one_python_layout_does(browser: Browser, server_url: str) -> None:
+    """page.js's placeLabels and facing.client.labels.place_labels are one layout in two languages:
+    on many random crowds (ties of height and rows at the image's edge among them) both place every
+    label at the same spot."""
+    import random
+
+    from facing.client.labels import place_labels
+
+    rng = random.Random(34)
+    cases = []
+    for _ in range(300):
+        n = rng.randint(1, 9)
+        boxes = [
+            [rng.choice([rng.uniform(0, 600), 100.0]), rng.uniform(0, 460), rng.uniform(10, 80), rng.choice([rng.uniform(20, 300), 120.0])]
+            for _ in range(n)
+        ]
+        cases.append(
+            {"boxes": boxes, "widths": [rng.uniform(30, 120) for _ in range(n)], "height": rng.choice([480.0, 120.0, 20.0]), "line": 16.0}
+        )
+    page = browser.new_page()
+    try:
+        page.goto(server_url + "/")
+        placed_by_page = page.evaluate("(cases) => cases.map((c) => placeLabels(c.boxes, c.widths, c.height, c.line))", cases)
+    finally:
+        page.close()
+    for case, by_page in zip(cases, placed_by_page):
+        by_python = place_labels(case["boxes"], case["widths"], case["height"], case["line"])
+        assert [(p.x, p.y, p.width) for p in by_python] == [(p["x"], p["y"], p["w"]) for p in by_page], case

@@ -41,7 +41,15 @@ class InvalidBoxes(FacingError):
 
 
 class InvalidRequest(FacingError):
+    """The body is not what the route takes (not JSON, a broken form, a missing field)."""
+
     code = "invalid_request"
+
+
+class InvalidParameter(FacingError):
+    """A query or path parameter the route does not have, or one whose value is refused."""
+
+    code = "invalid_parameter"
 
 
 class NotFound(FacingError):

@@ -6,11 +6,9 @@ import ctypes
 import sys
 
 import uvicorn
-from pydantic import ValidationError
 
 from facing.core.classifier import ModelLoadError, OrientationClassifier
-from facing.core.errors import validation_message
-from facing.service.config.settings import Settings, load_settings
+from facing.service.config.settings import SETTINGS_ERRORS, Settings, load_settings, settings_problem
 from facing.service.foxglove.view import FoxgloveView
 from facing.service.frames.networks import detectors_for
 from facing.service.serving.http.app import create_app
@@ -37,8 +35,8 @@ def bound_the_heap() -> None:
 def main(argv: list[str] | None = None) -> int:
     try:
         settings: Settings = load_settings(argv)
-    except ValidationError as exc:
-        print(f"facing: bad settings: {validation_message(exc.errors(), 'settings')}", file=sys.stderr)
+    except SETTINGS_ERRORS as exc:  # a value refused, JSON that does not parse, a variable renamed: one line each
+        print(f"facing: bad settings: {settings_problem(exc)}", file=sys.stderr)
         return 2
     configure_logging(settings.server.log_level, settings.server.log_format)
     bound_the_heap()

@@ -2,8 +2,20 @@ from __future__ import annotations
 
 import pytest
 from pydantic import ValidationError
+from pydantic_settings import SettingsError as PydanticSettingsError
 
-from facing.service.config.settings import PAPER_PRESET, PRESETS, RENAMED, ROBOT_PRESET, Settings, environment, load_settings
+from facing.service.config.settings import (
+    PAPER_PRESET,
+    PRESETS,
+    RENAMED,
+    ROBOT_PRESET,
+    Settings,
+    env_name,
+    environment,
+    load_settings,
+    settings_problem,
+)
+from facing.service.config.settings_doc import rows
 from facing.service.perception.bundled import BUNDLED_MODEL
 from facing.service.perception.detectors.hog import DETECTOR as HOG
 
@@ -75,11 +87,27 @@ def test_the_clients_old_server_variable_is_told_apart_from_the_server_group(mon
 
 
 def test_every_old_name_points_at_a_setting_that_exists() -> None:
-    settings = load_settings([])
-    for new in RENAMED.values():
-        group: object = settings
-        for part in new.split("."):
-            group = getattr(group, part)  # raises for a path that is not there
+    paths = {row.path for row in rows(Settings)}
+    variables = {row.variable for row in rows(Settings)}
+    assert len(RENAMED) > 30
+    pointing_nowhere = [f"{old} → {new}" for old, new in RENAMED.items() if new not in paths or env_name(new) not in variables]
+    assert not pointing_nowhere, pointing_nowhere
+
+
+def test_a_broken_json_value_is_said_to_be_broken_json_not_a_wrong_type(monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(ValidationError) as flag:
+        load_settings(["--planner.camera", '{"fx": 667'])
+    assert settings_problem(flag.value) == "planner.camera: not valid JSON (Expecting ',' delimiter: line 1 column 11 (char 10))"
+    with pytest.raises(PydanticSettingsError) as group:
+        load_settings(["--planner", '{"robot_radius_m": 0.4'])
+    assert settings_problem(group.value).startswith("planner: not valid JSON (") and "as a flag gives it" in settings_problem(group.value)
+    with pytest.raises(ValidationError) as wrong:  # JSON that parses but is not a camera: pydantic's own words
+        load_settings(["--planner.camera", '{"fx": 667}'])
+    assert "planner.camera.fy: Field required" in settings_problem(wrong.value)
+    monkeypatch.setenv("FACING_SERVER", "{port: 9000}")
+    with pytest.raises(PydanticSettingsError) as variable:
+        load_settings([])
+    assert "server: not valid JSON" in settings_problem(variable.value) and "FACING_* variable" in settings_problem(variable.value)
 
 
 def test_changed_rechecks_and_leaves_the_original_alone() -> None:

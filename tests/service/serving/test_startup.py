@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -10,8 +11,15 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[3]
 
 
-def run_service(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "facing.service", *args], cwd=REPO, capture_output=True, text=True, timeout=60)
+def run_service(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "facing.service", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, **(env or {})},
+    )
 
 
 def test_a_missing_model_stops_the_start_with_a_clear_message(tmp_path: Path) -> None:
@@ -28,9 +36,16 @@ def test_a_corrupt_model_stops_the_start_with_a_clear_message(tmp_path: Path) ->
     assert "cannot load ONNX model" in result.stderr and "Traceback" not in result.stderr
 
 
-def test_bad_settings_stop_the_start(tmp_path: Path) -> None:
-    result = run_service("--server.port", "not-a-port")
-    assert result.returncode != 0 and "port" in result.stderr.lower()
+def test_bad_settings_stop_the_start_with_one_line_and_exit_code_2(tmp_path: Path) -> None:
+    for args, env, said in (
+        (["--server.port", "not-a-port"], {}, "facing: bad settings: server.port: Input should be a valid integer"),
+        (["--planner.camera", '{"fx": 667'], {}, "facing: bad settings: planner.camera: not valid JSON (Expecting ',' delimiter"),
+        ([], {"FACING_DETECTOR": "hog"}, "facing: bad settings: settings were renamed when they were nested: FACING_DETECTOR is now"),
+        ([], {"FACING_LIMITS": "{max_boxes: 3}"}, "facing: bad settings: limits: not valid JSON"),
+    ):
+        result = run_service(*args, env=env)
+        assert result.returncode == 2, (args, env, result.stderr)
+        assert result.stderr.startswith(said) and result.stderr.count("\n") == 1, result.stderr  # one line, no traceback
 
 
 def imported_after(statement: str) -> set[str]:

@@ -13,13 +13,16 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal, Self
 
-from pydantic import BaseModel, Field, SecretStr, field_validator, model_validator
+from pydantic import BaseModel, Field, SecretStr, ValidationError, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+from pydantic_settings import SettingsError as PydanticSettingsError
 
+from facing.core.errors import validation_message
 from facing.core.geometry import CameraModel
 from facing.core.onnx_sessions import OnnxOptions, ProviderName
 from facing.core.paths import ExistingDir, ExistingFile
@@ -313,9 +316,44 @@ def renamed_variables(environ: Mapping[str, str]) -> list[str]:
     return stale
 
 
+class RenamedSettings(ValueError):
+    """Variables still set by the flat names settings had before they were nested."""
+
+
 def load_settings(argv: list[str] | None = None) -> Settings:
-    """Settings from ``argv`` flags (``--server.model-path``, …) over ``FACING_*`` variables."""
+    """Settings from ``argv`` flags (``--server.model-path``, …) over ``FACING_*`` variables.
+
+    Raises ``RenamedSettings``, pydantic's ``ValidationError`` or pydantic-settings' ``SettingsError``
+    (all ``ValueError``): ``settings_problem`` says any of them in one line."""
     stale = renamed_variables(os.environ)
     if stale:
-        raise ValueError("settings were renamed when they were nested: " + "; ".join(stale))
+        raise RenamedSettings("settings were renamed when they were nested: " + "; ".join(stale))
     return Settings(_cli_parse_args=argv if argv is not None else True)
+
+
+# What loading the settings raises for settings that cannot be used (``settings_problem`` says each in one line).
+SETTINGS_ERRORS = (ValidationError, PydanticSettingsError, RenamedSettings)
+
+
+def broken_json(value: Any) -> str | None:
+    """Why ``value`` is not the JSON it was meant to be, where it is a string that starts like JSON and does not parse."""
+    if not isinstance(value, str) or not value.lstrip().startswith(("{", "[")):
+        return None
+    try:
+        json.loads(value)
+    except json.JSONDecodeError as exc:
+        return f"not valid JSON ({exc})"
+    return None
+
+
+def settings_problem(exc: ValueError) -> str:
+    """What is wrong with the settings, in one line: each field with what it must be, and a value
+    meant as JSON that does not parse said to be broken JSON (not "not a dictionary")."""
+    if isinstance(exc, ValidationError):
+        problems = [{**p, "msg": broken_json(p.get("input")) or p["msg"]} for p in exc.errors(include_url=False)]
+        return validation_message(problems, "settings")
+    if isinstance(exc, PydanticSettingsError) and isinstance(exc.__cause__, json.JSONDecodeError):
+        field = re.search(r'field "([^"]+)"', str(exc))
+        where = "a flag" if "Cli" in str(exc) else "a FACING_* variable"
+        return f"{field.group(1) if field else 'a group'}: not valid JSON ({exc.__cause__}), as {where} gives it"
+    return str(exc)

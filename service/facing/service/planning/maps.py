@@ -15,7 +15,7 @@ MAP_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
 
 def check_map_id(map_id: str) -> None:
     if not re.fullmatch(MAP_ID_PATTERN, map_id):
-        raise errors.InvalidRequest("a map id is 1–64 letters, digits, '.', '_' or '-'")
+        raise errors.InvalidParameter("a map id is 1–64 letters, digits, '.', '_' or '-'")
 
 
 @dataclass

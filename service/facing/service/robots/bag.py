@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 from facing.core.errors import FacingError, validation_message
 from facing.core.geometry import CameraModel
-from facing.service.config.settings import FoxgloveSettings, load_settings
+from facing.service.config.settings import SETTINGS_ERRORS, FoxgloveSettings, load_settings, settings_problem
 from facing.service.foxglove.view import FoxgloveView
 from facing.service.frames.networks import Networks
 from facing.service.frames.stream import FrameAnswer, StreamChange, StreamFrames
@@ -207,6 +207,9 @@ def main(argv: list[str] | None = None) -> int:
             foxglove=foxglove,
             realtime=args.realtime,
         )
+    except SETTINGS_ERRORS as exc:
+        print(f"facing bag: bad settings: {settings_problem(exc)}", file=sys.stderr)
+        return 2
     except (FacingError, OSError) as exc:
         print(f"facing bag: {exc}", file=sys.stderr)
         return 2

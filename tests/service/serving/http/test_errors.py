@@ -35,4 +35,4 @@ def test_body_errors_are_400_and_query_errors_422() -> None:
     )
     assert body.status_code == 400 and b'"robot: Field required"' in body.body
     query = anyio.run(validation_error, None, RequestValidationError([{"type": "int_parsing", "loc": ("query", "n"), "msg": "bad"}]))
-    assert query.status_code == 422 and b"invalid_request" in query.body
+    assert query.status_code == 422 and b"invalid_parameter" in query.body

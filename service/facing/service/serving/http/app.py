@@ -6,9 +6,11 @@ import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import Any
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.openapi.utils import get_openapi
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
 from fastapi_offline import FastAPIOffline
@@ -31,6 +33,25 @@ log = logging.getLogger("facing")
 
 STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
 DOCS_ASSETS = "/static/docs"  # Swagger UI's scripts and styles, served from the package
+
+
+def openapi_with_error_bodies(app: FastAPI) -> dict[str, Any]:
+    """The app's OpenAPI schema with a 422 on every route, as the ``ErrorOut`` body it is: every route
+    refuses a parameter it does not read (``deps.known_parameters_only``), and FastAPI documents its
+    own validation shape (``HTTPValidationError``), which this app never sends (``http/errors.py``)."""
+    if app.openapi_schema is None:
+        schema = get_openapi(title=app.title, version=app.version, summary=app.summary, routes=app.routes)
+        error_out = {"$ref": "#/components/schemas/ErrorOut"}
+        for methods in schema["paths"].values():
+            for spec in methods.values():
+                spec.setdefault("responses", {})["422"] = {
+                    "description": "Unprocessable Entity: a parameter the route does not read, or a value it refuses",
+                    "content": {"application/json": {"schema": error_out}},
+                }
+        for name in ("HTTPValidationError", "ValidationError"):
+            schema.get("components", {}).get("schemas", {}).pop(name, None)
+        app.openapi_schema = schema
+    return app.openapi_schema
 
 
 def create_app(
@@ -81,6 +102,8 @@ def create_app(
     for module in (health, frames, crops, plan, map_routes, stream):
         app.include_router(module.router)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+    app.openapi = lambda: openapi_with_error_bodies(app)  # type: ignore[method-assign]
 
     @app.get("/", include_in_schema=False)
     async def page() -> FileResponse:

@@ -6,6 +6,7 @@ from collections.abc import Collection
 from typing import Annotated
 
 from fastapi import Depends, Request
+from fastapi.dependencies.models import Dependant
 from starlette.requests import HTTPConnection
 
 from facing.core import errors
@@ -27,6 +28,33 @@ def get_metrics(request: HTTPConnection) -> Metrics:
     return metrics
 
 
+def query_names(dependant: Dependant) -> set[str]:
+    """The query parameters a route reads, its dependencies' included, by the names clients give."""
+    names = {param.alias for param in dependant.query_params}
+    for dependency in dependant.dependencies:
+        names |= query_names(dependency)
+    return names
+
+
+def known_parameters_only(request: Request) -> None:
+    """A query parameter the route does not read is refused, naming the ones it reads: a misspelt
+    ``boxs`` must not silently run the detector on the whole frame. ``access_token`` is the key's
+    (``middleware.authorised``)."""
+    route = request.scope.get("route")
+    dependant = getattr(route, "dependant", None)
+    if dependant is None:
+        return
+    known = query_names(dependant) | {"access_token"}
+    unknown = sorted(set(request.query_params) - known)
+    if unknown:
+        takes = ", ".join(sorted(known - {"access_token"})) or "none"
+        raise errors.InvalidParameter(
+            f"unknown query parameter{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}: "
+            f"{request.method} {route.path} takes {takes}"  # type: ignore[union-attr]
+        )
+
+
+KnownParametersOnly = Depends(known_parameters_only)
 RuntimeDep = Annotated[Runtime, Depends(get_runtime)]
 MetricsDep = Annotated[Metrics, Depends(get_metrics)]
 

@@ -22,6 +22,7 @@ STATUS_OF: dict[type[errors.FacingError], int] = {
     errors.EmptyBody: 400,
     errors.InvalidImage: 400,
     errors.InvalidRequest: 400,
+    errors.InvalidParameter: 422,
     errors.UnsupportedMediaType: 415,
     errors.PayloadTooLarge: 413,
     errors.ImageTooLarge: 413,
@@ -59,7 +60,7 @@ async def validation_error(_: Request, exc: RequestValidationError) -> JSONRespo
     problems = exc.errors()
     if problems and all(tuple(p["loc"])[:1] == ("body",) for p in problems):
         return facing_response(body_error(problems))
-    return error_response(422, "invalid_request", errors.validation_message(problems, "request"))
+    return facing_response(errors.InvalidParameter(errors.validation_message(problems, "request")))
 
 
 def unreadable_body(exc: StarletteHTTPException) -> errors.FacingError | None:

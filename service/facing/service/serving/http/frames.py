@@ -15,11 +15,11 @@ from facing.core.geometry import CameraModel
 from facing.service.frames.perceiver import Surroundings
 from facing.service.perception.imaging import IMAGE_TYPES, decode_image
 from facing.service.perception.pipeline import KnownBoxes
-from facing.service.serving.http.deps import Accepts, MetricsDep, RuntimeDep
+from facing.service.serving.http.deps import Accepts, KnownParametersOnly, MetricsDep, RuntimeDep
 from facing.service.serving.plan_schemas import RobotPoseIn
 from facing.service.serving.schemas import FrameOut, error_responses
 
-router = APIRouter(tags=["orientation"])
+router = APIRouter(tags=["orientation"], dependencies=[KnownParametersOnly])
 
 MULTIPART = "multipart/form-data"
 frame_media = Accepts(
@@ -38,14 +38,14 @@ def parse_camera(text: str) -> CameraModel:
         return CameraModel.model_validate_json(text)
     except ValidationError as exc:
         problems = errors.validation_message(exc.errors(), "camera")
-        raise errors.InvalidRequest(f"camera must be a JSON object with fx, fy, cx, cy, height_m and pitch_rad: {problems}") from exc
+        raise errors.InvalidParameter(f"camera must be a JSON object with fx, fy, cx, cy, height_m and pitch_rad: {problems}") from exc
 
 
 def parse_robot(text: str) -> RobotPoseIn:
     try:
         return RobotPoseIn.model_validate_json(text)
     except ValidationError as exc:
-        raise errors.InvalidRequest(
+        raise errors.InvalidParameter(
             f"robot must be a JSON object with x, y and yaw (map frame): {errors.validation_message(exc.errors(), 'robot')}"
         ) from exc
 

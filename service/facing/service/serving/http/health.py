@@ -6,10 +6,10 @@ from fastapi import APIRouter, Response
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from facing.core import errors
-from facing.service.serving.http.deps import MetricsDep, RuntimeDep
+from facing.service.serving.http.deps import KnownParametersOnly, MetricsDep, RuntimeDep
 from facing.service.serving.schemas import ModelOut, ServingOut, StatusOut, error_responses
 
-router = APIRouter()
+router = APIRouter(dependencies=[KnownParametersOnly])
 
 
 @router.get("/healthz", response_model=StatusOut, tags=["health"])

@@ -13,11 +13,11 @@ from facing.core import errors
 from facing.service.planning.grid import MapError, OccupancyGrid, grid_from_map_server, grid_from_message, map_picture
 from facing.service.planning.maps import check_map_id
 from facing.service.planning.plan_image import encode_png
-from facing.service.serving.http.deps import Accepts, RuntimeDep
+from facing.service.serving.http.deps import Accepts, KnownParametersOnly, RuntimeDep
 from facing.service.serving.plan_schemas import MapIn, MapOut
 from facing.service.serving.schemas import error_responses
 
-router = APIRouter(tags=["planning"])
+router = APIRouter(tags=["planning"], dependencies=[KnownParametersOnly])
 
 MULTIPART = "multipart/form-data"
 map_media = Accepts(

@@ -15,12 +15,12 @@ from facing.service.planning.maps import MapStore
 from facing.service.planning.plan_image import draw_plan
 from facing.service.planning.planner import Plan, Pose2D, facing_from_observation, plan
 from facing.service.planning.second_look import Sighting, fuse_sightings, second_viewpoint
-from facing.service.serving.http.deps import RuntimeDep
+from facing.service.serving.http.deps import KnownParametersOnly, RuntimeDep
 from facing.service.serving.plan_schemas import PersonPoseIn, PlanIn, PlanOut
 from facing.service.serving.schemas import error_responses
 
 # A body without a Content-Type is read as JSON all the same.
-router = APIRouter(tags=["planning"], strict_content_type=False)
+router = APIRouter(tags=["planning"], strict_content_type=False, dependencies=[KnownParametersOnly])
 PLAN_ERRORS = error_responses(400, 404, 413, 422)
 
 

@@ -6,7 +6,7 @@ from typing import Any
 
 from fastapi import APIRouter, WebSocket
 
-from facing.service.serving.http.deps import MetricsDep, RuntimeDep
+from facing.service.serving.http.deps import KnownParametersOnly, MetricsDep, RuntimeDep
 from facing.service.serving.http.middleware import authorised
 from facing.service.serving.protocol import protocol_schema
 from facing.service.serving.stream import StreamSession
@@ -33,7 +33,11 @@ async def stream(websocket: WebSocket, runtime: RuntimeDep, metrics: MetricsDep)
         metrics.active_streams.dec()
 
 
-@router.get("/v1/stream/schema", summary="The messages of WS /v1/stream, as JSON Schema (described in docs/stream-protocol.md)")
+@router.get(
+    "/v1/stream/schema",
+    dependencies=[KnownParametersOnly],
+    summary="The messages of WS /v1/stream, as JSON Schema (described in docs/stream-protocol.md)",
+)
 async def stream_schema() -> dict[str, Any]:
     """Every message a client sends on ``/v1/stream`` (frame headers, config) and the server
     answers (config acknowledgements, results, errors); docs/stream-protocol.md says what they mean."""

@@ -78,7 +78,8 @@ function drawSkeleton(keypoints, sx, sy, colour) {
 
 // Labels: above each box where that row is free, else the nearest free row above or below, so that
 // neighbours' labels never print over each other; the tallest (nearest) keep the place above their box.
-// The Foxglove view places its labels the same way (foxglove/scene.py, place_labels).
+// The one layout: facing.client.labels.place_labels is the same in Python, for the client's drawings and the
+// Foxglove view (tests/e2e/test_page.py keeps the two equal).
 function placeLabels(boxes, widths, height, line) {
   const order = boxes.map((_, i) => i).sort((a, b) => boxes[b][3] - boxes[a][3]);
   const placed = new Array(boxes.length);
