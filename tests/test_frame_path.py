@@ -123,7 +123,8 @@ def traced_stays() -> list[str]:
     runtime = build_runtime(load_settings([]))
     session = StreamSession(None, runtime, Metrics())  # type: ignore[arg-type]  # process() never touches the socket
     camera = CameraModel(fx=800.0, fy=800.0, cx=384.0, cy=288.0, height_m=7.0, pitch_rad=0.6)
-    session.frames.configure(StreamChange(camera=camera, robot=Pose2D(0.0, 0.0, 0.0)))
+    # Detection on every frame: the path of a whole frame, whatever the machine's speed makes of the budget.
+    session.frames.configure(StreamChange(camera=camera, robot=Pose2D(0.0, 0.0, 0.0), detect_every=1))
     frames = [encode(frame_rgb(n)) for n in (100, 101)]
     session.process(PendingFrame(frames[0], 0, time.monotonic(), 0.0))  # the tracks start, the networks are warm
     with calls_recorded() as events:

@@ -206,3 +206,10 @@ def test_serving_holds_at_most_two_fifths_of_the_service() -> None:
     assert {"serving", "frames", "perception", "tracking", "planning", "robots", "foxglove", "config"} <= set(lines)
     share = lines["serving"] / sum(lines.values())
     assert share <= 0.40, f"serving is {share:.0%} of the service's lines: {lines}"
+
+
+def test_the_stream_session_keeps_to_the_sockets_concerns() -> None:
+    """Issue 34: the session reads and writes the socket; the frames' logic is the frame path's room."""
+    path = module_files()["facing.service.serving.stream"]
+    (session,) = [n for n in ast.parse(path.read_text()).body if isinstance(n, ast.ClassDef) and n.name == "StreamSession"]
+    assert session.end_lineno is not None and session.end_lineno - session.lineno + 1 < 120

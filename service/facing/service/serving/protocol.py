@@ -210,6 +210,10 @@ class StreamError(BaseModel):
     frame_id: int | None = Field(description="the refused frame's id; null for a control message or a failure outside a frame")
     error: ErrorBody
 
+    @classmethod
+    def of(cls, code: str, message: str, frame_id: int | None = None) -> StreamError:
+        return cls(frame_id=frame_id, error=ErrorBody(code=code, message=message))
+
 
 class StreamResult(BaseModel):
     """The answer to one processed frame."""
