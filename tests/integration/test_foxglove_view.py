@@ -95,7 +95,9 @@ def check_view(messages: list[Received], answers: list[dict[str, Any]]) -> None:
         nearest = min(placed, key=lambda p: p["position"]["range_m"])
         goal = by_time(messages, f"{PREFIX}/goal")[at]
         assert goal.frame_id == "map"
-        assert math.isclose(goal.pose.position.x, nearest["goal"]["x"]) and math.isclose(goal.pose.position.y, nearest["goal"]["y"])
+        # The view publishes the planner's goal as it is; the JSON answer rounds it to 0.1 mm.
+        assert math.isclose(goal.pose.position.x, nearest["goal"]["x"], abs_tol=5e-5)
+        assert math.isclose(goal.pose.position.y, nearest["goal"]["y"], abs_tol=5e-5)
         arrow = next(e for e in scene.entities if e.id == f"person-{nearest['track_id']}").arrows[0]
         c, s = math.cos(ROBOT["yaw"]), math.sin(ROBOT["yaw"])
         x, y = nearest["position"]["x"], nearest["position"]["y"]

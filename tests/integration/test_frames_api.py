@@ -248,6 +248,6 @@ def test_goals_come_with_a_camera_model_and_the_robot_pose(http: httpx.Client, j
         second = person["second_look"]
         assert np.hypot(second["x"] - position["x"], second["y"] - position["y"]) == pytest.approx(position["range_m"], abs=0.01)
     bad = http.post("/v1/frames", params={"robot": "{]"}, content=jpeg, headers={"Content-Type": "image/jpeg"})
-    assert bad.status_code == 400 and "robot" in bad.json()["error"]["message"]
+    assert bad.status_code == 422 and bad.json()["error"]["code"] == "invalid_parameter" and "robot" in bad.json()["error"]["message"]
     missing = http.post("/v1/frames", params={"robot": robot, "map_id": "nowhere"}, content=jpeg, headers={"Content-Type": "image/jpeg"})
     assert missing.status_code == 404

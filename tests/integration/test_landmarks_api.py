@@ -105,17 +105,18 @@ def test_a_stream_short_of_budget_reads_one_person_a_frame_in_turn(landmark_serv
 
 
 def test_a_tight_budget_with_movenet_detects_the_whole_frame_every_few_frames_not_strips(landmark_server: str, video_path: Path) -> None:
-    # MoveNet scales any input to its own size, so a strip would cost it what the frame does.
+    # MoveNet scales any input to its own size, so a strip would cost it what the frame does. A 1 ms
+    # budget is less than half of a whole frame's detection on any machine: the whole frame every third frame.
     answers = []
     with connect(landmark_server.replace("http://", "ws://") + "/v1/stream", max_size=None) as ws:
-        ws.send(json.dumps({"type": "config", "budget_ms": 30}))
+        ws.send(json.dumps({"type": "config", "budget_ms": 1}))
         json.loads(ws.recv(timeout=30))
         for frame in range(100, 108):
             ws.send(encode(frame_rgb(frame)))
             answers.append(json.loads(ws.recv(timeout=30)))
     detections = [a["detection"] for a in answers]
     assert not any(d.startswith("strip") for d in detections), detections
-    assert detections[0] == "full" and "none" in detections[1:] and "full" in detections[1:], detections
+    assert detections == ["full", "none", "none", "full", "none", "none", "full", "none"], detections
     assert answers[0]["persons"]
     for before, after in zip(answers, answers[1:]):
         if after["detection"] == "none":  # the tracks carry the people between detections

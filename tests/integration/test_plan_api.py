@@ -157,7 +157,7 @@ def test_non_json_nan_and_bad_ids_are_refused(http: httpx.Client) -> None:
     assert http.post("/v1/plan", content=b"{not json", headers={"Content-Type": "application/json"}).status_code == 400
     nan = b'{"person": {"x": NaN, "y": 0, "facing_yaw": 0}, "robot": {"x": 0, "y": 0}}'
     assert http.post("/v1/plan", content=nan, headers={"Content-Type": "application/json"}).status_code == 400
-    assert http.put("/v1/maps/bad%20id", json=walled_map()).status_code == 400
+    assert http.put("/v1/maps/bad%20id", json=walled_map()).status_code == 422  # a path parameter refused: invalid_parameter
     assert http.put("/v1/maps/x", content=b"abc", headers={"Content-Type": "text/plain"}).status_code == 415
     assert http.get("/healthz").status_code == 200
 

@@ -72,10 +72,10 @@ def server() -> Iterator[tuple[str, int]]:
         # Detection on every 30th frame: tracks are carried on their predicted boxes for 29 frames,
         # and walkers drift out of the view. Before the fix this killed the stream at frame 46.
         (None, 400, {"detect_every": 30}),
-        # Budgets under twice HOG's cost of a whole frame: the stream detects in strips and carries
-        # the other tracks on predicted boxes, the path on which a box first left the frame.
-        (None, 400, {"budget_ms": 40.0, "detector": "hog"}),
-        ((1280, 720), 250, {"budget_ms": 100.0, "detector": "hog"}),
+        # A budget under twice HOG's cost of a whole frame on any machine: the stream detects in
+        # strips and carries the other tracks on predicted boxes, the path on which a box first left the frame.
+        (None, 400, {"budget_ms": 1.0, "detector": "hog"}),
+        ((1280, 720), 250, {"budget_ms": 1.0, "detector": "hog"}),
     ],
     ids=["768x576", "768x576-carried", "768x576-strips", "1280x720-strips"],
 )
@@ -152,8 +152,8 @@ def test_a_frame_that_fails_is_answered_with_an_error_and_the_stream_goes_on(fau
     good, bad = encode(frame_rgb()[:480, :640]), encode(frame_rgb()[:481, :640])
     before = internal_errors(faulty_server, "stream")
     with connect(ws_url(faulty_server), max_size=None) as ws:
-        # A budget HOG cannot meet: after the first frame the stream detects in strips, as a busy machine's would.
-        ws.send(json.dumps({"type": "config", "budget_ms": 20}))
+        # A budget HOG cannot meet on any machine: after the first frame the stream detects in strips.
+        ws.send(json.dumps({"type": "config", "budget_ms": 1}))
         assert json.loads(ws.recv(timeout=30))["type"] == "config"
         answers = replay(ws, (good, bad, good, bad, bad, good))
     assert [a["frame_id"] for a in answers] == list(range(6))
@@ -189,7 +189,7 @@ def test_a_stream_is_closed_with_a_code_when_the_server_shuts_down() -> None:
         stop(process)
 
 
-# The README's memory bound ("Limits"): above the idle server, each frame in flight costs at most
+# The memory bound of docs/limits.md: above the idle server, each frame in flight costs at most
 # FRAME_MIB at the largest image accepted, and each open connection at most three copies of its body.
 FRAME_MIB = 150
 
@@ -216,6 +216,8 @@ def test_the_largest_requests_at_once_stay_under_the_memory_bound_the_readme_sta
             with ThreadPoolExecutor(connections) as pool:
                 codes = list(pool.map(post, range(connections)))
             assert set(codes) <= {200, 503}, codes  # 503: uvicorn's answer past max_connections
+            # The bound is tested on frames that ran: at least as many as the server analyses at once.
+            assert codes.count(200) >= load_settings([]).limits.max_concurrent_frames, codes
             marks.append(rss_mib(process.pid, "VmHWM") - idle)
     finally:
         stop(process)
@@ -223,4 +225,4 @@ def test_the_largest_requests_at_once_stay_under_the_memory_bound_the_readme_sta
     bound = frames_at_once * FRAME_MIB + connections * 3 * max(len(b) for b, _ in bodies) / 2**20
     # Which frames overlap at the peak is the scheduler's choice, so one burst's mark moves by up to a
     # frame (396 then 557 MiB once in CI); the bound is what holds.
-    assert max(marks) <= bound, f"{marks} MiB above idle; the README's bound is {bound:.0f} MiB"
+    assert max(marks) <= bound, f"{marks} MiB above idle; the limits page's bound is {bound:.0f} MiB"

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import time
+from collections.abc import Iterator
 
 import httpx
 import pytest
@@ -13,6 +15,7 @@ from websockets.sync.client import connect
 
 from facing.service.config.settings import Settings
 from tests.frames import encode, frame_rgb, gt_boxes
+from tests.geometry import angle_between, foot_on_floor, in_map
 from tests.integration.conftest import start_server, stop, wait_ready
 
 pytestmark = pytest.mark.slow
@@ -52,16 +55,25 @@ def test_a_stream_answers_frames_in_order_with_tracks(server_url: str, video_pat
     assert ids[0] & ids[-1]
 
 
-def test_frames_sent_faster_than_processed_are_dropped_latest_wins(server_url: str, video_path: object) -> None:
-    burst = frames(video_path, 2) * 6  # 12 frames at 20 per second
-    with connect(ws_url(server_url), max_size=None) as ws:
-        # The Haar cascade on every whole frame takes about 110 ms, twice the frames' spacing, so
-        # frames must be dropped however lightly the machine is loaded (HOG, at 56 ms, may keep up).
-        ws.send(json.dumps({"type": "config", "detector": "haar", "detect_every": 1}))
-        assert receive_json(ws)["detector"] == "haar"
+@pytest.fixture(scope="module")
+def unlimited_server() -> Iterator[str]:
+    """A server whose rate limit lets a burst of frames through, so that what drops them is the one waiting slot alone."""
+    process, url = start_server(["--stream.max-burst", "100", "--stream.max-fps", "1000"])
+    try:
+        wait_ready(process, url)
+        yield url
+    finally:
+        stop(process)
+
+
+def test_frames_sent_faster_than_processed_are_dropped_latest_wins(unlimited_server: str, video_path: object) -> None:
+    burst = frames(video_path, 2) * 6
+    with connect(ws_url(unlimited_server), max_size=None) as ws:
+        # Twelve frames sent back to back arrive within a millisecond or two on loopback; decoding and
+        # detecting one takes longer than that on any machine, so while the first is processed the
+        # others replace each other in the one waiting slot.
         for jpeg in burst:
             ws.send(jpeg)
-            time.sleep(0.05)
         answers = []
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
@@ -69,7 +81,7 @@ def test_frames_sent_faster_than_processed_are_dropped_latest_wins(server_url: s
             if answers[-1]["processed"] + answers[-1]["dropped"] == 12:  # type: ignore[operator]
                 break
     last = answers[-1]
-    assert last["received"] == 12 and last["dropped"] > 0 and last["rate_limited"] == 0
+    assert last["received"] == 12 and last["dropped"] >= 6 and last["rate_limited"] == 0
     assert answers[-1]["frame_id"] == 11  # the newest frame is always processed
     assert [a["frame_id"] for a in answers] == sorted(a["frame_id"] for a in answers)  # type: ignore[type-var]
 
@@ -213,10 +225,14 @@ def test_a_camera_model_gives_floor_positions(http: httpx.Client, video_path: ob
     assert located.status_code == 200, located.text
     for person in located.json()["persons"]:
         position = person["position"]
-        assert position["frame_id"] == "base_link" and 0 < position["x"] < 100 and position["range_m"] > 0
-        assert -3.1416 <= position["facing_yaw"] <= 3.1416
+        x, y = foot_on_floor(CAMERA, person["box"])  # type: ignore[misc]
+        assert position["frame_id"] == "base_link"
+        assert (position["x"], position["y"], position["range_m"]) == pytest.approx((x, y, math.hypot(x, y)), abs=2e-3)
+        # docs/orientation.md: the facing yaw is the bearing from the person to the camera plus θ.
+        facing = math.atan2(-y, -x) + math.radians(person["orientation"]["continuous_deg"])
+        assert angle_between(position["facing_yaw"], facing) < 1e-3
     bad = http.post("/v1/frames", params={"camera": '{"fx": 1}'}, content=jpeg, headers={"Content-Type": "image/jpeg"})
-    assert bad.status_code == 400 and "camera" in bad.json()["error"]["message"]
+    assert bad.status_code == 422 and bad.json()["error"]["code"] == "invalid_parameter" and "camera" in bad.json()["error"]["message"]
 
 
 def test_a_stream_with_a_camera_model_gives_floor_positions(server_url: str, video_path: object) -> None:
@@ -225,7 +241,10 @@ def test_a_stream_with_a_camera_model_gives_floor_positions(server_url: str, vid
         assert receive_json(ws)["camera"]["height_m"] == 7.0  # type: ignore[index]
         ws.send(frames(video_path, 1)[0])
         answer = receive_json(ws)
-    assert answer["persons"] and all(p["position"] is not None for p in answer["persons"])  # type: ignore[attr-defined]
+    assert answer["persons"]
+    for person in answer["persons"]:  # type: ignore[attr-defined]
+        x, y = foot_on_floor(CAMERA, person["box"])  # type: ignore[misc]
+        assert (person["position"]["x"], person["position"]["y"]) == pytest.approx((x, y), abs=2e-3)
 
 
 def test_a_stream_can_switch_to_the_haar_detector(server_url: str, video_path: object) -> None:
@@ -280,12 +299,23 @@ def test_with_a_camera_and_the_robot_pose_every_located_person_gets_a_goal(serve
     located = [p for p in answer["persons"] if p["position"] is not None]  # type: ignore[attr-defined]
     assert located and all(p["goal"]["frame_id"] == "map" for p in located)
     assert all(p["goal"]["observed_class"] in (0, 1, 7) for p in located)  # open floor: a frontal view is always free
+    robot = {"x": 1.0, "y": 2.0, "yaw": 0.5}
+    for person in located:
+        # The robot's pose puts the person in the map; the goal is a ring's radius from them there,
+        # looking at them, on the side they face.
+        px, py = in_map(robot, person["position"]["x"], person["position"]["y"])
+        goal = person["goal"]
+        assert math.hypot(goal["x"] - px, goal["y"] - py) == pytest.approx(goal["ring_m"], abs=2e-3)
+        assert angle_between(goal["yaw"], math.atan2(py - goal["y"], px - goal["x"])) < 2e-3
+        facing_in_map = person["position"]["facing_yaw"] + robot["yaw"]
+        assert angle_between(math.atan2(goal["y"] - py, goal["x"] - px), facing_in_map) <= math.radians(67.5)
 
 
 def test_a_tight_budget_detects_in_strips_and_keeps_the_tracks(server_url: str, video_path: object) -> None:
     with connect(ws_url(server_url), max_size=None) as ws:
-        # HOG, whose cost follows the area it searches: a strip of the frame costs a share of it.
-        ws.send(json.dumps({"type": "config", "budget_ms": 40, "detector": "hog"}))
+        # HOG, whose cost follows the area it searches: a strip of the frame costs a share of it. A 1 ms
+        # budget is less than half of what a whole frame costs on any machine: three strips, in turn.
+        ws.send(json.dumps({"type": "config", "budget_ms": 1, "detector": "hog"}))
         receive_json(ws)
         answers = []
         for jpeg in frames(video_path, 8):

@@ -1,9 +1,10 @@
 """The bag command on a real bag of vtest.avi frames: its output bag read back with rosbags (a
 plain type store, so the bag carries Facing's message definitions) and the mcap reader, against
-what the served path answers for the same frames."""
+values worked out apart: PETS09-S2L1's ground-truth boxes and the pinhole model's floor points."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -15,9 +16,11 @@ from facing.service.config.settings import load_settings
 from facing.service.frames.networks import Networks
 from facing.service.planning.planner import Pose2D
 from facing.service.robots.bag import main, run_bag
-from facing.service.robots.bag_frames import BagError, Intrinsics, read_frames
+from facing.service.robots.bag_frames import BagError, Intrinsics
 from facing.service.robots.camera_bag import video_frames, write_camera_bag
 from tests.foxglove_client import read_recording
+from tests.frames import gt_boxes, iou
+from tests.geometry import angle_between, foot_on_floor, in_map
 
 # PETS's camera looks down from about 7 m; these put the walkers a few metres away, as a robot's would.
 INTRINSICS = Intrinsics(fx=700.0, fy=700.0, cx=384.0, cy=288.0, width=768, height=576)
@@ -38,7 +41,9 @@ def messages_by_topic(bag: Path) -> dict[str, list[object]]:
     return found
 
 
-def test_the_output_bag_holds_what_the_served_path_answers(tmp_path: Path, source: Path, video_path: Path) -> None:
+def test_the_output_bag_holds_the_walkers_where_the_camera_puts_them_and_their_goals(
+    tmp_path: Path, source: Path, video_path: Path
+) -> None:
     done = run_bag(source, tmp_path / "out", camera_height_m=2.0, camera_pitch_rad=0.35, robot=Pose2D(1.0, 2.0, 0.3), progress=False)
     assert done.frames == 6 and done.topic == "/camera/image_raw"
     out = messages_by_topic(tmp_path / "out")
@@ -48,13 +53,25 @@ def test_the_output_bag_holds_what_the_served_path_answers(tmp_path: Path, sourc
         "/facing/markers": 6,
         "/facing/goal": 6,
     }
-    networks = Networks.load(load_settings([]))
-    for sent, frame in zip(out["/facing/persons"], read_frames(source)):
-        served = networks.perceiver.perceive(frame.image).persons  # as POST /v1/frames analyses the bag's frame
+    camera = {"fx": INTRINSICS.fx, "fy": INTRINSICS.fy, "cx": INTRINSICS.cx, "cy": INTRINSICS.cy, "height_m": 2.0, "pitch_rad": 0.35}
+    robot = {"x": 1.0, "y": 2.0, "yaw": 0.3}
+    for index, (sent, goal) in enumerate(zip(out["/facing/persons"], out["/facing/goal"])):
         persons = sent.persons  # type: ignore[attr-defined]
-        assert [list(p.box) for p in persons] == [list(s.person.box) for s in served]
-        assert [p.orientation_class for p in persons] == [s.person.orientation.class_ for s in served]
-        assert all(p.has_position and p.sources for p in persons)
+        boxes = np.array([list(p.box) for p in persons])
+        truth = gt_boxes(index + 1)  # the bag's frame k is PETS09-S2L1's frame k + 1
+        assert len(boxes) == len(truth) and (iou(boxes, truth).max(axis=1) >= 0.5).all()  # the walkers, each found
+        assert all(p.orientation_class in range(8) and p.sources for p in persons)
+        for person in persons:
+            x, y = foot_on_floor(camera, person.box)  # type: ignore[misc]
+            assert person.has_position and (person.pose.position.x, person.pose.position.y) == pytest.approx((x, y), abs=2e-3)
+        # The goal is planned for the nearest person, in the map: a ring's radius from where the
+        # robot's pose puts them, looking at them.
+        nearest = min(persons, key=lambda p: math.hypot(p.pose.position.x, p.pose.position.y))
+        px, py = in_map(robot, nearest.pose.position.x, nearest.pose.position.y)
+        gx, gy = goal.pose.position.x, goal.pose.position.y  # type: ignore[attr-defined]
+        assert 0.5 - 1e-6 <= math.hypot(gx - px, gy - py) <= 2.0 + 1e-6
+        yaw = 2 * math.atan2(goal.pose.orientation.z, goal.pose.orientation.w)  # type: ignore[attr-defined]
+        assert angle_between(yaw, math.atan2(py - gy, px - gx)) < 1e-3
     positions = out["/facing/positions"][0]
     assert positions.header.frame_id == "base_link" and len(positions.poses) == len(out["/facing/persons"][0].persons)  # type: ignore[attr-defined]
     markers = out["/facing/markers"][0].markers  # type: ignore[attr-defined]
