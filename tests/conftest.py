@@ -21,5 +21,5 @@ def pets_dir() -> Path:
 def video_path() -> Path:
     path = default_video_path()
     if not path.is_file():
-        pytest.fail(f"{path} not found: apt-get install -y opencv-doc (the README's test command does it)")
+        pytest.fail(f"{path} not found: apt-get install -y opencv-doc (scripts/test does it)")
     return path

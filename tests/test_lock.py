@@ -15,6 +15,8 @@ from packaging.requirements import Requirement
 from packaging.utils import canonicalize_name
 from packaging.version import Version
 
+from tests.docs import example
+
 REPO = Path(__file__).resolve().parents[1]
 LOCK = REPO / "requirements-lock.txt"
 CUDA_LOCK = ("docker/requirements-cuda.in", "docker/requirements-cuda-lock.txt")  # the CUDA image's, made by scripts/lock too
@@ -115,8 +117,10 @@ def test_the_environment_the_tests_run_in_is_the_lock() -> None:
 
 @pytest.mark.slow
 def test_scripts_lock_remakes_the_committed_lock_from_pyproject(tmp_path: Path) -> None:
-    """The refresh command as the README gives it, in a copy: with no upgrade asked for, it writes
-    the lock that is committed, so the lock is what pyproject.toml says and nothing edited by hand."""
+    """The development page's first lock command as written, in a copy: with no upgrade asked for, it
+    writes the lock that is committed, so the lock is what pyproject.toml says and nothing edited by hand."""
+    command = example("lock").splitlines()[0].split("#")[0].strip()
+    assert command == "scripts/lock"
     for name in ("pyproject.toml", "README.md", "requirements-lock.txt", "scripts/lock", *CUDA_LOCK):
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(REPO / name, tmp_path / name)
@@ -129,7 +133,7 @@ def test_scripts_lock_remakes_the_committed_lock_from_pyproject(tmp_path: Path) 
         )
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "__init__.py").touch()
-    done = subprocess.run(["bash", "scripts/lock"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    done = subprocess.run(["bash", command], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert (tmp_path / "requirements-lock.txt").read_text() == LOCK.read_text()
     assert (tmp_path / CUDA_LOCK[1]).read_text() == (REPO / CUDA_LOCK[1]).read_text()

@@ -32,7 +32,7 @@ spec:
             - name: FACING_STREAM__MAX_STREAMS
               value: "4"
             # ONNX Runtime's threads follow the CPU limit (2): a call alone gets both, calls at once one each.
-            # The memory bound (README, "Limits") within the 1 GiB limit: about 325 MiB idle, 150 MiB
+            # The memory bound (docs/limits.md) within the 1 GiB limit: about 325 MiB idle, 150 MiB
             # per frame in flight, three copies of a body per open connection: 325 + 2 × 150 + 16 × 3 × 4 MiB.
             - name: FACING_LIMITS__MAX_CONCURRENT_FRAMES
               value: "2"

@@ -127,3 +127,16 @@ def test_what_a_real_server_sends_is_a_message_of_the_protocol(server: str) -> N
     assert [r.frame_id for r in results] == [100, 101, 102] and any(r.persons for r in results)
     # With a camera and the robot's pose, floor positions and goals, as the protocol has them.
     assert any(p.position is not None and p.goal is not None for r in results for p in r.persons)
+
+
+def test_the_regeneration_command_the_protocol_page_gives_writes_the_copy_the_client_carries(tmp_path: Path) -> None:
+    import shlex
+    import subprocess
+    import sys
+
+    from tests.docs import REPO, example
+
+    command = example("protocol-schema").strip().replace(".venv/bin/python", shlex.quote(sys.executable))
+    command = command.replace("client/facing/client/stream_protocol.schema.json", str(tmp_path / "schema.json"))
+    subprocess.run(["bash", "-euo", "pipefail", "-c", command], cwd=REPO, check=True, timeout=60)
+    assert (tmp_path / "schema.json").read_text() == SCHEMA_FILE.read_text()

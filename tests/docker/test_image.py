@@ -18,9 +18,9 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests.docs import example, page
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import free_port, is_ready
-from tests.test_readme import README
 
 pytestmark = pytest.mark.slow
 REPO = Path(__file__).resolve().parents[2]
@@ -28,7 +28,7 @@ BASE = "localhost/facing-base:bookworm-venv"
 IMAGE = "localhost/facing:test"
 CA_BUNDLE = "/etc/ssl/certs/ca-certificates.crt"  # HTTPS goes through a re-signing proxy here
 PODMAN = ["podman", "--cgroup-manager=cgroupfs", "--events-backend=file"]
-ROOTFS = "/var/tmp/facing-rootfs"  # where the README makes the base's root file system
+ROOTFS = "/var/tmp/facing-rootfs"  # where the deployment page makes the base's root file system
 
 
 def podman(*args: str, timeout: float = 600, check: bool = True) -> subprocess.CompletedProcess[str]:
@@ -39,19 +39,16 @@ def podman(*args: str, timeout: float = 600, check: bool = True) -> subprocess.C
 
 
 def readme_podman_commands() -> list[str]:
-    """The README's podman block, one command per item (continuation lines joined)."""
-    text = README.read_text()
-    docker = text[text.index("\n## Docker\n") :]
-    block = re.findall(r"```sh\n(.*?)```", docker[: docker.index("\n## ", 10)], re.DOTALL)[1]
-    commands = block.replace("\\\n", " ").splitlines()
+    """The deployment page's podman block, one command per item (continuation lines joined)."""
+    commands = example("podman").replace("\\\n", " ").splitlines()
     return [" ".join(c.split()) for c in commands if c.strip()]
 
 
 def as_written(command: str, *changes: tuple[str, str]) -> str:
     """``command`` with each (old, new) change made; a change that does not apply fails, so the
-    README cannot drift from what runs here."""
+    page cannot drift from what runs here."""
     for old, new in changes:
-        assert old in command, f"the README's command no longer has {old!r}: {command}"
+        assert old in command, f"the deployment page's command no longer has {old!r}: {command}"
         command = command.replace(old, new)
     return command.replace("podman --cgroup-manager=cgroupfs", " ".join(PODMAN))
 
@@ -68,7 +65,7 @@ def test_the_readme_gives_the_four_podman_steps() -> None:
 
 
 def ensure_base() -> None:
-    """The README's first two steps, with the root file system in a temporary folder."""
+    """The deployment page's first two steps, with the root file system in a temporary folder."""
     if podman("image", "exists", BASE, check=False).returncode == 0:
         return
     debootstrap, tar = readme_podman_commands()[:2]
@@ -86,9 +83,9 @@ def wait_ready(url: str, name: str, timeout_s: float = 120.0) -> None:
 
 @pytest.fixture(scope="module")
 def image() -> str:
-    """The README's build step as written, tagged for the test."""
+    """The deployment page's build step as written, tagged for the test."""
     for tool in ("podman", "runc", "debootstrap"):
-        assert shutil.which(tool), f"{tool} is missing: apt-get install -y podman runc debootstrap (the README's test command does it)"
+        assert shutil.which(tool), f"{tool} is missing: apt-get install -y podman runc debootstrap (scripts/test does it)"
     ensure_base()
     build = readme_podman_commands()[2]
     assert f" -v {CA_BUNDLE}:{CA_BUNDLE}:ro " in build  # pip inside trusts what the host trusts, as written
@@ -98,13 +95,13 @@ def image() -> str:
 
 @pytest.fixture
 def container(image: str) -> Iterator[str]:
-    """The README's run step as written, detached, named and on a free loopback port."""
+    """The deployment page's run step as written, detached, named and on a free loopback port."""
     port = free_port()
     name = f"facing-test-{port}"
     run = as_written(
         readme_podman_commands()[3],
         (" run --rm ", f" run -d --name {name} --no-healthcheck -e FACING_SERVER__LOG_FORMAT=json "),
-        (" -p 8000:8000 facing", f" -p 127.0.0.1:{port}:8000 {image}"),
+        (" -p 8001:8000 facing", f" -p 127.0.0.1:{port}:8000 {image}"),
     )
     try:
         sh(run, timeout=120)
@@ -124,3 +121,14 @@ def test_the_container_serves_a_frame_and_passes_its_healthcheck(container: str)
     assert podman("exec", name, "id", "-u").stdout.strip() == "10001"
     no_torch = podman("exec", name, "python", "-c", "import importlib.util as u; print(u.find_spec('torch') is None)")
     assert no_torch.stdout.strip() == "True"
+
+
+def test_the_image_is_the_size_the_development_page_states(image: str) -> None:
+    """The page gives the size as `podman images` lists it, with the tolerance this test holds it to."""
+    stated = re.search(
+        r"lists the built image at about ([\d.]+) GB, which\s+`tests/docker/test_image.py` holds within (\d+) %", page("development")
+    )
+    assert stated, "the development page no longer states the image's size"
+    size_gb, tolerance = float(stated.group(1)), int(stated.group(2)) / 100
+    measured = int(podman("image", "inspect", image, "--format", "{{.Size}}").stdout.strip()) / 1e9
+    assert abs(measured - size_gb) <= tolerance * size_gb, f"the image is {measured:.2f} GB; the page says about {size_gb} GB"

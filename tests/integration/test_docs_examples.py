@@ -1,10 +1,10 @@
-"""The README's examples run as written, against a real server on loopback, and answer as it shows."""
+"""The examples of the README and the documentation pages run as written, against real servers on
+loopback, and answer as they show (tests/docs.py: how the pages mark them)."""
 
 from __future__ import annotations
 
 import json
 import math
-import re
 import shlex
 import subprocess
 import sys
@@ -17,26 +17,15 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from websockets.sync.client import connect
 
+from tests.docs import example, example_output
 from tests.foxglove_client import connect_foxglove, read_recording
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import REPO, free_port, stop, wait_ready
-from tests.test_readme import README
 
 pytestmark = pytest.mark.slow
 
 
-def section(heading: str) -> str:
-    text = README.read_text()
-    start = text.index(f"\n## {heading}\n")
-    end = text.find("\n## ", start + 1)
-    return text[start : end if end > 0 else None]
-
-
-def blocks(text: str, language: str) -> list[str]:
-    return re.findall(rf"```{language}\n(.*?)```", text, re.DOTALL)
-
-
-# The README shows the numbers a frame gives, rounded as the server rounds them. The libraries the
+# The pages show the numbers a frame gives, rounded as the server rounds them. The libraries the
 # lock allows may move the last digit (onnxruntime once moved a probability from 0.037958 to
 # 0.037959), so a number agrees within 0.1 % or 1e-4, whichever is larger: far below any change of
 # class, box or angle that a reader would notice, which still fails.
@@ -70,23 +59,21 @@ def test_agreement_allows_the_last_digit_and_nothing_a_reader_would_see() -> Non
 
 
 def run_example(block: str, url: str, cwd: Path) -> str:
-    """A README shell block as a user runs it, against the test's server and this Python."""
+    """A shell example as a user runs it, against the test's server and this Python."""
     script = block.replace("http://127.0.0.1:8000", url).replace(".venv/bin/python", sys.executable)
     done = subprocess.run(["bash", "-euo", "pipefail", "-c", script], cwd=cwd, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, f"{script}\n{done.stderr}"
     return done.stdout
 
 
-def test_the_curl_examples_run_as_written_and_answer_as_the_readme_shows(server_url: str, tmp_path: Path) -> None:
-    text = section("Classify a frame with curl")
-    shell, (sample,) = blocks(text, "sh"), blocks(text, "json")
-    answer = json.loads(run_example(shell[0], server_url, tmp_path))
-    shown = json.loads("\n".join(line for line in sample.splitlines() if line.strip() != "…"))
+def test_the_curl_examples_run_as_written_and_answer_as_the_pages_show(server_url: str, tmp_path: Path) -> None:
+    answer = json.loads(run_example(example("frames-curl"), server_url, tmp_path))
+    shown = json.loads("\n".join(line for line in example_output("frames-curl").splitlines() if line.strip() != "…"))
     # The sample shows some of the persons, every field of each, with the numbers this frame gives.
     assert set(shown) == set(answer) and shown["image"] == answer["image"]
     for person in shown["persons"]:
         assert any(agrees(person, found) for found in answer["persons"]), (person, answer["persons"])
-    for block in shell[1:]:  # given boxes, crops: each runs, and each curl answers JSON without an error
+    for block in (example("frames-boxes"), example("crops")):  # each runs, and each curl answers JSON without an error
         output, decoder, answers = run_example(block, server_url, tmp_path).strip(), json.JSONDecoder(), []
         while output:
             body, end = decoder.raw_decode(output)
@@ -98,12 +85,12 @@ def test_the_curl_examples_run_as_written_and_answer_as_the_readme_shows(server_
 
 
 def make_frame(cwd: Path, url: str) -> None:
-    """frame.jpg as the README's first example makes it."""
-    run_example(blocks(section("Classify a frame with curl"), "sh")[0].split("\ncurl")[0], url, cwd)
+    """frame.jpg as the first example makes it."""
+    run_example(example("frames-curl").split("\ncurl")[0], url, cwd)
 
 
 def run_python(code: str, url: str, cwd: Path) -> str:
-    """A README Python block as a user runs it, against the test's server."""
+    """A Python example as a user runs it, against the test's server."""
     script = code.replace("http://127.0.0.1:8000", url).replace("ws://127.0.0.1:8000", url.replace("http://", "ws://"))
     done = subprocess.run([sys.executable, "-c", script], cwd=cwd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, f"{script}\n{done.stderr[-3000:]}"
@@ -111,26 +98,23 @@ def run_python(code: str, url: str, cwd: Path) -> str:
 
 
 def test_the_websocket_example_runs_and_prints_tracks(server_url: str, tmp_path: Path) -> None:
-    (code,) = blocks(section("Video over a WebSocket"), "python")
-    lines = run_python(code, server_url, tmp_path).splitlines()
+    lines = run_python(example("stream-python"), server_url, tmp_path).splitlines()
     assert len(lines) == 20 and [int(line.split()[0]) for line in lines] == list(range(20))
     assert "[(" in lines[-1]  # the tracks' ids, fused θ and still time of the last frame
 
 
-def test_the_planner_example_answers_as_the_readme_shows(server_url: str, tmp_path: Path) -> None:
-    text = section("Where to stand: the repositioning planner")
-    shell, samples = blocks(text, "sh"), blocks(text, "json")
-    answer = json.loads(run_example(shell[0], server_url, tmp_path))
-    shown = json.loads(samples[0].replace('["… 64 of them …"]', "[]"))
+def test_the_planner_example_answers_as_the_page_shows(server_url: str, tmp_path: Path) -> None:
+    answer = json.loads(run_example(example("plan-curl"), server_url, tmp_path))
+    shown = json.loads(example_output("plan-curl").replace('["… 64 of them …"]', "[]"))
     assert set(shown) == set(answer)
     assert agrees(shown["goal"], answer["goal"]) and agrees(shown["second_look"], answer["second_look"]), answer
     assert len(answer["candidates"]) == 64
 
 
 def test_the_look_twice_example_runs_on_a_stored_map(server_url: str, tmp_path: Path) -> None:
-    """The README's fragment, given what it takes from the text around it: a client, a camera, a
-    robot, a frame of people sent with both, and a stored map called 'home'."""
-    (fragment,) = blocks(section("Where to stand: the repositioning planner"), "python")
+    """The planner page's fragment, given what it takes from the text around it: a client, a camera,
+    a robot, a frame of people sent with both, and a stored map called 'home'."""
+    fragment = example("look-twice")
     make_frame(tmp_path, server_url)
     prelude = (
         "from facing.client import FacingClient\n"
@@ -145,18 +129,18 @@ def test_the_look_twice_example_runs_on_a_stored_map(server_url: str, tmp_path: 
     assert output.split() == ["True", "True"]
 
 
-def test_the_client_example_runs_as_written(server_url: str, tmp_path: Path) -> None:
-    (code,) = blocks(section("Python client and CLI"), "python")
+def test_the_client_examples_run_as_written(server_url: str, tmp_path: Path) -> None:
     make_frame(tmp_path, server_url)
-    lines = run_python(code, server_url, tmp_path).splitlines()
+    lines = run_python(example("client-python"), server_url, tmp_path).splitlines()
     assert len(lines) >= 3 and "Goal" in "".join(lines)  # persons, the plan's goal, the stream's answer
+    lines = run_python(example("readme-client"), server_url, tmp_path).splitlines()
+    assert len(lines) >= 2 and lines[-1].startswith("Goal(")  # the persons, then the plan's goal
 
 
 def test_the_cli_examples_run_where_the_machine_allows(server_url: str, tmp_path: Path) -> None:
     """The image line as written, the video line on its first 30 frames; the camera line needs a
     camera, which these machines lack."""
-    (shell,) = blocks(section("Python client and CLI"), "sh")
-    image, video, camera = shell.strip().splitlines()
+    image, video, camera = example("client-cli").strip().splitlines()
     assert "--camera 0" in camera
     make_frame(tmp_path, server_url)
     cli = f"FACING_URL={server_url} {Path(sys.executable).with_name('facing-client')}"
@@ -166,34 +150,23 @@ def test_the_cli_examples_run_where_the_machine_allows(server_url: str, tmp_path
     assert (tmp_path / "annotated.webm").stat().st_size > 0
 
 
-ROBOTS = "Robots: ROS 2 bags, Foxglove, a bird's-eye view"
-
-
-def subsection(text: str, heading: str) -> str:
-    start = text.index(f"\n### {heading}\n")
-    end = text.find("\n### ", start + 1)
-    return text[start : end if end > 0 else None]
-
-
 def served_as_written(command: str, tmp_path: Path) -> tuple[subprocess.Popen[bytes], str]:
-    """A README command that starts the server, started as written but on free ports (the README's
-    Foxglove port, 8765, replaced too), and ready."""
+    """A command that starts a server, started as written but on free ports (the pages' 8001 for the
+    server and 8765 for the Foxglove view replaced), and ready."""
     words = shlex.split(command.replace(".venv/bin/python", sys.executable))
-    foxglove = str(free_port())
-    words = [foxglove if w == "8765" else w for w in words]
-    port = free_port()
+    foxglove, port = str(free_port()), free_port()
+    assert "8001" in words, "the pages start a second server on 8001, beside one on 8000"
+    words = [foxglove if w == "8765" else str(port) if w == "8001" else w for w in words]
     with (tmp_path / "server.log").open("wb") as log:
-        process = subprocess.Popen([*words, "--server.port", str(port)], cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+        process = subprocess.Popen(words, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}"
     wait_ready(process, url)
     return process, foxglove
 
 
 def test_the_bag_examples_run_as_written(tmp_path: Path) -> None:
-    robots = section(ROBOTS)
-    (bags,) = blocks(subsection(robots, "ROS 2 bags"), "sh")
     (tmp_path / "runs").mkdir()
-    output = run_example(bags, "http://127.0.0.1:8000", tmp_path)
+    output = run_example(example("bag"), "http://127.0.0.1:8000", tmp_path)
     assert "wrote 20 frames on /camera/image_raw to runs/vtest-bag" in output
     assert "20 frames of /camera/image_raw" in output and "written to runs/vtest-facing" in output
     assert list((tmp_path / "runs" / "vtest-facing").glob("*.mcap"))
@@ -202,14 +175,13 @@ def test_the_bag_examples_run_as_written(tmp_path: Path) -> None:
     assert {"/facing/persons", "/facing/positions", "/facing/markers", "/facing/goal", "/camera/image_raw"} <= set(topics)
     assert topics["/facing/goal"].header.frame_id == "map"
     # The Foxglove recording of the same bag, as the Foxglove part shows it.
-    _, record = blocks(subsection(robots, "A live Foxglove view"), "sh")
-    run_example(record, "http://127.0.0.1:8000", tmp_path)
+    run_example(example("bag-foxglove-record"), "http://127.0.0.1:8000", tmp_path)
     recorded = {r.topic for r in read_recording(tmp_path / "runs" / "vtest-view.mcap")}
     assert {"/facing/bag/image", "/facing/bag/annotations", "/facing/bag/scene", "/facing/bag/goal", "/facing/bag/tf"} <= recorded
 
 
 def test_the_foxglove_server_example_runs_as_written(tmp_path: Path) -> None:
-    live, _ = blocks(subsection(section(ROBOTS), "A live Foxglove view"), "sh")
+    live = example("foxglove-server")
     assert "--foxglove.port 8765" in live
     process, foxglove_port = served_as_written(live.strip(), tmp_path)
     try:
@@ -220,9 +192,8 @@ def test_the_foxglove_server_example_runs_as_written(tmp_path: Path) -> None:
 
 
 def test_the_birds_eye_example_gives_the_page_floor_positions_and_goals(tmp_path: Path) -> None:
-    (command,) = blocks(subsection(section(ROBOTS), "The bird's-eye view on the live page"), "sh")
-    process, _ = served_as_written(command.strip(), tmp_path)
-    port = process.args[-1]  # type: ignore[index]  # the --server.port given last
+    process, _ = served_as_written(example("birds-eye-server").strip(), tmp_path)
+    port = process.args[process.args.index("--server.port") + 1]  # type: ignore[union-attr]
     try:
         with connect(f"ws://127.0.0.1:{port}/v1/stream", max_size=None) as ws:
             ws.send(json.dumps({"type": "config", "robot": {"x": 0.0, "y": 0.0, "yaw": 0.0}}))  # as the page sends it

@@ -1,4 +1,4 @@
-"""The README's OpenVINO example as written: scripts/openvino-venv makes a venv whose ONNX Runtime is
+"""The hardware page's OpenVINO example as written: scripts/openvino-venv makes a venv whose ONNX Runtime is
 the OpenVINO build, and a server started from it runs every network on OpenVINO and answers a frame
 as the CPU build's server does."""
 
@@ -12,24 +12,25 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests.docs import example
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import REPO, free_port, stop, wait_ready
-from tests.integration.test_readme_examples import blocks, section
 
 pytestmark = pytest.mark.slow
 
 
 def test_the_openvino_example_runs_as_written_and_answers_as_the_cpu_build(http: httpx.Client, tmp_path: Path) -> None:
-    make, serve = blocks(section("Execution providers: CUDA, TensorRT, OpenVINO"), "sh")[0].strip().splitlines()
+    make, serve = example("openvino").strip().splitlines()
     done = subprocess.run(["bash", "-euo", "pipefail", "-c", make], cwd=REPO, capture_output=True, text=True, timeout=1200)
     assert done.returncode == 0, done.stderr[-3000:]
     assert "OpenVINOExecutionProvider" in done.stdout
     variable, *command = shlex.split(serve)
     name, value = variable.split("=")
     port = free_port()
+    assert command[-2:] == ["--server.port", "8001"]  # beside a server on 8000, as the page says
     with (tmp_path / "server.log").open("wb") as log:
         process = subprocess.Popen(
-            [*command, "--server.port", str(port)],
+            [*command[:-1], str(port)],
             cwd=REPO,
             env={**os.environ, name: value},
             stdout=log,

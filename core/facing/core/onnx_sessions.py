@@ -2,7 +2,7 @@
 name, tried in order, with the CPU as the last resort.
 
 A provider asked for must be installed (``onnxruntime-gpu`` brings CUDA and TensorRT,
-``onnxruntime-openvino`` OpenVINO, each in place of the CPU build: README, Execution providers) and must take the network:
+``onnxruntime-openvino`` OpenVINO, each in place of the CPU build: docs/providers.md) and must take the network:
 ONNX Runtime drops a provider that fails to start (CUDA without its libraries) with no more than
 a log line, so each session is checked for the providers it was given. Either failure is a
 ``ProviderError`` that names the provider and what is installed, unless ``fallback`` is set: then
@@ -158,7 +158,7 @@ def installed_of(wanted: Sequence[str], available: Sequence[str], options: OnnxO
         raise ProviderError(
             f"{path.name}: execution provider {', '.join(SHORT_NAMES[p] for p in missing)} is not installed; this ONNX Runtime"
             f" has {', '.join(SHORT_NAMES.get(p, p) for p in available)} (ONNX Runtime's GPU and OpenVINO builds bring"
-            " the others: README, Execution providers; set server.provider_fallback to run on the next one instead)"
+            " the others: docs/providers.md; set server.provider_fallback to run on the next one instead)"
         )
     for p in missing:
         log.warning("%s: execution provider %s is not installed; falling back", path.name, SHORT_NAMES[p])

@@ -134,7 +134,7 @@ at eye level, indoors, sitting or standing still. Of the val errors, {100 * neig
 neighbouring class and {100 * far:.0f} % are three or four classes off (front and back confused: at
 32×32 a face is a few pixels). The walking-direction labels themselves carry a few degrees of noise.
 
-Made by the commands in the README's section "The model and the training side".
+Made by the commands of docs/training.md, "The commands".
 """
 
 

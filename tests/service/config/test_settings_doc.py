@@ -42,7 +42,12 @@ def test_every_variable_the_deploy_files_set_is_one_the_service_reads() -> None:
 
     repo = DOC.parents[1]
     variables = {row.variable for row in rows(Settings)}
-    files = [*sorted((repo / "docker").rglob("*")), *sorted((repo / "scripts").glob("*")), repo / "README.md"]
+    files = [
+        *sorted((repo / "docker").rglob("*")),
+        *sorted((repo / "scripts").glob("*")),
+        repo / "README.md",
+        *sorted((repo / "docs").glob("*.md")),
+    ]
     named = {
         (str(path.relative_to(repo)), name)
         for path in files

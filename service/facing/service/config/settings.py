@@ -71,7 +71,7 @@ class ServerSettings(BaseModel):
     @field_validator("providers", mode="before")
     @classmethod
     def _comma_separated(cls, value: Any) -> Any:
-        # FACING_SERVER__PROVIDERS=cuda,cpu as the issue and the README write it; a JSON list works too.
+        # FACING_SERVER__PROVIDERS=cuda,cpu as docs/providers.md writes it; a JSON list works too.
         if isinstance(value, str):
             text = value.strip()
             return json.loads(text) if text.startswith("[") else [name.strip() for name in text.split(",") if name.strip()]
@@ -89,7 +89,7 @@ class ServerSettings(BaseModel):
 
 
 class LimitSettings(BaseModel):
-    """What one request, one frame and the whole server may cost (README, "Limits")."""
+    """What one request, one frame and the whole server may cost (docs/limits.md)."""
 
     max_request_bytes: int = Field(10 * 1024 * 1024, gt=0, description="largest request body accepted")
     max_pixels: int = Field(4096 * 4096, gt=0, description="largest decoded image (width × height); stops decompression bombs")
@@ -169,7 +169,7 @@ class StreamSettings(BaseModel):
 
 
 class FoxgloveSettings(BaseModel):
-    """The live Foxglove view (README, "Robots"): off unless a port or a recording is given."""
+    """The live Foxglove view (docs/robots.md): off unless a port or a recording is given."""
 
     port: int | None = Field(
         None, ge=0, le=65535, description="serve the Foxglove WebSocket protocol on this port (0 picks a free one); none: off"
@@ -192,7 +192,7 @@ class FoxgloveSettings(BaseModel):
         return path
 
 
-# The paper's route (README, "Presets"): HOG finds the people and the 32 × 32 net alone says which
+# The paper's route (docs/routes.md, "Presets"): HOG finds the people and the 32 × 32 net alone says which
 # way they face; near chance at eye level (19.7 % top-1 on the eye-level dev set), kept to
 # reproduce the paper and its PETS numbers. `robot` names the defaults, for settings that say it.
 PAPER_PRESET: dict[str, Any] = {"detectors": {"default": "hog"}, "landmarks": {"people": 0}}

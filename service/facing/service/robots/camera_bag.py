@@ -1,4 +1,4 @@
-"""A ROS 2 bag of camera frames, written with ``rosbags``: the README's example bag from a video,
+"""A ROS 2 bag of camera frames, written with ``rosbags``: the robots page's example bag from a video,
 the tests' bags, and a command for users to make one.
 
     python -m facing.service.robots.camera_bag vtest.avi /tmp/vtest-bag --frames 40            # MCAP, raw rgb8
