@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from facing.core.geometry import CameraModel
 from facing.service.planning.placement import place
@@ -67,3 +69,40 @@ def test_on_open_floor_the_goal_is_in_front_of_the_person_looking_at_them() -> N
     # (2 − 2 cos 45°, −2 sin 45°) facing 45°, as the planner's page shows it.
     look = placed.second_look
     assert look is not None and (look.x, look.y, look.yaw) == pytest.approx((2 - math.sqrt(2), -math.sqrt(2), math.pi / 4), abs=1e-4)
+
+
+def test_someone_beyond_what_an_open_floor_reaches_is_placed_with_no_goal() -> None:
+    """A foot point a hair under the horizon puts a person kilometres away: once a 500 (and an
+    internal error in a stream, found by the stream's state-machine test with a Haar detection)."""
+    far = place((40.0, 0.0, 20.0, 50.05), 0.0, LEVEL, Pose2D(0.0, 0.0, 0.0), None, RADIUS)  # the ray drops 0.5 mm a metre
+    assert far.position is not None and far.position.x == pytest.approx(2000.0, rel=1e-3)
+    assert far.in_map is not None and far.goal is None and far.second_look is None
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    u=st.floats(-2000, 2000),
+    # Where the foot point lies below the horizon's row, in pixels: a hair under it (kilometres away) to far under it.
+    below_horizon=st.floats(1e-4, 5) | st.floats(5, 3000),
+    size=st.tuples(st.floats(1, 4000), st.floats(1, 4000)),
+    theta=st.floats(0, 360, exclude_max=True),
+    height=st.floats(0.1, 50),
+    pitch=st.floats(-1.4, 1.4),
+    robot=st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4), st.floats(-10, 10)),
+)
+def test_any_person_seen_below_the_horizon_is_placed_without_an_error(
+    u: float,
+    below_horizon: float,
+    size: tuple[float, float],
+    theta: float,
+    height: float,
+    pitch: float,
+    robot: tuple[float, float, float],
+) -> None:
+    camera = CameraModel(fx=500.0, fy=500.0, cx=320.0, cy=240.0, height_m=height, pitch_rad=pitch)
+    horizon_v = camera.cy - camera.fy * math.tan(pitch)  # the row of the level ray
+    w, h = size
+    placed = place((u - w / 2, horizon_v + below_horizon - h, w, h), theta, camera, Pose2D(*robot), None, RADIUS)
+    assert placed.position is not None and placed.in_map is not None
+    if placed.goal is not None:
+        assert math.hypot(placed.goal.x - placed.in_map.x, placed.goal.y - placed.in_map.y) == pytest.approx(placed.goal.ring_m, abs=1e-6)

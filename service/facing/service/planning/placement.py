@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from facing.core.geometry import CameraModel, FloorPosition, person_position
-from facing.service.planning.grid import OccupancyGrid, open_floor
+from facing.service.planning.grid import MapError, OccupancyGrid, open_floor
 from facing.service.planning.planner import Candidate, Pose2D, person_in_map, plan
 from facing.service.planning.second_look import second_viewpoint
 
@@ -44,6 +44,15 @@ def place(
     if position is None or robot is None:
         return Placement(position)
     target = person_in_map(robot, position.x, position.y, position.facing_yaw)
-    planned = plan(target, robot, grid or open_floor([(target.x, target.y), (robot.x, robot.y)]), robot_radius_m)
+    if grid is None:
+        try:
+            grid_or_floor = open_floor([(target.x, target.y), (robot.x, robot.y)])
+        except MapError:
+            # Farther than an open floor reaches (a foot point just under the horizon puts someone
+            # kilometres away): placed on the floor and in the map, with nowhere to plan a goal.
+            return Placement(position, target)
+    else:
+        grid_or_floor = grid
+    planned = plan(target, robot, grid_or_floor, robot_radius_m)
     look = second_viewpoint(grid, (target.x, target.y), robot, robot_radius_m)
     return Placement(position, target, planned.goal, look)
