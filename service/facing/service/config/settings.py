@@ -147,7 +147,8 @@ class PlannerSettings(BaseModel):
 
     camera: CameraModel | None = Field(
         None,
-        description="default camera model (JSON: fx, fy, cx, cy, height_m, pitch_rad) for floor positions; requests may give their own",
+        description="default camera model (JSON: fx, fy, cx, cy, height_m, pitch_rad; optionally roll_rad, yaw_rad, x_m, y_m, distortion) "
+        "for floor positions; requests may give their own",
     )
     robot_radius_m: float = Field(0.3, gt=0, le=2, description="the robot's radius; free space is inflated by it")
     maps_dir: ExistingDir | None = Field(None, description="map_server YAML files loaded at start, each by its file stem as map id")

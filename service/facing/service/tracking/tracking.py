@@ -58,13 +58,18 @@ def angle_of(vector: NDArray[np.float64]) -> float:
     return math.degrees(math.atan2(float(vector[1]), float(vector[0]))) % 360.0
 
 
-def walking_theta_deg(velocity: tuple[float, float], position: tuple[float, float] | None) -> float:
-    """θ of a person walking with ``velocity``: on the floor (base frame, with their ``position``)
-    or, with ``position`` None, in the image (pixels: u right, v down)."""
+def walking_theta_deg(
+    velocity: tuple[float, float], position: tuple[float, float] | None, camera_xy: tuple[float, float] = (0.0, 0.0)
+) -> float:
+    """θ of a person walking with ``velocity``: on the floor (base frame, with their ``position``;
+    θ is measured from the direction to the camera's floor point ``camera_xy``, which a camera
+    mounted off the base frame's origin moves) or, with ``position`` None, in the image (pixels:
+    u right, v down)."""
     vx, vy = velocity
     if position is None:
         return math.degrees(math.atan2(vx, vy)) % 360.0
-    bearing_to_camera = math.atan2(-position[1], -position[0])
+    # −(p − c), not c − p: with the camera at the origin, exactly the old atan2(−y, −x), signed zeros and all
+    bearing_to_camera = math.atan2(-(position[1] - camera_xy[1]), -(position[0] - camera_xy[0]))
     return (math.degrees(math.atan2(vy, vx) - bearing_to_camera)) % 360.0
 
 
@@ -212,7 +217,7 @@ class Tracker:
         walking_deg = None
         fused = track.heading
         if velocity is not None and speed > thresholds.still:
-            walking_deg = walking_theta_deg(velocity, floor)
+            walking_deg = walking_theta_deg(velocity, floor, (camera.x_m, camera.y_m) if camera else (0.0, 0.0))
             strength = min(1.0, (speed - thresholds.still) / (thresholds.walking - thresholds.still))
             weight = self.walking_weight * strength
             blended = (1 - weight) * track.heading + weight * unit(walking_deg)

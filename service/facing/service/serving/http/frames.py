@@ -64,7 +64,10 @@ async def post_frame(
     content_type: Annotated[str, Depends(frame_media)],
     boxes: Annotated[str | None, Query(description="JSON list of [x, y, w, h] pixel boxes; skips detection")] = None,
     camera: Annotated[
-        str | None, Query(description="JSON camera model (fx, fy, cx, cy, height_m, pitch_rad): adds floor positions")
+        str | None,
+        Query(
+            description="JSON camera model (fx, fy, cx, cy, height_m, pitch_rad; optionally roll_rad, yaw_rad, x_m, y_m, distortion): adds floor positions"
+        ),
     ] = None,
     robot: Annotated[
         str | None, Query(description="JSON robot pose in the map frame (x, y, yaw): with a camera model, adds a goal per person")
