@@ -48,6 +48,25 @@ class Received:
     log_time_ns: int
     message: Any
 
+    def stamps_ns(self) -> set[int]:
+        """Every ``timestamp`` the message carries, nested ones too (an annotation's points, a scene's
+        entities, each transform), in nanoseconds."""
+        return stamps_ns(self.message)
+
+
+def stamps_ns(message: Any) -> set[int]:
+    found: set[int] = set()
+    for field_descriptor, value in message.ListFields():
+        if field_descriptor.message_type is None:
+            continue
+        values = [value] if hasattr(value, "ListFields") else value  # one message, or a repeated field's
+        for item in values:
+            if field_descriptor.message_type.full_name == "google.protobuf.Timestamp":
+                found.add(item.seconds * 1_000_000_000 + item.nanos)
+            else:
+                found |= stamps_ns(item)
+    return found
+
 
 @dataclass
 class FoxgloveClient:

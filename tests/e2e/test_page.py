@@ -7,7 +7,9 @@ WebSocket and draws the answers. The test waits for answers and overlays and sav
 from __future__ import annotations
 
 import base64
+import json
 import shutil
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -99,6 +101,28 @@ def test_the_page_streams_the_camera_and_draws_overlays(browser: Browser, server
     page.click("#stop")
     page.wait_for_function("window.facing.closed !== null", timeout=10_000)
     assert not errors, errors
+
+
+def test_the_page_stamps_each_frame_with_the_wall_clock(browser: Browser, server_url: str) -> None:
+    """The frame header's ``timestamp`` is the capture time in seconds since 1970, as the stream's
+    other clients' are (not seconds since the page loaded), and it only goes forward."""
+    page = browser.new_page()
+    sent: list[str] = []
+    page.on("websocket", lambda ws: ws.on("framesent", lambda payload: sent.append(payload) if isinstance(payload, str) else None))
+    try:
+        page.goto(f"{server_url}/")
+        before_s = time.time()
+        page.click("#start")
+        page.wait_for_function("window.facing.answered >= 3", timeout=90_000)
+        after_s = time.time()
+        page.click("#stop")
+    finally:
+        page.close()
+    stamps = [m["timestamp"] for m in map(json.loads, sent) if m.get("type") == "frame"]
+    assert len(stamps) >= 3
+    # The browser's clock and this one are the machine's; a second either side for their rounding.
+    assert all(before_s - 1 <= s <= after_s + 1 for s in stamps), (before_s, stamps, after_s)
+    assert stamps == sorted(stamps)
 
 
 def test_a_wrong_api_key_is_shown_not_crashed(browser: Browser, guarded_server: str) -> None:

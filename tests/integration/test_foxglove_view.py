@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import socket
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -63,7 +64,13 @@ def stream_frames(server_url: str, client: FoxgloveClient | None) -> list[dict[s
 
 
 def by_time(messages: list[Received], topic: str) -> dict[int, Any]:
-    return {r.log_time_ns: r.message for r in messages if r.topic == topic}
+    """A topic's messages by the capture time they carry (their log time is the server's wall clock)."""
+    found = {}
+    for r in messages:
+        if r.topic == topic:
+            (stamp,) = r.stamps_ns()  # every timestamp in a message is its frame's
+            found[stamp] = r.message
+    return found
 
 
 def check_view(messages: list[Received], answers: list[dict[str, Any]]) -> None:
@@ -107,6 +114,7 @@ def check_view(messages: list[Received], answers: list[dict[str, Any]]) -> None:
 
 def test_a_foxglove_client_sees_the_streams_people_and_the_recording_reads_back(tmp_path: Path) -> None:
     port, recording = free_port(), tmp_path / "view.mcap"
+    before_ns = time.time_ns()
     log_path = tmp_path / "server.log"
     process, url = start_server(["--foxglove.port", str(port), "--foxglove.record", str(recording)], log_path=log_path)
     try:
@@ -121,10 +129,14 @@ def test_a_foxglove_client_sees_the_streams_people_and_the_recording_reads_back(
         assert any(len(e.lines[0].points) >= 3 for e in last_scene.entities if e.lines)
     finally:
         stop(process)
+    after_ns = time.time_ns()
     assert "Traceback" not in log_path.read_text()
     recorded = read_recording(recording)
     assert {r.topic for r in recorded} == set(SCHEMAS)
     check_view(recorded, answers)
+    # Logged when the server received each frame, on the wall clock: never at the capture stamps.
+    for seen in (client.received, recorded):
+        assert all(before_ns <= r.log_time_ns <= after_ns for r in seen)
 
 
 def test_a_taken_port_or_an_existing_recording_stops_the_start_with_a_message(tmp_path: Path) -> None:

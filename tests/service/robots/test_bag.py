@@ -5,6 +5,7 @@ values worked out apart: PETS09-S2L1's ground-truth boxes and the pinhole model'
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,7 @@ from facing.service.config.settings import load_settings
 from facing.service.frames.networks import Networks
 from facing.service.planning.planner import Pose2D
 from facing.service.robots.bag import main, run_bag
-from facing.service.robots.bag_frames import BagError, Intrinsics
+from facing.service.robots.bag_frames import BagError, Intrinsics, read_frames
 from facing.service.robots.camera_bag import video_frames, write_camera_bag
 from tests.foxglove_client import read_recording
 from tests.frames import gt_boxes, iou
@@ -120,9 +121,11 @@ def test_a_bad_frame_midway_stops_the_run_and_the_frames_before_stay_readable(tm
 
 def test_the_bag_commands_foxglove_recording_shows_the_bags_answers(tmp_path: Path, source: Path) -> None:
     recording = tmp_path / "view.mcap"
+    before_ns = time.time_ns()
     assert (
         main([str(source), str(tmp_path / "out"), "--camera-height-m", "2", "--robot", "1,2,0.3", "--foxglove-record", str(recording)]) == 0
     )
+    after_ns = time.time_ns()
     persons = [len(m.persons) for m in messages_by_topic(tmp_path / "out")["/facing/persons"]]  # type: ignore[attr-defined]
     recorded = read_recording(recording)
     counts: dict[str, int] = {}
@@ -133,6 +136,17 @@ def test_the_bag_commands_foxglove_recording_shows_the_bags_answers(tmp_path: Pa
     }
     assert [len(r.message.texts) for r in recorded if r.topic == "/facing/bag/annotations"] == persons
     assert all(r.message.format == "jpeg" for r in recorded if r.topic == "/facing/bag/image")
+    # The messages carry the bag's stamps (0 s, 0.1 s, … after 1970); they are logged on the wall
+    # clock as the command published them, one log time per frame, in the bag's order.
+    stamps = [round(frame.stamp_s * 1e9) for frame in read_frames(source)]
+    assert stamps[0] == 0 and len(stamps) == 6
+    assert all(before_ns <= r.log_time_ns <= after_ns for r in recorded)
+    logged: dict[int, set[int]] = {}
+    for r in recorded:
+        (stamp,) = r.stamps_ns()
+        logged.setdefault(stamp, set()).add(r.log_time_ns)
+    assert sorted(logged) == stamps and all(len(times) == 1 for times in logged.values())
+    assert [min(logged[s]) for s in stamps] == sorted(min(logged[s]) for s in stamps)
 
 
 def test_a_recording_that_exists_is_refused_before_the_bag_is_read(

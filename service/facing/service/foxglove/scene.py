@@ -7,7 +7,9 @@ positions are; ``camera`` is the camera ``height_m`` above it, tilted down by ``
 ``camera_optical`` is the same point with the image's axes (x right, y down, z forward), the frame
 of the image and its calibration. A stream's own frames carry its name (``stream-1/base_link``,
 as a ROS tf prefix would): the map is every stream's, and two streams' robots and cameras each
-keep their own branch of the one tree that Foxglove's 3D panel draws. θ follows docs/orientation.md: on the image an arrow points down
+keep their own branch of the one tree that Foxglove's 3D panel draws. ``at_s`` is always the frame's
+capture time (seconds), what the messages' ``timestamp`` fields carry; the log time they are sent
+and recorded at is the server's receive time, which ``view.py`` gives. θ follows docs/orientation.md: on the image an arrow points down
 for a person facing the camera and right for one facing image-right, as the live page draws it.
 """
 

@@ -13,7 +13,13 @@ its own topics, ``/facing/<stream>/…``:
 
 and ``tf`` (``foxglove.FrameTransforms``) carries map → <stream>/base_link → <stream>/camera →
 <stream>/camera_optical (``scene.py`` says what each frame is). Messages are built only while someone subscribes
-or a recording runs. The messages come from pure functions in ``scene.py``, from the stream's plain
+or a recording runs.
+
+Two times, each meaning one thing: every message's ``timestamp`` is the frame's capture time (the
+client's header ``timestamp``, a bag's stamp), and its log time — what the WebSocket sends beside it
+and the MCAP recording indexes it by — is when the server received the frame, on the wall clock
+(``time.time_ns()``). A recording's span is then the span of the run, whatever clock the clients
+stamp their frames with. The messages come from pure functions in ``scene.py``, from the stream's plain
 answers (``frames.stream.FrameAnswer``), so that the server's streams and the bag command show the same.
 """
 
@@ -22,6 +28,7 @@ from __future__ import annotations
 import itertools
 import logging
 import threading
+import time
 from collections import deque
 
 import cv2
@@ -86,10 +93,12 @@ class StreamView:
                 self.trails.setdefault(p.track.track_id, deque(maxlen=TRAIL_POINTS)).append(where)
         return {track: list(points) for track, points in self.trails.items()}
 
-    def publish(self, at_s: float, answer: FrameAnswer, sent: bytes | None = None) -> None:
-        """One frame's answer on this stream's topics, at ``at_s`` (seconds: the frame's capture time).
-        The image goes out as the client ``sent`` it where that is JPEG or PNG, else the answer's frame as JPEG."""
-        log_time = int(round(at_s * 1e9))
+    def publish(self, at_s: float, answer: FrameAnswer, sent: bytes | None = None, received_ns: int | None = None) -> None:
+        """One frame's answer on this stream's topics: stamped ``at_s`` (seconds: the frame's capture
+        time), logged at ``received_ns`` (wall-clock nanoseconds when the server received the frame;
+        now where it is not given). The image goes out as the client ``sent`` it where that is JPEG or
+        PNG, else the answer's frame as JPEG."""
+        log_time = time.time_ns() if received_ns is None else received_ns
         persons, robot, camera, image = answer.persons, answer.robot, answer.camera, answer.image
         trails = self.follow(persons, robot)
         if self.image.has_sinks():

@@ -48,11 +48,20 @@ class PendingFrame:
     received_s: float  # monotonic clock
     capture_timestamp: float | None
     robot: RobotPoseIn | None = None  # the robot's pose when this frame was taken, from its header
+    # The wall clock (ns) when the frame arrived: the Foxglove view's log time, beside ``received_s``
+    # (monotonic) that measures its age. Taken as the slot takes the frame, just after the socket gave it.
+    received_ns: int = field(default_factory=time.time_ns)
 
     @property
     def when(self) -> float:
         """The frame's time on the stream's clock: its capture time where the header gave one, else its arrival."""
         return self.capture_timestamp if self.capture_timestamp is not None else self.received_s
+
+    @property
+    def stamp_s(self) -> float:
+        """The time its Foxglove messages carry: its capture time where the header gave one, else its
+        arrival on the wall clock (the monotonic clock's seconds since boot would mean nothing there)."""
+        return self.capture_timestamp if self.capture_timestamp is not None else self.received_ns / 1e9
 
 
 @dataclass
@@ -212,7 +221,7 @@ class StreamSession:
 def show(view: StreamView, answer: FrameAnswer, frame: PendingFrame, metrics: Metrics) -> None:
     """The answer on the Foxglove view; a view that fails is logged and counted, never the frame's failure."""
     try:
-        view.publish(frame.when, answer, sent=frame.data)
+        view.publish(frame.stamp_s, answer, sent=frame.data, received_ns=frame.received_ns)
     except Exception:
         log.exception("stream: the Foxglove view of frame %d failed", frame.frame_id)
         metrics.internal_errors.labels(where="foxglove").inc()

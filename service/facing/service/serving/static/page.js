@@ -324,10 +324,14 @@ function sendFrame() {
   grab.width = Math.round(video.videoWidth * scale);
   grab.height = Math.round(video.videoHeight * scale);
   grab.getContext("2d").drawImage(video, 0, 0, grab.width, grab.height);
+  // The frame's capture time: the wall clock in seconds since 1970, as a robot's stamps are, taken as
+  // the frame is grabbed; timeOrigin + now() never steps back, as Date.now() can. The round trip
+  // below is measured on performance.now() alone.
+  const timestamp = (performance.timeOrigin + performance.now()) / 1000;
   const frameId = facing.sent;
   grab.toBlob((blob) => {
     if (!blob || !socket || socket.readyState !== WebSocket.OPEN) return;
-    socket.send(JSON.stringify({ type: "frame", frame_id: frameId, timestamp: performance.now() / 1000 }));
+    socket.send(JSON.stringify({ type: "frame", frame_id: frameId, timestamp }));
     socket.send(blob);
     sentAt.set(frameId, performance.now());
     facing.sent += 1;
