@@ -2,8 +2,9 @@
 answer (``frames.stream``) to ``foxglove.messages`` (``view.py`` publishes them).
 
 Frames (REP-103, as the answers): ``map`` → ``base_link`` is the robot's pose, where one is known;
-``base_link`` is the camera's foot point on the floor (x forward, y left, z up), where people's
-positions are; ``camera`` is the camera ``height_m`` above it, tilted down by ``pitch_rad``;
+``base_link`` is the robot's base frame on the floor (x forward, y left, z up), where people's
+positions are; ``camera`` is the camera centre at (``x_m``, ``y_m``, ``height_m``) in it, turned by
+``yaw_rad``, ``pitch_rad`` and ``roll_rad`` (``core.geometry``: Rz · Ry · Rx);
 ``camera_optical`` is the same point with the image's axes (x right, y down, z forward), the frame
 of the image and its calibration. A stream's own frames carry its name (``stream-1/base_link``,
 as a ROS tf prefix would): the map is every stream's, and two streams' robots and cameras each
@@ -45,9 +46,10 @@ from foxglove.messages import (
     Timestamp,
     Vector3,
 )
+from scipy.spatial.transform import Rotation
 
 from facing.client.labels import place_labels
-from facing.core.geometry import CameraModel
+from facing.core.geometry import CameraModel, camera_rotation
 from facing.service.frames.stream import StreamPerson
 from facing.service.planning.planner import Pose2D
 
@@ -111,14 +113,17 @@ def transforms(at_s: float, robot: Pose2D | None, camera: CameraModel | None, fr
         )
     if camera is not None:
         # A positive pitch about y turns +x (forward) down: the camera looks down (CameraModel).
-        pitch = Quaternion(x=0.0, y=math.sin(camera.pitch_rad / 2), z=0.0, w=math.cos(camera.pitch_rad / 2))
+        rotation = Quaternion(x=0.0, y=math.sin(camera.pitch_rad / 2), z=0.0, w=math.cos(camera.pitch_rad / 2))
+        if camera.roll_rad != 0.0 or camera.yaw_rad != 0.0:  # Rz(yaw) · Ry(pitch) · Rx(roll); else the pitch alone, as it always was
+            x, y, z, w = (float(c) for c in Rotation.from_matrix(camera_rotation(camera)).as_quat())
+            rotation = Quaternion(x=x, y=y, z=z, w=w)
         made.append(
             FrameTransform(
                 timestamp=stamp,
                 parent_frame_id=frames.base,
                 child_frame_id=frames.camera,
-                translation=Vector3(x=0.0, y=0.0, z=camera.height_m),
-                rotation=pitch,
+                translation=Vector3(x=camera.x_m, y=camera.y_m, z=camera.height_m),
+                rotation=rotation,
             )
         )
         made.append(
@@ -134,15 +139,18 @@ def transforms(at_s: float, robot: Pose2D | None, camera: CameraModel | None, fr
 
 
 def calibration(at_s: float, camera: CameraModel, width: int, height: int, frames: Frames = Frames()) -> CameraCalibration:
-    """The pinhole model of ``camera`` (no distortion), so that Foxglove's 3D panel can show the image in the scene."""
+    """The pinhole model of ``camera`` and its lens's distortion, so that Foxglove's 3D panel can show
+    the image in the scene: ROS's plumb_bob takes 5 coefficients (4 are k3 = 0 short), its
+    rational_polynomial 8."""
     fx, fy, cx, cy = camera.fx, camera.fy, camera.cx, camera.cy
+    distortion = [*camera.distortion, 0.0] if len(camera.distortion) == 4 else list(camera.distortion) or [0.0] * 5
     return CameraCalibration(
         timestamp=timestamp(at_s),
         frame_id=frames.optical,
         width=width,
         height=height,
-        distortion_model="plumb_bob",
-        D=[0.0] * 5,
+        distortion_model="rational_polynomial" if len(distortion) == 8 else "plumb_bob",
+        D=distortion,
         K=[fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0],
         R=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         P=[fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0],
