@@ -3,6 +3,7 @@ answers for the same frames: both image message types and both storages."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -32,16 +33,18 @@ def test_the_bags_people_are_what_v1_frames_answers(
     write_camera_bag(tmp_path / "in", frames, compressed=compressed, storage=storage)  # type: ignore[arg-type]
     run_bag(tmp_path / "in", tmp_path / "out", progress=False)
     written = messages(tmp_path / "out", "/facing/persons")
-    bagged = messages(tmp_path / "in", "/camera/image_raw")
+    bagged = messages(tmp_path / "in", "/camera/image_raw/compressed" if compressed else "/camera/image_raw")
     assert len(written) == len(bagged) == FRAMES
     for (_, rgb), sent, image_message in zip(frames, written, bagged):
         # The server is sent what the bag holds: its JPEG as it is, its raw pixels as PNG (lossless).
         image = image_message.data.tobytes() if compressed else encode(rgb, "PNG")
         answer = http.post("/v1/frames", files={"image": ("frame", image)}).raise_for_status().json()
         served = answer["persons"]
-        assert [[round(v, 3) for v in p.box] for p in sent.persons] == [[round(v, 3) for v in p["box"]] for p in served]
+        assert [[round(v, 3) for v in (p.box_x, p.box_y, p.box_width, p.box_height)] for p in sent.persons] == [
+            [round(v, 3) for v in p["box"]] for p in served
+        ]
         assert [p.orientation_class for p in sent.persons] == [p["orientation"]["class"] for p in served]
-        assert [round(p.theta_deg, 3) for p in sent.persons] == pytest.approx(
+        assert [round(math.degrees(p.theta), 3) for p in sent.persons] == pytest.approx(
             [p["orientation"]["continuous_deg"] for p in served], abs=1e-3
         )
         assert [list(p.sources) for p in sent.persons] == [p["orientation"]["sources"] for p in served]

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -34,6 +35,10 @@ def source(tmp_path_factory: pytest.TempPathFactory, video_path: Path) -> Path:
     return bag
 
 
+def box_of(person: Any) -> list[float]:
+    return [person.box_x, person.box_y, person.box_width, person.box_height]
+
+
 def messages_by_topic(bag: Path) -> dict[str, list[object]]:
     found: dict[str, list[object]] = {}
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
@@ -46,25 +51,27 @@ def test_the_output_bag_holds_the_walkers_where_the_camera_puts_them_and_their_g
     tmp_path: Path, source: Path, video_path: Path
 ) -> None:
     done = run_bag(source, tmp_path / "out", camera_height_m=2.0, camera_pitch_rad=0.35, robot=Pose2D(1.0, 2.0, 0.3), progress=False)
-    assert done.frames == 6 and done.topic == "/camera/image_raw"
+    assert done.frames == 6 and done.topic == "/camera/image_raw/compressed"  # image_transport's name for it
     out = messages_by_topic(tmp_path / "out")
     assert {t: len(m) for t, m in out.items() if t != "/facing/second_look"} == {
         "/facing/persons": 6,
         "/facing/positions": 6,
         "/facing/markers": 6,
         "/facing/goal": 6,
+        "/tf": 12,  # per frame, the robot's pose --robot gives and the people's frames
+        "/tf_static": 1,  # the camera's mount --camera-height-m gives
     }
     camera = {"fx": INTRINSICS.fx, "fy": INTRINSICS.fy, "cx": INTRINSICS.cx, "cy": INTRINSICS.cy, "height_m": 2.0, "pitch_rad": 0.35}
     robot = {"x": 1.0, "y": 2.0, "yaw": 0.3}
     for index, (sent, goal) in enumerate(zip(out["/facing/persons"], out["/facing/goal"])):
         persons = sent.persons  # type: ignore[attr-defined]
-        boxes = np.array([list(p.box) for p in persons])
+        boxes = np.array([box_of(p) for p in persons])
         truth = gt_boxes(index + 1)  # the bag's frame k is PETS09-S2L1's frame k + 1
         assert len(boxes) == len(truth) and (iou(boxes, truth).max(axis=1) >= 0.5).all()  # the walkers, each found
         assert all(p.orientation_class in range(8) and p.sources for p in persons)
         for person in persons:
-            x, y = foot_on_floor(camera, person.box)  # type: ignore[misc]
-            assert person.has_position and (person.pose.position.x, person.pose.position.y) == pytest.approx((x, y), abs=2e-3)
+            x, y = foot_on_floor(camera, box_of(person))  # type: ignore[misc]
+            assert person.has_pose and (person.pose.position.x, person.pose.position.y) == pytest.approx((x, y), abs=2e-3)
         # The goal is planned for the nearest person, in the map: a ring's radius from where the
         # robot's pose puts them, looking at them.
         nearest = min(persons, key=lambda p: math.hypot(p.pose.position.x, p.pose.position.y))
@@ -74,17 +81,17 @@ def test_the_output_bag_holds_the_walkers_where_the_camera_puts_them_and_their_g
         yaw = 2 * math.atan2(goal.pose.orientation.z, goal.pose.orientation.w)  # type: ignore[attr-defined]
         assert angle_between(yaw, math.atan2(py - gy, px - gx)) < 1e-3
     positions = out["/facing/positions"][0]
-    assert positions.header.frame_id == "base_link" and len(positions.poses) == len(out["/facing/persons"][0].persons)  # type: ignore[attr-defined]
+    assert positions.header.frame_id == "base_footprint" and len(positions.poses) == len(out["/facing/persons"][0].persons)  # type: ignore[attr-defined]
     markers = out["/facing/markers"][0].markers  # type: ignore[attr-defined]
     assert markers[0].action == 3 and {m.type for m in markers[1:]} == {0, 9}  # delete-all, then arrows and labels
     assert out["/facing/goal"][0].header.frame_id == "map"  # type: ignore[attr-defined]
-    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in out["/facing/persons"]]  # type: ignore[attr-defined]
-    assert stamps == pytest.approx([when for when, _ in video_frames(video_path, 6)])  # the bag's time, not the clock's
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in out["/facing/persons"]]  # type: ignore[attr-defined]
+    assert stamps == [round(when * 1e9) for when, _ in video_frames(video_path, 6)]  # the bag's time, not the clock's
 
 
 def test_the_command_says_a_missing_topic_and_leaves_no_output(tmp_path: Path, source: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main([str(source), str(tmp_path / "out"), "--topic", "/front/image"]) == 2
-    assert "no topic /front/image; its image topics are /camera/image_raw" in capsys.readouterr().err
+    assert "no topic /front/image; its image topics are /camera/image_raw/compressed" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
 
 
@@ -96,9 +103,10 @@ def test_the_output_bag_must_be_new(tmp_path: Path, source: Path) -> None:
 
 def test_with_images_the_output_bag_plays_alone(tmp_path: Path, source: Path) -> None:
     run_bag(source, tmp_path / "out", copy_images=True, progress=False)
-    frames = messages_by_topic(tmp_path / "out")["/camera/image_raw"]
-    assert len(frames) == 6 and frames[0].encoding == "rgb8"  # type: ignore[attr-defined]
-    assert np.asarray(frames[0].data).size == 768 * 576 * 3  # type: ignore[attr-defined]
+    frames = messages_by_topic(tmp_path / "out")["/camera/image_raw/compressed"]  # the input's own topic and type
+    sent = messages_by_topic(source)["/camera/image_raw/compressed"]
+    assert len(frames) == 6 and frames[0].format == "jpeg"  # type: ignore[attr-defined]
+    assert all(np.array_equal(a.data, b.data) for a, b in zip(frames, sent))  # type: ignore[attr-defined]
 
 
 def test_a_bad_frame_midway_stops_the_run_and_the_frames_before_stay_readable(tmp_path: Path, video_path: Path) -> None:
@@ -114,9 +122,10 @@ def test_a_bad_frame_midway_stops_the_run_and_the_frames_before_stay_readable(tm
             if n == 2:
                 message = type(message)(**{**message.__dict__, "encoding": "bayer_rggb8"})
             writer.write(connection, int(when * 1e9) + 1, TYPESTORE.serialize_cdr(message, "sensor_msgs/msg/Image"))
-    with pytest.raises(BagError, match="/camera/image_raw, message 2: encoding 'bayer_rggb8'"):
+    with pytest.raises(BagError, match="/camera/image_raw, message 2: encoding 'bayer_rggb8'.*the 2 frames before it are in"):
         run_bag(source, tmp_path / "out", progress=False)
-    assert len(messages_by_topic(tmp_path / "out")["/facing/persons"]) == 2
+    assert not (tmp_path / "out").exists()  # nothing that looks complete
+    assert len(messages_by_topic(tmp_path / "out.partial")["/facing/persons"]) == 2
 
 
 def test_the_bag_commands_foxglove_recording_shows_the_bags_answers(tmp_path: Path, source: Path) -> None:
@@ -165,8 +174,8 @@ def test_bags_read_through_given_networks_answer_as_bags_read_alone(tmp_path: Pa
     first = run_bag(source, tmp_path / "first", progress=False, networks=networks)
     second = run_bag(source, tmp_path / "second", progress=False, networks=networks)
     assert (first.frames, first.persons) == (second.frames, second.persons) == (alone.frames, alone.persons)
-    expected = [[list(p.box) for p in m.persons] for m in messages_by_topic(tmp_path / "alone")["/facing/persons"]]  # type: ignore[attr-defined]
+    expected = [[box_of(p) for p in m.persons] for m in messages_by_topic(tmp_path / "alone")["/facing/persons"]]  # type: ignore[attr-defined]
     for out in ("first", "second"):
-        got = [[list(p.box) for p in m.persons] for m in messages_by_topic(tmp_path / out)["/facing/persons"]]  # type: ignore[attr-defined]
+        got = [[box_of(p) for p in m.persons] for m in messages_by_topic(tmp_path / out)["/facing/persons"]]  # type: ignore[attr-defined]
         assert got == expected
     assert networks.perceiver.perceive(np.zeros((64, 64, 3), dtype=np.uint8)).persons == []  # still open

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from facing.service.robots.bag_frames import BagError, Intrinsics, camera_intrinsics, decode_message, read_frames
+from facing.service.robots.bag_frames import BagError, Intrinsics, camera_info_beside, camera_intrinsics, decode_message, read_frames
 from facing.service.robots.camera_bag import image_message, video_frames, write_camera_bag
 
 INTRINSICS = Intrinsics(fx=700.0, fy=702.0, cx=384.0, cy=288.0, width=768, height=576)
@@ -36,7 +36,22 @@ def test_a_bags_camera_frames_come_back_with_their_stamps(
         assert frame.image.shape == rgb.shape and frame.image.dtype == np.uint8
         error = np.abs(frame.image.astype(int) - rgb.astype(int)).mean()
         assert error == 0 if not compressed else error < 3  # JPEG at quality 90
-    assert camera_intrinsics(bag, "/camera/image_raw") == INTRINSICS
+    assert camera_intrinsics(bag, "/camera/camera_info") == INTRINSICS
+    assert [f.msgtype for f in frames] == ["sensor_msgs/msg/CompressedImage" if compressed else "sensor_msgs/msg/Image"] * 5
+
+
+@pytest.mark.parametrize(
+    ("image_topic", "info_topic"),
+    [
+        ("/front_cam/image_raw", "/front_cam/camera_info"),
+        ("/front_cam/image_raw/compressed", "/front_cam/camera_info"),
+        ("/front_cam/image_rect_color/theora", "/front_cam/camera_info"),
+        ("/robot/left/image", "/robot/left/camera_info"),
+        ("/image_raw", "/camera_info"),
+    ],
+)
+def test_the_camera_info_is_where_image_transport_puts_it(image_topic: str, info_topic: str) -> None:
+    assert camera_info_beside(image_topic) == info_topic
 
 
 def test_the_mcap_bag_is_read_by_the_mcap_reader_too(tmp_path: Path, vtest_frames: list[tuple[float, np.ndarray]]) -> None:

@@ -1,73 +1,68 @@
 """``python -m facing.service.robots.bag IN OUT``: a ROS 2 (or ROS 1) bag's camera frames through
-Facing, exactly as a stream of them would go (timestamps from the bag, tracks over the frames), into
-a new bag of its answers (``bag_output.py`` lists the topics).
+Facing, exactly as a stream of them would go (tracks over the frames), into a new bag of its
+answers (``answers.py`` lists the topics), each stamped with its image's stamp and logged at its
+image's record time.
 
     python -m facing.service.robots.bag run.bag facing-run --topic /camera/image_raw
     python -m facing.service.robots.bag run.bag facing-run --camera-height-m 1.2 --camera-pitch-rad 0.1 --robot 2,1,0.5 --images
 
 Every frame is detected whole and every person gets landmarks (a bag is not read against the
-clock). The intrinsics come from the bag's ``CameraInfo`` beside the image topic; with the camera's
-height (and pitch) too, people get floor positions, and with a robot pose, goals in the map frame.
-Settings of the service apply (``FACING_*``). The output bag is closed on every exit, so the frames
-written before a failure stay readable.
+clock). The intrinsics and distortion come from the bag's ``CameraInfo`` where image_transport puts
+it (or ``--camera-info-topic``); the camera's mount from the bag's ``/tf_static`` and ``/tf`` (base
+frame ← the image's frame), else ``--camera-height-m`` and ``--camera-pitch-rad``; the robot's pose
+at each frame from ``/tf`` (map ← base), else ``--robot``. The output carries the input's ``/tf``
+and ``/tf_static`` and what was assumed in their place, so RViz shows people, goals and robot
+together. Settings of the service apply (``FACING_*``). The output is written under a temporary
+name: a run that fails or is stopped leaves ``OUT.partial`` (said on exit) or nothing, never a bag
+at ``OUT`` that looks complete.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import math
+import signal
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from types import FrameType
 
+import numpy as np
 from pydantic import ValidationError
-from rosbags.rosbag2 import StoragePlugin, Writer
+from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from facing.core.errors import FacingError, validation_message
-from facing.core.geometry import CameraModel
+from facing.core.geometry import LEVEL_FROM_OPTICAL, CameraModel, camera_rotation
 from facing.service.config.settings import SETTINGS_ERRORS, FoxgloveSettings, load_settings, settings_problem
 from facing.service.foxglove.view import FoxgloveView
 from facing.service.frames.networks import Networks
-from facing.service.frames.stream import FrameAnswer, StreamChange, StreamFrames
+from facing.service.frames.stream import StreamChange, StreamFrames
 from facing.service.planning.planner import Pose2D
-from facing.service.robots.bag_frames import IMAGE, BagError, BagFrame, camera_intrinsics, chosen_topic_of, read_frames
-from facing.service.robots.bag_output import MARKER_ARRAY, PERSON_ARRAY, POSE_ARRAY, POSE_STAMPED, TOPICS, Messages, typestore
-from facing.service.robots.camera_bag import image_message
+from facing.service.robots.answers import FrameNames, frame_messages, tf_message, transform
+from facing.service.robots.bag_frames import (
+    BagError,
+    BagFrame,
+    camera_info_beside,
+    camera_intrinsics,
+    chosen_topic_of,
+    offered_qos,
+    read_frames,
+    read_transforms,
+)
+from facing.service.robots.bag_output import OutputBag, refuse_taken
+from facing.service.robots.interfaces import CAMERA_INFO, TF_MESSAGE
+from facing.service.robots.qos import SENSOR_DATA
+from facing.service.robots.situation import Fallbacks, Situation, add_transforms
+from facing.service.robots.transforms import TransformBuffer
 
 UNHURRIED_BUDGET_MS = 1e9  # a bag is read at its own pace: landmarks for everyone, every frame detected
-MAP_FRAME = "map"  # goals and second looks are planned in the map frame (REP-105)
-
-
-class AnswerBag:
-    """The output bag's topics (``bag_output.TOPICS``), and one frame's answers written to them."""
-
-    def __init__(self, writer: Writer, image_topic: str | None) -> None:
-        self.writer = writer
-        self.store = typestore()
-        self.messages = Messages(self.store)
-        self.connections = {name: writer.add_connection(name, msgtype, typestore=self.store) for name, msgtype in TOPICS.items()}
-        self.images = writer.add_connection(image_topic, IMAGE, typestore=self.store) if image_topic else None
-
-    def put(self, connection: Any, stamp_s: float, message: object, msgtype: str) -> None:
-        self.writer.write(connection, int(round(stamp_s * 1e9)), self.store.serialize_cdr(message, msgtype))
-
-    def write(self, frame: BagFrame, answer: FrameAnswer) -> None:
-        at, m, topics = frame.stamp_s, self.messages, self.connections
-        self.put(topics["/facing/persons"], at, m.persons(at, frame.frame_id, answer.persons), PERSON_ARRAY)
-        self.put(topics["/facing/positions"], at, m.positions(at, answer.persons), POSE_ARRAY)
-        self.put(topics["/facing/markers"], at, m.markers(at, answer.persons), MARKER_ARRAY)
-        nearest = answer.nearest_with_goal()
-        if nearest is not None and nearest.seen.goal is not None:
-            goal = nearest.seen.goal
-            self.put(topics["/facing/goal"], at, m.pose_stamped(at, MAP_FRAME, goal.x, goal.y, goal.yaw), POSE_STAMPED)
-            if nearest.seen.second_look is not None:
-                look = nearest.seen.second_look
-                self.put(topics["/facing/second_look"], at, m.pose_stamped(at, MAP_FRAME, look.x, look.y, look.yaw), POSE_STAMPED)
-        if self.images is not None:
-            self.put(self.images, at, image_message(frame.image, at, frame.frame_id), IMAGE)
+log = logging.getLogger("facing")
+BAG_CACHE_S = 1e9  # a bag's transforms are read whole before its frames, and every sample stays (decades)
 
 
 class Pace:
@@ -89,6 +84,24 @@ class BagRun:
     frames: int
     persons: int
     topic: str
+    out: Path
+
+
+class PartialBag(BagError):
+    """A run stopped by a failure: what was written before it is kept, and where."""
+
+    def __init__(self, cause: str, kept: Path | None, frames: int) -> None:
+        where = f"the {frames} frames before it are in {kept} (a partial bag)" if kept else "no frame was written, so no bag was left"
+        super().__init__(f"{cause}; {where}")
+        self.kept = kept
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM during a run, with what it left."""
+
+    def __init__(self, kept: Path | None, frames: int) -> None:
+        super().__init__(f"stopped after {frames} frames" + (f"; they are in {kept} (a partial bag)" if kept else "; no bag was left"))
+        self.kept = kept
 
 
 def run_bag(
@@ -104,19 +117,39 @@ def run_bag(
     foxglove: FoxgloveSettings | None = None,
     realtime: bool = False,
     networks: Networks | None = None,
+    camera_info_topic: str | None = None,
+    names: FrameNames | None = None,
 ) -> BagRun:
     """Read ``source``'s camera topic, write Facing's answers to the new bag ``out`` (MCAP); with
     ``foxglove``, show them on a live Foxglove view (topics ``/facing/bag/…``) or record that view.
     ``realtime`` paces the frames by the bag's stamps, for a live view to be watched. ``networks``:
     models already loaded (the caller's), instead of the ones ``service_args`` make."""
-    if out.exists():
-        raise BagError(f"{out} exists: the output bag must be a new folder")
+    refuse_taken(out)
     chosen = chosen_topic_of(source, topic)
+    info_topic = camera_info_topic or camera_info_beside(chosen)
+    intrinsics = camera_intrinsics(source, info_topic)
+    fallbacks = Fallbacks(camera_height_m, camera_pitch_rad, robot)
+    if intrinsics is None:
+        where = f"no calibrated {CAMERA_INFO} on {info_topic}" + ("" if camera_info_topic else f" (image_transport's place for {chosen}'s)")
+        if camera_info_topic or camera_height_m is not None or robot is not None:
+            raise BagError(f"{where}: floor positions and goals need the camera's intrinsics; name its topic with --camera-info-topic")
+        log.warning("%s: no floor positions and no goals, orientations only", where)
     loaded = networks or Networks.load(load_settings(service_args or []))
     # After the models: a port or a file is taken only once everything before it has loaded.
     view = None if foxglove is None else FoxgloveView.configured(foxglove)
     try:
-        return run_frames(loaded, view, source, out, chosen, camera_height_m, camera_pitch_rad, robot, copy_images, progress, realtime)
+        bag = OutputBag(out)
+        try:
+            return run_frames(
+                loaded, view, source, bag, chosen, intrinsics, fallbacks, names or FrameNames(), copy_images, progress, realtime
+            )
+        except FacingError as exc:
+            raise PartialBag(str(exc), bag.abandon(), bag.frames) from exc
+        except KeyboardInterrupt:
+            raise Interrupted(bag.abandon(), bag.frames) from None
+        except BaseException:
+            bag.abandon()
+            raise
     finally:
         if view is not None:
             view.close()
@@ -126,43 +159,56 @@ def run_frames(
     networks: Networks,
     foxglove: FoxgloveView | None,
     source: Path,
-    out: Path,
+    bag: OutputBag,
     chosen: str,
-    camera_height_m: float | None,
-    camera_pitch_rad: float,
-    robot: Pose2D | None,
+    intrinsics: object,
+    fallbacks: Fallbacks,
+    names: FrameNames,
     copy_images: bool,
     progress: bool,
     realtime: bool,
 ) -> BagRun:
-    intrinsics = camera_intrinsics(source, chosen)
-    camera = None
-    if intrinsics is not None and camera_height_m is not None:
-        camera = CameraModel(
-            fx=intrinsics.fx, fy=intrinsics.fy, cx=intrinsics.cx, cy=intrinsics.cy, height_m=camera_height_m, pitch_rad=camera_pitch_rad
-        )
-    frames = StreamFrames(networks, UNHURRIED_BUDGET_MS, camera)
-    frames.configure(StreamChange(detect_every=1, robot=robot))
+    transforms = TransformBuffer(cache_s=BAG_CACHE_S)
+    for record in read_transforms(source):
+        add_transforms(transforms, record.message, record.static)
+        bag.write_cdr("/tf_static" if record.static else "/tf", TF_MESSAGE, record.log_time_ns, record.cdr)
+    situation = Situation(names, fallbacks, transforms)
+    frames = StreamFrames(networks, UNHURRIED_BUDGET_MS)
+    frames.configure(StreamChange(detect_every=1))
+    image_qos = offered_qos(source, chosen) or [SENSOR_DATA.bag()]
     view = None if foxglove is None else foxglove.stream("bag")
-    count = persons = 0
-    failure: Exception | None = None
-    with Writer(out, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
-        answers = AnswerBag(writer, chosen if copy_images else None)
-        try:
-            pace = Pace() if realtime else None
-            for frame in tqdm(read_frames(source, chosen), desc=f"{source.name} {chosen}", unit="frame", disable=not progress):
-                if pace is not None:
-                    pace.wait_for(frame.stamp_s)
-                answer = frames.process(frame.image, frame.stamp_s)
-                answers.write(frame, answer)
-                if view is not None:
-                    view.publish(frame.stamp_s, answer)
-                count, persons = count + 1, persons + len(answer.persons)
-        except Exception as exc:  # the bag is closed first, so that the frames written before stay readable
-            failure = exc
-    if failure is not None:
-        raise failure
-    return BagRun(count, persons, chosen)
+    persons = 0
+    assumed_mount = False
+    pace = Pace() if realtime else None
+    for frame in tqdm(read_frames(source, chosen), desc=f"{source.name} {chosen}", unit="frame", disable=not progress):
+        if pace is not None:
+            pace.wait_for(frame.stamp_s)
+        camera = situation.camera(intrinsics, frame.frame_id, frame.stamp)  # type: ignore[arg-type]
+        robot = situation.robot(frame.stamp)
+        frames.configure(StreamChange(camera=camera, robot=robot))
+        answer = frames.process(frame.image, frame.stamp_s)
+        for made in frame_messages(frame.stamp, frame.frame_id, answer, names):
+            bag.write(made.topic, made.msgtype, frame.log_time_ns, made.message)
+        if camera is not None and not situation.camera_from_tf and not assumed_mount:
+            bag.write("/tf_static", TF_MESSAGE, frame.log_time_ns, tf_message([mount_transform(frame, camera, names)]))
+            assumed_mount = True
+        if robot is not None and not situation.robot_from_tf:
+            rotation = (0.0, 0.0, math.sin(robot.yaw / 2), math.cos(robot.yaw / 2))
+            made_tf = transform(frame.stamp, names.map, names.base, (robot.x, robot.y, 0.0), rotation)
+            bag.write("/tf", TF_MESSAGE, frame.log_time_ns, tf_message([made_tf]))
+        if copy_images:
+            bag.write_cdr(chosen, frame.msgtype, frame.log_time_ns, frame.message, image_qos)
+        bag.frames += 1
+        persons += len(answer.persons)
+        if view is not None:
+            view.publish(frame.stamp_s, answer)
+    return BagRun(bag.frames, persons, chosen, bag.finish())
+
+
+def mount_transform(frame: BagFrame, camera: CameraModel, names: FrameNames) -> object:
+    """The camera's assumed mount (``--camera-height-m``, ``--camera-pitch-rad``) as base ← optical."""
+    rotation = Rotation.from_matrix(camera_rotation(camera) @ LEVEL_FROM_OPTICAL).as_quat()
+    return transform(frame.stamp, names.base, frame.frame_id, (camera.x_m, camera.y_m, camera.height_m), tuple(np.asarray(rotation)))
 
 
 def robot_pose(text: str) -> Pose2D:
@@ -180,9 +226,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("source", type=Path, help="the bag to read (a ROS 2 bag folder or a ROS 1 .bag)")
     parser.add_argument("out", type=Path, help="the bag to write (a new folder; MCAP)")
     parser.add_argument("--topic", help="the camera topic (Image or CompressedImage); needed where the bag has several")
-    parser.add_argument("--camera-height-m", type=float, help="the camera's height above the floor: floor positions and goals")
-    parser.add_argument("--camera-pitch-rad", type=float, default=0.0, help="the camera's downward tilt (positive looks down)")
-    parser.add_argument("--robot", type=robot_pose, help="the robot's pose in the map frame, x,y,yaw: goals for each person")
+    parser.add_argument("--camera-info-topic", help="the CameraInfo topic (default: image_transport's, beside the base image topic)")
+    parser.add_argument("--camera-height-m", type=float, help="the camera's height above the floor, where the bag's tf has no mount for it")
+    parser.add_argument(
+        "--camera-pitch-rad", type=float, default=0.0, help="the camera's downward tilt (positive looks down), without /tf_static"
+    )
+    parser.add_argument("--robot", type=robot_pose, help="the robot's pose in the map frame, x,y,yaw, where the bag's /tf has none")
+    parser.add_argument("--base-frame", default=FrameNames.base, help="the robot's base frame: people's positions (REP-120)")
+    parser.add_argument("--map-frame", default=FrameNames.map, help="the map frame: goals and second looks (REP-105)")
     parser.add_argument("--images", action="store_true", help="copy the camera frames into the output bag, so it plays alone")
     parser.add_argument("--foxglove-port", type=int, help="show the answers live on a Foxglove WebSocket server on this port")
     parser.add_argument("--foxglove-record", type=Path, help="record the Foxglove view (images, annotations, scene) to this new MCAP file")
@@ -195,26 +246,47 @@ def main(argv: list[str] | None = None) -> int:
         except ValidationError as exc:
             print(f"facing bag: {validation_message(exc.errors(), 'foxglove')}", file=sys.stderr)
             return 2
+    logging.basicConfig(level=logging.INFO, format="facing bag: %(message)s")
     try:
-        done = run_bag(
-            args.source,
-            args.out,
-            args.topic,
-            args.camera_height_m,
-            args.camera_pitch_rad,
-            args.robot,
-            args.images,
-            foxglove=foxglove,
-            realtime=args.realtime,
-        )
+        with terminated_as_interrupt():
+            done = run_bag(
+                args.source,
+                args.out,
+                args.topic,
+                args.camera_height_m,
+                args.camera_pitch_rad,
+                args.robot,
+                args.images,
+                foxglove=foxglove,
+                realtime=args.realtime,
+                camera_info_topic=args.camera_info_topic,
+                names=FrameNames(base=args.base_frame, map=args.map_frame),
+            )
     except SETTINGS_ERRORS as exc:
         print(f"facing bag: bad settings: {settings_problem(exc)}", file=sys.stderr)
         return 2
     except (FacingError, OSError) as exc:
         print(f"facing bag: {exc}", file=sys.stderr)
         return 2
-    print(f"{done.frames} frames of {done.topic}, {done.persons} persons, written to {args.out}")
+    except KeyboardInterrupt as exc:
+        print(f"facing bag: interrupted: {exc}" if str(exc) else "facing bag: interrupted", file=sys.stderr)
+        return 130
+    print(f"{done.frames} frames of {done.topic}, {done.persons} persons, written to {done.out}")
     return 0
+
+
+@contextmanager
+def terminated_as_interrupt() -> Iterator[None]:
+    """SIGTERM (a container stopped, ``kill``) ends a run as Ctrl-C does: the bag is closed and kept as partial."""
+
+    def interrupt(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    before = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 if __name__ == "__main__":

@@ -1,159 +1,78 @@
-"""What Facing writes into a ROS 2 bag, per processed frame (REP-103 axes, θ of docs/orientation.md):
+"""The bag the bag command writes (MCAP, ROS 2): under a temporary name while it is written, so
+that nothing at the output's name ever looks complete before it is. ``finish`` renames it to its
+name; ``abandon`` (a failure, Ctrl-C) keeps what was written as ``<name>.partial``, finalised and
+readable, or nothing where no frame was written.
 
-- ``/facing/persons``, ``facing_msgs/msg/PersonArray``: each person's box, class, θ, its
-  confidence and sources, track id, and floor position. ``vision_msgs`` is not in rosbags' type
-  store, so the bag carries these definitions itself (``PERSON_MSG``, ``PERSON_ARRAY_MSG``) and any
-  reader of the bag can decode them.
-- ``/facing/positions``, ``geometry_msgs/msg/PoseArray`` in ``base_link``: the people found on the
-  floor, yaw where they face.
-- ``/facing/goal`` and ``/facing/second_look``, ``geometry_msgs/msg/PoseStamped`` in the map's frame:
-  the nearest person's, where a robot pose is known.
-- ``/facing/markers``, ``visualization_msgs/msg/MarkerArray``: an arrow on the floor and a label for
-  each person, so RViz and Foxglove show them as they are.
+Each topic offers the QoS profile ROS 2 gives its kind (``qos.py``; the input's own profiles for
+copied topics), so ``ros2 bag play`` republishes ``/tf_static`` latched and the answers reliably.
 """
 
 from __future__ import annotations
 
-import math
+import os
+import shutil
+from pathlib import Path
 from typing import Any
 
-import numpy as np
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.interfaces import Connection, Qos
+from rosbags.rosbag2 import StoragePlugin, Writer
 
-from facing.service.frames.stream import StreamPerson
-
-PERSON_MSG = """\
-# One person Facing sees in a camera frame (facing.service.robots.bag_output).
-int32 track_id
-float64[4] box                   # x, y, w, h in pixels of the frame
-int32 orientation_class          # k: theta in [45k - 22.5, 45k + 22.5) degrees
-float64 theta_deg                # where the body faces, docs/orientation.md: 0 facing the camera, counter-clockwise
-float64 confidence               # the largest class probability
-string[] sources                 # what the answer weighs: net, keypoints, landmarks
-bool has_position                # whether pose holds a floor position
-geometry_msgs/Pose pose          # on the floor in base_link (REP-103), yaw where the person faces
-"""
-PERSON_ARRAY_MSG = """\
-# Every person Facing sees in one camera frame.
-std_msgs/Header header
-facing_msgs/Person[] persons
-"""
-PERSON, PERSON_ARRAY = "facing_msgs/msg/Person", "facing_msgs/msg/PersonArray"
-POSE_ARRAY, POSE_STAMPED, MARKER_ARRAY = (
-    "geometry_msgs/msg/PoseArray",
-    "geometry_msgs/msg/PoseStamped",
-    "visualization_msgs/msg/MarkerArray",
-)
-TOPICS = {
-    "/facing/persons": PERSON_ARRAY,
-    "/facing/positions": POSE_ARRAY,
-    "/facing/goal": POSE_STAMPED,
-    "/facing/second_look": POSE_STAMPED,
-    "/facing/markers": MARKER_ARRAY,
-}
-BASE_FRAME = "base_link"
+from facing.service.robots.bag_frames import BagError
+from facing.service.robots.interfaces import typestore
+from facing.service.robots.qos import LATCHED, RELIABLE
 
 
-def typestore() -> Any:
-    """ROS 2 Humble's standard types and Facing's two."""
-    store = get_typestore(Stores.ROS2_HUMBLE)
-    store.register({**get_types_from_msg(PERSON_MSG, PERSON), **get_types_from_msg(PERSON_ARRAY_MSG, PERSON_ARRAY)})
-    return store
+def partial_path(out: Path) -> Path:
+    return out.with_name(out.name + ".partial")
 
 
-class Messages:
-    """Facing's answers for one frame as ROS messages."""
+def refuse_taken(out: Path) -> None:
+    """A run never writes over a bag, nor over an earlier run's partial one."""
+    for taken in (out, partial_path(out)):
+        if taken.exists():
+            raise BagError(f"{taken} exists: the output bag must be a new folder")
 
-    def __init__(self, store: Any) -> None:
-        self.store = store
-        self.types = store.types
 
-    def time(self, seconds: float) -> Any:
-        whole = int(seconds)
-        return self.types["builtin_interfaces/msg/Time"](sec=whole, nanosec=int(round((seconds - whole) * 1e9)))
+class OutputBag:
+    """A new bag at ``out``, written elsewhere until it is whole."""
 
-    def header(self, seconds: float, frame_id: str) -> Any:
-        return self.types["std_msgs/msg/Header"](stamp=self.time(seconds), frame_id=frame_id)
+    def __init__(self, out: Path) -> None:
+        refuse_taken(out)
+        self.out = out
+        self.scratch = out.with_name(f".{out.name}.writing-{os.getpid()}")
+        shutil.rmtree(self.scratch, ignore_errors=True)  # an earlier run of this process id that died unfinished
+        self.scratch.mkdir(parents=True)
+        self.writer = Writer(self.scratch / out.name, version=8, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.connections: dict[str, Connection] = {}
+        self.frames = 0
 
-    def pose(self, x: float, y: float, yaw: float, z: float = 0.0) -> Any:
-        t = self.types
-        q = t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
-        return t["geometry_msgs/msg/Pose"](position=t["geometry_msgs/msg/Point"](x=x, y=y, z=z), orientation=q)
+    def connection(self, topic: str, msgtype: str, qos: list[Qos] | None = None) -> Connection:
+        if topic not in self.connections:
+            profiles = qos if qos else [(LATCHED if topic == "/tf_static" else RELIABLE).bag()]
+            self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=typestore(), offered_qos_profiles=profiles)
+        return self.connections[topic]
 
-    def person(self, p: StreamPerson) -> Any:
-        position, orientation = p.seen.position, p.seen.person.orientation
-        pose = self.pose(position.x, position.y, position.facing_yaw) if position else self.pose(0.0, 0.0, 0.0)
-        return self.types[PERSON](
-            track_id=p.track.track_id,
-            box=np.asarray(p.seen.person.box, dtype=np.float64),
-            orientation_class=orientation.class_,
-            theta_deg=orientation.continuous_deg,
-            confidence=float(max(orientation.probabilities)),
-            sources=list(orientation.sources),
-            has_position=position is not None,
-            pose=pose,
-        )
+    def write_cdr(self, topic: str, msgtype: str, log_time_ns: int, cdr: bytes, qos: list[Qos] | None = None) -> None:
+        self.writer.write(self.connection(topic, msgtype, qos), log_time_ns, cdr)
 
-    def persons(self, seconds: float, frame_id: str, persons: list[StreamPerson]) -> Any:
-        return self.types[PERSON_ARRAY](header=self.header(seconds, frame_id), persons=[self.person(p) for p in persons])
+    def write(self, topic: str, msgtype: str, log_time_ns: int, message: Any) -> None:
+        self.write_cdr(topic, msgtype, log_time_ns, bytes(typestore().serialize_cdr(message, msgtype)))
 
-    def positions(self, seconds: float, persons: list[StreamPerson]) -> Any:
-        placed = [p.seen.position for p in persons if p.seen.position is not None]
-        return self.types[POSE_ARRAY](
-            header=self.header(seconds, BASE_FRAME), poses=[self.pose(at.x, at.y, at.facing_yaw) for at in placed]
-        )
+    def finish(self) -> Path:
+        self.writer.close()
+        (self.scratch / self.out.name).rename(self.out)
+        self.scratch.rmdir()
+        return self.out
 
-    def pose_stamped(self, seconds: float, frame_id: str, x: float, y: float, yaw: float) -> Any:
-        return self.types[POSE_STAMPED](header=self.header(seconds, frame_id), pose=self.pose(x, y, yaw))
-
-    def markers(self, seconds: float, persons: list[StreamPerson]) -> Any:
-        t = self.types
-        marker = t["visualization_msgs/msg/Marker"]
-        vector = t["geometry_msgs/msg/Vector3"]
-        # DELETEALL first: the people of the frame before are gone unless they are drawn again.
-        made = [marker(**self._marker_fields(seconds, 0, 0, 3, self.pose(0.0, 0.0, 0.0), vector(x=1.0, y=1.0, z=1.0), ""))]
-        for p in persons:
-            if p.seen.position is None:
-                continue
-            at, track_id = p.seen.position, p.track.track_id
-            made.append(
-                marker(
-                    **self._marker_fields(
-                        seconds, 2 * track_id + 1, 0, 0, self.pose(at.x, at.y, at.facing_yaw), vector(x=0.6, y=0.08, z=0.08), ""
-                    )
-                )
-            )
-            text = f"{track_id}: {p.seen.person.orientation.continuous_deg:.0f}°"
-            made.append(
-                marker(
-                    **self._marker_fields(
-                        seconds, 2 * track_id + 2, 9, 0, self.pose(at.x, at.y, 0.0, 1.9), vector(x=0.0, y=0.0, z=0.25), text
-                    )
-                )
-            )
-        return t[MARKER_ARRAY](markers=made)
-
-    def _marker_fields(self, seconds: float, marker_id: int, kind: int, action: int, pose: Any, scale: Any, text: str) -> dict[str, Any]:
-        """A marker's every field (kind 0 an arrow, 9 text; action 0 add, 3 delete all)."""
-        t = self.types
-        return {
-            "header": self.header(seconds, BASE_FRAME),
-            "ns": "facing",
-            "id": marker_id,
-            "type": kind,
-            "action": action,
-            "pose": pose,
-            "scale": scale,
-            "color": t["std_msgs/msg/ColorRGBA"](r=1.0, g=0.55, b=0.0, a=1.0),
-            "lifetime": t["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
-            "frame_locked": False,
-            "points": [],
-            "colors": [],
-            "texture_resource": "",
-            "texture": t["sensor_msgs/msg/CompressedImage"](header=self.header(0.0, ""), format="", data=np.zeros(0, np.uint8)),
-            "uv_coordinates": [],
-            "text": text,
-            "mesh_resource": "",
-            "mesh_file": t["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, np.uint8)),
-            "mesh_use_embedded_materials": False,
-        }
+    def abandon(self) -> Path | None:
+        """Closes the bag; keeps it as ``<out>.partial`` where any frame was written, else removes it."""
+        try:
+            self.writer.close()
+        finally:
+            kept = None
+            if self.frames:
+                kept = partial_path(self.out)
+                (self.scratch / self.out.name).rename(kept)
+            shutil.rmtree(self.scratch, ignore_errors=True)
+        return kept

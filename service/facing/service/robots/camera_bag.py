@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from facing.service.robots.bag_frames import CAMERA_INFO, COMPRESSED, IMAGE, Intrinsics
+from facing.service.robots.bag_frames import Intrinsics, camera_info_beside
+from facing.service.robots.interfaces import CAMERA_INFO, COMPRESSED, IMAGE, Stamp
 
 Storage = Literal["mcap", "sqlite3"]
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
@@ -26,8 +27,8 @@ TYPESTORE = get_typestore(Stores.ROS2_HUMBLE)
 
 
 def stamp(seconds: float) -> Any:
-    whole = int(seconds)
-    return TYPESTORE.types["builtin_interfaces/msg/Time"](sec=whole, nanosec=int(round((seconds - whole) * 1e9)))
+    exact = Stamp.from_ns(round(seconds * 1e9))
+    return TYPESTORE.types["builtin_interfaces/msg/Time"](sec=exact.sec, nanosec=exact.nanosec)
 
 
 def image_message(rgb: NDArray[np.uint8], seconds: float, frame_id: str, encoding: str = "rgb8") -> Any:
@@ -56,7 +57,7 @@ def camera_info_message(intrinsics: Intrinsics, seconds: float, frame_id: str) -
         height=intrinsics.height,
         width=intrinsics.width,
         distortion_model="plumb_bob",
-        d=np.zeros(5),
+        d=np.array(intrinsics.distortion or (0.0,) * 5, dtype=np.float64),
         k=np.array(k),
         r=np.eye(3).reshape(-1),
         p=np.array(p),
@@ -69,20 +70,23 @@ def camera_info_message(intrinsics: Intrinsics, seconds: float, frame_id: str) -
 def write_camera_bag(
     path: Path,
     frames: Iterable[tuple[float, NDArray[np.uint8]]],
-    topic: str = "/camera/image_raw",
+    topic: str | None = None,
     compressed: bool = False,
     storage: Storage = "mcap",
     intrinsics: Intrinsics | None = None,
     frame_id: str = "camera_optical_frame",
     encoding: str = "rgb8",
 ) -> int:
-    """Frames (seconds, RGB) as one camera topic of a new bag at ``path`` (a folder), with a
-    ``camera_info`` beside it where ``intrinsics`` are given; the number of frames written."""
+    """Frames (seconds, RGB) as one camera topic of a new bag at ``path`` (a folder), laid out as
+    image_transport lays a camera's topics (``/camera/image_raw``, or ``/camera/image_raw/compressed``
+    where ``compressed``, unless ``topic`` says otherwise), with a ``/camera/camera_info`` where
+    ``intrinsics`` are given; the number of frames written."""
     msgtype = COMPRESSED if compressed else IMAGE
+    topic = topic or ("/camera/image_raw/compressed" if compressed else "/camera/image_raw")
     count = 0
     with Writer(path, version=8, storage_plugin=STORAGES[storage]) as writer:
         images = writer.add_connection(topic, msgtype, typestore=TYPESTORE)
-        info = writer.add_connection(topic.rsplit("/", 1)[0] + "/camera_info", CAMERA_INFO, typestore=TYPESTORE) if intrinsics else None
+        info = writer.add_connection(camera_info_beside(topic), CAMERA_INFO, typestore=TYPESTORE) if intrinsics else None
         for seconds, rgb in frames:
             message = compressed_message(rgb, seconds, frame_id) if compressed else image_message(rgb, seconds, frame_id, encoding)
             nanoseconds = int(round(seconds * 1e9))
@@ -122,7 +126,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("video", type=Path)
     parser.add_argument("out", type=Path, help="the bag to write (a folder that must not exist)")
     parser.add_argument("--frames", type=int, default=40)
-    parser.add_argument("--topic", default="/camera/image_raw")
+    parser.add_argument("--topic", help="default /camera/image_raw, or /camera/image_raw/compressed with --compressed")
     parser.add_argument("--compressed", action="store_true", help="sensor_msgs/msg/CompressedImage (JPEG) instead of Image (rgb8)")
     parser.add_argument("--storage", choices=sorted(STORAGES), default="mcap")
     parser.add_argument(
@@ -136,7 +140,9 @@ def main(argv: list[str] | None = None) -> None:
         fx, fy, cx, cy = args.intrinsics
         intrinsics = Intrinsics(fx, fy, cx, cy, width, height)
     written = write_camera_bag(args.out, frames, args.topic, args.compressed, args.storage, intrinsics)
-    print(f"wrote {written} frames on {args.topic} to {args.out}")
+    print(
+        f"wrote {written} frames on {args.topic or ('/camera/image_raw/compressed' if args.compressed else '/camera/image_raw')} to {args.out}"
+    )
 
 
 if __name__ == "__main__":
