@@ -1,0 +1,265 @@
+"""``python -m facing.service.robots.ros2``: Facing as a live ROS 2 node, over Eclipse Cyclone DDS
+(``cyclonedds``, its C library in the wheel; no ROS installation). Cyclone DDS is ROS 2's Tier-1
+middleware ``rmw_cyclonedds_cpp``, so on the wire this is a ROS 2 node: topics as ROS 2 names them
+(``/x`` is ``rt/x``), types as ``pkg::msg::dds_::Type_`` (``interfaces.py``), the domain from
+``ROS_DOMAIN_ID``.
+
+    python -m facing.service.robots.ros2 --image-topic /front_cam/image_raw/compressed
+    RMW_IMPLEMENTATION=rmw_cyclonedds_cpp ros2 topic echo /facing/positions
+
+It subscribes to the camera (raw ``sensor_msgs/msg/Image`` or image_transport's ``…/compressed``),
+its ``CameraInfo`` where image_transport puts it, and ``/tf`` and ``/tf_static``; each frame goes
+through a stream's frame path (tracking, the stream's budget; the latest frame wins and the ones
+it replaced are counted), placed with the camera's mount and the robot's pose at the frame's own
+stamp (``situation.py``). Every answer (``answers.py``: ``/facing/persons``, ``/facing/positions``,
+``/facing/markers``, ``/facing/goal``, ``/facing/second_look``, people's frames on ``/tf``) carries its
+image's stamp exactly. QoS as ROS 2's conventions (``qos.py``). SIGINT and SIGTERM stop it cleanly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from types import FrameType
+from typing import Any
+
+from facing.core.errors import FacingError
+from facing.service.config.settings import SETTINGS_ERRORS, load_settings, settings_problem
+from facing.service.frames.networks import Networks
+from facing.service.frames.stream import FrameAnswer, StreamChange, StreamFrames
+from facing.service.robots.answers import TOPICS, FrameNames, frame_messages
+from facing.service.robots.bag import robot_pose
+from facing.service.robots.bag_frames import Intrinsics, camera_info_beside, decode_message, intrinsics_of
+from facing.service.robots.interfaces import CAMERA_INFO, COMPRESSED, IMAGE, TF_MESSAGE, Stamp, dds_type, to_dds
+from facing.service.robots.qos import LATCHED_READER, RELIABLE, SENSOR_DATA, Profile
+from facing.service.robots.situation import Fallbacks, Situation, add_transforms
+from facing.service.robots.transforms import TransformBuffer
+
+log = logging.getLogger("facing")
+# A live robot's tf arrives a little after the images it belongs to: a frame may use the last
+# sample this far past it rather than wait (tf2's MessageFilter would wait instead).
+TF_EXTRAPOLATION_NS = 200_000_000
+
+
+def dds_topic(name: str) -> str:
+    """ROS 2's DDS topic of a ROS topic name: ``/facing/goal`` is ``rt/facing/goal``."""
+    return "rt/" + name.lstrip("/")
+
+
+@dataclass(frozen=True)
+class NodeOptions:
+    image_topic: str = "/camera/image_raw"
+    camera_info_topic: str | None = None  # None: image_transport's, beside the base image topic
+    names: FrameNames = field(default_factory=FrameNames)
+    fallbacks: Fallbacks = field(default_factory=Fallbacks)
+    domain_id: int = 0
+
+    @property
+    def info_topic(self) -> str:
+        return self.camera_info_topic or camera_info_beside(self.image_topic)
+
+    @property
+    def image_type(self) -> str:
+        return COMPRESSED if self.image_topic.rstrip("/").endswith("/compressed") else IMAGE
+
+
+@dataclass
+class Counts:
+    received: int = 0
+    answered: int = 0
+    replaced: int = 0  # frames a newer one replaced before their turn (the latest wins)
+    failed: int = 0
+
+
+class LatestFrame:
+    """The newest frame not yet taken; a frame put over an untaken one replaces it (and is counted)."""
+
+    def __init__(self, counts: Counts) -> None:
+        self.counts = counts
+        self.waiting: tuple[Any, int] | None = None
+        self.ready = threading.Condition()
+
+    def put(self, sample: Any, received_ns: int) -> None:
+        with self.ready:
+            self.counts.received += 1
+            if self.waiting is not None:
+                self.counts.replaced += 1
+            self.waiting = (sample, received_ns)
+            self.ready.notify()
+
+    def take(self, timeout_s: float) -> tuple[Any, int] | None:
+        with self.ready:
+            if self.waiting is None:
+                self.ready.wait(timeout_s)
+            taken, self.waiting = self.waiting, None
+            return taken
+
+
+class FacingNode:
+    """The node's readers, writers and frame path; ``run`` answers frames until ``stop`` is set."""
+
+    def __init__(self, networks: Networks, budget_ms: float, options: NodeOptions) -> None:
+        from cyclonedds.domain import DomainParticipant
+
+        self.options = options
+        self.counts = Counts()
+        self.latest = LatestFrame(self.counts)
+        self.lock = threading.Lock()  # the tf buffer and the intrinsics: written by DDS's threads, read by the frame's
+        self.transforms = TransformBuffer(cache_s=10.0, extrapolation_ns=TF_EXTRAPOLATION_NS)
+        self.intrinsics: Intrinsics | None = None
+        self.situation = Situation(options.names, options.fallbacks, self.transforms)
+        self.frames = StreamFrames(networks, budget_ms)
+        self.participant = DomainParticipant(options.domain_id)
+        self.readers = [
+            self.reader(options.image_topic, options.image_type, SENSOR_DATA, self.on_images),
+            # Best effort reads a camera driver's CameraInfo whatever its reliability.
+            self.reader(options.info_topic, CAMERA_INFO, Profile(reliable=False, depth=1, transient_local=False), self.on_camera_info),
+            self.reader("/tf", TF_MESSAGE, Profile(reliable=True, depth=100, transient_local=False), self.on_transforms(static=False)),
+            self.reader("/tf_static", TF_MESSAGE, LATCHED_READER, self.on_transforms(static=True)),
+        ]
+        self.writers = {name: self.writer(name, msgtype, RELIABLE) for name, msgtype in TOPICS.items()}
+        log.info(
+            "ROS 2 domain %d: reading %s (%s), %s, /tf and /tf_static; answering on %s",
+            options.domain_id,
+            options.image_topic,
+            options.image_type,
+            options.info_topic,
+            ", ".join(TOPICS),
+        )
+
+    def reader(self, name: str, msgtype: str, profile: Profile, on_data: Callable[[Any], None]) -> Any:
+        from cyclonedds.core import Listener
+        from cyclonedds.sub import DataReader
+        from cyclonedds.topic import Topic
+
+        topic = Topic(self.participant, dds_topic(name), dds_type(msgtype))
+        return DataReader(self.participant, topic, qos=profile.dds(), listener=Listener(on_data_available=on_data))  # type: ignore[no-untyped-call]
+
+    def writer(self, name: str, msgtype: str, profile: Profile) -> Any:
+        from cyclonedds.pub import DataWriter
+        from cyclonedds.topic import Topic
+
+        return DataWriter(self.participant, Topic(self.participant, dds_topic(name), dds_type(msgtype)), qos=profile.dds())
+
+    def on_images(self, reader: Any) -> None:
+        received_ns = time.time_ns()
+        for sample in reader.take(N=64):
+            self.latest.put(sample, received_ns)
+
+    def on_camera_info(self, reader: Any) -> None:
+        for sample in reader.take(N=16):
+            found = intrinsics_of(sample)
+            with self.lock:
+                if found is not None and self.intrinsics is None:
+                    log.info(
+                        "camera intrinsics from %s: fx %.1f, fy %.1f, cx %.1f, cy %.1f",
+                        self.options.info_topic,
+                        found.fx,
+                        found.fy,
+                        found.cx,
+                        found.cy,
+                    )
+                self.intrinsics = found or self.intrinsics
+
+    def on_transforms(self, static: bool) -> Callable[[Any], None]:
+        def take(reader: Any) -> None:
+            for sample in reader.take(N=256):
+                with self.lock:
+                    try:
+                        add_transforms(self.transforms, sample, static)
+                    except FacingError as exc:
+                        self.situation.once(f"bad-tf-{exc}", f"tf: {exc}")
+
+        return take
+
+    def run(self, stop: threading.Event) -> Counts:
+        """Answers the latest frame, one after another, until ``stop`` is set."""
+        while not stop.is_set():
+            taken = self.latest.take(timeout_s=0.2)
+            if taken is None:
+                continue
+            sample, _ = taken
+            try:
+                self.answer(sample)
+                self.counts.answered += 1
+            except FacingError as exc:
+                self.counts.failed += 1
+                self.situation.once(f"frame-{type(exc).__name__}", f"a frame was not answered: {exc}")
+        return self.counts
+
+    def answer(self, sample: Any) -> FrameAnswer:
+        stamp = Stamp.of(sample.header.stamp)
+        camera_frame = str(sample.header.frame_id)
+        image = decode_message(sample, self.options.image_type, f"{self.options.image_topic} at {stamp.sec}.{stamp.nanosec:09d}")
+        with self.lock:
+            if self.intrinsics is None:
+                self.situation.once("no-camera-info", f"no CameraInfo on {self.options.info_topic} yet: no floor positions, no goals")
+            camera = self.situation.camera(self.intrinsics, camera_frame, stamp)
+            robot = self.situation.robot(stamp)
+        self.frames.configure(StreamChange(camera=camera, robot=robot))
+        answer = self.frames.process(image, stamp.seconds)
+        for made in frame_messages(stamp, camera_frame, answer, self.options.names):
+            self.writers[made.topic].write(to_dds(made.message, made.msgtype))
+        return answer
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m facing.service.robots.ros2", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--image-topic", default="/camera/image_raw", help="the camera: Image, or CompressedImage where it ends in /compressed"
+    )
+    parser.add_argument("--camera-info-topic", help="the CameraInfo topic (default: image_transport's, beside the base image topic)")
+    parser.add_argument("--base-frame", default=FrameNames.base, help="the robot's base frame: people's positions (REP-120)")
+    parser.add_argument("--map-frame", default=FrameNames.map, help="the frame goals are in (REP-105: map, or odom)")
+    parser.add_argument("--camera-height-m", type=float, help="the camera's height above the floor, where tf has no mount for it")
+    parser.add_argument("--camera-pitch-rad", type=float, default=0.0, help="the camera's downward tilt, where tf has no mount for it")
+    parser.add_argument("--robot", type=robot_pose, help="the robot's pose in the map frame, x,y,yaw, where tf has none")
+    parser.add_argument(
+        "--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="default: ROS_DOMAIN_ID, else 0"
+    )
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="facing ros2: %(message)s")
+    options = NodeOptions(
+        image_topic=args.image_topic,
+        camera_info_topic=args.camera_info_topic,
+        names=FrameNames(base=args.base_frame, map=args.map_frame),
+        fallbacks=Fallbacks(args.camera_height_m, args.camera_pitch_rad, args.robot),
+        domain_id=args.domain_id,
+    )
+    stop = threading.Event()
+
+    def stopping(signum: int, frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, stopping)
+    signal.signal(signal.SIGTERM, stopping)
+    try:
+        settings = load_settings([])
+        node = FacingNode(Networks.load(settings), settings.stream.budget_ms, options)
+    except SETTINGS_ERRORS as exc:
+        print(f"facing ros2: bad settings: {settings_problem(exc)}", file=sys.stderr)
+        return 2
+    except (FacingError, OSError) as exc:
+        print(f"facing ros2: {exc}", file=sys.stderr)
+        return 2
+    log.info("ready")
+    counts = node.run(stop)
+    log.info(
+        "stopped: %d frames received, %d answered, %d replaced by a newer one, %d failed",
+        counts.received,
+        counts.answered,
+        counts.replaced,
+        counts.failed,
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
