@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from facing.bench import eyelevel, precision, providers, render, robot, threads, tracking, variants
+from facing.bench import eyelevel, precision, providers, render, robot, ros2, threads, tracking, variants
 from facing.bench.bags import bench_bags
 from facing.bench.classifier import classifier_report
 from facing.bench.detection import detection_report
@@ -131,6 +131,13 @@ BENCHMARKS: tuple[Benchmark, ...] = (
         "the WebSocket stream at 640×480, 768×576 and 1280×720, at 7, 15 and 30 fps",
         lambda context: stream_report(context.pets[1], context.args.stream_seconds),
         render.stream_section,
+        full_run=True,
+    ),
+    Benchmark(
+        "ros2",
+        "the live ROS 2 node beside the WebSocket stream: 640×480 JPEGs at 7 and 15 fps, send to answer",
+        lambda context: ros2.bench_ros2(context.jpegs),
+        render.ros2_section,
         full_run=True,
     ),
     Benchmark(

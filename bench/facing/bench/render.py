@@ -17,7 +17,7 @@ from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from facing.bench import eyelevel, precision, robot, threads, variants
+from facing.bench import eyelevel, precision, robot, ros2, threads, variants
 from facing.model import pets
 from facing.service.perception.landmark_orientation import ELEVATED_CAMERA_M
 
@@ -563,6 +563,65 @@ refused above the stream's rate limit; `errors` counts every other error answer.
 """
 
 
+def machine_of(report: Mapping[str, Any], name: str) -> str:
+    """' (Python 3.11.2, 2 CPUs, x86_64)' for a table measured on its own, the machine it records."""
+    m = report.get(f"{name}_machine")
+    return f" (Python {m['python']}, {m['cpus']} CPUs, {m['processor']})" if m else ""
+
+
+def ros2_note(ratios: Sequence[Mapping[str, Any]]) -> str:
+    """What this run's ratios say, from its records."""
+    said = [
+        f"at {r['fps']:g} fps the node's median latency is {r['latency_p50 ROS 2 / WebSocket']}× the stream's,"
+        f" its answered share {r['answered_share ROS 2 / WebSocket']}× the stream's"
+        for r in ratios
+    ]
+    return f"In this run, {'; '.join(said)}." if said else ""
+
+
+ROS2_COLUMNS = (
+    "transport", "fps", "frames_sent", "answered", "answered_share", "latency_p50_ms", "latency_p95_ms", "server_age_p50_ms",
+    "persons_per_answer", "placed_share", "dropped", "errors", "node_received", "node_answered", "node_replaced", "node_failed",
+)  # fmt: skip
+
+
+def ros2_section(report: Mapping[str, Any]) -> str:
+    """The live ROS 2 node beside the WebSocket stream, where this report has them."""
+    if not report.get("ros2"):
+        return ""
+    rows = report["ros2"]
+    made = made_by(report, "ros2").removesuffix(". ")
+    made = f"{made}{machine_of(report, 'ros2')}. " if made else ""
+    lines = and_list([f"`{r['node_log']}` ({r['fps']:g} fps)" for r in rows if r.get("node_log")])
+    return f"""## ROS 2: the live node beside the WebSocket stream (640×480 JPEGs of vtest.avi, default settings)
+
+{made}The stream benchmark's first {report["ros2_frames"]} frames at 640×480, as the same JPEGs, sent at each rate for
+{report["ros2_seconds"]:g} s: as `sensor_msgs/CompressedImage` (with its `CameraInfo`, and the camera's mount on
+`/tf_static`, so that people get positions) to `python -m facing.service.robots.ros2` over Cyclone DDS on
+loopback, and over `WS /v1/stream` to a real server (`python -m facing.service`), rate by rate, each
+with the stream's default budget and warmed up on {ros2.WARM_UP} frames. `latency` is taken by the sender on one
+clock, from the frame's send to its answer's arrival: for ROS 2 from right before the image's `write` to
+the arrival of the `/facing/persons` answer with the image's stamp at the bench's subscriber; for the
+WebSocket from right before the frame's header and JPEG are sent to the client's read of its result.
+`server_age_p50_ms` is the server's own `age_ms`, from the frame's arrival at the server to its answer,
+so without the transit either way. `placed_share` is the share of the node's persons given a floor pose
+(the stream is given no camera, so it places no one). `answered_share` is answers over frames sent; `node_*` are the node's
+own counts as it logs them at SIGINT, less the warm-up frames: `node_replaced` counts the frames a newer one
+replaced before their turn (the latest frame wins, as the stream's `dropped`), and a frame lost on the
+way (images are best effort) is never received. A latency ratio below 1 means the node answered sooner
+than the stream; an answered-share ratio below 1 means it skipped more frames (each answers the latest
+frame when it is free, so at a rate above what it answers the rest are replaced, or dropped).
+{ros2_note(report.get("ros2_ratios", []))}
+
+{table(rows, [c for c in ROS2_COLUMNS if any(c in r for r in rows)])}
+
+{table(report.get("ros2_ratios", []))}
+
+The nodes' own lines: {lines}.
+
+"""
+
+
 def bag_section(report: Mapping[str, Any]) -> str:
     """The bag command's speed beside the stream's, where this report has it."""
     if not report.get("bag"):
@@ -714,6 +773,7 @@ SECTIONS: tuple[Section, ...] = (
     detection_section,
     rest_section,
     stream_section,
+    ros2_section,
     bag_section,
     providers_section,
     threads_section,

@@ -11,6 +11,7 @@ import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -88,19 +89,41 @@ def default_server() -> Iterator[tuple[str, int]]:
         process.wait(timeout=30)
 
 
-def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float, size: tuple[int, int]) -> dict[str, Any]:
+@dataclass
+class StreamRun:
+    """What a client saw of one stream: the frames it sent, each result and error it got, and
+    its own clock (``time.perf_counter``) when it sent each frame and got each result."""
+
+    frames_sent: int
+    answers: list[dict[str, Any]]
+    failures: list[str]
+    sent_s: dict[int, float]  # frame id → right before its header and JPEG were sent
+    received_s: list[float]  # one per answer, when its result was read
+
+    def latencies_ms(self) -> list[float]:
+        """Each answered frame's milliseconds from the client's send to the client's receipt of its result."""
+        return [(received - self.sent_s[a["frame_id"]]) * 1000 for a, received in zip(self.answers, self.received_s)]
+
+
+def stream_run(url: str, jpegs: list[bytes], fps: float, seconds: float) -> StreamRun:
+    """``fps × seconds`` frames sent at ``fps`` on one stream, read until it falls silent."""
     from websockets.sync.client import connect
 
     answers: list[dict[str, Any]] = []
+    received_s: list[float] = []
     failures: list[str] = []
+    sent_s: dict[int, float] = {}
     with connect(url.replace("http", "ws") + "/v1/stream", max_size=None) as ws:
 
         def read() -> None:
             try:
                 while True:
-                    message = json.loads(ws.recv(timeout=5))
+                    text = ws.recv(timeout=5)
+                    received = time.perf_counter()
+                    message = json.loads(text)
                     if message.get("type") == "result":
                         answers.append(message)
+                        received_s.append(received)
                     elif message.get("error", {}).get("code") != "rate_limited":  # refusals above max_stream_fps are counted apart
                         failures.append(str(message.get("error")))
             except TimeoutError:  # the stream ends by falling silent
@@ -114,19 +137,26 @@ def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float, size:
         started = time.perf_counter()
         for i in range(count):
             time.sleep(max(0.0, started + i / fps - time.perf_counter()))
+            sent_s[i] = time.perf_counter()
             ws.send(json.dumps({"type": "frame", "frame_id": i, "timestamp": i / fps}))
             ws.send(jpegs[i % len(jpegs)])
         reader.join()
+    return StreamRun(count, answers, failures, sent_s, received_s)
+
+
+def bench_stream(url: str, jpegs: list[bytes], fps: float, seconds: float, size: tuple[int, int]) -> dict[str, Any]:
+    run = stream_run(url, jpegs, fps, seconds)
+    answers = run.answers
     ages = [a["age_ms"] for a in answers]
     last = answers[-1] if answers else {}
     return {
         "resolution": f"{size[0]}×{size[1]}",
         "fps": fps,
-        "frames_sent": count,
+        "frames_sent": run.frames_sent,
         "answered": len(answers),
         "dropped": last.get("dropped"),
         "rate_limited": last.get("rate_limited"),
-        "errors": len(failures),
+        "errors": len(run.failures),
         "detected_share": round(float(np.mean([a["detected"] for a in answers])), 3) if answers else None,
         "strips_share": round(float(np.mean([a["detection"].startswith("strip") for a in answers])), 3) if answers else None,
         "age_p50_ms": round(percentile(ages, 50), 1),
