@@ -203,3 +203,37 @@ def test_the_birds_eye_example_gives_the_page_floor_positions_and_goals(tmp_path
     finally:
         stop(process)
     assert answer["persons"] and all(p["position"] is not None and p["goal"] is not None for p in answer["persons"])
+
+
+def test_the_ros2_node_example_answers_a_robots_camera(tmp_path: Path, video_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The node as the robots page starts it, on loopback DDS, answering a camera driver's frame."""
+    import os
+    import signal
+
+    from cyclonedds.domain import DomainParticipant
+
+    from facing.service.robots.camera_bag import video_frames
+    from tests import ros2_types
+    from tests.ros2_robot import Robot
+
+    monkeypatch.setenv("CYCLONEDDS_URI", ros2_types.loopback_config())
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(40 + os.getpid() % 150))
+    words = shlex.split(example("ros2-node").strip().replace(".venv/bin/python", sys.executable))
+    process = subprocess.Popen(words, cwd=REPO, stderr=subprocess.PIPE, text=True)
+    try:
+        assert process.stderr is not None
+        while not (line := process.stderr.readline()).strip().endswith("ready"):
+            assert line, "the node ended before it was ready"
+        robot = Robot(DomainParticipant(int(os.environ["ROS_DOMAIN_ID"])), compressed=True)
+        robot.wait_for_the_node()
+        (_, rgb), *_ = video_frames(video_path, 1)
+        answer = robot.wait_for_answer(robot.publish(0, rgb))
+        # No mount on tf: --camera-height-m places the camera, so the walkers get floor positions.
+        assert answer.persons and any(p.has_pose for p in answer.persons) and answer.pose_frame_id == "base_footprint"
+        process.send_signal(signal.SIGINT)
+        _, rest = process.communicate(timeout=30)
+        assert process.returncode == 0 and "stopped: 1 frames received, 1 answered" in rest
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
