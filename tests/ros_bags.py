@@ -97,8 +97,11 @@ def write_robot_bag(
     mount: Mount | None = Mount(),
     drive: bool = True,
     corrupt_at: int | None = None,
+    odometry: bool = False,
 ) -> list[int]:
-    """A robot's bag of RGB ``frames``; the stamps (ns) of the frames written."""
+    """A robot's bag of RGB ``frames``; the stamps (ns) of the frames written. ``drive``: the robot
+    drives, on ``/tf`` (map ← base_footprint), or with ``odometry`` on ``/odom`` (odom ← base_footprint)
+    alone, as a robot that does not broadcast its odometry on tf."""
     image_topic = "/front_cam/image_raw/compressed" if compressed else "/front_cam/image_raw"
     image_type = "sensor_msgs/msg/CompressedImage" if compressed else "sensor_msgs/msg/Image"
     stamps = []
@@ -106,6 +109,7 @@ def write_robot_bag(
         images = writer.add_connection(image_topic, image_type, typestore=STORE)
         infos = writer.add_connection("/front_cam/camera_info", "sensor_msgs/msg/CameraInfo", typestore=STORE)
         tf = writer.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=STORE)
+        odom = writer.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=STORE) if odometry else None
         if mount is not None:
             static = writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=STORE)
             mounted = transform(FIRST_STAMP_NS, "base_footprint", OPTICAL_FRAME, (mount.x, mount.y, mount.z), mount.rotation())
@@ -119,6 +123,9 @@ def write_robot_bag(
                 for at, step in ((stamp, index), (stamp + PERIOD_NS // 2, index + 0.5)):
                     x, y, yaw = robot_at(step)  # type: ignore[arg-type]
                     moved = transform(at, "map", "base_footprint", (x, y, 0.0), Rotation.from_euler("z", yaw).as_matrix())
+                    if odom is not None:
+                        writer.write(odom, at, STORE.serialize_cdr(odometry_message(moved), "nav_msgs/msg/Odometry"))
+                        continue
                     writer.write(tf, at, STORE.serialize_cdr(T["tf2_msgs/msg/TFMessage"](transforms=[moved]), "tf2_msgs/msg/TFMessage"))
             height, width = rgb.shape[:2]
             writer.write(infos, logged, STORE.serialize_cdr(camera_info(stamp, width, height, k, d), "sensor_msgs/msg/CameraInfo"))
@@ -141,6 +148,21 @@ def write_robot_bag(
                 writer.write(images, logged, STORE.serialize_cdr(message, image_type))
             stamps.append(stamp)
     return stamps
+
+
+def odometry_message(moved: Any) -> Any:
+    """``nav_msgs/msg/Odometry`` of a transform's pose, in ``odom``."""
+    shift, turn = moved.transform.translation, moved.transform.rotation
+    pose = T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=shift.x, y=shift.y, z=shift.z), orientation=turn)
+    twist = T["geometry_msgs/msg/Twist"](
+        linear=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0), angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+    )
+    return T["nav_msgs/msg/Odometry"](
+        header=header(moved.header.stamp.sec * 1_000_000_000 + moved.header.stamp.nanosec, "odom"),
+        child_frame_id="base_footprint",
+        pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
+        twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)),
+    )
 
 
 def yaw_of(q: Any) -> float:

@@ -35,7 +35,17 @@ from facing.service.robots.interfaces import (
 )
 
 PACKAGE = Path(__file__).parents[3] / "ros" / "facing_msgs"
-USED = [PERSON_ARRAY, PERSON, POSE_ARRAY, POSE_STAMPED, MARKER_ARRAY, TF_MESSAGE, IMAGE, COMPRESSED, CAMERA_INFO]  # what Facing reads and writes
+USED = [
+    PERSON_ARRAY,
+    PERSON,
+    POSE_ARRAY,
+    POSE_STAMPED,
+    MARKER_ARRAY,
+    TF_MESSAGE,
+    IMAGE,
+    COMPRESSED,
+    CAMERA_INFO,
+]  # what Facing reads and writes
 
 
 def test_the_shipped_definitions_are_the_interface_packages() -> None:

@@ -170,6 +170,21 @@ def test_a_moving_robot_moves_its_goals_and_a_mount_on_tf_static_places_people(
     assert len(tf) == 4 and all(t.transform.translation.x == pytest.approx(x) for t in tf)
 
 
+def test_odometry_places_the_robot_where_tf_does_not(tmp_path: Path, frames: list[np.ndarray], networks: Networks) -> None:
+    """A robot that publishes nav_msgs/Odometry and not its tf: goals in odom follow it as they follow /tf's map."""
+    still = [frames[0]] * 3
+    write_robot_bag(tmp_path / "tf", still)
+    write_robot_bag(tmp_path / "odom", still, odometry=True)
+    from facing.service.robots.answers import FrameNames
+
+    by_tf = read_bag(run_bag(tmp_path / "tf", tmp_path / "a", progress=False, networks=networks).out)[0]
+    by_odom = read_bag(run_bag(tmp_path / "odom", tmp_path / "b", progress=False, networks=networks, names=FrameNames(map="odom")).out)[0]
+    assert [m.header.frame_id for _, m, _ in by_odom["/facing/goal"]] == ["odom"] * 3
+    tf_goals = [(m.pose.position.x, m.pose.position.y) for _, m, _ in by_tf["/facing/goal"]]
+    odom_goals = [(m.pose.position.x, m.pose.position.y) for _, m, _ in by_odom["/facing/goal"]]
+    assert np.allclose(odom_goals, tf_goals, atol=1e-6) and math.dist(tf_goals[0], tf_goals[2]) > 0.2
+
+
 def test_the_lens_distortion_moves_the_foot_points_as_opencv_undistorts_them(
     tmp_path: Path, frames: list[np.ndarray], networks: Networks
 ) -> None:

@@ -10,7 +10,7 @@ Every frame is detected whole and every person gets landmarks (a bag is not read
 clock). The intrinsics and distortion come from the bag's ``CameraInfo`` where image_transport puts
 it (or ``--camera-info-topic``); the camera's mount from the bag's ``/tf_static`` and ``/tf`` (base
 frame ← the image's frame), else ``--camera-height-m`` and ``--camera-pitch-rad``; the robot's pose
-at each frame from ``/tf`` (map ← base), else ``--robot``. The output carries the input's ``/tf``
+at each frame from ``/tf`` (map ← base; ``/odom``'s odometry where tf lacks it), else ``--robot``. The output carries the input's ``/tf``
 and ``/tf_static`` and what was assumed in their place, so RViz shows people, goals and robot
 together. Settings of the service apply (``FACING_*``). The output is written under a temporary
 name: a run that fails or is stopped leaves ``OUT.partial`` (said on exit) or nothing, never a bag
@@ -52,12 +52,13 @@ from facing.service.robots.bag_frames import (
     chosen_topic_of,
     offered_qos,
     read_frames,
+    read_odometry,
     read_transforms,
 )
 from facing.service.robots.bag_output import OutputBag, refuse_taken
 from facing.service.robots.interfaces import CAMERA_INFO, TF_MESSAGE
 from facing.service.robots.qos import SENSOR_DATA
-from facing.service.robots.situation import Fallbacks, Situation, add_transforms
+from facing.service.robots.situation import Fallbacks, Odometry, Situation, add_transforms
 from facing.service.robots.transforms import TransformBuffer
 
 UNHURRIED_BUDGET_MS = 1e9  # a bag is read at its own pace: landmarks for everyone, every frame detected
@@ -119,6 +120,7 @@ def run_bag(
     networks: Networks | None = None,
     camera_info_topic: str | None = None,
     names: FrameNames | None = None,
+    odom_topic: str = "/odom",
 ) -> BagRun:
     """Read ``source``'s camera topic, write Facing's answers to the new bag ``out`` (MCAP); with
     ``foxglove``, show them on a live Foxglove view (topics ``/facing/bag/…``) or record that view.
@@ -167,11 +169,16 @@ def run_frames(
     copy_images: bool,
     progress: bool,
     realtime: bool,
+    odom_topic: str = "/odom",
 ) -> BagRun:
     transforms = TransformBuffer(cache_s=BAG_CACHE_S)
     for record in read_transforms(source):
         add_transforms(transforms, record.message, record.static)
         bag.write_cdr("/tf_static" if record.static else "/tf", TF_MESSAGE, record.log_time_ns, record.cdr)
+    odometry = Odometry(transforms)
+    odometry_used = sum(odometry.add(message) for message in read_odometry(source, odom_topic))
+    if odometry_used:
+        log.info("the robot's pose from %d odometry messages on %s where /tf has none", odometry_used, odom_topic)
     situation = Situation(names, fallbacks, transforms)
     frames = StreamFrames(networks, UNHURRIED_BUDGET_MS)
     frames.configure(StreamChange(detect_every=1))
@@ -233,7 +240,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--robot", type=robot_pose, help="the robot's pose in the map frame, x,y,yaw, where the bag's /tf has none")
     parser.add_argument("--base-frame", default=FrameNames.base, help="the robot's base frame: people's positions (REP-120)")
-    parser.add_argument("--map-frame", default=FrameNames.map, help="the map frame: goals and second looks (REP-105)")
+    parser.add_argument("--map-frame", default=FrameNames.map, help="the map frame: goals and second looks (REP-105: map, or odom)")
+    parser.add_argument("--odom-topic", default="/odom", help="nav_msgs/Odometry that places the robot where /tf does not")
     parser.add_argument("--images", action="store_true", help="copy the camera frames into the output bag, so it plays alone")
     parser.add_argument("--foxglove-port", type=int, help="show the answers live on a Foxglove WebSocket server on this port")
     parser.add_argument("--foxglove-record", type=Path, help="record the Foxglove view (images, annotations, scene) to this new MCAP file")
@@ -261,6 +269,7 @@ def main(argv: list[str] | None = None) -> int:
                 realtime=args.realtime,
                 camera_info_topic=args.camera_info_topic,
                 names=FrameNames(base=args.base_frame, map=args.map_frame),
+                odom_topic=args.odom_topic,
             )
     except SETTINGS_ERRORS as exc:
         print(f"facing bag: bad settings: {settings_problem(exc)}", file=sys.stderr)

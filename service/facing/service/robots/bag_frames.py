@@ -24,7 +24,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection
 
 from facing.core.errors import FacingError
-from facing.service.robots.interfaces import CAMERA_INFO, COMPRESSED, IMAGE, TF_MESSAGE, Stamp, as_ros2, typestore
+from facing.service.robots.interfaces import CAMERA_INFO, COMPRESSED, IMAGE, ODOMETRY, TF_MESSAGE, Stamp, as_ros2, typestore
 
 IMAGE_TYPES = (IMAGE, COMPRESSED)
 # image_transport's transports: the last name of a topic that carries the base topic's images another way
@@ -217,6 +217,22 @@ def read_transforms(path: Path) -> list[TfRecord]:
                 raise BagError(f"{connection.topic} at {recorded_ns} ns: does not deserialize as {TF_MESSAGE} ({exc})") from exc
             records.append(TfRecord(connection.topic == "/tf_static", int(recorded_ns), message, as_cdr(reader, connection, raw, message)))
         return records
+    finally:
+        reader.close()
+
+
+def read_odometry(path: Path, topic: str) -> Iterator[Any]:
+    """The ``nav_msgs/msg/Odometry`` messages on ``topic``, in the bag's order (none where it has none)."""
+    reader = opened(path)
+    try:
+        connections = [c for c in reader.connections if c.topic == topic and c.msgtype == ODOMETRY]
+        if not connections:
+            return
+        for connection, recorded_ns, raw in reader.messages(connections=connections):
+            try:
+                yield reader.deserialize(raw, connection.msgtype)
+            except Exception as exc:
+                raise BagError(f"{topic} at {recorded_ns} ns: does not deserialize as {ODOMETRY} ({exc})") from exc
     finally:
         reader.close()
 

@@ -8,7 +8,8 @@ middleware ``rmw_cyclonedds_cpp``, so on the wire this is a ROS 2 node: topics a
     RMW_IMPLEMENTATION=rmw_cyclonedds_cpp ros2 topic echo /facing/positions
 
 It subscribes to the camera (raw ``sensor_msgs/msg/Image`` or image_transport's ``…/compressed``),
-its ``CameraInfo`` where image_transport puts it, and ``/tf`` and ``/tf_static``; each frame goes
+its ``CameraInfo`` where image_transport puts it, ``/tf`` and ``/tf_static`` (and ``/odom`` where tf
+lacks the robot's odometry); each frame goes
 through a stream's frame path (tracking, the stream's budget; the latest frame wins and the ones
 it replaced are counted), placed with the camera's mount and the robot's pose at the frame's own
 stamp (``situation.py``). Every answer (``answers.py``: ``/facing/persons``, ``/facing/positions``,
@@ -37,9 +38,9 @@ from facing.service.frames.stream import FrameAnswer, StreamChange, StreamFrames
 from facing.service.robots.answers import TOPICS, FrameNames, frame_messages
 from facing.service.robots.bag import robot_pose
 from facing.service.robots.bag_frames import Intrinsics, camera_info_beside, decode_message, intrinsics_of
-from facing.service.robots.interfaces import CAMERA_INFO, COMPRESSED, IMAGE, TF_MESSAGE, Stamp, dds_type, to_dds
+from facing.service.robots.interfaces import CAMERA_INFO, COMPRESSED, IMAGE, ODOMETRY, TF_MESSAGE, Stamp, dds_type, to_dds
 from facing.service.robots.qos import LATCHED_READER, RELIABLE, SENSOR_DATA, Profile
-from facing.service.robots.situation import Fallbacks, Situation, add_transforms
+from facing.service.robots.situation import Fallbacks, Odometry, Situation, add_transforms
 from facing.service.robots.transforms import TransformBuffer
 
 log = logging.getLogger("facing")
@@ -60,6 +61,7 @@ class NodeOptions:
     names: FrameNames = field(default_factory=FrameNames)
     fallbacks: Fallbacks = field(default_factory=Fallbacks)
     domain_id: int = 0
+    odom_topic: str = "/odom"
 
     @property
     def info_topic(self) -> str:
@@ -115,6 +117,7 @@ class FacingNode:
         self.transforms = TransformBuffer(cache_s=10.0, extrapolation_ns=TF_EXTRAPOLATION_NS)
         self.intrinsics: Intrinsics | None = None
         self.situation = Situation(options.names, options.fallbacks, self.transforms)
+        self.odometry = Odometry(self.transforms)
         self.frames = StreamFrames(networks, budget_ms)
         self.participant = DomainParticipant(options.domain_id)
         self.readers = [
@@ -123,14 +126,16 @@ class FacingNode:
             self.reader(options.info_topic, CAMERA_INFO, Profile(reliable=False, depth=1, transient_local=False), self.on_camera_info),
             self.reader("/tf", TF_MESSAGE, Profile(reliable=True, depth=100, transient_local=False), self.on_transforms(static=False)),
             self.reader("/tf_static", TF_MESSAGE, LATCHED_READER, self.on_transforms(static=True)),
+            self.reader(options.odom_topic, ODOMETRY, Profile(reliable=False, depth=50, transient_local=False), self.on_odometry),
         ]
         self.writers = {name: self.writer(name, msgtype, RELIABLE) for name, msgtype in TOPICS.items()}
         log.info(
-            "ROS 2 domain %d: reading %s (%s), %s, /tf and /tf_static; answering on %s",
+            "ROS 2 domain %d: reading %s (%s), %s, /tf, /tf_static and %s; answering on %s",
             options.domain_id,
             options.image_topic,
             options.image_type,
             options.info_topic,
+            options.odom_topic,
             ", ".join(TOPICS),
         )
 
@@ -179,6 +184,15 @@ class FacingNode:
 
         return take
 
+    def on_odometry(self, reader: Any) -> None:
+        for sample in reader.take(N=256):
+            with self.lock:
+                try:
+                    if self.odometry.add(sample):
+                        self.situation.once("odometry", f"the robot's pose from {self.options.odom_topic}, where /tf has none")
+                except FacingError as exc:
+                    self.situation.once(f"bad-odometry-{exc}", f"{self.options.odom_topic}: {exc}")
+
     def run(self, stop: threading.Event) -> Counts:
         """Answers the latest frame, one after another, until ``stop`` is set."""
         while not stop.is_set():
@@ -221,6 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--camera-height-m", type=float, help="the camera's height above the floor, where tf has no mount for it")
     parser.add_argument("--camera-pitch-rad", type=float, default=0.0, help="the camera's downward tilt, where tf has no mount for it")
     parser.add_argument("--robot", type=robot_pose, help="the robot's pose in the map frame, x,y,yaw, where tf has none")
+    parser.add_argument("--odom-topic", default="/odom", help="nav_msgs/Odometry that places the robot where /tf does not")
     parser.add_argument(
         "--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="default: ROS_DOMAIN_ID, else 0"
     )
@@ -232,6 +247,7 @@ def main(argv: list[str] | None = None) -> int:
         names=FrameNames(base=args.base_frame, map=args.map_frame),
         fallbacks=Fallbacks(args.camera_height_m, args.camera_pitch_rad, args.robot),
         domain_id=args.domain_id,
+        odom_topic=args.odom_topic,
     )
     stop = threading.Event()
 

@@ -50,6 +50,29 @@ def add_transforms(buffer: TransformBuffer, message: Any, static: bool) -> None:
         )
 
 
+class Odometry:
+    """``nav_msgs/msg/Odometry`` into the buffer as the transform header frame ← child frame (odom ←
+    base), where tf does not carry that transform already: a robot whose odometry is not broadcast
+    on tf still moves its goals. Where tf has it, tf wins and the odometry is not read."""
+
+    def __init__(self, buffer: TransformBuffer) -> None:
+        self.buffer = buffer
+        self.children: set[str] = set()  # the frames this odometry places
+
+    def add(self, message: Any) -> bool:
+        """Whether the message went into the buffer."""
+        parent, child = str(message.header.frame_id).lstrip("/"), str(message.child_frame_id).lstrip("/")
+        if not parent or not child or (child not in self.children and self.buffer.parent_of(child) is not None):
+            return False
+        self.children.add(child)
+        at, turn = message.pose.pose.position, message.pose.pose.orientation
+        self.buffer.add(
+            parent, child, Stamp.of(message.header.stamp).ns, (float(at.x), float(at.y), float(at.z)),
+            (float(turn.x), float(turn.y), float(turn.z), float(turn.w)),
+        )  # fmt: skip
+        return True
+
+
 class Situation:
     """The camera model and the robot's pose for a frame, and what was said about them."""
 

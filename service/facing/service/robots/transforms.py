@@ -181,6 +181,12 @@ class TransformBuffer:
             cut = bisect.bisect_left(edge.stamps, edge.stamps[-1] - self.cache_ns)
             del edge.stamps[:cut], edge.samples[:cut]
 
+    def parent_of(self, child: str) -> str | None:
+        """The frame ``child`` hangs from, or None where no transform names it as a child."""
+        with self._lock:
+            edge = self._edges.get(child)
+            return None if edge is None else edge.parent
+
     def frames(self) -> list[str]:
         """Every frame named by a transform, sorted."""
         with self._lock:
