@@ -58,7 +58,7 @@ from facing.service.robots.bag_frames import (
 from facing.service.robots.bag_output import OutputBag, refuse_taken
 from facing.service.robots.interfaces import CAMERA_INFO, TF_MESSAGE
 from facing.service.robots.qos import SENSOR_DATA
-from facing.service.robots.situation import Fallbacks, Odometry, Situation, add_transforms
+from facing.service.robots.situation import Fallbacks, Odometry, Situation, add_situation_flags, add_transforms, fallbacks_of, names_of
 from facing.service.robots.transforms import TransformBuffer
 
 UNHURRIED_BUDGET_MS = 1e9  # a bag is read at its own pace: landmarks for everyone, every frame detected
@@ -218,30 +218,12 @@ def mount_transform(frame: BagFrame, camera: CameraModel, names: FrameNames) -> 
     return transform(frame.stamp, names.base, frame.frame_id, (camera.x_m, camera.y_m, camera.height_m), tuple(np.asarray(rotation)))
 
 
-def robot_pose(text: str) -> Pose2D:
-    try:
-        x, y, yaw = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--robot takes x,y,yaw in the map frame (metres, radians), not {text!r}") from None
-    if not all(math.isfinite(v) for v in (x, y, yaw)):
-        raise argparse.ArgumentTypeError(f"--robot takes finite numbers, not {text!r}")
-    return Pose2D(x, y, yaw)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m facing.service.robots.bag", description=__doc__.splitlines()[0])
     parser.add_argument("source", type=Path, help="the bag to read (a ROS 2 bag folder or a ROS 1 .bag)")
     parser.add_argument("out", type=Path, help="the bag to write (a new folder; MCAP)")
     parser.add_argument("--topic", help="the camera topic (Image or CompressedImage); needed where the bag has several")
-    parser.add_argument("--camera-info-topic", help="the CameraInfo topic (default: image_transport's, beside the base image topic)")
-    parser.add_argument("--camera-height-m", type=float, help="the camera's height above the floor, where the bag's tf has no mount for it")
-    parser.add_argument(
-        "--camera-pitch-rad", type=float, default=0.0, help="the camera's downward tilt (positive looks down), without /tf_static"
-    )
-    parser.add_argument("--robot", type=robot_pose, help="the robot's pose in the map frame, x,y,yaw, where the bag's /tf has none")
-    parser.add_argument("--base-frame", default=FrameNames.base, help="the robot's base frame: people's positions (REP-120)")
-    parser.add_argument("--map-frame", default=FrameNames.map, help="the map frame: goals and second looks (REP-105: map, or odom)")
-    parser.add_argument("--odom-topic", default="/odom", help="nav_msgs/Odometry that places the robot where /tf does not")
+    add_situation_flags(parser)
     parser.add_argument("--images", action="store_true", help="copy the camera frames into the output bag, so it plays alone")
     parser.add_argument("--foxglove-port", type=int, help="show the answers live on a Foxglove WebSocket server on this port")
     parser.add_argument("--foxglove-record", type=Path, help="record the Foxglove view (images, annotations, scene) to this new MCAP file")
@@ -257,18 +239,19 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="facing bag: %(message)s")
     try:
         with terminated_as_interrupt():
+            fallbacks = fallbacks_of(args)
             done = run_bag(
                 args.source,
                 args.out,
                 args.topic,
-                args.camera_height_m,
-                args.camera_pitch_rad,
-                args.robot,
+                fallbacks.camera_height_m,
+                fallbacks.camera_pitch_rad,
+                fallbacks.robot,
                 args.images,
                 foxglove=foxglove,
                 realtime=args.realtime,
                 camera_info_topic=args.camera_info_topic,
-                names=FrameNames(base=args.base_frame, map=args.map_frame),
+                names=names_of(args),
                 odom_topic=args.odom_topic,
             )
     except SETTINGS_ERRORS as exc:

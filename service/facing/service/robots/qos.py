@@ -25,15 +25,17 @@ class Profile:
     depth: int
     transient_local: bool
 
-    def dds(self) -> Any:
-        """Cyclone DDS's QoS of this profile."""
+    def dds(self, ignore_local: bool = False) -> Any:
+        """Cyclone DDS's QoS of this profile; ``ignore_local``: a reader that does not read what its
+        own participant writes (the node reads /tf and writes people's frames to it)."""
         from cyclonedds.core import Policy
         from cyclonedds.core import Qos as DdsQos
         from cyclonedds.util import duration
 
         reliability = Policy.Reliability.Reliable(duration(milliseconds=100)) if self.reliable else Policy.Reliability.BestEffort
         durability = Policy.Durability.TransientLocal if self.transient_local else Policy.Durability.Volatile
-        return DdsQos(reliability, durability, Policy.History.KeepLast(self.depth))
+        policies = [reliability, durability, Policy.History.KeepLast(self.depth)]
+        return DdsQos(*policies, Policy.IgnoreLocal.Participant) if ignore_local else DdsQos(*policies)
 
     def bag(self) -> Qos:
         """The profile a bag's topic offers (zero durations: the middleware's default, unbounded)."""

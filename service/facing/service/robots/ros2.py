@@ -26,21 +26,23 @@ import signal
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import FrameType
 from typing import Any
+
+import numpy as np
 
 from facing.core.errors import FacingError
 from facing.service.config.settings import SETTINGS_ERRORS, load_settings, settings_problem
 from facing.service.frames.networks import Networks
 from facing.service.frames.stream import FrameAnswer, StreamChange, StreamFrames
 from facing.service.robots.answers import TOPICS, FrameNames, frame_messages
-from facing.service.robots.bag import robot_pose
 from facing.service.robots.bag_frames import Intrinsics, camera_info_beside, decode_message, intrinsics_of
 from facing.service.robots.interfaces import CAMERA_INFO, COMPRESSED, IMAGE, ODOMETRY, TF_MESSAGE, Stamp, dds_type, to_dds
 from facing.service.robots.qos import LATCHED_READER, RELIABLE, SENSOR_DATA, Profile
-from facing.service.robots.situation import Fallbacks, Odometry, Situation, add_transforms
+from facing.service.robots.situation import Fallbacks, Odometry, Situation, add_situation_flags, add_transforms, fallbacks_of, names_of
 from facing.service.robots.transforms import TransformBuffer
 
 log = logging.getLogger("facing")
@@ -78,6 +80,14 @@ class Counts:
     answered: int = 0
     replaced: int = 0  # frames a newer one replaced before their turn (the latest wins)
     failed: int = 0
+    ages_ms: deque[float] = field(default_factory=lambda: deque(maxlen=1000))  # arrival to answer sent, the last frames'
+
+    def line(self) -> str:
+        text = f"{self.received} frames received, {self.answered} answered, {self.replaced} replaced by a newer one, {self.failed} failed"
+        if self.ages_ms:
+            p50, p95 = np.percentile(np.asarray(self.ages_ms), [50, 95])
+            text += f"; answered {p50:.0f} ms (p50) and {p95:.0f} ms (p95) after their arrival"
+        return text
 
 
 class LatestFrame:
@@ -124,7 +134,13 @@ class FacingNode:
             self.reader(options.image_topic, options.image_type, SENSOR_DATA, self.on_images),
             # Best effort reads a camera driver's CameraInfo whatever its reliability.
             self.reader(options.info_topic, CAMERA_INFO, Profile(reliable=False, depth=1, transient_local=False), self.on_camera_info),
-            self.reader("/tf", TF_MESSAGE, Profile(reliable=True, depth=100, transient_local=False), self.on_transforms(static=False)),
+            self.reader(
+                "/tf",
+                TF_MESSAGE,
+                Profile(reliable=True, depth=100, transient_local=False),
+                self.on_transforms(static=False),
+                ignore_local=True,
+            ),
             self.reader("/tf_static", TF_MESSAGE, LATCHED_READER, self.on_transforms(static=True)),
             self.reader(options.odom_topic, ODOMETRY, Profile(reliable=False, depth=50, transient_local=False), self.on_odometry),
         ]
@@ -139,13 +155,13 @@ class FacingNode:
             ", ".join(TOPICS),
         )
 
-    def reader(self, name: str, msgtype: str, profile: Profile, on_data: Callable[[Any], None]) -> Any:
+    def reader(self, name: str, msgtype: str, profile: Profile, on_data: Callable[[Any], None], ignore_local: bool = False) -> Any:
         from cyclonedds.core import Listener
         from cyclonedds.sub import DataReader
         from cyclonedds.topic import Topic
 
         topic = Topic(self.participant, dds_topic(name), dds_type(msgtype))
-        return DataReader(self.participant, topic, qos=profile.dds(), listener=Listener(on_data_available=on_data))  # type: ignore[no-untyped-call]
+        return DataReader(self.participant, topic, qos=profile.dds(ignore_local), listener=Listener(on_data_available=on_data))  # type: ignore[no-untyped-call]
 
     def writer(self, name: str, msgtype: str, profile: Profile) -> Any:
         from cyclonedds.pub import DataWriter
@@ -199,10 +215,11 @@ class FacingNode:
             taken = self.latest.take(timeout_s=0.2)
             if taken is None:
                 continue
-            sample, _ = taken
+            sample, received_ns = taken
             try:
                 self.answer(sample)
                 self.counts.answered += 1
+                self.counts.ages_ms.append((time.time_ns() - received_ns) / 1e6)
             except FacingError as exc:
                 self.counts.failed += 1
                 self.situation.once(f"frame-{type(exc).__name__}", f"a frame was not answered: {exc}")
@@ -229,13 +246,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--image-topic", default="/camera/image_raw", help="the camera: Image, or CompressedImage where it ends in /compressed"
     )
-    parser.add_argument("--camera-info-topic", help="the CameraInfo topic (default: image_transport's, beside the base image topic)")
-    parser.add_argument("--base-frame", default=FrameNames.base, help="the robot's base frame: people's positions (REP-120)")
-    parser.add_argument("--map-frame", default=FrameNames.map, help="the frame goals are in (REP-105: map, or odom)")
-    parser.add_argument("--camera-height-m", type=float, help="the camera's height above the floor, where tf has no mount for it")
-    parser.add_argument("--camera-pitch-rad", type=float, default=0.0, help="the camera's downward tilt, where tf has no mount for it")
-    parser.add_argument("--robot", type=robot_pose, help="the robot's pose in the map frame, x,y,yaw, where tf has none")
-    parser.add_argument("--odom-topic", default="/odom", help="nav_msgs/Odometry that places the robot where /tf does not")
+    add_situation_flags(parser)
     parser.add_argument(
         "--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="default: ROS_DOMAIN_ID, else 0"
     )
@@ -244,8 +255,8 @@ def main(argv: list[str] | None = None) -> int:
     options = NodeOptions(
         image_topic=args.image_topic,
         camera_info_topic=args.camera_info_topic,
-        names=FrameNames(base=args.base_frame, map=args.map_frame),
-        fallbacks=Fallbacks(args.camera_height_m, args.camera_pitch_rad, args.robot),
+        names=names_of(args),
+        fallbacks=fallbacks_of(args),
         domain_id=args.domain_id,
         odom_topic=args.odom_topic,
     )
@@ -267,13 +278,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     log.info("ready")
     counts = node.run(stop)
-    log.info(
-        "stopped: %d frames received, %d answered, %d replaced by a newer one, %d failed",
-        counts.received,
-        counts.answered,
-        counts.replaced,
-        counts.failed,
-    )
+    log.info("stopped: %s", counts.line())
     return 0
 
 

@@ -10,7 +10,9 @@ know): a robot's operator sees why positions or goals are missing instead of gue
 
 from __future__ import annotations
 
+import argparse
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -32,6 +34,38 @@ class Fallbacks:
     camera_height_m: float | None = None
     camera_pitch_rad: float = 0.0
     robot: Pose2D | None = None
+
+
+def robot_pose(text: str) -> Pose2D:
+    try:
+        x, y, yaw = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--robot takes x,y,yaw in the map frame (metres, radians), not {text!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, yaw)):
+        raise argparse.ArgumentTypeError(f"--robot takes finite numbers, not {text!r}")
+    return Pose2D(x, y, yaw)
+
+
+def add_situation_flags(parser: argparse.ArgumentParser) -> None:
+    """The flags the bag command and the node share: where the camera's intrinsics, mount and the
+    robot's pose come from, and the frames' names."""
+    parser.add_argument("--camera-info-topic", help="the CameraInfo topic (default: image_transport's, beside the base image topic)")
+    parser.add_argument("--camera-height-m", type=float, help="the camera's height above the floor, where tf has no mount for it")
+    parser.add_argument(
+        "--camera-pitch-rad", type=float, default=0.0, help="the camera's downward tilt (positive looks down), where tf has no mount"
+    )
+    parser.add_argument("--robot", type=robot_pose, help="the robot's pose in the map frame, x,y,yaw, where tf has none")
+    parser.add_argument("--odom-topic", default="/odom", help="nav_msgs/Odometry that places the robot where /tf does not")
+    parser.add_argument("--base-frame", default=FrameNames.base, help="the robot's base frame: people's positions (REP-120)")
+    parser.add_argument("--map-frame", default=FrameNames.map, help="the frame goals are in (REP-105: map, or odom)")
+
+
+def fallbacks_of(args: argparse.Namespace) -> Fallbacks:
+    return Fallbacks(args.camera_height_m, args.camera_pitch_rad, args.robot)
+
+
+def names_of(args: argparse.Namespace) -> FrameNames:
+    return FrameNames(base=args.base_frame, map=args.map_frame)
 
 
 def add_transforms(buffer: TransformBuffer, message: Any, static: bool) -> None:
