@@ -604,8 +604,8 @@ clock, from the frame's send to its answer's arrival: for ROS 2 from right befor
 the arrival of the `/facing/persons` answer with the image's stamp at the bench's subscriber; for the
 WebSocket from right before the frame's header and JPEG are sent to the client's read of its result.
 `server_age_p50_ms` is the server's own `age_ms`, from the frame's arrival at the server to its answer,
-so without the transit either way. `placed_share` is the share of the node's persons given a floor pose
-(the stream is given no camera, so it places no one). `answered_share` is answers over frames sent; `node_*` are the node's
+so without the transit either way. `placed_share` is the share of the persons given a floor pose
+(the stream is given the same camera in its config message, so both place everyone: the same work). `answered_share` is answers over frames sent; `node_*` are the node's
 own counts as it logs them at SIGINT, less the warm-up frames: `node_replaced` counts the frames a newer one
 replaced before their turn (the latest frame wins, as the stream's `dropped`), and a frame lost on the
 way (images are best effort) is never received. A latency ratio below 1 means the node answered sooner

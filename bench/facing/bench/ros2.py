@@ -40,7 +40,12 @@ BASE_FRAME = "base_footprint"
 INTRINSICS = (554.0, 554.0, 320.0, 240.0)
 MOUNT_XYZ = (0.2, -0.1, 1.4)
 MOUNT_PITCH_RAD = 0.3
-COUNTS = re.compile(r"stopped: (\d+) frames received, (\d+) answered, (\d+) replaced by a newer one, (\d+) failed")
+# The same camera for the WebSocket stream, so that both place everyone on the floor: the same work.
+STREAM_CAMERA = {
+    "fx": INTRINSICS[0], "fy": INTRINSICS[1], "cx": INTRINSICS[2], "cy": INTRINSICS[3],
+    "height_m": MOUNT_XYZ[2], "pitch_rad": MOUNT_PITCH_RAD, "x_m": MOUNT_XYZ[0], "y_m": MOUNT_XYZ[1],
+}  # fmt: skip
+COUNTS = re.compile(r"stopped: (\d+) frames received, (\d+) answered, (\d+) replaced by a newer one, (\d+) failed[^\n]*")
 
 
 def loopback_config() -> str:
@@ -261,7 +266,7 @@ def ros2_rate(camera: Camera, env: dict[str, str], domain: int, jpegs: list[byte
 def websocket_rate(url: str, jpegs: list[bytes], fps: float, seconds: float) -> dict[str, Any]:
     """The same frames at the same rate over one new stream of a warm server (``stream_run``: the
     stream benchmark's), timed at the client as the ROS 2 frames are, the server's own age beside."""
-    run = stream_run(url, jpegs, fps, seconds)
+    run = stream_run(url, jpegs, fps, seconds, {"camera": STREAM_CAMERA})
     latencies = run.latencies_ms()
     ages = [a["age_ms"] for a in run.answers]
     return {
@@ -274,9 +279,15 @@ def websocket_rate(url: str, jpegs: list[bytes], fps: float, seconds: float) -> 
         "latency_p95_ms": round(percentile(latencies, 95), 1),
         "server_age_p50_ms": round(percentile(ages, 50), 1),
         "persons_per_answer": round(sum(len(a["persons"]) for a in run.answers) / len(run.answers), 2) if run.answers else None,
+        "placed_share": placed_share([p for a in run.answers for p in a["persons"]]),
         "dropped": run.answers[-1].get("dropped") if run.answers else None,
         "errors": len(run.failures),
     }
+
+
+def placed_share(persons: Sequence[dict[str, Any]]) -> float | None:
+    """Of a stream's persons, the share given a floor position."""
+    return round(sum(p.get("position") is not None for p in persons) / len(persons), 3) if persons else None
 
 
 def ratios(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -105,8 +105,9 @@ class StreamRun:
         return [(received - self.sent_s[a["frame_id"]]) * 1000 for a, received in zip(self.answers, self.received_s)]
 
 
-def stream_run(url: str, jpegs: list[bytes], fps: float, seconds: float) -> StreamRun:
-    """``fps × seconds`` frames sent at ``fps`` on one stream, read until it falls silent."""
+def stream_run(url: str, jpegs: list[bytes], fps: float, seconds: float, config: dict[str, Any] | None = None) -> StreamRun:
+    """``fps × seconds`` frames sent at ``fps`` on one stream (configured by ``config`` first, where
+    given), read until it falls silent."""
     from websockets.sync.client import connect
 
     answers: list[dict[str, Any]] = []
@@ -114,6 +115,11 @@ def stream_run(url: str, jpegs: list[bytes], fps: float, seconds: float) -> Stre
     failures: list[str] = []
     sent_s: dict[int, float] = {}
     with connect(url.replace("http", "ws") + "/v1/stream", max_size=None) as ws:
+        if config:
+            ws.send(json.dumps({"type": "config", **config}))
+            acknowledged = json.loads(ws.recv(timeout=30))
+            if acknowledged.get("type") == "error":
+                raise RuntimeError(f"the stream refused its config: {acknowledged}")
 
         def read() -> None:
             try:
