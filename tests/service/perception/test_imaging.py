@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import io
+import time
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ from PIL import Image
 
 from facing.core.errors import EmptyBody, ImageTooLarge, InvalidImage, UnsupportedMediaType
 from facing.service.perception.imaging import decode_image
+from tests.service.perception.crafted import png_of_zeros
 
 
 def encode(array: np.ndarray, fmt: str) -> bytes:
@@ -57,7 +59,16 @@ def test_truncated_images_are_refused(picture: np.ndarray, fmt: str) -> None:
 
 
 def test_a_header_claiming_too_many_pixels_is_refused_before_decoding() -> None:
-    # A 20000×20000 PNG of zeros compresses to a few hundred kB: a decompression bomb.
-    big = encode(np.zeros((2000, 2000), dtype=np.uint8), "PNG")
+    # A 20000×20000 PNG of zeros compresses to 49 kB: a decompression bomb of 400 MB (1.2 GB as RGB).
+    big = png_of_zeros(20000, 20000)
+    assert len(big) < 100_000
+    started = time.perf_counter()
     with pytest.raises(ImageTooLarge, match="limit"):
         decode_image(big, 1_000_000)
+    assert time.perf_counter() - started < 0.5  # decoding it would take seconds
+
+
+def test_the_size_is_checked_before_a_pixel_is_decoded() -> None:
+    # The header alone, no pixel data: a check made after decoding would find it truncated instead.
+    with pytest.raises(ImageTooLarge, match="5000×5000"):
+        decode_image(png_of_zeros(5000, 5000, with_data=False), 1_000_000)
