@@ -106,6 +106,28 @@ class LimitSettings(BaseModel):
         le=8192,
         description="frames longer than this are shrunk for the detector (its boxes scaled back); crops stay full-size",
     )
+    max_side: int = Field(
+        8192, ge=64, le=32766, description="longest side of an image accepted (checked from its header, before decoding), pixels"
+    )
+    max_jpeg_scans: int = Field(
+        32, ge=1, description="most scans a JPEG may hold (a camera's progressive JPEG has about 10); more is refused before decoding"
+    )
+    decode_timeout_s: float = Field(
+        2.0, gt=0, description="most time one image's decoding may take, in a worker; past it the request is refused and its slot freed"
+    )
+    header_timeout_s: float = Field(
+        10.0, gt=0, description="a connection that has not sent a whole request's headers within this is closed"
+    )
+    body_timeout_s: float = Field(30.0, gt=0, description="a request body not received whole within this of its headers is answered 408")
+    keep_alive_timeout_s: float = Field(5.0, gt=0, description="an idle keep-alive connection is closed after this")
+    ws_max_messages_per_s: float = Field(
+        120.0, gt=0, description="messages per second a WebSocket may send on average, counted before any is parsed"
+    )
+    ws_max_protocol_errors: int = Field(
+        20,
+        ge=1,
+        description="refused messages a WebSocket may send before it is closed with 1008; replies to refusals are rate-limited too",
+    )
 
 
 class LandmarkSettings(BaseModel):
@@ -154,6 +176,14 @@ class PlannerSettings(BaseModel):
     maps_dir: ExistingDir | None = Field(None, description="map_server YAML files loaded at start, each by its file stem as map id")
     max_maps: int = Field(32, gt=0, description="most maps stored at once")
     max_map_cells: int = Field(4096 * 4096, gt=0, description="largest map, width × height cells")
+    replace_folder_maps: bool = Field(
+        False, description="whether clients may replace or delete the maps loaded from maps_dir (else they are read-only: 409)"
+    )
+    grid_cache_bytes: int = Field(
+        256 * 1024 * 1024,
+        gt=0,
+        description="most bytes of inflated maps kept for the planner (one per map and robot radius, least recent out)",
+    )
 
 
 class StreamSettings(BaseModel):
