@@ -286,3 +286,21 @@ def test_the_page_places_labels_exactly_as_the_one_python_layout_does(browser: B
     for case, by_page in zip(cases, placed_by_page):
         by_python = place_labels(case["boxes"], case["widths"], case["height"], case["line"])
         assert [(p.x, p.y, p.width) for p in by_python] == [(p["x"], p["y"], p["w"]) for p in by_page], case
+
+
+def test_the_page_streams_with_the_key_and_never_puts_it_in_the_url(browser: Browser, guarded_server: str) -> None:
+    """The key goes as a subprotocol (docs/serving.md): Chromium accepts the server's answer, and the
+    URL, which uvicorn and any proxy log, holds no key."""
+    page = browser.new_page()
+    urls: list[str] = []
+    page.on("websocket", lambda ws: urls.append(ws.url))
+    try:
+        page.goto(f"{guarded_server}/")
+        page.fill("#key", "s3cret")
+        page.click("#start")
+        page.wait_for_function("window.facing.answered >= 2", timeout=90_000)
+        page.click("#stop")
+        page.wait_for_function("window.facing.closed !== null", timeout=10_000)
+    finally:
+        page.close()
+    assert urls and all("s3cret" not in url and "access_token" not in url for url in urls), urls

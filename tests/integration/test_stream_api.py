@@ -181,15 +181,15 @@ def test_an_api_key_guards_everything_but_health(guarded_server: str) -> None:
 
 
 def test_streams_beyond_the_limit_are_refused_cleanly(guarded_server: str) -> None:
-    url = ws_url(guarded_server) + "?access_token=s3cret"
-    with connect(url) as first:
+    url, key = ws_url(guarded_server), {"Authorization": "Bearer s3cret"}
+    with connect(url, additional_headers=key) as first:
         first.send(json.dumps({"type": "config"}))
         assert receive_json(first)["type"] == "config"
-        with connect(url) as second, pytest.raises(ConnectionClosed) as info:
+        with connect(url, additional_headers=key) as second, pytest.raises(ConnectionClosed) as info:
             second.recv(timeout=10)
         assert info.value.rcvd is not None and info.value.rcvd.code == 1013
     # Once the first stream is gone, a new one is served.
-    with connect(url) as third:
+    with connect(url, additional_headers=key) as third:
         third.send(json.dumps({"type": "config"}))
         assert receive_json(third)["type"] == "config"
 

@@ -63,8 +63,12 @@ class ServerSettings(BaseModel):
         False, description="a provider asked for that is not installed or does not start: logged and skipped, instead of stopping the start"
     )
     tensorrt_cache_dir: ExistingDir | None = Field(None, description="TensorRT engines are kept in this folder between starts")
-    api_key: SecretStr | None = Field(None, description="if set, every route but /healthz and /readyz needs 'Authorization: Bearer KEY'")
-    cors_origins: list[str] = Field(default_factory=list, description="origins allowed to call the API from a browser (JSON list)")
+    api_key: SecretStr | None = Field(
+        None, description="if set, every route but /healthz, /readyz, / and /static/ needs this key (docs/serving.md)"
+    )
+    cors_origins: list[str] = Field(
+        default_factory=list, description="origins allowed to call the API and open the stream from a browser (JSON list)"
+    )
     log_format: Literal["text", "json"] = Field("text", description="log lines as text, or one JSON object per line")
     log_level: Literal["critical", "error", "warning", "info", "debug"] = Field("info", description="log level")
 

@@ -9,7 +9,7 @@ from starlette.responses import JSONResponse, PlainTextResponse
 from starlette.routing import Mount, Route
 from starlette.types import Receive, Scope, Send
 
-from facing.service.serving.http.middleware import BodyLimit, authorised, route_label
+from facing.service.serving.http.middleware import BodyLimit, authorised, key_protocol, route_label
 from tests.service.serving.http.asgi import call
 
 
@@ -49,13 +49,15 @@ def test_an_app_that_fails_on_the_cut_body_still_answers_413() -> None:
     assert answer.status == 413
 
 
-def test_the_api_key_is_a_bearer_token_or_a_query_parameter() -> None:
+def test_the_api_key_is_a_bearer_token_or_a_subprotocol_never_a_query_parameter() -> None:
     key = SecretStr("s3cret")
-    assert authorised(key, {"authorization": "Bearer s3cret"}, {})
-    assert authorised(key, {}, {"access_token": "s3cret"})
-    assert not authorised(key, {"authorization": "Bearer nope"}, {})
-    assert not authorised(key, {}, {})
-    assert authorised(None, {}, {})
+    assert authorised(key, {"authorization": "Bearer s3cret"})
+    assert authorised(key, {}, ["facing.v1", key_protocol("s3cret")])
+    assert not authorised(key, {"access_token": "s3cret"})  # not a header; the query is no longer asked
+    assert not authorised(key, {"authorization": "Bearer nope"})
+    assert not authorised(key, {}, ["facing.v1", key_protocol("nope")])
+    assert not authorised(key, {})
+    assert authorised(None, {})
 
 
 def test_unrouted_requests_are_labelled_by_matching_again() -> None:

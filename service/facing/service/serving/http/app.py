@@ -25,6 +25,7 @@ from facing.service.serving.http import crops, frames, health, plan, stream
 from facing.service.serving.http import maps as map_routes
 from facing.service.serving.http.errors import add_handlers
 from facing.service.serving.http.middleware import BodyLimit, GuardAndCount
+from facing.service.serving.logs import redact_uvicorn_logs
 from facing.service.serving.metrics import Metrics
 from facing.service.serving.runtime import build_runtime
 from facing.service.serving.schemas import ServingOut
@@ -93,11 +94,14 @@ def create_app(
         lifespan=lifespan,
     )
     app.state.metrics = metrics
-    # The last added runs first: the key and the count, then CORS, then the body limit.
+    # The last added runs first: CORS, then the key and the count, then the body limit. CORS before the
+    # key, as a browser's preflight (OPTIONS) never carries it, and so that a 401 carries CORS headers
+    # the page can read.
     app.add_middleware(BodyLimit, limit=settings.limits.max_request_bytes)
+    app.add_middleware(GuardAndCount, api_key=settings.server.api_key, metrics=metrics)
     if settings.server.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.server.cors_origins, allow_methods=["*"], allow_headers=["*"])
-    app.add_middleware(GuardAndCount, api_key=settings.server.api_key, metrics=metrics)
+    redact_uvicorn_logs()  # uvicorn's access log writes URLs, a stray ?access_token= with them
     add_handlers(app)
     for module in (health, frames, crops, plan, map_routes, stream):
         app.include_router(module.router)

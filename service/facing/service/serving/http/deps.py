@@ -36,18 +36,24 @@ def query_names(dependant: Dependant) -> set[str]:
     return names
 
 
+# The answer to a key given in the URL, the key's place before it left URLs: logs and proxies write them.
+URL_KEY_REFUSED = "the API key is no longer taken as ?access_token= (URLs end up in logs): send 'Authorization: Bearer KEY'"
+
+
 def known_parameters_only(request: Request) -> None:
     """A query parameter the route does not read is refused, naming the ones it reads: a misspelt
-    ``boxs`` must not silently run the detector on the whole frame. ``access_token`` is the key's
-    (``middleware.authorised``)."""
+    ``boxs`` must not silently run the detector on the whole frame. ``access_token``, the key's place
+    before it left URLs (which logs write), gets its own answer, saying where the key goes now."""
     route = request.scope.get("route")
     dependant = getattr(route, "dependant", None)
     if dependant is None:
         return
-    known = query_names(dependant) | {"access_token"}
+    if "access_token" in request.query_params:
+        raise errors.InvalidParameter(URL_KEY_REFUSED)
+    known = query_names(dependant)
     unknown = sorted(set(request.query_params) - known)
     if unknown:
-        takes = ", ".join(sorted(known - {"access_token"})) or "none"
+        takes = ", ".join(sorted(known)) or "none"
         raise errors.InvalidParameter(
             f"unknown query parameter{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}: "
             f"{request.method} {route.path} takes {takes}"  # type: ignore[union-attr]

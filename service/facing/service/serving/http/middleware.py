@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import base64
+import binascii
 import hmac
 import logging
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
+from urllib.parse import urlsplit
 
 from fastapi import Request, Response
 from pydantic import SecretStr
@@ -16,27 +19,83 @@ from starlette.routing import BaseRoute, Match, Mount, Route
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from facing.core import errors
+from facing.service.serving.http.deps import URL_KEY_REFUSED
 from facing.service.serving.http.errors import error_response, internal_error
 from facing.service.serving.metrics import Metrics
 
 log = logging.getLogger("facing")
 
-OPEN_PATHS = frozenset({"/healthz", "/readyz", "/"})  # the page holds no secret: the user types the key into it
+# Open with a key set: the probes, and the live page with its scripts (they hold no secret: the user
+# types the key into the page). Everything else, /docs, /openapi.json and /metrics included, needs it.
+OPEN_PATHS = frozenset({"/healthz", "/readyz", "/"})
+
+# The WebSocket subprotocols of /v1/stream: a browser cannot set headers on a WebSocket, so the page
+# offers [STREAM_PROTOCOL, KEY_PROTOCOL_PREFIX + base64url(key)]; the server echoes STREAM_PROTOCOL only
+# (a browser fails a handshake whose answer names no protocol it offered), so the key is never echoed.
+# base64url because a subprotocol must be an HTTP token, and a key may hold any character.
+STREAM_PROTOCOL = "facing.v1"
+KEY_PROTOCOL_PREFIX = "bearer."
 
 
 def is_open(path: str) -> bool:
     return path in OPEN_PATHS or path.startswith("/static/")
 
 
-def authorised(api_key: SecretStr | None, headers: Mapping[str, str], query: Mapping[str, str]) -> bool:
+def key_protocol(key: str) -> str:
+    """The subprotocol that carries ``key`` (what page.js builds)."""
+    return KEY_PROTOCOL_PREFIX + base64.urlsafe_b64encode(key.encode()).decode().rstrip("=")
+
+
+def protocol_key(subprotocols: Sequence[str]) -> str | None:
+    """The key an offered ``bearer.`` subprotocol carries; None when none is offered or it is not base64url."""
+    for offered in subprotocols:
+        if offered.startswith(KEY_PROTOCOL_PREFIX):
+            encoded = offered[len(KEY_PROTOCOL_PREFIX) :]
+            try:
+                return base64.b64decode(encoded + "=" * (-len(encoded) % 4), altchars=b"-_", validate=True).decode()
+            except (binascii.Error, UnicodeDecodeError):
+                return None
+    return None
+
+
+def authorised(api_key: SecretStr | None, headers: Mapping[str, str], subprotocols: Sequence[str] = ()) -> bool:
     """The one check of HTTP and WebSocket alike: the API key, when one is set, as 'Authorization:
-    Bearer KEY' (or ?access_token=KEY for WebSockets, which browsers cannot give headers)."""
+    Bearer KEY', or (WebSockets only, which browsers cannot give headers) as a ``bearer.`` subprotocol.
+    Never from the URL: uvicorn's access log and proxies write URLs."""
     if api_key is None:
         return True
-    expected = api_key.get_secret_value()
     given = headers.get("authorization", "")
-    token = given[7:] if given.lower().startswith("bearer ") else query.get("access_token", "")
-    return hmac.compare_digest(token.encode(), expected.encode())
+    token = given[7:] if given.lower().startswith("bearer ") else protocol_key(subprotocols)
+    return token is not None and hmac.compare_digest(token.encode(), api_key.get_secret_value().encode())
+
+
+def unauthorised_message(query: Mapping[str, str]) -> str:
+    if "access_token" in query:
+        return URL_KEY_REFUSED
+    return "this server needs an API key: send 'Authorization: Bearer KEY'"
+
+
+def origin_allowed(origin: str | None, host: str | None, allowed: Sequence[str]) -> bool:
+    """Whether a WebSocket from a page at ``origin`` may open: no Origin (not a browser), the server's
+    own origin (the host and port of the Host header), or one of ``allowed`` (``cors_origins``).
+    Browsers open WebSockets to any site without asking, so without this any page a user opens could
+    stream from a server on the user's network (cross-site WebSocket hijacking). The scheme is not
+    compared: behind a TLS proxy the page is https and the server sees ws; a Host without a port
+    has the default port of the scheme the client used, which is the page's."""
+    if origin is None:
+        return True
+    if "*" in allowed or origin.rstrip("/") in {a.rstrip("/") for a in allowed}:
+        return True
+    if host is None:
+        return False
+    try:
+        seen = urlsplit(origin)
+        served = urlsplit(f"//{host}")
+        default = {"http": 80, "https": 443}.get(seen.scheme)
+        seen_port, served_port = seen.port or default, served.port or default
+    except ValueError:  # a port that is not a number
+        return False
+    return seen.hostname is not None and seen_port is not None and (seen.hostname, seen_port) == (served.hostname, served_port)
 
 
 def route_label(routes: Sequence[BaseRoute], scope: Mapping[str, Any], arrived: Mapping[str, Any]) -> str:
@@ -62,8 +121,8 @@ class GuardAndCount(BaseHTTPMiddleware):
     async def dispatch(self, request: Request, call_next: RequestResponseEndpoint) -> Response:
         started = time.perf_counter()
         arrived = dict(request.scope)  # as it came: routing rewrites the scope's paths for mounts
-        if not is_open(request.url.path) and not authorised(self.api_key, request.headers, request.query_params):
-            response: Response = error_response(401, "unauthorized", "this server needs an API key: send 'Authorization: Bearer KEY'")
+        if not is_open(request.url.path) and not authorised(self.api_key, request.headers):
+            response: Response = error_response(401, "unauthorized", unauthorised_message(request.query_params))
             response.headers["WWW-Authenticate"] = "Bearer"
         else:
             try:

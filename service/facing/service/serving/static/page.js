@@ -18,9 +18,17 @@ const sentAt = new Map();
 function streamUrl() {
   const url = new URL("v1/stream", window.location.href);
   url.protocol = url.protocol === "https:" ? "wss:" : "ws:";
-  const key = $("key").value.trim();
-  if (key) url.searchParams.set("access_token", key);  // browsers cannot set headers on a WebSocket
   return url.toString();
+}
+
+// Browsers cannot set headers on a WebSocket, and a key in the URL ends up in logs: the key goes as a
+// subprotocol, "bearer." + base64url of its UTF-8 (a subprotocol must be an HTTP token; a key may hold
+// any character). The server answers "facing.v1", never the key's (docs/serving.md).
+function streamProtocols() {
+  const key = $("key").value.trim();
+  if (!key) return ["facing.v1"];
+  const binary = Array.from(new TextEncoder().encode(key), (b) => String.fromCharCode(b)).join("");
+  return ["facing.v1", "bearer." + btoa(binary).replace(/\+/g, "-").replace(/\//g, "_").replace(/=+$/, "")];
 }
 
 function setStatus(text) {
@@ -376,7 +384,7 @@ async function start(event) {
     return;
   }
   floor.trails.clear();
-  socket = new WebSocket(streamUrl());
+  socket = new WebSocket(streamUrl(), streamProtocols());
   socket.onmessage = onMessage;
   socket.onclose = (e) => {
     facing.closed = `${e.code} ${e.reason}`;
