@@ -10,7 +10,11 @@ the map frame, with a yaw.
 from __future__ import annotations
 
 import io
+import itertools
 import math
+import threading
+import weakref
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,14 +32,81 @@ class MapError(ValueError):
     """A map that cannot be read: the message says what is wrong."""
 
 
+class MapFieldError(MapError):
+    """A map field whose value is refused: its name, the value and what it must be (the API's 422)."""
+
+    def __init__(self, name: str, value: object, must_be: str) -> None:
+        shown = repr(value)
+        super().__init__(f"{name} must be {must_be}, not {shown if len(shown) <= 80 else shown[:77] + '...'}")
+        self.name = name
+
+
+MAX_RESOLUTION_M = 10.0  # metres per cell: a cell wider than any robot plans nothing
+
+
+class RegionCache:
+    """The free regions of the planner's grids by (grid, robot radius), least recently used out once
+    they hold more than ``max_bytes``: a stored 4096² map keeps 64 MB per radius asked for, and a
+    client asking for a new radius each time would otherwise fill the server's memory. Regions larger
+    than the whole bound are computed and not kept. Shared by every thread that plans."""
+
+    def __init__(self, max_bytes: int) -> None:
+        self.max_bytes = max_bytes
+        self.entries: OrderedDict[tuple[int, float], NDArray[np.int32]] = OrderedDict()
+        self.bytes = 0
+        self.lock = threading.Lock()
+
+    def resize(self, max_bytes: int) -> None:
+        with self.lock:
+            self.max_bytes = max_bytes
+            self._evict()
+
+    def get(self, key: tuple[int, float]) -> NDArray[np.int32] | None:
+        with self.lock:
+            regions = self.entries.get(key)
+            if regions is not None:
+                self.entries.move_to_end(key)
+            return regions
+
+    def put(self, key: tuple[int, float], regions: NDArray[np.int32]) -> None:
+        with self.lock:
+            if regions.nbytes > self.max_bytes:
+                return
+            old = self.entries.pop(key, None)
+            self.bytes += regions.nbytes - (0 if old is None else old.nbytes)
+            self.entries[key] = regions
+            self._evict()
+
+    def forget(self, grid_key: int) -> None:
+        """Every radius of a grid that is gone."""
+        with self.lock:
+            for key in [k for k in self.entries if k[0] == grid_key]:
+                self.bytes -= self.entries.pop(key).nbytes
+
+    def _evict(self) -> None:
+        while self.bytes > self.max_bytes and self.entries:
+            _, regions = self.entries.popitem(last=False)
+            self.bytes -= regions.nbytes
+
+
+# The server sizes it from ``planner.grid_cache_bytes`` as it starts (serving/http/app.py).
+REGION_CACHE = RegionCache(256 * 1024 * 1024)
+_grid_keys = itertools.count()
+
+
 @dataclass(frozen=True)
 class OccupancyGrid:
     resolution: float  # metres per cell
     origin: tuple[float, float, float]  # x, y, yaw of cell (0, 0)'s corner in the map frame
     cells: NDArray[np.int8]  # height × width, row 0 at the origin
-    # Free regions per robot radius, computed once: a stored map is planned on many times.
-    _regions: dict[float, NDArray[np.int32]] = field(default_factory=dict, compare=False, repr=False)
+    # Free regions per robot radius are kept in REGION_CACHE under this key, bounded there by bytes:
+    # a stored map is planned on many times, but not with every radius a client may send.
+    _key: int = field(default_factory=lambda: next(_grid_keys), compare=False, repr=False)
     _masks: dict[str, NDArray[np.bool_]] = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        # A grid deleted (or a plan's inline map done with) takes its regions out of the cache with it.
+        weakref.finalize(self, REGION_CACHE.forget, self._key)
 
     @property
     def width(self) -> int:
@@ -72,15 +143,17 @@ class OccupancyGrid:
     def free_regions(self, robot_radius_m: float) -> NDArray[np.int32]:
         """Connected regions (4-connected, labels ≥ 1) of the cells where the robot's centre may be:
         blocked cells inflated by its radius. 0 marks cells too close to something blocked."""
-        if robot_radius_m not in self._regions:
+        cached = REGION_CACHE.get((self._key, robot_radius_m))
+        if cached is None:
             # OpenCV's exact Euclidean transform gives scipy's distances (to 1e-5 px) in a quarter
             # of the time, which keeps the first plan on a new 400×400 map under 5 ms.
             clearance_px = cv2.distanceTransform((~self.blocked()).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
             # In float64, as scipy's were: cells exactly one radius away fall as they always did.
             inside = (clearance_px.astype(np.float64) * self.resolution > robot_radius_m).astype(np.uint8)
             _, regions = cv2.connectedComponents(inside, connectivity=4, ltype=cv2.CV_32S)
-            self._regions[robot_radius_m] = np.asarray(regions, dtype=np.int32)
-        return self._regions[robot_radius_m]
+            cached = np.asarray(regions, dtype=np.int32)
+            REGION_CACHE.put((self._key, robot_radius_m), cached)
+        return cached
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -113,6 +186,50 @@ def open_floor(points: list[tuple[float, float]], margin_m: float = 3.0, resolut
     return OccupancyGrid(resolution, (min(xs) - margin_m, min(ys) - margin_m, 0.0), np.zeros(shape, dtype=np.int8))
 
 
+def _number(name: str, value: object) -> float:
+    """A map field as a finite float, or a MapFieldError naming it. map_server reads its YAML with
+    yaml-cpp, which takes ``1e-2`` as a number where PyYAML gives the string '1e-2': a string that
+    parses as a number is taken as one."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise MapFieldError(name, value, "a number")
+    try:
+        number = float(value)
+    except (ValueError, OverflowError):
+        raise MapFieldError(name, value, "a number") from None
+    if not math.isfinite(number):
+        raise MapFieldError(name, value, "a finite number")
+    return number
+
+
+def check_resolution(value: object) -> float:
+    resolution = _number("resolution", value)
+    if not 0 < resolution <= MAX_RESOLUTION_M:
+        raise MapFieldError("resolution", value, f"in (0, {MAX_RESOLUTION_M:g}] metres per cell")
+    return resolution
+
+
+def check_origin(value: object) -> tuple[float, float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise MapFieldError("origin", value, "[x, y, yaw]: exactly three finite numbers")
+    x, y, yaw = (_number(f"origin[{i}]", v) for i, v in enumerate(value))
+    return x, y, yaw
+
+
+def trinary_thresholds(meta: dict[Any, Any]) -> tuple[bool, float, float]:
+    """negate, free_thresh and occupied_thresh as map_server takes them: negate 0 or 1, the
+    thresholds in [0, 1] with free below occupied (map_server refuses the rest too)."""
+    negate = meta.get("negate", 0)
+    if isinstance(negate, bool) or negate not in (0, 1):
+        raise MapFieldError("negate", negate, "0 or 1")
+    free, occupied = (_number(k, meta.get(k, d)) for k, d in (("free_thresh", 0.196), ("occupied_thresh", 0.65)))
+    for name, threshold in (("free_thresh", free), ("occupied_thresh", occupied)):
+        if not 0 <= threshold <= 1:
+            raise MapFieldError(name, meta.get(name), "in [0, 1]")
+    if not free < occupied:
+        raise MapFieldError("free_thresh", meta.get("free_thresh"), f"below occupied_thresh ({occupied:g})")
+    return bool(negate), free, occupied
+
+
 def grid_from_message(message: dict[str, Any], max_cells: int) -> OccupancyGrid:
     """A grid from a ``nav_msgs/OccupancyGrid``-shaped dict (already type-checked by the API)."""
     width, height, data = int(message["width"]), int(message["height"]), message["data"]
@@ -125,36 +242,37 @@ def grid_from_message(message: dict[str, Any], max_cells: int) -> OccupancyGrid:
     cells = np.asarray(data, dtype=np.int64)
     if ((cells < -1) | (cells > 100)).any():
         raise MapError("cells must be −1 (unknown) or 0…100 (occupancy)")
-    origin = message.get("origin", (0.0, 0.0, 0.0))
-    if len(origin) != 3:
-        raise MapError("origin must be [x, y, yaw]")
-    resolution = float(message["resolution"])
-    if not 0 < resolution <= 10:
-        raise MapError("resolution must be in (0, 10] metres per cell")
-    return OccupancyGrid(resolution, (float(origin[0]), float(origin[1]), float(origin[2])), cells.reshape(height, width).astype(np.int8))
+    origin = check_origin(message.get("origin", (0.0, 0.0, 0.0)))
+    resolution = check_resolution(message["resolution"])
+    return OccupancyGrid(resolution, origin, cells.reshape(height, width).astype(np.int8))
 
 
 def grid_from_map_server(yaml_text: str, image_bytes: bytes, max_cells: int) -> OccupancyGrid:
-    """A grid from map_server's YAML and its image (PGM or PNG), in its 'trinary' mode."""
+    """A grid from map_server's YAML and its image (PGM or PNG), in its 'trinary' mode. Every field
+    is checked before the image is decoded, so a bad one costs nothing and never reaches a plan."""
     try:
         meta = yaml.safe_load(yaml_text)
     except yaml.YAMLError as exc:
         raise MapError(f"the map YAML does not parse: {exc}") from exc
     if not isinstance(meta, dict) or "resolution" not in meta or "origin" not in meta:
         raise MapError("the map YAML needs at least 'resolution' and 'origin'")
+    resolution, origin = check_resolution(meta["resolution"]), check_origin(meta["origin"])
+    negate, free_thresh, occupied_thresh = trinary_thresholds(meta)
     try:
         with Image.open(io.BytesIO(image_bytes)) as image:
             if image.width * image.height > max_cells:
                 raise MapError(f"the map has {image.width * image.height} cells; at most {max_cells} are accepted")
-            pixels = np.asarray(image.convert("L"), dtype=np.float64)
-    except (OSError, Image.DecompressionBombError) as exc:
+            pixels = np.asarray(image.convert("L"), dtype=np.uint8)
+    except (OSError, ValueError, Image.DecompressionBombError) as exc:
         raise MapError(f"the map image does not decode: {exc}") from exc
-    occupancy = pixels / 255.0 if meta.get("negate", 0) else (255.0 - pixels) / 255.0
-    cells = np.full(pixels.shape, UNKNOWN, dtype=np.int8)
-    cells[occupancy > float(meta.get("occupied_thresh", 0.65))] = OCCUPIED
-    cells[occupancy < float(meta.get("free_thresh", 0.196))] = FREE
-    origin = meta["origin"]
-    return OccupancyGrid(float(meta["resolution"]), (float(origin[0]), float(origin[1]), float(origin[2])), cells[::-1].copy())
+    # One cell value per grey level, looked up: the image's 16 M pixels of a 4096² map never become
+    # floats (that took 384 MB and most of a second).
+    levels = np.arange(256, dtype=np.float64)
+    occupancy = levels / 255.0 if negate else (255.0 - levels) / 255.0
+    table = np.full(256, UNKNOWN, dtype=np.int8)
+    table[occupancy > occupied_thresh] = OCCUPIED
+    table[occupancy < free_thresh] = FREE
+    return OccupancyGrid(resolution, origin, np.ascontiguousarray(table[pixels][::-1]))
 
 
 def load_map_server(yaml_path: Path, max_cells: int = 4096 * 4096) -> OccupancyGrid:
@@ -162,12 +280,14 @@ def load_map_server(yaml_path: Path, max_cells: int = 4096 * 4096) -> OccupancyG
     try:
         text = yaml_path.read_text()
         meta = yaml.safe_load(text)
-        image = Path(str(meta["image"]))
+        if not isinstance(meta, dict) or not isinstance(meta.get("image"), str):
+            raise MapError("the map YAML needs 'image': the image file's name")
+        image = Path(meta["image"])
         image_path = image if image.is_absolute() else yaml_path.parent / image
         return grid_from_map_server(text, image_path.read_bytes(), max_cells)
     except MapError as exc:
         raise MapError(f"{yaml_path}: {exc}") from exc
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+    except (OSError, ValueError, yaml.YAMLError) as exc:
         raise MapError(f"{yaml_path} is not a readable map_server map: {exc}") from exc
 
 

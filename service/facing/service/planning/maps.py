@@ -26,6 +26,9 @@ class MapStore:
     max_cells: int
     maps: dict[str, OccupancyGrid] = field(default_factory=dict)
     lock: threading.Lock = field(default_factory=threading.Lock)
+    # The ids loaded from the maps folder: the operator's maps, which clients may not replace or
+    # delete unless ``planner.replace_folder_maps`` lets them (the HTTP layer answers 409).
+    folder_ids: set[str] = field(default_factory=set)
 
     @classmethod
     def loaded(cls, limit: int, max_cells: int, directory: Path | None = None) -> MapStore:
@@ -37,6 +40,9 @@ class MapStore:
 
     def __contains__(self, map_id: object) -> bool:
         return map_id in self.maps
+
+    def from_folder(self, map_id: str) -> bool:
+        return map_id in self.folder_ids
 
     def put(self, map_id: str, grid: OccupancyGrid) -> bool:
         """Store a map; True when it replaced one of the same id."""
@@ -67,5 +73,6 @@ class MapStore:
         loaded = []
         for path in sorted(directory.glob("*.yaml")):
             self.put(path.stem, load_map_server(path, self.max_cells))
+            self.folder_ids.add(path.stem)
             loaded.append(path.stem)
         return loaded

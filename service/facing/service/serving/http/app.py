@@ -20,6 +20,7 @@ from facing.core.classifier import OrientationClassifier
 from facing.service.config.settings import Settings
 from facing.service.foxglove.view import FoxgloveView
 from facing.service.perception.detectors.base import Detector
+from facing.service.planning.grid import REGION_CACHE
 from facing.service.planning.maps import MapStore
 from facing.service.serving.http import crops, frames, health, plan, stream
 from facing.service.serving.http import maps as map_routes
@@ -69,6 +70,7 @@ def create_app(
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         runtime = build_runtime(settings, classifier, detectors, maps, foxglove)
         app.state.runtime = runtime
+        REGION_CACHE.resize(settings.planner.grid_cache_bytes)  # the planner's inflated maps, bounded by bytes
         await run_in_threadpool(runtime.networks.warm_up)
         metrics.model.info(
             {"path": str(settings.server.model_path), "version": runtime.networks.classifier.metadata.get("facing.version", "unknown")}

@@ -3,18 +3,22 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from typing import Annotated
 
+import anyio
 from fastapi import APIRouter, Depends, File, Request, Response
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from facing.core import errors
-from facing.service.planning.grid import MapError, OccupancyGrid, grid_from_map_server, grid_from_message, map_picture
-from facing.service.planning.maps import check_map_id
+from facing.service.planning.grid import MapError, MapFieldError, OccupancyGrid, grid_from_map_server, grid_from_message, map_picture
+from facing.service.planning.maps import MapStore, check_map_id
 from facing.service.planning.plan_image import encode_png
 from facing.service.serving.http.deps import Accepts, KnownParametersOnly, RuntimeDep
+from facing.service.serving.http.errors import error_response
 from facing.service.serving.plan_schemas import MapIn, MapOut
+from facing.service.serving.runtime import Runtime
 from facing.service.serving.schemas import error_responses
 
 router = APIRouter(tags=["planning"], dependencies=[KnownParametersOnly])
@@ -30,8 +34,7 @@ map_media = Accepts(
 JSON_MAP_BODY = {"requestBody": {"required": True, "content": {"application/json": {"schema": MapIn.model_json_schema()}}}}
 
 
-async def map_from_json(request: Request, max_cells: int) -> OccupancyGrid:
-    body = await request.body()
+def map_from_json(body: bytes, max_cells: int) -> OccupancyGrid:
     if not body:
         raise errors.EmptyBody("the body is empty: send JSON")
     try:
@@ -55,11 +58,33 @@ def map_from_files(yaml: bytes | None, image: bytes | None, max_cells: int) -> O
     return grid_from_map_server(yaml_text, image, max_cells)
 
 
+def folder_map_refusal(map_id: str, runtime: Runtime) -> Response | None:
+    """The 409 for a client replacing or deleting one of the operator's maps (``planner.maps_dir``);
+    None where it may (not a folder map, or ``planner.replace_folder_maps``)."""
+    if not runtime.maps.from_folder(map_id) or runtime.settings.planner.replace_folder_maps:
+        return None
+    return error_response(
+        409, "read_only_map", f"map {map_id!r} is loaded from the server's maps folder and is read-only (planner.replace_folder_maps)"
+    )
+
+
+async def parse_map(runtime: Runtime, parse: Callable[[MapStore], OccupancyGrid]) -> OccupancyGrid:
+    """A map parsed in a worker thread under one of the frame slots: a 4096² map's image decodes for
+    most of a second, which on the event loop held up every other request, and outside the slots
+    any number of them would run at once. A field refused is a 422 naming it, the rest a 400."""
+    try:
+        return await anyio.to_thread.run_sync(parse, runtime.maps, limiter=runtime.frame_slots)
+    except MapFieldError as exc:
+        raise errors.InvalidParameter(f"map: {exc}") from exc
+    except MapError as exc:
+        raise errors.InvalidRequest(f"map: {exc}") from exc
+
+
 @router.put(
     "/v1/maps/{map_id}",
     response_model=MapOut,
     status_code=201,
-    responses={200: {"model": MapOut, "description": "replaced a map of the same id"}, **error_responses(400, 413, 415, 422)},
+    responses={200: {"model": MapOut, "description": "replaced a map of the same id"}, **error_responses(400, 409, 413, 415, 422)},
     openapi_extra=JSON_MAP_BODY,
     form_limits={"max_files": 4, "max_fields": 4},
 )
@@ -71,30 +96,32 @@ async def put_map(
     content_type: Annotated[str, Depends(map_media)],
     yaml: Annotated[bytes | None, File(description="map_server's YAML (required in a multipart body)")] = None,
     image: Annotated[bytes | None, File(description="map_server's image: PGM or PNG (required in a multipart body)")] = None,
-) -> MapOut:
+) -> MapOut | Response:
     """Store a map: JSON shaped like nav_msgs/OccupancyGrid, or map_server's files (multipart ``yaml`` and ``image``)."""
     check_map_id(map_id)
-    store = runtime.maps
-    try:
-        if content_type == MULTIPART:
-            grid = map_from_files(yaml, image, store.max_cells)
-        else:
-            grid = await map_from_json(request, store.max_cells)
-    except MapError as exc:
-        raise errors.InvalidRequest(f"map: {exc}") from exc
-    if store.put(map_id, grid):
+    refusal = folder_map_refusal(map_id, runtime)
+    if refusal is not None:
+        return refusal
+    if content_type == MULTIPART:
+        grid = await parse_map(runtime, lambda store: map_from_files(yaml, image, store.max_cells))
+    else:
+        body = await request.body()
+        grid = await parse_map(runtime, lambda store: map_from_json(body, store.max_cells))
+    described = await run_in_threadpool(MapOut.describe, map_id, grid)  # counts 16 M cells of a big map: off the loop too
+    if runtime.maps.put(map_id, grid):
         response.status_code = 200
-    return MapOut.describe(map_id, grid)
+    return described
 
 
 @router.get("/v1/maps", response_model=list[MapOut])
 async def list_maps(runtime: RuntimeDep) -> list[MapOut]:
-    return [MapOut.describe(map_id, grid) for map_id, grid in runtime.maps.sorted_items()]
+    # Counting the cells of 32 big maps takes a second: in a worker, not on the event loop.
+    return await run_in_threadpool(lambda: [MapOut.describe(map_id, grid) for map_id, grid in runtime.maps.sorted_items()])
 
 
 @router.get("/v1/maps/{map_id}", response_model=MapOut, responses=error_responses(404))
 async def get_map(map_id: str, runtime: RuntimeDep) -> MapOut:
-    return MapOut.describe(map_id, runtime.maps.get(map_id))
+    return await run_in_threadpool(MapOut.describe, map_id, runtime.maps.get(map_id))
 
 
 @router.get("/v1/maps/{map_id}/image", response_class=Response, responses={200: {"content": {"image/png": {}}}, **error_responses(404)})
@@ -106,7 +133,10 @@ async def get_map_image(map_id: str, runtime: RuntimeDep) -> Response:
     return Response(png, media_type="image/png")
 
 
-@router.delete("/v1/maps/{map_id}", status_code=204, response_class=Response, responses=error_responses(404))
+@router.delete("/v1/maps/{map_id}", status_code=204, response_class=Response, responses=error_responses(404, 409))
 async def delete_map(map_id: str, runtime: RuntimeDep) -> Response:
+    refusal = folder_map_refusal(map_id, runtime)
+    if refusal is not None:
+        return refusal
     runtime.maps.delete(map_id)
     return Response(status_code=204)

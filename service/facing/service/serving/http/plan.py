@@ -5,12 +5,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import anyio
 import numpy as np
 from fastapi import APIRouter, Response
-from starlette.concurrency import run_in_threadpool
 
 from facing.core import errors
-from facing.service.planning.grid import MapError, OccupancyGrid, grid_from_message, open_floor
+from facing.service.planning.grid import MapError, MapFieldError, OccupancyGrid, grid_from_message, open_floor
 from facing.service.planning.maps import MapStore
 from facing.service.planning.plan_image import draw_plan
 from facing.service.planning.planner import Plan, Pose2D, facing_from_observation, plan
@@ -50,6 +50,8 @@ def resolve_map(request: PlanIn, store: MapStore) -> OccupancyGrid | None:
     if request.map is not None:
         try:
             return grid_from_message(request.map.model_dump(), store.max_cells)
+        except MapFieldError as exc:
+            raise errors.InvalidParameter(f"map: {exc}") from exc
         except MapError as exc:
             raise errors.InvalidRequest(f"map: {exc}") from exc
     return None
@@ -83,7 +85,9 @@ def run_plan(request: PlanIn, store: MapStore, default_radius_m: float) -> PlanR
 @router.post("/v1/plan", response_model=PlanOut, responses=PLAN_ERRORS)
 async def post_plan(body: PlanIn, runtime: RuntimeDep) -> PlanOut:
     """Where to stand to see the person's face: the goal pose (map frame, REP-103) and every candidate's score."""
-    run = await run_in_threadpool(run_plan, body, runtime.maps, runtime.settings.planner.robot_radius_m)
+    # In a worker under a frame slot, as frames are: a plan on a 4096² map (its inline map read, its
+    # regions inflated) takes most of a second, and outside the slots any number would run at once.
+    run = await anyio.to_thread.run_sync(run_plan, body, runtime.maps, runtime.settings.planner.robot_radius_m, limiter=runtime.frame_slots)
     return PlanOut.from_plan(run.plan, run.person, run.second_look, run.elapsed_ms)
 
 
@@ -95,4 +99,4 @@ async def post_plan_image(body: PlanIn, runtime: RuntimeDep) -> Response:
         run = run_plan(body, runtime.maps, runtime.settings.planner.robot_radius_m)
         return draw_plan(run.grid, run.plan, run.person, run.robot)
 
-    return Response(await run_in_threadpool(draw), media_type="image/png")
+    return Response(await anyio.to_thread.run_sync(draw, limiter=runtime.frame_slots), media_type="image/png")
