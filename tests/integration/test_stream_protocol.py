@@ -175,7 +175,10 @@ class StreamProtocol(RuleBasedStateMachine):
 
 @pytest.fixture(scope="module")
 def protocol_server() -> Iterator[str]:
-    process, url = start_server([], env={"FACING_LIMITS__MAX_REQUEST_BYTES": str(MAX_MESSAGE_BYTES)})
+    # Every step waits for its answer, so even 25 refused messages in a row are no flood; the limits
+    # that close a flood with 1008 are tested in test_attacks_stream.py.
+    env = {"FACING_LIMITS__MAX_REQUEST_BYTES": str(MAX_MESSAGE_BYTES), "FACING_LIMITS__WS_MAX_PROTOCOL_ERRORS": "1000"}
+    process, url = start_server([], env=env)
     try:
         wait_ready(process, url)
         yield url

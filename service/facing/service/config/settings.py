@@ -130,7 +130,10 @@ class LimitSettings(BaseModel):
     ws_max_protocol_errors: int = Field(
         20,
         ge=1,
-        description="refused messages a WebSocket may send before it is closed with 1008; replies to refusals are rate-limited too",
+        description=(
+            "refused messages (over ws_max_messages_per_s, or control messages refused) a WebSocket may send at once before"
+            " it is closed with 1008, as many forgiven a minute; replies to refusals go out at most 4 a second after these"
+        ),
     )
 
 

@@ -8,8 +8,14 @@ Latest frame wins: the stream holds at most one frame waiting to be processed, s
 come faster than the pipeline runs, the older waiting frame is dropped and counted; nothing
 queues without bound, and a client that never reads only blocks its own answers.
 
+Every message is counted against ``limits.ws_max_messages_per_s`` before it is read any further,
+and replies to refused messages go out at most a few a second (the rest counted, and said in the
+next): a client sending tiny messages in a loop no longer holds the event loop that every other
+request shares. A client that keeps sending refused messages (over the message rate, or control
+messages that do not parse) is closed with 1008 once it has sent ``limits.ws_max_protocol_errors``.
+
 Only the client's close, the server's shutdown (uvicorn closes with 1012) or a protocol violation
-(a message over the size limit: 1009) end a stream; a client that vanishes mid-send ends it
+(a message over the size limit: 1009; too many refused messages: 1008) end a stream; a client that vanishes mid-send ends it
 quietly. A failure on one message is answered and the stream goes on; one that leaves the session
 itself broken is logged, counted, and closes the stream with 1011, never by dropping the
 connection. The messages are typed in ``serving/protocol.py`` and described in ``docs/stream-protocol.md``.
@@ -27,6 +33,7 @@ import anyio
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from facing.core.errors import FacingError
+from facing.service.config.settings import LimitSettings
 from facing.service.foxglove.view import StreamView
 from facing.service.frames.stream import FrameAnswer
 from facing.service.serving.metrics import Metrics
@@ -39,6 +46,44 @@ log = logging.getLogger("facing")
 # A server fault ends a stream with this close code only where the stream itself cannot go on;
 # a frame that fails is answered with an error and the next frame is processed.
 INTERNAL_ERROR_CLOSE = 1011
+POLICY_CLOSE = 1008  # too many refused messages
+# Replies to refused messages, after the first ws_max_protocol_errors at once: enough for a client
+# to learn what it does wrong, too few for a flood of refusals to cost the server its event loop.
+REFUSAL_REPLIES_PER_S = 4.0
+# A client's refused messages are forgiven over a minute: a long stream with the odd bad config
+# message stays open; one that keeps breaking the protocol does not.
+PROTOCOL_ERRORS_FORGIVEN_PER_S_PER_LIMIT = 1 / 60
+
+
+@dataclass
+class MessageGuard:
+    """The limits in front of everything a socket sends, plain state tested without a socket
+    (``tests/service/serving/test_message_guard.py``): the message rate, the replies to refusals, and
+    how many refusals a client may earn before it is closed. Each is a token bucket."""
+
+    messages: FrameRateLimit
+    replies: FrameRateLimit
+    errors: FrameRateLimit
+    unanswered: int = 0  # refusals not replied to since the last reply
+
+    @classmethod
+    def of(cls, limits: LimitSettings) -> MessageGuard:
+        rate, most_errors = limits.ws_max_messages_per_s, limits.ws_max_protocol_errors
+        return cls(
+            messages=FrameRateLimit(rate, max(1, int(rate))),  # a second's messages at once
+            replies=FrameRateLimit(REFUSAL_REPLIES_PER_S, most_errors),
+            errors=FrameRateLimit(most_errors * PROTOCOL_ERRORS_FORGIVEN_PER_S_PER_LIMIT, most_errors),
+        )
+
+    def reply(self, message: str, now: float) -> str | None:
+        """The text of a refusal's reply, saying how many went unanswered before it; None when
+        replies to refusals are over their rate (this one is counted instead)."""
+        if not self.replies.admit(now):
+            self.unanswered += 1
+            return None
+        if self.unanswered:
+            message, self.unanswered = f"{message} ({self.unanswered} refusals before this one were not answered)", 0
+        return message
 
 
 @dataclass
@@ -102,6 +147,7 @@ class StreamSession:
         self.websocket, self.runtime, self.metrics = websocket, runtime, metrics
         self.frames = runtime.stream_frames()
         self.slot = FrameSlot(FrameRateLimit(runtime.settings.stream.max_fps, runtime.settings.stream.max_burst))
+        self.guard = MessageGuard.of(runtime.settings.limits)
         self.wake = asyncio.Event()
         self.send_lock = asyncio.Lock()
         self.view = None if runtime.foxglove is None else runtime.foxglove.stream()
@@ -146,40 +192,68 @@ class StreamSession:
             if message["type"] == "websocket.disconnect":
                 return
             try:
-                if message.get("bytes") is not None:
-                    await self.take_frame(message["bytes"])
+                if not self.guard.messages.admit(time.monotonic()):
+                    rate = self.runtime.settings.limits.ws_max_messages_per_s
+                    refusal = StreamError.of(
+                        "too_many_messages", f"messages come faster than {rate:g} per second; this one is dropped unread"
+                    )
+                    closed = await self.refuse(refusal, protocol_error=True)
+                elif message.get("bytes") is not None:
+                    closed = await self.take_frame(message["bytes"])
                 elif message.get("text") is not None:
-                    await self.handle_control(message["text"])
+                    closed = await self.handle_control(message["text"])
+                else:
+                    closed = False
             except (WebSocketDisconnect, ConnectionError):
                 raise
             except Exception:
                 await self.report_internal_error(None)
+                closed = False
+            if closed:
+                return
 
-    async def take_frame(self, data: bytes) -> None:
-        """A frame into the waiting slot, or refused for the rate limit, with an error saying so."""
+    async def refuse(self, refusal: StreamError, protocol_error: bool) -> bool:
+        """A refused message answered, unless refusals come faster than they are replied to; a
+        protocol error counted, and the stream closed with 1008 once there were too many. True when closed."""
+        now = time.monotonic()
+        if protocol_error and not self.guard.errors.admit(now):
+            most = self.runtime.settings.limits.ws_max_protocol_errors
+            log.warning("stream closed with %d: more than %d refused messages", POLICY_CLOSE, most)
+            await self.websocket.close(code=POLICY_CLOSE, reason=f"more than {most} refused messages (limits.ws_max_protocol_errors)")
+            return True
+        text = self.guard.reply(refusal.error.message, now)
+        if text is not None:
+            await self.send(StreamError.of(refusal.error.code, text, refusal.frame_id))
+        return False
+
+    async def take_frame(self, data: bytes) -> bool:
+        """A frame into the waiting slot, or refused for the rate limit, with an error saying so
+        (a frame rate limit is flow control, not a protocol error: it never closes the stream)."""
         dropped_before = self.slot.counts.dropped
         frame_id, taken = self.slot.offer(data, time.monotonic())
         self.metrics.frames.labels(outcome="received").inc()
         self.metrics.frames.labels(outcome="dropped").inc(self.slot.counts.dropped - dropped_before)
         if taken:
             self.wake.set()
-        else:
-            limit = self.runtime.settings.stream.max_fps
-            await self.send(StreamError.of("rate_limited", f"frames come faster than {limit:g} per second; this one is dropped", frame_id))
+            return False
+        limit = self.runtime.settings.stream.max_fps
+        refusal = StreamError.of("rate_limited", f"frames come faster than {limit:g} per second; this one is dropped", frame_id)
+        return await self.refuse(refusal, protocol_error=False)
 
-    async def handle_control(self, text: str) -> None:
+    async def handle_control(self, text: str) -> bool:
         """A frame header waits for its frame, silently; a config message is applied and answered
-        with the whole configuration. A message refused changes nothing and is answered with an error."""
+        with the whole configuration. A message refused changes nothing and is answered with an
+        error, and counts as a protocol error. True when that closed the stream."""
         try:
             message = parse_client_message(text)
             if isinstance(message, FrameHeaderMessage):
                 self.slot.header = message
-                return
+                return False
             configuration = self.frames.configure(message.change())
         except FacingError as exc:
-            await self.send(StreamError.of(exc.code, str(exc)))
-            return
+            return await self.refuse(StreamError.of(exc.code, str(exc)), protocol_error=True)
         await self.send(ConfigAck.of(configuration))
+        return False
 
     async def process_frames(self) -> None:
         while True:
