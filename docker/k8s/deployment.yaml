@@ -33,13 +33,22 @@ spec:
               value: "4"
             # ONNX Runtime's threads follow the CPU limit (2): a call alone gets both, calls at once one each.
             # The memory bound (docs/limits.md) within the 1 GiB limit: about 325 MiB idle, 150 MiB
-            # per frame in flight, three copies of a body per open connection: 325 + 2 × 150 + 16 × 3 × 4 MiB.
+            # per frame in flight, three copies of a body per request in flight: 325 + 2 × 150 + 16 × 3 × 4 MiB.
+            # MAX_CONNECTIONS counts requests that have arrived, not sockets, and the probes' routes are
+            # exempt: idle or slow sockets can neither fill it nor fail a probe; they are closed when their
+            # headers are 10 s late or their body 30 s (408), or after 5 s idle between requests.
             - name: FACING_LIMITS__MAX_CONCURRENT_FRAMES
               value: "2"
             - name: FACING_LIMITS__MAX_CONNECTIONS
               value: "16"
             - name: FACING_LIMITS__MAX_REQUEST_BYTES
               value: "4194304"
+            - name: FACING_LIMITS__HEADER_TIMEOUT_S
+              value: "10"
+            - name: FACING_LIMITS__BODY_TIMEOUT_S
+              value: "30"  # a 4 MiB body needs 1.1 Mbit/s
+            - name: FACING_LIMITS__KEEP_ALIVE_TIMEOUT_S
+              value: "5"
           resources:
             requests:
               cpu: "1"
@@ -59,6 +68,7 @@ spec:
             httpGet:
               path: /healthz
               port: http
+            timeoutSeconds: 2  # /healthz takes no slot: it answers while every request slot is taken
             initialDelaySeconds: 15
             periodSeconds: 10
             failureThreshold: 3

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import math
 import sys
 
 import uvicorn
@@ -12,6 +13,7 @@ from facing.service.config.settings import SETTINGS_ERRORS, Settings, load_setti
 from facing.service.foxglove.view import FoxgloveView
 from facing.service.frames.networks import detectors_for
 from facing.service.serving.http.app import create_app
+from facing.service.serving.http.connections import http_protocol
 from facing.service.serving.logs import configure_logging
 from facing.service.serving.runtime import load_maps
 
@@ -58,7 +60,11 @@ def main(argv: list[str] | None = None) -> int:
         access_log=False,  # the app logs each request itself, with its timings
         ws_per_message_deflate=False,  # per-message compression off: frames are JPEG or PNG already
         ws_max_size=settings.limits.max_request_bytes,  # a bigger message closes the stream with 1009
-        limit_concurrency=settings.limits.max_connections,  # past it uvicorn answers 503: bodies held at once are bounded
+        # No limit_concurrency: it counts open sockets, so idle ones made every route answer 503. The app
+        # counts requests instead (http/connections.py, limits.max_connections), and sockets are closed
+        # when their headers are late or they idle between requests.
+        http=http_protocol(settings.limits.header_timeout_s),
+        timeout_keep_alive=math.ceil(settings.limits.keep_alive_timeout_s),  # uvicorn takes whole seconds
     )
     return 0
 

@@ -117,7 +117,12 @@ class LimitSettings(BaseModel):
         32, ge=1, description="most scans a JPEG may hold (a camera's progressive JPEG has about 10); more is refused before decoding"
     )
     decode_timeout_s: float = Field(
-        2.0, gt=0, description="most time one image's decoding may take, in a worker; past it the request is refused and its slot freed"
+        10.0,
+        gt=0,
+        description=(
+            "most time one image's decoding may take, in a worker, from when it is queued; past it the request is refused and"
+            " its slot freed (a backstop: the header checks bound decoding first)"
+        ),
     )
     header_timeout_s: float = Field(
         10.0, gt=0, description="a connection that has not sent a whole request's headers within this is closed"

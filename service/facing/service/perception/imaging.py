@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import io
+import re
 import warnings
 from dataclasses import dataclass
 
@@ -23,6 +24,11 @@ MAX_JPEG_SCANS = int(LimitSettings.model_fields["max_jpeg_scans"].default)
 # SOF0 … SOF15 but DHT (C4), JPG (C8) and DAC (CC), which share the range; SOF9 and up are arithmetic-coded.
 JPEG_FRAME_MARKERS = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
 JPEG_STANDALONE_MARKERS = frozenset({0x01, *range(0xD0, 0xD8)})  # TEM and RST0–7: no length follows
+# A scan's coded data ends at the first marker other than a restart: 0xFF followed by anything but
+# 0x00 (a stuffed 0xFF in the data), RST0–7 or another 0xFF (a fill byte before the marker). Searched
+# in C, as the walk holds the GIL: 36 ms for a 9 MB 4096 × 4096 frame of noise, where a loop in Python
+# over each 0xFF took 65 ms (timed on cv2.imencode of such a frame at quality 90, 10 runs).
+JPEG_SCAN_END = re.compile(rb"\xff[\x01-\xcf\xd8-\xfe]")
 
 
 def sniff_format(data: bytes) -> str:
@@ -49,8 +55,7 @@ class JpegLayout:
 
 def jpeg_layout(data: bytes) -> JpegLayout:
     """Walks a JPEG's markers (SOI, segments with their lengths, each scan's coded data up to the next
-    marker that is not a restart) to EOI or the end of the data. Pure Python, but it only looks at
-    marker bytes: a few milliseconds for a 4096 × 4096 camera frame."""
+    marker that is not a restart) to EOI or the end of the data, decoding nothing."""
     size = len(data)
     pos, scans, coded = 2, 0, 0
     frame: tuple[int, int, bool] | None = None
@@ -88,18 +93,8 @@ def jpeg_layout(data: bytes) -> JpegLayout:
                 raise InvalidImage("the JPEG has a scan before its frame header (SOS before SOF); is it corrupt?")
             scans += 1
             start = pos
-            while True:  # the coded data: 0xFF is followed by 0x00 (stuffing) or a restart marker within it
-                pos = data.find(b"\xff", pos)
-                if pos < 0 or pos + 1 >= size:
-                    pos = size
-                    break
-                following = data[pos + 1]
-                if following == 0x00 or 0xD0 <= following <= 0xD7:
-                    pos += 2
-                elif following == 0xFF:
-                    pos += 1
-                else:
-                    break
+            end = JPEG_SCAN_END.search(data, pos)
+            pos = size if end is None else end.start()
             coded += max(pos - start, 0)
     if frame is None:
         raise InvalidImage("the JPEG has no frame header (SOF), so no size; is it truncated or corrupt?")

@@ -7,11 +7,13 @@ from typing import Annotated
 
 import anyio
 import numpy as np
-from fastapi import APIRouter, Depends, File
+from fastapi import APIRouter, Depends, File, Request
 from numpy.typing import NDArray
 
 from facing.core import errors
-from facing.service.perception.imaging import decode_image
+from facing.service.config.settings import LimitSettings
+from facing.service.perception.imaging import decode_image, image_size
+from facing.service.serving.http.decoding import abandon_if_gone, decoder_of
 from facing.service.serving.http.deps import Accepts, KnownParametersOnly, MetricsDep, RuntimeDep
 from facing.service.serving.schemas import CropsOut, error_responses, orientation_out
 
@@ -22,16 +24,39 @@ crops_media = Accepts(
 )
 
 
-def decoded_crop(index: int, data: bytes, count: int, max_pixels: int) -> NDArray[np.uint8]:
-    """One crop decoded; a refusal says which of the request's crops it is."""
-    try:
-        return decode_image(data, max_pixels)
-    except errors.FacingError as exc:
-        raise type(exc)(f"images[{index}] (crop {index + 1} of {count}): {exc}") from exc
+def crop_refusal(index: int, count: int, exc: errors.FacingError) -> errors.FacingError:
+    """A refusal that says which of the request's crops it is."""
+    return type(exc)(f"images[{index}] (crop {index + 1} of {count}): {exc}")
+
+
+def decoded_crops(images: list[bytes], limits: LimitSettings) -> list[NDArray[np.uint8]]:
+    """Every crop decoded, after their sizes, read from their headers, were checked together: all of
+    a request's crops may cost what one frame may (``limits.max_pixels`` × 3 bytes decoded), since
+    they are decoded and held at once (48 crops of a 1-bit 4096 × 4096 PNG, 100 KB sent, took 2.2 GB)."""
+    total = 0
+    for index, data in enumerate(images):
+        try:
+            width, height = image_size(data, limits.max_pixels, limits.max_side, limits.max_jpeg_scans)
+        except errors.FacingError as exc:
+            raise crop_refusal(index, len(images), exc) from exc
+        total += width * height
+        if total > limits.max_pixels:
+            raise errors.ImageTooLarge(
+                f"the crops up to images[{index}] are {total} pixels ({total * 3} bytes decoded) together; "
+                f"one request's crops may be at most {limits.max_pixels} pixels, what one frame may be (limits.max_pixels)"
+            )
+    decoded = []
+    for index, data in enumerate(images):
+        try:
+            decoded.append(decode_image(data, limits.max_pixels, limits.max_side, limits.max_jpeg_scans))
+        except errors.FacingError as exc:
+            raise crop_refusal(index, len(images), exc) from exc
+    return decoded
 
 
 @router.post("/v1/crops", response_model=CropsOut, responses=error_responses(400, 413, 415, 422))
 async def post_crops(
+    request: Request,
     runtime: RuntimeDep,
     metrics: MetricsDep,
     _: Annotated[str, Depends(crops_media)],
@@ -43,12 +68,16 @@ async def post_crops(
     if len(images) > limit:
         raise errors.InvalidRequest(f"{len(images)} crops given; at most {limit} per request")
 
-    def run() -> CropsOut:
-        decoded = [decoded_crop(i, data, len(images), runtime.settings.limits.max_pixels) for i, data in enumerate(images)]
-        orientations = runtime.networks.perceiver.perceive_crops(decoded, started)
-        metrics.persons.inc(len(orientations))
-        return CropsOut(
-            crops=[orientation_out(o) for o in orientations], timings_ms={"total": round((time.perf_counter() - started) * 1000, 3)}
-        )
+    async with runtime.frame_slots:  # held from decoding to the answer; decoding has its deadline (http/decoding.py)
+        await abandon_if_gone(request)
+        decoded = await decoder_of(request).run(lambda: decoded_crops(images, runtime.settings.limits))
+        await abandon_if_gone(request)
 
-    return await anyio.to_thread.run_sync(run, limiter=runtime.frame_slots)
+        def run() -> CropsOut:
+            orientations = runtime.networks.perceiver.perceive_crops(decoded, started)
+            metrics.persons.inc(len(orientations))
+            return CropsOut(
+                crops=[orientation_out(o) for o in orientations], timings_ms={"total": round((time.perf_counter() - started) * 1000, 3)}
+            )
+
+        return await anyio.to_thread.run_sync(run)

@@ -15,6 +15,7 @@ from facing.core.geometry import CameraModel
 from facing.service.frames.perceiver import Surroundings
 from facing.service.perception.imaging import IMAGE_TYPES, decode_image
 from facing.service.perception.pipeline import KnownBoxes
+from facing.service.serving.http.decoding import abandon_if_gone, decoder_of
 from facing.service.serving.http.deps import Accepts, KnownParametersOnly, MetricsDep, RuntimeDep
 from facing.service.serving.plan_schemas import RobotPoseIn
 from facing.service.serving.schemas import FrameOut, error_responses
@@ -103,17 +104,24 @@ async def post_frame(
     else:
         image_bytes, boxes_text = await request.body(), boxes
 
-    def run() -> FrameOut:
+    limits = settings.limits
+    # The slot is held by this request from decoding to its answer; the decoding runs in the decoder's
+    # own threads, with a deadline, so an image that decodes slowly frees the slot when it passes it.
+    async with runtime.frame_slots:
+        await abandon_if_gone(request)
         t_decode = time.perf_counter()
-        pixels = decode_image(image_bytes, settings.limits.max_pixels)
+        pixels = await decoder_of(request).run(lambda: decode_image(image_bytes, limits.max_pixels, limits.max_side, limits.max_jpeg_scans))
         decode_ms = (time.perf_counter() - t_decode) * 1000
-        height, width = pixels.shape[:2]
-        given = None if boxes_text is None else parse_boxes(boxes_text, width, height, settings.limits.max_boxes)
-        surroundings = Surroundings(camera_model, None if robot_pose is None else robot_pose.pose(), grid)
-        perceiver = runtime.networks.perceiver.with_budget(budget_ms)
-        perception = perceiver.perceive(pixels, surroundings, None if given is None else KnownBoxes(given))
-        perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
-        metrics.observe_frame(perception.timings_ms, len(perception.persons))
-        return FrameOut.from_perception(perception)
+        await abandon_if_gone(request)
 
-    return await anyio.to_thread.run_sync(run, limiter=runtime.frame_slots)
+        def run() -> FrameOut:
+            height, width = pixels.shape[:2]
+            given = None if boxes_text is None else parse_boxes(boxes_text, width, height, limits.max_boxes)
+            surroundings = Surroundings(camera_model, None if robot_pose is None else robot_pose.pose(), grid)
+            perceiver = runtime.networks.perceiver.with_budget(budget_ms)
+            perception = perceiver.perceive(pixels, surroundings, None if given is None else KnownBoxes(given))
+            perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
+            metrics.observe_frame(perception.timings_ms, len(perception.persons))
+            return FrameOut.from_perception(perception)
+
+        return await anyio.to_thread.run_sync(run)
