@@ -5,6 +5,7 @@ client that keeps breaking the protocol is closed with 1008. On a real server, o
 from __future__ import annotations
 
 import json
+import re
 import threading
 import time
 from collections.abc import Iterator
@@ -95,14 +96,15 @@ def test_a_flooding_client_is_closed_and_the_server_keeps_answering(server: str,
 
 def test_refusals_are_answered_a_few_a_second_and_counted() -> None:
     """Frames over the frame rate (flow control, never a close): the replies are limited, and a
-    later one says how many went unanswered."""
-    process, url = start_server([], env={"FACING_STREAM__MAX_FPS": "1", "FACING_STREAM__MAX_BURST": "1"})
+    later one says how many went unanswered, so that every refusal is accounted for."""
+    # One frame per 100 s: the first frame is taken, every later one refused for the frame rate.
+    process, url = start_server([], env={"FACING_STREAM__MAX_FPS": "0.01", "FACING_STREAM__MAX_BURST": "1"})
     try:
         wait_ready(process, url)
         with connect(ws_url(url), max_size=None, max_queue=None, open_timeout=30) as ws:
-            for _ in range(100):  # within the message rate: each is a frame refused for the frame rate
+            for _ in range(101):  # within the message rate
                 ws.send(b"\x01\x02\x03")
-            time.sleep(1.0)
+            time.sleep(1.0)  # the replies' bucket refills: the next refusal is answered, with the count
             ws.send(b"\x01\x02\x03")
             replies = []
             while True:
@@ -111,7 +113,8 @@ def test_refusals_are_answered_a_few_a_second_and_counted() -> None:
                 except TimeoutError:
                     break
         refused = [r for r in replies if r["type"] == "error" and r["error"]["code"] == "rate_limited"]
-        assert 20 <= len(refused) <= 30, len(refused)  # the first 20 at once, then a few a second
-        assert "were not answered" in refused[-1]["error"]["message"], refused[-1]
+        assert 20 <= len(refused) <= 40, len(refused)  # the first 20 at once, then a few a second
+        unanswered = [int(m.group(1)) for r in refused if (m := re.search(r"\((\d+) refusals before", r["error"]["message"]))]
+        assert unanswered and len(refused) + sum(unanswered) == 101, (len(refused), unanswered)
     finally:
         stop(process)
