@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import select
 import socket
+import threading
 import time
 from collections.abc import Iterator
 from urllib.parse import urlsplit
@@ -190,3 +191,41 @@ def test_crops_are_bounded_together_by_what_one_frame_may_cost(server: tuple[str
     fine = httpx.post(f"{url}/v1/crops", files=[("images", ("crop.jpg", small, "image/jpeg"))] * 8, timeout=60)
     assert fine.status_code == 200 and len(fine.json()["crops"]) == 8, fine.text
     assert healthz_s(url) < HEALTH_BOUND_S
+
+
+def metric(url: str, name: str, labels: str) -> float:
+    text = httpx.get(f"{url}/metrics", timeout=10).text
+    line = next((line for line in text.splitlines() if line.startswith(f"{name}{{{labels}}} ")), None)
+    return 0.0 if line is None else float(line.rsplit(" ", 1)[1])
+
+
+def test_a_request_whose_client_has_gone_is_abandoned_before_its_analysis(server: tuple[str, int]) -> None:
+    url, _ = server
+    analysed = ("facing_stage_seconds_count", 'stage="total"')
+    abandoned = ("facing_requests_total", 'route="/v1/frames",status="400"')
+    before_analysed, before_abandoned = metric(url, *analysed), metric(url, *abandoned)
+    frame = frame_rgb()
+    height, width = frame.shape[:2]
+    boxes = json.dumps([[0, 0, width, height]] * 128)  # seconds of analysis: the one frame slot held meanwhile
+    holder: list[int] = []
+    thread = threading.Thread(
+        target=lambda: holder.append(
+            httpx.post(
+                f"{url}/v1/frames", params={"boxes": boxes}, content=encode(frame), headers={"Content-Type": "image/jpeg"}, timeout=120
+            ).status_code
+        )
+    )
+    thread.start()
+    time.sleep(0.5)
+    body = encode(frame)
+    with socket.create_connection(address(url)) as gone:  # a whole request, then the client leaves while it waits for the slot
+        head = f"POST /v1/frames HTTP/1.1\r\nHost: facing\r\nContent-Type: image/jpeg\r\nContent-Length: {len(body)}\r\n\r\n"
+        gone.sendall(head.encode() + body)
+        time.sleep(0.2)
+    thread.join(timeout=120)
+    assert holder == [200]
+    deadline = time.monotonic() + 10
+    while metric(url, *abandoned) == before_abandoned and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert metric(url, *abandoned) == before_abandoned + 1  # answered 400 to nobody, and logged
+    assert metric(url, *analysed) == before_analysed + 1  # the holder's frame only

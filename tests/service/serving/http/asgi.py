@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import anyio
 from starlette.types import ASGIApp, Message
 
 
@@ -43,15 +44,22 @@ async def call(
     read = 0
     sent: list[Message] = []
 
+    answered = anyio.Event()
+
     async def receive() -> Message:
         nonlocal read
         if pending:
             read += 1
             return pending.pop(0)
+        # As a server does: past the body, receive waits for the client to leave, here once answered
+        # (a disconnect at once would be a client gone before its answer, which the app abandons).
+        await answered.wait()
         return {"type": "http.disconnect"}
 
     async def send(message: Message) -> None:
         sent.append(message)
+        if message["type"] == "http.response.body" and not message.get("more_body", False):
+            answered.set()
 
     await app(scope, receive, send)
     start = next(m for m in sent if m["type"] == "http.response.start")

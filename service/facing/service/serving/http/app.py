@@ -24,7 +24,7 @@ from facing.service.planning.grid import REGION_CACHE
 from facing.service.planning.maps import MapStore
 from facing.service.serving.http import crops, frames, health, plan, stream
 from facing.service.serving.http import maps as map_routes
-from facing.service.serving.http.connections import BodyDeadline, RequestSlots
+from facing.service.serving.http.connections import BodyDeadline, ClientGoneProbe, RequestSlots
 from facing.service.serving.http.decoding import Decoder
 from facing.service.serving.http.errors import add_handlers
 from facing.service.serving.http.middleware import BodyLimit, GuardAndCount
@@ -98,10 +98,10 @@ def create_app(
         lifespan=lifespan,
     )
     app.state.metrics = metrics
+    app.state.decoder = Decoder(2 * settings.limits.max_concurrent_frames, settings.limits.decode_timeout_s)
     # The last added runs first: CORS, then the key and the count, then the body limit. CORS before the
     # key, as a browser's preflight (OPTIONS) never carries it, and so that a 401 carries CORS headers
     # the page can read.
-    app.state.decoder = Decoder(2 * settings.limits.max_concurrent_frames, settings.limits.decode_timeout_s)
     # Innermost: a body's deadline, then the request slots, which idle sockets do not take (http/connections.py).
     app.add_middleware(BodyDeadline, timeout_s=settings.limits.body_timeout_s)
     app.add_middleware(RequestSlots, limit=settings.limits.max_connections)
@@ -109,6 +109,7 @@ def create_app(
     app.add_middleware(GuardAndCount, api_key=settings.server.api_key, metrics=metrics)
     if settings.server.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.server.cors_origins, allow_methods=["*"], allow_headers=["*"])
+    app.add_middleware(ClientGoneProbe)  # outermost, where receive is uvicorn's own (http/connections.py)
     redact_uvicorn_logs()  # uvicorn's access log writes URLs, a stray ?access_token= with them
     add_handlers(app)
     for module in (health, frames, crops, plan, map_routes, stream):

@@ -154,3 +154,31 @@ class BodyDeadline:
         response = error_response(408, "request_timeout", message)
         response.headers["Connection"] = "close"
         await response(scope, receive, send)
+
+
+CLIENT_GONE = "facing.client_gone"  # the scope's key of ``ClientGoneProbe``'s check
+
+
+class ClientGoneProbe:
+    """Puts in each HTTP request's scope a check of whether its client has closed the connection, to
+    be awaited once the body has been read. Starlette's ``request.is_disconnected()`` cannot see it
+    through a ``BaseHTTPMiddleware`` (its receive runs in a task group, and the cancelled scope that
+    makes the check instant loses the message), so this must be the outermost layer, where receive is
+    uvicorn's own: once the client is gone it answers ``http.disconnect`` without waiting, and
+    otherwise the cancelled scope ends the wait at once."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "http":
+
+            async def client_gone() -> bool:
+                message: Message = {}
+                with anyio.CancelScope() as instant:
+                    instant.cancel()
+                    message = await receive()
+                return message.get("type") == "http.disconnect"
+
+            scope[CLIENT_GONE] = client_gone
+        await self.app(scope, receive, send)

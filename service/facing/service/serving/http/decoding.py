@@ -12,6 +12,7 @@ import anyio
 from starlette.requests import Request
 
 from facing.core import errors
+from facing.service.serving.http.connections import CLIENT_GONE
 
 T = TypeVar("T")
 
@@ -52,5 +53,6 @@ def decoder_of(request: Request) -> Decoder:
 async def abandon_if_gone(request: Request) -> None:
     """Ends a request whose client has closed its connection, before the work it waited for: nobody
     would read the answer, and its slot is freed for one that will. The 400 is logged and counted."""
-    if await request.is_disconnected():
+    client_gone = request.scope.get(CLIENT_GONE)  # http/connections.py: is_disconnected() cannot see it here
+    if await (request.is_disconnected() if client_gone is None else client_gone()):
         raise errors.InvalidRequest("the client closed its connection before its request was processed; abandoned")
