@@ -130,7 +130,9 @@ class LimitSettings(BaseModel):
     body_timeout_s: float = Field(30.0, gt=0, description="a request body not received whole within this of its headers is answered 408")
     keep_alive_timeout_s: float = Field(5.0, gt=0, description="an idle keep-alive connection is closed after this")
     ws_max_messages_per_s: float = Field(
-        120.0, gt=0, description="messages per second a WebSocket may send on average, counted before any is parsed"
+        120.0,
+        gt=0,
+        description="messages per second a WebSocket may send on average, counted before any is parsed; never below 2 × stream.max_fps",
     )
     ws_max_protocol_errors: int = Field(
         20,

@@ -33,7 +33,7 @@ import anyio
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from facing.core.errors import FacingError
-from facing.service.config.settings import LimitSettings
+from facing.service.config.settings import LimitSettings, StreamSettings
 from facing.service.foxglove.view import StreamView
 from facing.service.frames.stream import FrameAnswer
 from facing.service.serving.metrics import Metrics
@@ -67,8 +67,10 @@ class MessageGuard:
     unanswered: int = 0  # refusals not replied to since the last reply
 
     @classmethod
-    def of(cls, limits: LimitSettings) -> MessageGuard:
-        rate, most_errors = limits.ws_max_messages_per_s, limits.ws_max_protocol_errors
+    def of(cls, limits: LimitSettings, stream: StreamSettings) -> MessageGuard:
+        # At least a header and a frame for each frame stream.max_fps allows: a client keeping to the
+        # frame rate the operator set is never refused, or closed, for the message rate.
+        rate, most_errors = max(limits.ws_max_messages_per_s, 2 * stream.max_fps), limits.ws_max_protocol_errors
         return cls(
             messages=FrameRateLimit(rate, max(1, int(rate))),  # a second's messages at once
             replies=FrameRateLimit(REFUSAL_REPLIES_PER_S, most_errors),
@@ -147,7 +149,7 @@ class StreamSession:
         self.websocket, self.runtime, self.metrics = websocket, runtime, metrics
         self.frames = runtime.stream_frames()
         self.slot = FrameSlot(FrameRateLimit(runtime.settings.stream.max_fps, runtime.settings.stream.max_burst))
-        self.guard = MessageGuard.of(runtime.settings.limits)
+        self.guard = MessageGuard.of(runtime.settings.limits, runtime.settings.stream)
         self.wake = asyncio.Event()
         self.send_lock = asyncio.Lock()
         self.view = None if runtime.foxglove is None else runtime.foxglove.stream()
