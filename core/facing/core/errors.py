@@ -60,6 +60,18 @@ class NotReady(FacingError):
     code = "not_ready"
 
 
+class RequestTimeout(FacingError):
+    """A request's body not received whole in time (the HTTP layer closes its connection)."""
+
+    code = "request_timeout"
+
+
+class Busy(FacingError):
+    """As many requests in flight as the server takes at once."""
+
+    code = "busy"
+
+
 def validation_message(problems: Iterable[Mapping[str, Any]], whole: str = "body") -> str:
     """Pydantic's errors (``ValidationError.errors()``, FastAPI's too) as one line a person reads:
     ``where: what; where: what``, with ``whole`` naming the thing itself where the error has no place."""

@@ -12,7 +12,8 @@ import anyio
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
 
-from facing.service.serving.http.errors import error_response
+from facing.core import errors
+from facing.service.serving.http.errors import facing_response
 
 log = logging.getLogger("facing")
 
@@ -86,8 +87,8 @@ class RequestSlots:
             await self.app(scope, receive, send)
             return
         if self.in_flight >= self.limit:
-            response = error_response(
-                503, "busy", f"the server is handling its limit of {self.limit} requests at once (limits.max_connections); retry shortly"
+            response = facing_response(
+                errors.Busy(f"the server is handling its limit of {self.limit} requests at once (limits.max_connections); retry shortly")
             )
             response.headers["Retry-After"] = "1"
             await response(scope, receive, send)
@@ -151,7 +152,7 @@ class BodyDeadline:
 
     @staticmethod
     async def refuse(message: str, scope: Scope, receive: Receive, send: Send) -> None:
-        response = error_response(408, "request_timeout", message)
+        response = facing_response(errors.RequestTimeout(message))
         response.headers["Connection"] = "close"
         await response(scope, receive, send)
 

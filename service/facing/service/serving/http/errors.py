@@ -29,6 +29,8 @@ STATUS_OF: dict[type[errors.FacingError], int] = {
     errors.InvalidBoxes: 422,
     errors.NotFound: 404,
     errors.NotReady: 503,
+    errors.RequestTimeout: 408,  # answered by http/connections.py, which reads no body past it
+    errors.Busy: 503,  # likewise: past limits.max_connections requests in flight
 }
 
 
