@@ -229,3 +229,20 @@ def test_a_request_whose_client_has_gone_is_abandoned_before_its_analysis(server
         time.sleep(0.1)
     assert metric(url, *abandoned) == before_abandoned + 1  # answered 400 to nobody, and logged
     assert metric(url, *analysed) == before_analysed + 1  # the holder's frame only
+
+
+def test_a_kept_alive_connection_whose_next_headers_stall_is_closed(server: tuple[str, int]) -> None:
+    url, _ = server
+    with socket.create_connection(address(url)) as sock:
+        sock.sendall(b"GET /healthz HTTP/1.1\r\nHost: facing\r\n\r\n")
+        sock.settimeout(10)
+        answer = b""
+        for _ in range(10):  # the whole answer, its body too, before the next request begins
+            answer += sock.recv(65536)
+            if answer.endswith(b'{"status":"ok"}'):
+                break
+        assert answer.startswith(b"HTTP/1.1 200") and answer.endswith(b'{"status":"ok"}'), answer
+        sock.sendall(b"GET /healthz HTTP/1.1\r\nHost: fa")  # the next request begun, then nothing: the keep-alive timer is off
+        started = time.monotonic()
+        assert closed_within(sock, HEADER_TIMEOUT_S + SLACK_S)
+        assert time.monotonic() - started >= HEADER_TIMEOUT_S * 0.5
