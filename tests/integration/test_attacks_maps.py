@@ -153,3 +153,50 @@ def test_twelve_robot_radii_do_not_grow_memory_past_the_cache_bound(small_cache_
     # planner's scratch of one plan, which the allocator may keep.
     print(f"twelve radii on a 4096² map grew the server's RSS by {grown / 2**20:.0f} MiB (bound {bound / 2**20:.0f} MiB)")
     assert grown <= bound + 256 * 1024 * 1024
+
+
+def inline_plan(side: int) -> bytes:
+    """A plan's JSON with an inline ``side`` × ``side`` map of free cells (each cell "0," in JSON)."""
+    grid = {"resolution": 0.05, "origin": [-side * 0.025, -side * 0.025, 0.0], "width": side, "height": side, "data": [0] * (side * side)}
+    import json
+
+    body = {"person": {"x": 1.0, "y": 0.0, "facing_yaw": 3.1}, "robot": {"x": 0.0, "y": 0.0, "yaw": 0.0}, "map": grid}
+    return json.dumps(body, separators=(",", ":")).encode()
+
+
+def test_an_inline_map_past_the_json_limit_is_refused_and_plans_within_it_leave_healthz_answering(
+    http: httpx.Client, server_url: str
+) -> None:
+    """JSON parses holding Python's lock, so its size is what bounds the stall: a 5.9 MB inline map
+    raised /healthz's p99 past 0.5 s four at a time; one past limits.max_json_bytes is refused."""
+    limit = 512 * 1024
+    too_big = inline_plan(1400)  # 3.9 MB
+    refused = http.post("/v1/plan", content=too_big, headers={"Content-Type": "application/json"})
+    assert refused.status_code == 413 and "yaml and image" in refused.json()["error"]["message"]
+    side = int(((limit - 400) / 2) ** 0.5)  # about two bytes a cell: the largest square map within the limit
+    within = inline_plan(side)
+    assert len(within) <= limit
+    latencies: list[float] = []
+    stop_polling = threading.Event()
+    poller = threading.Thread(target=poll_healthz, args=(server_url, stop_polling, latencies))
+    poller.start()
+    statuses: list[int] = []
+
+    def plan() -> None:
+        with httpx.Client(base_url=server_url, timeout=120) as client:
+            for _ in range(3):
+                statuses.append(client.post("/v1/plan", content=within, headers={"Content-Type": "application/json"}).status_code)
+
+    planners = [threading.Thread(target=plan) for _ in range(4)]
+    try:
+        for thread in planners:
+            thread.start()
+        for thread in planners:
+            thread.join(timeout=300)
+    finally:
+        stop_polling.set()
+        poller.join(timeout=60)
+    p99 = float(np.percentile(latencies, 99))
+    print(f"four plans with a {side}² inline map ({len(within)} bytes), three each: /healthz p99 {p99:.1f} ms over {len(latencies)} polls")
+    assert statuses == [200] * 12, statuses
+    assert p99 <= HEALTHZ_P99_MS, f"/healthz p99 {p99:.0f} ms beside the plans"

@@ -96,6 +96,12 @@ class LimitSettings(BaseModel):
     """What one request, one frame and the whole server may cost (docs/limits.md)."""
 
     max_request_bytes: int = Field(10 * 1024 * 1024, gt=0, description="largest request body accepted")
+    max_json_bytes: int = Field(
+        512 * 1024,
+        gt=0,
+        description="largest JSON body accepted (an inline map, a JSON map upload): JSON parses holding Python's lock, stalling other"
+        " requests meanwhile; big maps go as yaml and image",
+    )
     max_pixels: int = Field(4096 * 4096, gt=0, description="largest decoded image (width × height); stops decompression bombs")
     max_boxes: int = Field(256, gt=0, description="most boxes one request may give")
     max_concurrent_frames: int = Field(

@@ -41,6 +41,19 @@ def test_a_streamed_body_is_refused_once_it_passes_the_limit_whatever_the_app_an
     assert sum(m["type"] == "http.response.start" for m in answer.messages) == 1  # the app's own 400 is not sent
 
 
+def test_a_json_body_has_its_own_smaller_limit_and_an_image_the_whole_one() -> None:
+    limited = BodyLimit(echo_length, limit=20, json_limit=8)
+    json_body = [("Content-Type", "application/json; charset=utf-8"), ("Content-Length", "12")]
+    refused = anyio.run(call, limited, "POST", "/", [b"{" + b" " * 10 + b"}"], json_body)
+    assert refused.status == 413 and refused.chunks_read == 0
+    message = refused.json()["error"]["message"]
+    assert message.startswith("a JSON body is 12 bytes; the limit is 8") and "yaml and image" in message
+    streamed = anyio.run(call, limited, "POST", "/", [b"[1,", b"2,3", b",4]"], [("Content-Type", "application/json")])
+    assert streamed.status == 413 and "a JSON body is over the limit of 8 bytes" in streamed.json()["error"]["message"]
+    image = anyio.run(call, limited, "POST", "/", [b"x" * 12], [("Content-Type", "image/png"), ("Content-Length", "12")])
+    assert image.status == 200 and image.json() == {"length": 12}
+
+
 def test_an_app_that_fails_on_the_cut_body_still_answers_413() -> None:
     async def failing(scope: Scope, receive: Receive, send: Send) -> None:
         await Request(scope, receive).body()

@@ -105,7 +105,7 @@ def create_app(
     # Innermost: a body's deadline, then the request slots, which idle sockets do not take (http/connections.py).
     app.add_middleware(BodyDeadline, timeout_s=settings.limits.body_timeout_s)
     app.add_middleware(RequestSlots, limit=settings.limits.max_connections)
-    app.add_middleware(BodyLimit, limit=settings.limits.max_request_bytes)
+    app.add_middleware(BodyLimit, limit=settings.limits.max_request_bytes, json_limit=settings.limits.max_json_bytes)
     app.add_middleware(GuardAndCount, api_key=settings.server.api_key, metrics=metrics)
     if settings.server.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.server.cors_origins, allow_methods=["*"], allow_headers=["*"])

@@ -154,17 +154,25 @@ class BodyLimit:
     as soon as the bytes received pass it. The app runs, so the request is routed and counted under
     its route, but reading the body fails, and whatever the app answers, the client gets the 413."""
 
-    def __init__(self, app: ASGIApp, limit: int) -> None:
+    def __init__(self, app: ASGIApp, limit: int, json_limit: int | None = None) -> None:
         self.app = app
         self.limit = limit
+        # JSON is parsed holding Python's lock, in a worker or not, so a big JSON body stalls every
+        # other request while it parses: JSON bodies get a smaller limit than images (docs/limits.md).
+        self.json_limit = limit if json_limit is None else min(json_limit, limit)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        declared = Headers(scope=scope).get("content-length")
-        over = declared is not None and declared.isdigit() and int(declared) > self.limit
-        reason = f"the body is {declared} bytes; the limit is {self.limit}" if over else f"the body is over the limit of {self.limit} bytes"
+        headers = Headers(scope=scope)
+        is_json = headers.get("content-type", "").split(";")[0].strip().lower() == "application/json"
+        limit = self.json_limit if is_json else self.limit
+        declared = headers.get("content-length")
+        over = declared is not None and declared.isdigit() and int(declared) > limit
+        what = "a JSON body" if is_json else "the body"
+        hint = "; upload a big map as map_server's yaml and image instead" if is_json and limit < self.limit else ""
+        reason = (f"{what} is {declared} bytes; the limit is {limit}" if over else f"{what} is over the limit of {limit} bytes") + hint
         received = 0
         started = refused = False
 
@@ -175,7 +183,7 @@ class BodyLimit:
             message = await receive()
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
-                if received > self.limit:
+                if received > limit:
                     over = True
                     raise errors.PayloadTooLarge(reason)
             return message
