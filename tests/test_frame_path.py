@@ -34,7 +34,9 @@ import pytest
 from facing.core.geometry import CameraModel
 from facing.service.config.settings import load_settings
 from facing.service.frames.stream import StreamChange
+from facing.service.perception.imaging import decode_image
 from facing.service.planning.planner import Pose2D
+from facing.service.serving.http.decoding import Decoder
 from facing.service.serving.metrics import Metrics
 from facing.service.serving.runtime import build_runtime
 from facing.service.serving.stream import PendingFrame, StreamSession
@@ -121,14 +123,17 @@ def test_the_reading_counts_a_module_left_and_come_back_to_as_a_return() -> None
 @pytest.fixture(scope="module")
 def traced_stays() -> list[str]:
     runtime = build_runtime(load_settings([]))
-    session = StreamSession(None, runtime, Metrics())  # type: ignore[arg-type]  # process() never touches the socket
+    session = StreamSession(None, runtime, Metrics(), Decoder(2, 10.0))  # type: ignore[arg-type]  # its frames' work never touches the socket
     camera = CameraModel(fx=800.0, fy=800.0, cx=384.0, cy=288.0, height_m=7.0, pitch_rad=0.6)
     # Detection on every frame: the path of a whole frame, whatever the machine's speed makes of the budget.
-    session.frames.configure(StreamChange(camera=camera, robot=Pose2D(0.0, 0.0, 0.0), detect_every=1))
+    session.work.frames.configure(StreamChange(camera=camera, robot=Pose2D(0.0, 0.0, 0.0), detect_every=1))
     frames = [encode(frame_rgb(n)) for n in (100, 101)]
-    session.process(PendingFrame(frames[0], 0, time.monotonic(), 0.0))  # the tracks start, the networks are warm
+    images = [decode_image(f, 4096 * 4096) for f in frames]  # decoded in the decoder's threads, before the frame's path
+    session.work.process(
+        PendingFrame(frames[0], 0, time.monotonic(), 0.0), images[0], time.perf_counter(), 0.0
+    )  # the tracks start, the networks are warm
     with calls_recorded() as events:
-        answer = session.process(PendingFrame(frames[1], 1, time.monotonic(), 1 / 7))
+        answer = session.work.process(PendingFrame(frames[1], 1, time.monotonic(), 1 / 7), images[1], time.perf_counter(), 0.0)
     assert len(answer.persons) >= 3 and all(p.seen.goal is not None for p in answer.persons if p.seen.position)
     return stays(events)
 

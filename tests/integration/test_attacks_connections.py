@@ -246,3 +246,27 @@ def test_a_kept_alive_connection_whose_next_headers_stall_is_closed(server: tupl
         started = time.monotonic()
         assert closed_within(sock, HEADER_TIMEOUT_S + SLACK_S)
         assert time.monotonic() - started >= HEADER_TIMEOUT_S * 0.5
+
+
+def test_a_streams_frames_are_decoded_under_the_same_checks_and_deadline(server: tuple[str, int]) -> None:
+    """A stream's frame is refused from its header as a REST frame is, and a slow decode is refused
+    at the deadline with the stream going on: the same decoder, the same settings."""
+    import json
+
+    from websockets.sync.client import connect
+
+    from tests.frames import encode, frame_rgb
+
+    url, _ = server
+    with connect(url.replace("http", "ws") + "/v1/stream", max_size=None) as ws:
+        answers = []
+        for frame_id, data in enumerate([jpeg_with_repeated_scans(1000), jpeg_with_repeated_scans(26), encode(frame_rgb())]):
+            ws.send(json.dumps({"type": "frame", "frame_id": frame_id, "timestamp": frame_id * 0.5}))
+            ws.send(data)
+            answers.append(json.loads(ws.recv(timeout=60)))
+    scans, slow, good = answers
+    assert (
+        scans["type"] == "error" and scans["error"]["code"] == "image_too_large" and "1005 scans; at most 32" in scans["error"]["message"]
+    )
+    assert slow["type"] == "error" and "took longer than 0.3 s (limits.decode_timeout_s)" in slow["error"]["message"]
+    assert good["type"] == "result" and good["frame_id"] == 2

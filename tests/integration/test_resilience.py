@@ -215,7 +215,7 @@ def test_the_largest_requests_at_once_stay_under_the_memory_bound_the_readme_sta
         for _ in range(2):  # the same burst twice: the bound holds for a server that has served one already
             with ThreadPoolExecutor(connections) as pool:
                 codes = list(pool.map(post, range(connections)))
-            assert set(codes) <= {200, 503}, codes  # 503: uvicorn's answer past max_connections
+            assert set(codes) <= {200, 503}, codes  # 503: the app's answer past its request slots (limits.max_connections)
             # The bound is tested on frames that ran: at least as many as the server analyses at once.
             assert codes.count(200) >= load_settings([]).limits.max_concurrent_frames, codes
             marks.append(rss_mib(process.pid, "VmHWM") - idle)

@@ -28,6 +28,7 @@ from facing.core.onnx_sessions import OnnxOptions, ProviderName
 from facing.core.paths import ExistingDir, ExistingFile
 from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL
 from facing.service.perception.detectors.registry import DetectorSettings
+from facing.service.perception.imaging import MAX_JPEG_SCANS, MAX_SIDE
 from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA
 
 ENV_PREFIX = "FACING_"
@@ -117,10 +118,12 @@ class LimitSettings(BaseModel):
         description="frames longer than this are shrunk for the detector (its boxes scaled back); crops stay full-size",
     )
     max_side: int = Field(
-        8192, ge=64, le=32766, description="longest side of an image accepted (checked from its header, before decoding), pixels"
+        MAX_SIDE, ge=64, le=32766, description="longest side of an image accepted (checked from its header, before decoding), pixels"
     )
     max_jpeg_scans: int = Field(
-        32, ge=1, description="most scans a JPEG may hold (a camera's progressive JPEG has about 10); more is refused before decoding"
+        MAX_JPEG_SCANS,
+        ge=1,
+        description="most scans a JPEG may hold (a camera's progressive JPEG has about 10); more is refused before decoding",
     )
     decode_timeout_s: float = Field(
         10.0,

@@ -20,7 +20,6 @@ from facing.service.frames.networks import Networks
 from facing.service.frames.perceiver import Perceiver, Perception, SeenPerson, Surroundings
 from facing.service.frames.scheduling import Detection, FramePlan, StreamScheduler
 from facing.service.perception import strips
-from facing.service.perception.imaging import decode_image
 from facing.service.perception.pipeline import KnownBoxes
 from facing.service.planning.maps import MapStore
 from facing.service.planning.planner import Pose2D
@@ -151,12 +150,6 @@ class StreamFrames:
             robot=self.robot,
             map_id=self.map_id,
         )
-
-    def process_encoded(self, data: bytes, max_pixels: int, when: float, robot: Pose2D | None = None) -> FrameAnswer:
-        """``process`` of a JPEG or PNG (at most ``max_pixels``, checked from its header first)."""
-        started = time.perf_counter()
-        image = decode_image(data, max_pixels)
-        return self.process(image, when, robot, started, (time.perf_counter() - started) * 1000)
 
     def process(
         self, image: NDArray[np.uint8], when: float, robot: Pose2D | None = None, started: float | None = None, decode_ms: float = 0.0

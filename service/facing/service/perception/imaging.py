@@ -13,14 +13,13 @@ from numpy.typing import NDArray
 from PIL import Image, UnidentifiedImageError
 
 from facing.core.errors import EmptyBody, ImageTooLarge, InvalidImage, UnsupportedMediaType
-from facing.service.config.settings import LimitSettings
 
 JPEG_MAGIC = b"\xff\xd8\xff"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 IMAGE_TYPES = {"image/jpeg": "JPEG", "image/jpg": "JPEG", "image/png": "PNG"}
 # The settings' defaults, for callers that do not pass their own: one source for both.
-MAX_SIDE = int(LimitSettings.model_fields["max_side"].default)
-MAX_JPEG_SCANS = int(LimitSettings.model_fields["max_jpeg_scans"].default)
+MAX_SIDE = 8192  # limits.max_side's default: longest side, pixels
+MAX_JPEG_SCANS = 32  # limits.max_jpeg_scans's default: a camera's progressive JPEG has about 10
 # SOF0 … SOF15 but DHT (C4), JPG (C8) and DAC (CC), which share the range; SOF9 and up are arithmetic-coded.
 JPEG_FRAME_MARKERS = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
 JPEG_STANDALONE_MARKERS = frozenset({0x01, *range(0xD0, 0xD8)})  # TEM and RST0–7: no length follows

@@ -30,12 +30,16 @@ import time
 from dataclasses import dataclass, field
 
 import anyio
+import numpy as np
+from numpy.typing import NDArray
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from facing.core.errors import FacingError
 from facing.service.config.settings import LimitSettings, StreamSettings
 from facing.service.foxglove.view import StreamView
 from facing.service.frames.stream import FrameAnswer
+from facing.service.perception.imaging import decode_image
+from facing.service.serving.http.decoding import Decoder
 from facing.service.serving.metrics import Metrics
 from facing.service.serving.plan_schemas import RobotPoseIn
 from facing.service.serving.protocol import ConfigAck, FrameHeaderMessage, StreamCounts, StreamError, StreamResult, parse_client_message
@@ -64,6 +68,7 @@ class MessageGuard:
     messages: FrameRateLimit
     replies: FrameRateLimit
     errors: FrameRateLimit
+    most_errors: int
     unanswered: int = 0  # refusals not replied to since the last reply
 
     @classmethod
@@ -75,6 +80,19 @@ class MessageGuard:
             messages=FrameRateLimit(rate, max(1, int(rate))),  # a second's messages at once
             replies=FrameRateLimit(REFUSAL_REPLIES_PER_S, most_errors),
             errors=FrameRateLimit(most_errors * PROTOCOL_ERRORS_FORGIVEN_PER_S_PER_LIMIT, most_errors),
+            most_errors=most_errors,
+        )
+
+    def judge(self, refusal: StreamError, protocol_error: bool, now: float) -> tuple[str | None, StreamError | None]:
+        """What a refused message earns: (the reason to close with 1008, else None; the reply to send, else None)."""
+        if protocol_error and not self.errors.admit(now):
+            return f"more than {self.most_errors} refused messages (limits.ws_max_protocol_errors)", None
+        text = self.reply(refusal.error.message, now)
+        return None, None if text is None else StreamError.of(refusal.error.code, text, refusal.frame_id)
+
+    def too_many(self) -> StreamError:
+        return StreamError.of(
+            "too_many_messages", f"messages come faster than {self.messages.fps:g} per second; this one is dropped unread"
         )
 
     def reply(self, message: str, now: float) -> str | None:
@@ -145,14 +163,13 @@ class FrameSlot:
 
 
 class StreamSession:
-    def __init__(self, websocket: WebSocket, runtime: Runtime, metrics: Metrics) -> None:
+    def __init__(self, websocket: WebSocket, runtime: Runtime, metrics: Metrics, decoder: Decoder) -> None:
         self.websocket, self.runtime, self.metrics = websocket, runtime, metrics
-        self.frames = runtime.stream_frames()
+        self.work = FrameWork(runtime, metrics, decoder)
         self.slot = FrameSlot(FrameRateLimit(runtime.settings.stream.max_fps, runtime.settings.stream.max_burst))
         self.guard = MessageGuard.of(runtime.settings.limits, runtime.settings.stream)
         self.wake = asyncio.Event()
         self.send_lock = asyncio.Lock()
-        self.view = None if runtime.foxglove is None else runtime.foxglove.stream()
 
     async def run(self) -> None:
         """Serve until the client goes (the module's docstring says how a stream ends)."""
@@ -167,18 +184,11 @@ class StreamSession:
             # Starlette raises RuntimeError for a send after the close; nothing is left to tell.
             for exc in gone.exceptions:
                 if isinstance(exc, RuntimeError) and "close" not in str(exc).lower() and "disconnect" not in str(exc).lower():
-                    await self.close_on_fault(exc)
+                    await close_on_fault(self.websocket, self.metrics, exc)
         except* Exception as broken:
-            await self.close_on_fault(broken)
+            await close_on_fault(self.websocket, self.metrics, broken)
         finally:
-            if self.view is not None:
-                self.view.close()
-
-    async def close_on_fault(self, exc: BaseException) -> None:
-        log.error("stream failed; closing it with %d", INTERNAL_ERROR_CLOSE, exc_info=exc)
-        self.metrics.internal_errors.labels(where="stream").inc()
-        with contextlib.suppress(RuntimeError, ConnectionError, WebSocketDisconnect):  # the socket may be gone already
-            await self.websocket.close(code=INTERNAL_ERROR_CLOSE, reason="the server failed; it has been logged")
+            self.work.close()
 
     async def send(self, message: ConfigAck | StreamError | StreamResult) -> None:
         text = message.model_dump_json(by_alias=True)
@@ -195,11 +205,7 @@ class StreamSession:
                 return
             try:
                 if not self.guard.messages.admit(time.monotonic()):
-                    rate = self.runtime.settings.limits.ws_max_messages_per_s
-                    refusal = StreamError.of(
-                        "too_many_messages", f"messages come faster than {rate:g} per second; this one is dropped unread"
-                    )
-                    closed = await self.refuse(refusal, protocol_error=True)
+                    closed = await self.refuse(self.guard.too_many(), protocol_error=True)
                 elif message.get("bytes") is not None:
                     closed = await self.take_frame(message["bytes"])
                 elif message.get("text") is not None:
@@ -209,23 +215,21 @@ class StreamSession:
             except (WebSocketDisconnect, ConnectionError):
                 raise
             except Exception:
-                await self.report_internal_error(None)
+                await self.send(internal_error(self.metrics, None))
                 closed = False
             if closed:
                 return
 
     async def refuse(self, refusal: StreamError, protocol_error: bool) -> bool:
-        """A refused message answered, unless refusals come faster than they are replied to; a
-        protocol error counted, and the stream closed with 1008 once there were too many. True when closed."""
-        now = time.monotonic()
-        if protocol_error and not self.guard.errors.admit(now):
-            most = self.runtime.settings.limits.ws_max_protocol_errors
-            log.warning("stream closed with %d: more than %d refused messages", POLICY_CLOSE, most)
-            await self.websocket.close(code=POLICY_CLOSE, reason=f"more than {most} refused messages (limits.ws_max_protocol_errors)")
+        """A refused message answered (unless refusals come faster than they are replied to) and, as a
+        protocol error, counted: the stream is closed with 1008 once there were too many. True when closed."""
+        close, reply = self.guard.judge(refusal, protocol_error, time.monotonic())
+        if close is not None:
+            log.warning("stream closed with %d: %s", POLICY_CLOSE, close)
+            await self.websocket.close(code=POLICY_CLOSE, reason=close)
             return True
-        text = self.guard.reply(refusal.error.message, now)
-        if text is not None:
-            await self.send(StreamError.of(refusal.error.code, text, refusal.frame_id))
+        if reply is not None:
+            await self.send(reply)
         return False
 
     async def take_frame(self, data: bytes) -> bool:
@@ -238,9 +242,10 @@ class StreamSession:
         if taken:
             self.wake.set()
             return False
-        limit = self.runtime.settings.stream.max_fps
-        refusal = StreamError.of("rate_limited", f"frames come faster than {limit:g} per second; this one is dropped", frame_id)
-        return await self.refuse(refusal, protocol_error=False)
+        fps = self.runtime.settings.stream.max_fps
+        return await self.refuse(
+            StreamError.of("rate_limited", f"frames come faster than {fps:g} per second; this one is dropped", frame_id), False
+        )
 
     async def handle_control(self, text: str) -> bool:
         """A frame header waits for its frame, silently; a config message is applied and answered
@@ -251,7 +256,7 @@ class StreamSession:
             if isinstance(message, FrameHeaderMessage):
                 self.slot.header = message
                 return False
-            configuration = self.frames.configure(message.change())
+            configuration = self.work.frames.configure(message.change())
         except FacingError as exc:
             return await self.refuse(StreamError.of(exc.code, str(exc)), protocol_error=True)
         await self.send(ConfigAck.of(configuration))
@@ -261,37 +266,68 @@ class StreamSession:
         while True:
             await self.wake.wait()
             self.wake.clear()
-            frame = self.slot.take()
-            if frame is not None:
+            if (frame := self.slot.take()) is not None:
                 await self.answer(frame)
 
     async def answer(self, frame: PendingFrame) -> None:
         """The frame processed and its result sent; a frame that fails is answered with an error."""
         try:
-            answer = await anyio.to_thread.run_sync(self.process, frame, limiter=self.runtime.frame_slots)
+            answer = await self.work.answer(frame)
         except FacingError as exc:
             await self.send(StreamError.of(exc.code, str(exc), frame.frame_id))
         except Exception:
-            await self.report_internal_error(frame.frame_id)
+            await self.send(internal_error(self.metrics, frame.frame_id))
         else:
             self.slot.counts.processed += 1
-            self.metrics.observe_frame(answer.timings_ms, len(answer.persons), "processed")
             age_ms = (time.monotonic() - frame.received_s) * 1000
             await self.send(StreamResult.of(answer, frame.frame_id, frame.capture_timestamp, age_ms, self.slot.counts))
 
-    async def report_internal_error(self, frame_id: int | None) -> None:
-        """A failure nobody expected: logged with its traceback, counted, answered; the stream goes on."""
-        log.exception("stream: processing %s failed", "a control message" if frame_id is None else f"frame {frame_id}")
-        self.metrics.internal_errors.labels(where="stream").inc()
-        await self.send(StreamError.of("internal_error", "the server failed to process this message; it has been logged", frame_id))
 
-    def process(self, frame: PendingFrame) -> FrameAnswer:
-        """One frame of the socket through the stream's frames, and onto the Foxglove view where there is one."""
+def internal_error(metrics: Metrics, frame_id: int | None) -> StreamError:
+    """A failure nobody expected: logged with its traceback, counted, and answered; the stream goes on."""
+    log.exception("stream: processing %s failed", "a control message" if frame_id is None else f"frame {frame_id}")
+    metrics.internal_errors.labels(where="stream").inc()
+    return StreamError.of("internal_error", "the server failed to process this message; it has been logged", frame_id)
+
+
+async def close_on_fault(websocket: WebSocket, metrics: Metrics, exc: BaseException) -> None:
+    log.error("stream failed; closing it with %d", INTERNAL_ERROR_CLOSE, exc_info=exc)
+    metrics.internal_errors.labels(where="stream").inc()
+    with contextlib.suppress(RuntimeError, ConnectionError, WebSocketDisconnect):  # the socket may be gone already
+        await websocket.close(code=INTERNAL_ERROR_CLOSE, reason="the server failed; it has been logged")
+
+
+class FrameWork:
+    """A stream's frames from bytes to answers, away from the socket: each holds one of the server's
+    frame slots for its decoding and its analysis, as a REST frame does; it is decoded in the
+    decoder's threads with its deadline (limits.decode_timeout_s), so a frame that takes too long to
+    decode is refused and frees its slot; then analysed, and shown on the Foxglove view."""
+
+    def __init__(self, runtime: Runtime, metrics: Metrics, decoder: Decoder) -> None:
+        self.runtime, self.metrics, self.decoder = runtime, metrics, decoder
+        self.frames = runtime.stream_frames()
+        self.view = None if runtime.foxglove is None else runtime.foxglove.stream()
+
+    async def answer(self, frame: PendingFrame) -> FrameAnswer:
+        limits = self.runtime.settings.limits
+        async with self.runtime.frame_slots:
+            started = time.perf_counter()
+            image = await self.decoder.run(lambda: decode_image(frame.data, limits.max_pixels, limits.max_side, limits.max_jpeg_scans))
+            decode_ms = (time.perf_counter() - started) * 1000
+            answer = await anyio.to_thread.run_sync(self.process, frame, image, started, decode_ms)
+        self.metrics.observe_frame(answer.timings_ms, len(answer.persons), "processed")
+        return answer
+
+    def process(self, frame: PendingFrame, image: NDArray[np.uint8], started: float, decode_ms: float) -> FrameAnswer:
         robot = None if frame.robot is None else frame.robot.pose()
-        answer = self.frames.process_encoded(frame.data, self.runtime.settings.limits.max_pixels, frame.when, robot)
+        answer = self.frames.process(image, frame.when, robot, started, decode_ms)
         if self.view is not None:
             show(self.view, answer, frame, self.metrics)
         return answer
+
+    def close(self) -> None:
+        if self.view is not None:
+            self.view.close()
 
 
 def show(view: StreamView, answer: FrameAnswer, frame: PendingFrame, metrics: Metrics) -> None:

@@ -9,7 +9,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
 
 import anyio
-from starlette.requests import Request
+from starlette.requests import HTTPConnection, Request
 
 from facing.core import errors
 from facing.service.serving.http.connections import CLIENT_GONE
@@ -45,8 +45,9 @@ class Decoder:
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
-def decoder_of(request: Request) -> Decoder:
-    decoder: Decoder = request.app.state.decoder
+def decoder_of(connection: HTTPConnection) -> Decoder:
+    """The app's decoder, for a request or a WebSocket."""
+    decoder: Decoder = connection.app.state.decoder
     return decoder
 
 

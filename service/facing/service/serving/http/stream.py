@@ -7,6 +7,7 @@ from typing import Any
 
 from fastapi import APIRouter, WebSocket
 
+from facing.service.serving.http.decoding import decoder_of
 from facing.service.serving.http.deps import URL_KEY_REFUSED, KnownParametersOnly, MetricsDep, RuntimeDep
 from facing.service.serving.http.errors import error_response
 from facing.service.serving.http.middleware import STREAM_PROTOCOL, authorised, origin_allowed
@@ -46,7 +47,7 @@ async def stream(websocket: WebSocket, runtime: RuntimeDep, metrics: MetricsDep)
     runtime.active_streams += 1
     metrics.active_streams.inc()
     try:
-        await StreamSession(websocket, runtime, metrics).run()
+        await StreamSession(websocket, runtime, metrics, decoder_of(websocket)).run()
     finally:
         runtime.active_streams -= 1
         metrics.active_streams.dec()
