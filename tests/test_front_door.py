@@ -3,6 +3,7 @@ test or training extras), a server that answers, and the robots' bag command fro
 
 from __future__ import annotations
 
+import os
 import shlex
 import subprocess
 import sys
@@ -24,7 +25,10 @@ def fresh_clone(into: Path) -> Path:
     files = subprocess.run(["git", "ls-files", "-z"], cwd=REPO, capture_output=True, check=True).stdout.split(b"\0")
     for name in filter(None, files):
         source, target = REPO / name.decode(), clone / name.decode()
-        if source.is_file():
+        if source.is_symlink():  # as git checks one out (robots/msg links to the interface package's messages)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.symlink_to(os.readlink(source))
+        elif source.is_file():
             target.parent.mkdir(parents=True, exist_ok=True)
             target.write_bytes(source.read_bytes())
             target.chmod(source.stat().st_mode)
