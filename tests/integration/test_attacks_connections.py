@@ -195,8 +195,16 @@ def test_crops_are_bounded_together_by_what_one_frame_may_cost(server: tuple[str
 
 def metric(url: str, name: str, labels: str) -> float:
     text = httpx.get(f"{url}/metrics", timeout=10).text
-    line = next((line for line in text.splitlines() if line.startswith(f"{name}{{{labels}}} ")), None)
+    series = f"{name}{{{labels}}} " if labels else f"{name} "
+    line = next((line for line in text.splitlines() if line.startswith(series)), None)
     return 0.0 if line is None else float(line.rsplit(" ", 1)[1])
+
+
+def wait_for_metric(url: str, name: str, value: float, timeout_s: float = 30) -> None:
+    deadline = time.monotonic() + timeout_s
+    while metric(url, name, "") != value:
+        assert time.monotonic() < deadline, f"{name} never reached {value}"
+        time.sleep(0.02)
 
 
 def test_a_request_whose_client_has_gone_is_abandoned_before_its_analysis(server: tuple[str, int]) -> None:
@@ -206,22 +214,28 @@ def test_a_request_whose_client_has_gone_is_abandoned_before_its_analysis(server
     before_analysed, before_abandoned = metric(url, *analysed), metric(url, *abandoned)
     frame = frame_rgb()
     height, width = frame.shape[:2]
-    boxes = json.dumps([[0, 0, width, height]] * 128)  # seconds of analysis: the one frame slot held meanwhile
+    # Seconds of analysis, the landmarks read for every box: the one frame slot held meanwhile.
+    boxes = json.dumps([[0, 0, width, height]] * 256)
     holder: list[int] = []
     thread = threading.Thread(
         target=lambda: holder.append(
             httpx.post(
-                f"{url}/v1/frames", params={"boxes": boxes}, content=encode(frame), headers={"Content-Type": "image/jpeg"}, timeout=120
+                f"{url}/v1/frames",
+                params={"boxes": boxes, "budget_ms": 60000},
+                content=encode(frame),
+                headers={"Content-Type": "image/jpeg"},
+                timeout=120,
             ).status_code
         )
     )
     thread.start()
-    time.sleep(0.5)
+    wait_for_metric(url, "facing_frame_slots_in_use", 1)  # the holder's frame is in the one slot
     body = encode(frame)
     with socket.create_connection(address(url)) as gone:  # a whole request, then the client leaves while it waits for the slot
         head = f"POST /v1/frames HTTP/1.1\r\nHost: facing\r\nContent-Type: image/jpeg\r\nContent-Length: {len(body)}\r\n\r\n"
         gone.sendall(head.encode() + body)
-        time.sleep(0.2)
+        wait_for_metric(url, "facing_frame_slots_waiting", 1)
+        assert metric(url, "facing_frame_slots_in_use", "") == 1  # still the holder's: seconds of analysis
     thread.join(timeout=120)
     assert holder == [200]
     deadline = time.monotonic() + 10

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+import anyio
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, Info
 from prometheus_client.core import CounterMetricFamily
 from prometheus_client.registry import Collector
@@ -34,12 +35,22 @@ class Metrics:
             registry=self.registry,
         )
         self.active_streams = Gauge("facing_active_streams", "WebSocket streams open now", registry=self.registry)
+        # Saturation: every slot in use with requests waiting says frames queue for the cores (limits.max_concurrent_frames).
+        self.frame_slots_in_use = Gauge("facing_frame_slots_in_use", "frame slots held now (decoding or analysing)", registry=self.registry)
+        self.frame_slots_waiting = Gauge(
+            "facing_frame_slots_waiting", "requests and streams waiting for a frame slot now", registry=self.registry
+        )
         self.model = Info("facing_model", "the served model", registry=self.registry)
         self.networks = Gauge(
             "facing_network_provider", "1 for the execution provider each network runs on", ["network", "provider"], registry=self.registry
         )
 
         self.registry.register(NetworkCalls())
+
+    def watch_frame_slots(self, slots: anyio.CapacityLimiter) -> None:
+        """The slots' gauges read the limiter itself when scraped, so they cannot drift from it."""
+        self.frame_slots_in_use.set_function(lambda: slots.borrowed_tokens)
+        self.frame_slots_waiting.set_function(lambda: slots.statistics().tasks_waiting)
 
     def observe_frame(self, timings_ms: dict[str, float], persons: int, outcome: str | None = None) -> None:
         """A frame answered: its stage latencies, the persons in it, and for a stream's frame what became of it."""

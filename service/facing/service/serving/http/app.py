@@ -72,6 +72,7 @@ def create_app(
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         runtime = build_runtime(settings, classifier, detectors, maps, foxglove)
         app.state.runtime = runtime
+        metrics.watch_frame_slots(runtime.frame_slots)
         REGION_CACHE.resize(settings.planner.grid_cache_bytes)  # the planner's inflated maps, bounded by bytes
         await run_in_threadpool(runtime.networks.warm_up)
         metrics.model.info(
