@@ -9,11 +9,13 @@ import logging
 from asyncio import TimerHandle
 
 import anyio
+from starlette.responses import Response
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
 
 from facing.core import errors
 from facing.service.serving.http.errors import facing_response
+from facing.service.serving.http.refusing import run_or_refuse
 
 log = logging.getLogger("facing")
 
@@ -116,7 +118,7 @@ class BodyDeadline:
             return
         deadline = anyio.current_time() + self.timeout_s
         reason = f"the request body was not received whole within {self.timeout_s:g} s of its headers (limits.body_timeout_s)"
-        whole = late = started = refused = False
+        whole = late = False
 
         async def timed_receive() -> Message:
             nonlocal whole, late
@@ -132,29 +134,13 @@ class BodyDeadline:
             whole = message["type"] != "http.request" or not message.get("more_body", False)
             return message
 
-        async def checked_send(message: Message) -> None:
-            nonlocal started, refused
-            if refused:
-                return
-            if late and not started:  # the app's answer to a body it never got whole: the 408 instead
-                refused = started = True
-                await self.refuse(reason, scope, receive, send)
-                return
-            started = started or message["type"] == "http.response.start"
-            await send(message)
-
-        try:
-            await self.app(scope, timed_receive, checked_send)
-        except Exception:
-            if not late or started:
-                raise
-            await self.refuse(reason, scope, receive, send)
+        await run_or_refuse(self.app, scope, timed_receive, receive, send, lambda: late, lambda: self.refusal(reason))
 
     @staticmethod
-    async def refuse(message: str, scope: Scope, receive: Receive, send: Send) -> None:
+    def refusal(message: str) -> Response:
         response = facing_response(errors.RequestTimeout(message))
         response.headers["Connection"] = "close"
-        await response(scope, receive, send)
+        return response
 
 
 CLIENT_GONE = "facing.client_gone"  # the scope's key of ``ClientGoneProbe``'s check

@@ -21,6 +21,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from facing.core import errors
 from facing.service.serving.http.deps import URL_KEY_REFUSED
 from facing.service.serving.http.errors import error_response, internal_error
+from facing.service.serving.http.refusing import run_or_refuse
 from facing.service.serving.metrics import Metrics
 
 log = logging.getLogger("facing")
@@ -174,7 +175,6 @@ class BodyLimit:
         hint = "; upload a big map as map_server's yaml and image instead" if is_json and limit < self.limit else ""
         reason = (f"{what} is {declared} bytes; the limit is {limit}" if over else f"{what} is over the limit of {limit} bytes") + hint
         received = 0
-        started = refused = False
 
         async def counting_receive() -> Message:
             nonlocal received, over
@@ -188,24 +188,6 @@ class BodyLimit:
                     raise errors.PayloadTooLarge(reason)
             return message
 
-        async def checked_send(message: Message) -> None:
-            nonlocal started, refused
-            if refused:
-                return
-            if over and not started:  # the app's answer to a body it never got whole: the 413 instead
-                refused = started = True
-                await self.refuse(reason, scope, receive, send)
-                return
-            started = started or message["type"] == "http.response.start"
-            await send(message)
-
-        try:
-            await self.app(scope, counting_receive, checked_send)
-        except Exception:
-            if not over or started:
-                raise
-            await self.refuse(reason, scope, receive, send)
-
-    @staticmethod
-    async def refuse(message: str, scope: Scope, receive: Receive, send: Send) -> None:
-        await error_response(413, errors.PayloadTooLarge.code, message)(scope, receive, send)
+        await run_or_refuse(
+            self.app, scope, counting_receive, receive, send, lambda: over, lambda: error_response(413, errors.PayloadTooLarge.code, reason)
+        )
