@@ -23,7 +23,20 @@ def test_the_registry_lists_the_sections_in_the_pages_order() -> None:
 
 
 def test_a_full_run_measures_what_it_always_has() -> None:
-    full = {"detection", "classifier", "orientation", "eyelevel", "variants", "robot", "tracking", "rest", "stream", "ros2", "memory"}
+    full = {
+        "detection",
+        "classifier",
+        "orientation",
+        "eyelevel",
+        "variants",
+        "robot",
+        "tracking",
+        "rest",
+        "stream",
+        "ros2",
+        "memory",
+        "soak",
+    }
     assert {b.name for b in BENCHMARKS if b.full_run} == full
     assert {b.name for b in BENCHMARKS if not b.full_run} == {"bag", "providers", "threads", "precision"}
 

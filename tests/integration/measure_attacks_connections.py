@@ -11,6 +11,7 @@ import time
 import httpx
 
 from facing.bench.memory import rss_mib
+from facing.bench.probe import healthz_ms
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import start_server, stop, wait_ready
 from tests.integration.test_attacks_connections import ATTACKS, ENV, address, slow_body
@@ -21,9 +22,7 @@ def probes(url: str, n: int = 20) -> str:
     """/healthz's latency over ``n`` probes, 20 ms apart."""
     times: list[float] = []
     for _ in range(n):
-        t = time.perf_counter()
-        httpx.get(f"{url}/healthz", timeout=10)
-        times.append((time.perf_counter() - t) * 1000)
+        times.append(healthz_ms(url)[0])
         time.sleep(0.02)
     return f"p50 {statistics.median(times):.1f} ms, max {max(times):.1f} ms"
 

@@ -16,6 +16,7 @@ import httpx
 import pytest
 
 from facing.bench.memory import rss_mib
+from facing.bench.probe import healthz_ms
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import start_server, stop, wait_ready
 from tests.service.perception.crafted import jpeg_claiming, jpeg_with_repeated_scans, png_of_zeros
@@ -51,9 +52,10 @@ def address(url: str) -> tuple[str, int]:
 
 
 def healthz_s(url: str) -> float:
-    started = time.perf_counter()
-    assert httpx.get(f"{url}/healthz", timeout=10).status_code == 200
-    return time.perf_counter() - started
+    """One probe's seconds, on a new connection as a kubelet's (``httpx.get`` would add 30 ms of its own)."""
+    ms, status = healthz_ms(url)
+    assert status == 200
+    return ms / 1000
 
 
 def a_frame(url: str) -> httpx.Response:

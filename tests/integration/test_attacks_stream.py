@@ -10,12 +10,11 @@ import threading
 import time
 from collections.abc import Iterator
 
-import httpx
-import numpy as np
 import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
+from facing.bench.probe import HealthProbes
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import start_server, stop, wait_ready
 
@@ -39,15 +38,6 @@ def server() -> Iterator[str]:
 
 def ws_url(url: str) -> str:
     return url.replace("http", "ws") + "/v1/stream"
-
-
-def poll_healthz(url: str, stop_at: float, latencies: list[float]) -> None:
-    with httpx.Client(base_url=url, timeout=30) as client:
-        while time.monotonic() < stop_at:
-            started = time.perf_counter()
-            assert client.get("/healthz").status_code == 200
-            latencies.append((time.perf_counter() - started) * 1000)
-            time.sleep(0.005)
 
 
 def stream_well(url: str, stop_at: float, answers: list[str]) -> None:
@@ -77,19 +67,16 @@ def flood(url: str, message: bytes | str, stop_at: float) -> int | None:
     "message", [b"\x01\x02\x03", "{", '{"type": "config", "budget_ms": -1}'], ids=["3-byte binary", "brace", "bad config"]
 )
 def test_a_flooding_client_is_closed_and_the_server_keeps_answering(server: str, message: bytes | str) -> None:
-    stop_at = time.monotonic() + FLOOD_S
-    latencies: list[float] = []
     answers: list[str] = []
-    poller = threading.Thread(target=poll_healthz, args=(server, stop_at, latencies))
-    good = threading.Thread(target=stream_well, args=(server, stop_at, answers))
-    poller.start()
-    good.start()
-    code = flood(server, message, stop_at)
-    poller.join(timeout=60)
-    good.join(timeout=60)
-    p99 = float(np.percentile(latencies, 99))
-    print(f"flood {message!r}: closed with {code}; /healthz p99 {p99:.1f} ms over {len(latencies)} polls")
-    assert code == 1008
+    with HealthProbes(server) as probes:
+        stop_at = time.monotonic() + FLOOD_S
+        good = threading.Thread(target=stream_well, args=(server, stop_at, answers))
+        good.start()
+        code = flood(server, message, stop_at)
+        good.join(timeout=60)
+    p99 = probes.p99_ms()
+    print(f"flood {message!r}: closed with {code}; /healthz p99 {p99:.1f} ms over {len(probes.latencies_ms)} probes")
+    assert code == 1008 and probes.failures == 0
     assert p99 <= HEALTHZ_P99_MS, f"/healthz p99 {p99:.0f} ms beside the flood"
     assert "result" in answers, answers  # the well-behaved stream beside it was answered
 

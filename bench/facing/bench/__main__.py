@@ -2,7 +2,7 @@
 
     python -m facing.bench                          # every 4th frame for detection, a 10-minute memory stream: ~20 minutes
     python -m facing.bench --every 1                # detection on all 795 frames
-    python -m facing.bench --memory-minutes 1       # a quicker run
+    python -m facing.bench --memory-minutes 1 --soak-minutes 1   # a quicker run
     python -m facing.bench --list                   # every benchmark, and what it measures
     python -m facing.bench --only eyelevel          # one benchmark alone, updated in benchmarks.json
     python -m facing.bench --only orientation --only eyelevel   # both, from one run
@@ -59,6 +59,7 @@ def parser(benchmarks: Sequence[Benchmark] | None = None) -> argparse.ArgumentPa
         "--variants-out", type=Path, help="where --only precision writes its fp16 and int8 models (default: a new temporary folder)"
     )
     made.add_argument("--memory-minutes", type=float, default=10.0, help="length of the memory stream")
+    made.add_argument("--soak-minutes", type=float, default=5.0, help="length of the soak of three streams and a REST client")
     made.add_argument("--out", type=Path, default=REPO / "docs")
     made.add_argument("--render-only", action="store_true", help="rewrite benchmarks.md from benchmarks.json, measuring nothing")
     made.add_argument("--list", action="store_true", help="print each benchmark's name and what it measures")
@@ -78,6 +79,7 @@ def full_command(args: argparse.Namespace) -> str:
         "python -m facing.bench"
         + (f" --every {args.every}" if args.every != 4 else "")
         + (f" --memory-minutes {args.memory_minutes:g}" if args.memory_minutes != 10 else "")
+        + (f" --soak-minutes {args.soak_minutes:g}" if args.soak_minutes != 5 else "")
         + (f" --mediapipe-python {args.mediapipe_python}" if args.mediapipe_python else "")
         + (f" --heavy-landmark-model {args.heavy_landmark_model}" if args.heavy_landmark_model else "")
         + (f" --face-model {args.face_model}" if args.face_model else "")

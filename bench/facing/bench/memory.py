@@ -50,14 +50,16 @@ def stream_memory(url: str, pid: int, jpegs: list[bytes], minutes: float, fps: f
             ws.send(jpegs[i % len(jpegs)])
         reader.join()
     samples.append((time.perf_counter() - started, rss_mib(pid)))
+    return {"minutes": minutes, "fps": fps, "frames_sent": count, "answered": answered, **trend(samples)}
+
+
+def trend(samples: list[tuple[float, float]]) -> dict[str, float]:
+    """The resident set over time (seconds, MiB): where it settled after the first minute (or the
+    first half of a shorter run), where it ended, its peak, and its slope after warm-up."""
     t, rss = np.array(samples).T
     settled = t >= min(60.0, t[-1] / 2)
     slope = float(np.polyfit(t[settled] / 60, rss[settled], 1)[0]) if settled.sum() >= 2 else float("nan")
     return {
-        "minutes": minutes,
-        "fps": fps,
-        "frames_sent": count,
-        "answered": answered,
         "rss_start_mib": round(float(rss[0]), 1),
         "rss_after_warm_up_mib": round(float(rss[settled][0]), 1),
         "rss_end_mib": round(float(rss[-1]), 1),

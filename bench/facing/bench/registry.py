@@ -25,6 +25,7 @@ from facing.bench.inputs import pets_every, stream_jpegs
 from facing.bench.memory import stream_memory
 from facing.bench.orientation import bench_orientation
 from facing.bench.serving import default_server, rest_report, stream_report
+from facing.bench.soak import soak
 from facing.model import pets
 from facing.service.config.settings import load_settings
 
@@ -65,6 +66,11 @@ def robot_measure(context: Context) -> dict[str, Any]:
 def memory_measure(context: Context) -> dict[str, Any]:
     with default_server() as (url, pid):
         return {"memory": stream_memory(url, pid, context.jpegs, context.args.memory_minutes)}
+
+
+def soak_measure(context: Context) -> dict[str, Any]:
+    with default_server() as (url, pid):
+        return {"soak": soak(url, pid, context.jpegs, context.args.soak_minutes)}
 
 
 def variants_measure(context: Context) -> dict[str, Any]:
@@ -180,6 +186,13 @@ BENCHMARKS: tuple[Benchmark, ...] = (
         "a real server's memory over a long 7 fps stream (--memory-minutes)",
         memory_measure,
         render.memory_section,
+        full_run=True,
+    ),
+    Benchmark(
+        "soak",
+        "three streams and a REST client against one server (--soak-minutes): memory, errors, /healthz",
+        soak_measure,
+        render.soak_section,
         full_run=True,
     ),
 )

@@ -761,6 +761,20 @@ def memory_section(report: Mapping[str, Any]) -> str:
 """
 
 
+def soak_section(report: Mapping[str, Any]) -> str:
+    if not report.get("soak"):
+        return ""
+    soak = report["soak"]
+    return f"""## Soak: {soak["clients"]}, for {soak["minutes"]:g} minutes
+
+Where the streams send more frames than the cores analyse, some are dropped (the latest wins): a drop
+is not an error. `/healthz` is probed four times a second from a process of its own, each on a new
+connection (`bench/probe.py`); the server's RSS is sampled every 5 s. {made_by(report, "soak")}
+
+{table([soak])}
+"""
+
+
 Section = Callable[[Mapping[str, Any]], str]
 # The page's order. The registry names these functions, so it cannot be read from there without a
 # circle of imports; tests/bench/test_registry.py holds the registry to this order.
@@ -780,6 +794,7 @@ SECTIONS: tuple[Section, ...] = (
     precision_section,
     tracking_section,
     memory_section,
+    soak_section,
 )
 
 
