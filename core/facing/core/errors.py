@@ -56,6 +56,12 @@ class NotFound(FacingError):
     code = "not_found"
 
 
+class MapsFull(FacingError):
+    """The map store holds as many maps, or as many cells, as the settings allow."""
+
+    code = "maps_full"
+
+
 class NotReady(FacingError):
     code = "not_ready"
 

@@ -199,6 +199,11 @@ class PlannerSettings(BaseModel):
     maps_dir: ExistingDir | None = Field(None, description="map_server YAML files loaded at start, each by its file stem as map id")
     max_maps: int = Field(32, gt=0, description="most maps stored at once")
     max_map_cells: int = Field(4096 * 4096, gt=0, description="largest map, width × height cells")
+    max_stored_cells: int = Field(
+        4 * 4096 * 4096,
+        gt=0,
+        description="most cells of all stored maps together (two bytes a cell in memory); past it a PUT is a 507",
+    )
     replace_folder_maps: bool = Field(
         False, description="whether clients may replace or delete the maps loaded from maps_dir (else they are read-only: 409)"
     )

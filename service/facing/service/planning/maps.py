@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from facing.core import errors
-from facing.service.planning.grid import OccupancyGrid, load_map_server
+from facing.service.planning.grid import MapError, OccupancyGrid, load_map_server
 
 MAP_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
 
@@ -20,10 +20,14 @@ def check_map_id(map_id: str) -> None:
 
 @dataclass
 class MapStore:
-    """Maps by id, in memory; at most ``limit`` of them."""
+    """Maps by id, in memory; at most ``limit`` of them, and at most ``max_stored_cells`` cells
+    together. A stored map holds two bytes a cell (its cells, and the blocked-cells mask the planner
+    makes once), so the cells bound the store's memory where the count alone did not: 32 maps of
+    4096 × 4096 cells, 10 KB of PNG each, are 1 GiB."""
 
     limit: int
     max_cells: int
+    max_stored_cells: int = 4 * 4096 * 4096
     maps: dict[str, OccupancyGrid] = field(default_factory=dict)
     lock: threading.Lock = field(default_factory=threading.Lock)
     # The ids loaded from the maps folder: the operator's maps, which clients may not replace or
@@ -31,9 +35,10 @@ class MapStore:
     folder_ids: set[str] = field(default_factory=set)
 
     @classmethod
-    def loaded(cls, limit: int, max_cells: int, directory: Path | None = None) -> MapStore:
-        """The store, with the maps of ``directory`` in it; a bad map file raises MapError."""
-        store = cls(limit, max_cells)
+    def loaded(cls, limit: int, max_cells: int, directory: Path | None = None, max_stored_cells: int = 4 * 4096 * 4096) -> MapStore:
+        """The store, with the maps of ``directory`` in it; a bad map file, or maps past the store's
+        bounds, raise MapError."""
+        store = cls(limit, max_cells, max_stored_cells)
         if directory is not None:
             store.load_directory(directory)
         return store
@@ -49,7 +54,13 @@ class MapStore:
         with self.lock:
             replaced = map_id in self.maps
             if not replaced and len(self.maps) >= self.limit:
-                raise errors.InvalidRequest(f"{self.limit} maps are stored already; delete one first")
+                raise errors.MapsFull(f"{self.limit} maps are stored already (planner.max_maps); delete one first")
+            others = sum(stored.cells.size for key, stored in self.maps.items() if key != map_id)
+            if others + grid.cells.size > self.max_stored_cells:
+                raise errors.MapsFull(
+                    f"the stored maps hold {others} cells and this one {grid.cells.size}; together they may hold "
+                    f"{self.max_stored_cells} (planner.max_stored_cells): delete a map first"
+                )
             self.maps[map_id] = grid
             return replaced
 
@@ -72,7 +83,10 @@ class MapStore:
         """Every map_server YAML in ``directory``, by file stem."""
         loaded = []
         for path in sorted(directory.glob("*.yaml")):
-            self.put(path.stem, load_map_server(path, self.max_cells))
+            try:
+                self.put(path.stem, load_map_server(path, self.max_cells))
+            except errors.MapsFull as exc:
+                raise MapError(f"{path}: {exc}") from None
             self.folder_ids.add(path.stem)
             loaded.append(path.stem)
         return loaded

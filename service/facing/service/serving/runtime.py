@@ -46,7 +46,7 @@ class Runtime:
 def load_maps(settings: Settings) -> MapStore:
     """The map store, with the maps of ``planner.maps_dir``; a bad map file raises MapError."""
     planner = settings.planner
-    return MapStore.loaded(planner.max_maps, planner.max_map_cells, planner.maps_dir)
+    return MapStore.loaded(planner.max_maps, planner.max_map_cells, planner.maps_dir, planner.max_stored_cells)
 
 
 def build_runtime(

@@ -114,3 +114,24 @@ def test_any_value_in_any_field_is_stored_or_a_422_never_a_500(client: TestClien
     else:  # what was stored plans: the bug was a map stored 201 that then failed every plan with a 500
         planned = client.post("/v1/plan", json=PLAN)
         assert planned.status_code == 200, planned.text
+
+
+def test_a_map_past_the_store_s_cells_is_a_507_and_the_stored_ones_stay() -> None:
+    settings = Settings.model_validate({"planner": {"max_stored_cells": 40 * 40 + 30 * 30}})
+    app: FastAPI = create_app(settings)
+    runtime = build_runtime(settings)
+    runtime.ready = True
+    app.state.runtime = runtime
+    try:
+        small = TestClient(app, raise_server_exceptions=False)
+        files = {"yaml": ("map.yaml", yaml.safe_dump({"image": "map.png", **GOOD}).encode()), "image": ("map.png", png(40))}
+        assert small.put("/v1/maps/first", files=files).status_code == 201
+        files["image"] = ("map.png", png(31))
+        refused = small.put("/v1/maps/second", files=files)
+        assert refused.status_code == 507 and refused.json()["error"]["code"] == "maps_full", refused.text
+        assert "planner.max_stored_cells" in refused.json()["error"]["message"]
+        assert [m["id"] for m in small.get("/v1/maps").json()] == ["first"]
+        files["image"] = ("map.png", png(30))
+        assert small.put("/v1/maps/second", files=files).status_code == 201
+    finally:
+        runtime.close()

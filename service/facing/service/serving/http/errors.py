@@ -28,6 +28,7 @@ STATUS_OF: dict[type[errors.FacingError], int] = {
     errors.ImageTooLarge: 413,
     errors.InvalidBoxes: 422,
     errors.NotFound: 404,
+    errors.MapsFull: 507,  # Insufficient Storage: the store's bounds, not the request, say no
     errors.NotReady: 503,
     errors.RequestTimeout: 408,  # answered by http/connections.py, which reads no body past it
     errors.Busy: 503,  # likewise: past limits.max_connections requests in flight
