@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import io
 import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import pytest
 import yaml
 from PIL import Image
 
+from facing.bench.probe import HealthProbes
 from facing.service.planning.grid import OccupancyGrid, save_map_server
 from tests.integration.conftest import running_server, start_server, stop, wait_ready
 
@@ -77,21 +77,8 @@ def test_the_maps_folder_may_be_replaced_where_the_operator_says_so(folder: Path
         assert httpx.delete(f"{url}/v1/maps/kitchen").status_code == 204
 
 
-def poll_healthz(url: str, stop: threading.Event, latencies: list[float]) -> None:
-    with httpx.Client(base_url=url, timeout=30) as client:
-        while not stop.is_set():
-            started = time.perf_counter()
-            assert client.get("/healthz").status_code == 200
-            latencies.append((time.perf_counter() - started) * 1000)
-            time.sleep(0.005)
-
-
 def test_big_map_uploads_leave_healthz_answering(http: httpx.Client, server_url: str) -> None:
     big = png(4096)
-    latencies: list[float] = []
-    stop_polling = threading.Event()
-    poller = threading.Thread(target=poll_healthz, args=(server_url, stop_polling, latencies))
-    poller.start()
     statuses: list[int] = []
 
     def upload(k: int) -> None:
@@ -101,17 +88,17 @@ def test_big_map_uploads_leave_healthz_answering(http: httpx.Client, server_url:
 
     uploaders = [threading.Thread(target=upload, args=(k,)) for k in range(4)]
     try:
-        for thread in uploaders:
-            thread.start()
-        for thread in uploaders:
-            thread.join(timeout=300)
+        with HealthProbes(server_url) as probes:
+            for thread in uploaders:
+                thread.start()
+            for thread in uploaders:
+                thread.join(timeout=300)
     finally:
-        stop_polling.set()
-        poller.join(timeout=60)
         for k in range(4):
             http.delete(f"/v1/maps/big-{k}")
-    p99 = float(np.percentile(latencies, 99))
-    print(f"four {len(big)}-byte 4096² map uploads, twice each: /healthz p99 {p99:.1f} ms over {len(latencies)} polls")
+    p99 = probes.p99_ms()
+    print(f"four {len(big)}-byte 4096² map uploads, twice each: /healthz p99 {p99:.1f} ms over {len(probes.latencies_ms)} probes")
+    assert probes.failures == 0
     assert sorted(set(statuses)) in ([200, 201], [201]) and len(statuses) == 8, statuses
     assert p99 <= HEALTHZ_P99_MS, f"/healthz p99 {p99:.0f} ms beside the uploads"
 
@@ -176,10 +163,6 @@ def test_an_inline_map_past_the_json_limit_is_refused_and_plans_within_it_leave_
     side = int(((limit - 400) / 2) ** 0.5)  # about two bytes a cell: the largest square map within the limit
     within = inline_plan(side)
     assert len(within) <= limit
-    latencies: list[float] = []
-    stop_polling = threading.Event()
-    poller = threading.Thread(target=poll_healthz, args=(server_url, stop_polling, latencies))
-    poller.start()
     statuses: list[int] = []
 
     def plan() -> None:
@@ -188,15 +171,15 @@ def test_an_inline_map_past_the_json_limit_is_refused_and_plans_within_it_leave_
                 statuses.append(client.post("/v1/plan", content=within, headers={"Content-Type": "application/json"}).status_code)
 
     planners = [threading.Thread(target=plan) for _ in range(4)]
-    try:
+    with HealthProbes(server_url) as probes:
         for thread in planners:
             thread.start()
         for thread in planners:
             thread.join(timeout=300)
-    finally:
-        stop_polling.set()
-        poller.join(timeout=60)
-    p99 = float(np.percentile(latencies, 99))
-    print(f"four plans with a {side}² inline map ({len(within)} bytes), three each: /healthz p99 {p99:.1f} ms over {len(latencies)} polls")
+    p99 = probes.p99_ms()
+    print(
+        f"four plans with a {side}² inline map ({len(within)} bytes), three each: /healthz p99 {p99:.1f} ms over {len(probes.latencies_ms)} probes"
+    )
+    assert probes.failures == 0
     assert statuses == [200] * 12, statuses
     assert p99 <= HEALTHZ_P99_MS, f"/healthz p99 {p99:.0f} ms beside the plans"

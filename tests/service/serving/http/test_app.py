@@ -3,6 +3,8 @@ and the answers that need no runtime."""
 
 from __future__ import annotations
 
+import json
+import re
 from typing import Any
 
 import anyio
@@ -56,7 +58,15 @@ def test_the_raw_image_and_the_json_map_are_the_only_bodies_written_by_hand(open
     assert frames["required"] and set(frames["content"]) == {"multipart/form-data", "image/jpeg", "image/png"}
     maps = body_of(openapi, "/v1/maps/{map_id}", "put")
     assert set(maps["content"]) == {"multipart/form-data", "application/json"}
-    assert set(maps["content"]["application/json"]["schema"]["required"]) == {"resolution", "width", "height", "data"}
+    assert maps["content"]["application/json"]["schema"] == {"$ref": "#/components/schemas/MapIn"}
+    assert set(openapi["components"]["schemas"]["MapIn"]["required"]) == {"resolution", "width", "height", "data"}
+
+
+def test_every_reference_in_the_schema_names_a_component(openapi: dict[str, Any]) -> None:
+    """The bodies the routes validate themselves (http/bodies.py) reference components, as FastAPI's own do."""
+    text = json.dumps(openapi)
+    names = set(re.findall(r'"#/components/schemas/([^"]+)"', text))
+    assert names and names <= set(openapi["components"]["schemas"]), names - set(openapi["components"]["schemas"])
 
 
 def test_every_route_is_documented(openapi: dict[str, Any]) -> None:

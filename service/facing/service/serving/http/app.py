@@ -24,6 +24,7 @@ from facing.service.planning.grid import REGION_CACHE
 from facing.service.planning.maps import MapStore
 from facing.service.serving.http import crops, frames, health, plan, stream
 from facing.service.serving.http import maps as map_routes
+from facing.service.serving.http.bodies import model_components
 from facing.service.serving.http.connections import BodyDeadline, ClientGoneProbe, RequestSlots
 from facing.service.serving.http.decoding import Decoder
 from facing.service.serving.http.errors import add_handlers
@@ -52,8 +53,10 @@ def openapi_with_error_bodies(app: FastAPI) -> dict[str, Any]:
                     "description": "Unprocessable Entity: a parameter the route does not read, or a value it refuses",
                     "content": {"application/json": {"schema": error_out}},
                 }
+        components = schema.setdefault("components", {}).setdefault("schemas", {})
+        components.update({name: spec for name, spec in model_components().items() if name not in components})
         for name in ("HTTPValidationError", "ValidationError"):
-            schema.get("components", {}).get("schemas", {}).pop(name, None)
+            components.pop(name, None)
         app.openapi_schema = schema
     return app.openapi_schema
 

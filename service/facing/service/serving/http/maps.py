@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from typing import Annotated
 
 import anyio
 from fastapi import APIRouter, Depends, File, Request, Response
-from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from facing.core import errors
 from facing.service.planning.grid import MapError, MapFieldError, OccupancyGrid, grid_from_map_server, grid_from_message, map_picture
 from facing.service.planning.maps import MapStore, check_map_id
 from facing.service.planning.plan_image import encode_png
+from facing.service.serving.http.bodies import json_body_schema, validated_json
 from facing.service.serving.http.deps import Accepts, KnownParametersOnly, RuntimeDep
 from facing.service.serving.http.errors import error_response
 from facing.service.serving.plan_schemas import MapIn, MapOut
@@ -29,21 +28,12 @@ map_media = Accepts(
     send="application/json (nav_msgs/OccupancyGrid) or multipart/form-data with 'yaml' and 'image'",
     curl="add -H 'Content-Type: application/json', or give the files as -F yaml=@map.yaml -F image=@map.pgm",
 )
+
+
 # FastAPI documents the multipart form (map_server's files) from the parameters; that the map may
 # instead be a JSON body, no parameter can say beside them, so its schema is placed here.
-JSON_MAP_BODY = {"requestBody": {"required": True, "content": {"application/json": {"schema": MapIn.model_json_schema()}}}}
-
-
 def map_from_json(body: bytes, max_cells: int) -> OccupancyGrid:
-    if not body:
-        raise errors.EmptyBody("the body is empty: send JSON")
-    try:
-        message = MapIn.model_validate(json.loads(body))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise errors.InvalidRequest(f"the body is not JSON: {exc}") from exc
-    except ValidationError as exc:
-        raise errors.InvalidRequest(errors.validation_message(exc.errors())) from exc
-    return grid_from_message(message.model_dump(), max_cells)
+    return grid_from_message(dict(validated_json(MapIn, body)), max_cells)  # dict(): the cells not copied again
 
 
 def map_from_files(yaml: bytes | None, image: bytes | None, max_cells: int) -> OccupancyGrid:
@@ -84,8 +74,8 @@ async def parse_map(runtime: Runtime, parse: Callable[[MapStore], OccupancyGrid]
     "/v1/maps/{map_id}",
     response_model=MapOut,
     status_code=201,
-    responses={200: {"model": MapOut, "description": "replaced a map of the same id"}, **error_responses(400, 409, 413, 415, 422)},
-    openapi_extra=JSON_MAP_BODY,
+    responses={200: {"model": MapOut, "description": "replaced a map of the same id"}, **error_responses(400, 409, 413, 415, 422, 507)},
+    openapi_extra=json_body_schema(MapIn),
     form_limits={"max_files": 4, "max_fields": 4},
 )
 async def put_map(

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import anyio
 import numpy as np
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, Request, Response
 
 from facing.core import errors
 from facing.service.planning.grid import MapError, MapFieldError, OccupancyGrid, grid_from_message, open_floor
@@ -15,6 +15,7 @@ from facing.service.planning.maps import MapStore
 from facing.service.planning.plan_image import draw_plan
 from facing.service.planning.planner import Plan, Pose2D, facing_from_observation, plan
 from facing.service.planning.second_look import Sighting, fuse_sightings, second_viewpoint
+from facing.service.serving.http.bodies import json_body_schema, validated_json
 from facing.service.serving.http.deps import KnownParametersOnly, RuntimeDep
 from facing.service.serving.plan_schemas import PersonPoseIn, PlanIn, PlanOut
 from facing.service.serving.schemas import error_responses
@@ -49,7 +50,8 @@ def resolve_map(request: PlanIn, store: MapStore) -> OccupancyGrid | None:
         return store.get(request.map_id)
     if request.map is not None:
         try:
-            return grid_from_message(request.map.model_dump(), store.max_cells)
+            # The fields as they are (dict() copies none): a dump would copy an inline map's cells once more.
+            return grid_from_message(dict(request.map), store.max_cells)
         except MapFieldError as exc:
             raise errors.InvalidParameter(f"map: {exc}") from exc
         except MapError as exc:
@@ -82,21 +84,33 @@ def run_plan(request: PlanIn, store: MapStore, default_radius_m: float) -> PlanR
     return PlanRun(result, grid, person, robot, look, (time.perf_counter() - started) * 1000)
 
 
-@router.post("/v1/plan", response_model=PlanOut, responses=PLAN_ERRORS)
-async def post_plan(body: PlanIn, runtime: RuntimeDep) -> PlanOut:
+def run_plan_body(body: bytes, store: MapStore, default_radius_m: float) -> PlanRun:
+    return run_plan(validated_json(PlanIn, body), store, default_radius_m)
+
+
+@router.post("/v1/plan", response_model=PlanOut, responses=PLAN_ERRORS, openapi_extra=json_body_schema(PlanIn))
+async def post_plan(request: Request, runtime: RuntimeDep) -> PlanOut:
     """Where to stand to see the person's face: the goal pose (map frame, REP-103) and every candidate's score."""
     # In a worker under a frame slot, as frames are: a plan on a 4096² map (its inline map read, its
     # regions inflated) takes most of a second, and outside the slots any number would run at once.
-    run = await anyio.to_thread.run_sync(run_plan, body, runtime.maps, runtime.settings.planner.robot_radius_m, limiter=runtime.frame_slots)
+    # The body is validated there too (http/bodies.py): an inline map's JSON holds Python's lock.
+    body, radius_m = await request.body(), runtime.settings.planner.robot_radius_m
+    run = await anyio.to_thread.run_sync(run_plan_body, body, runtime.maps, radius_m, limiter=runtime.frame_slots)
     return PlanOut.from_plan(run.plan, run.person, run.second_look, run.elapsed_ms)
 
 
-@router.post("/v1/plan/image", response_class=Response, responses={200: {"content": {"image/png": {}}}, **PLAN_ERRORS})
-async def post_plan_image(body: PlanIn, runtime: RuntimeDep) -> Response:
+@router.post(
+    "/v1/plan/image",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}}}, **PLAN_ERRORS},
+    openapi_extra=json_body_schema(PlanIn),
+)
+async def post_plan_image(request: Request, runtime: RuntimeDep) -> Response:
     """The same plan drawn on its map, as PNG: candidates from grey (zero) to red (best), the goal a star."""
+    body = await request.body()
 
     def draw() -> bytes:
-        run = run_plan(body, runtime.maps, runtime.settings.planner.robot_radius_m)
+        run = run_plan_body(body, runtime.maps, runtime.settings.planner.robot_radius_m)
         return draw_plan(run.grid, run.plan, run.person, run.robot)
 
     return Response(await anyio.to_thread.run_sync(draw, limiter=runtime.frame_slots), media_type="image/png")
