@@ -32,8 +32,10 @@ spec:
             - name: FACING_STREAM__MAX_STREAMS
               value: "4"
             # ONNX Runtime's threads follow the CPU limit (2): a call alone gets both, calls at once one each.
-            # The memory bound (docs/limits.md) within the 1 GiB limit: about 325 MiB idle, 150 MiB
-            # per frame in flight, three copies of a body per request in flight: 325 + 2 × 150 + 16 × 3 × 4 MiB.
+            # The memory bound (docs/limits.md) within the 1 GiB limit: about 325 MiB idle, 200 MiB
+            # per frame slot, three copies of a body per request in flight, two bytes a stored map cell
+            # and the planner's cache: 325 + 2 × 200 + 16 × 3 × 4 + 32 + 64 = 1013 MiB
+            # (tests/docker/test_dockerfile.py computes it from these values).
             # MAX_CONNECTIONS counts requests that have arrived, not sockets, and the probes' routes are
             # exempt: idle or slow sockets can neither fill it nor fail a probe; they are closed when their
             # headers are 10 s late or their body 30 s (408), or after 5 s idle between requests.
@@ -49,6 +51,10 @@ spec:
               value: "30"  # a 4 MiB body needs 1.1 Mbit/s
             - name: FACING_LIMITS__KEEP_ALIVE_TIMEOUT_S
               value: "5"
+            - name: FACING_PLANNER__MAX_STORED_CELLS
+              value: "16777216"  # one 4096 × 4096 map, or several smaller: 32 MiB
+            - name: FACING_PLANNER__GRID_CACHE_BYTES
+              value: "67108864"  # the regions of one such map at one robot radius
           resources:
             requests:
               cpu: "1"

@@ -69,6 +69,26 @@ def test_the_manifests_probe_health_limit_resources_and_keep_streams_on_one_pod(
     assert documents["HorizontalPodAutoscaler"]["spec"]["scaleTargetRef"]["name"] == "facing"
 
 
+def test_the_deployment_s_settings_keep_the_memory_bound_within_its_memory_limit() -> None:
+    import yaml
+
+    from facing.service.config.memory import memory_bound_mib
+    from facing.service.config.settings import load_settings
+
+    documents = {d["kind"]: d for p in (REPO / "docker" / "k8s").glob("*.yaml") for d in yaml.safe_load_all(p.read_text())}
+    container = documents["Deployment"]["spec"]["template"]["spec"]["containers"][0]
+    env = {item["name"]: item["value"] for item in container["env"] if item["name"].startswith("FACING_")}
+    with pytest.MonkeyPatch.context() as patch:
+        for name, value in env.items():
+            patch.setenv(name, value)
+        settings = load_settings([])
+    limit = container["resources"]["limits"]["memory"]
+    assert limit.endswith("Gi") or limit.endswith("Mi"), limit
+    limit_mib = float(limit[:-2]) * (1024 if limit.endswith("Gi") else 1)
+    bound = memory_bound_mib(settings)
+    assert bound <= limit_mib, f"the settings allow {bound:.0f} MiB in a {limit} limit (docs/limits.md)"
+
+
 def test_the_compose_file_builds_this_dockerfile() -> None:
     import yaml
 

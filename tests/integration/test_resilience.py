@@ -22,6 +22,7 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 
 from facing.bench.memory import rss_mib
+from facing.service.config.memory import BODY_COPIES, FRAME_SLOT_MIB
 from facing.service.config.settings import load_settings
 from facing.service.frames.networks import detectors_for
 from facing.service.perception.detectors.base import Detections
@@ -190,8 +191,7 @@ def test_a_stream_is_closed_with_a_code_when_the_server_shuts_down() -> None:
 
 
 # The memory bound of docs/limits.md: above the idle server, each frame in flight costs at most
-# FRAME_MIB at the largest image accepted, and each open connection at most three copies of its body.
-FRAME_MIB = 150
+# FRAME_SLOT_MIB at the largest image accepted, and each open connection at most three copies of its body.
 
 
 def test_the_largest_requests_at_once_stay_under_the_memory_bound_the_readme_states() -> None:
@@ -222,7 +222,7 @@ def test_the_largest_requests_at_once_stay_under_the_memory_bound_the_readme_sta
     finally:
         stop(process)
     frames_at_once = load_settings([]).limits.max_concurrent_frames
-    bound = frames_at_once * FRAME_MIB + connections * 3 * max(len(b) for b, _ in bodies) / 2**20
+    bound = frames_at_once * FRAME_SLOT_MIB + connections * BODY_COPIES * max(len(b) for b, _ in bodies) / 2**20
     # Which frames overlap at the peak is the scheduler's choice, so one burst's mark moves by up to a
     # frame (396 then 557 MiB once in CI); the bound is what holds.
     assert max(marks) <= bound, f"{marks} MiB above idle; the limits page's bound is {bound:.0f} MiB"

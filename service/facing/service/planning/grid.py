@@ -44,6 +44,9 @@ class MapFieldError(MapError):
 MAX_RESOLUTION_M = 10.0  # metres per cell: a cell wider than any robot plans nothing
 
 
+REGION_BAND_ROWS = 256  # rows of a map's distances compared at once in float64: 8 MiB of a 4096-wide map
+
+
 class RegionCache:
     """The free regions of the planner's grids by (grid, robot radius), least recently used out once
     they hold more than ``max_bytes``: a stored 4096² map keeps 64 MB per radius asked for, and a
@@ -148,8 +151,14 @@ class OccupancyGrid:
             # OpenCV's exact Euclidean transform gives scipy's distances (to 1e-5 px) in a quarter
             # of the time, which keeps the first plan on a new 400×400 map under 5 ms.
             clearance_px = cv2.distanceTransform((~self.blocked()).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-            # In float64, as scipy's were: cells exactly one radius away fall as they always did.
-            inside = (clearance_px.astype(np.float64) * self.resolution > robot_radius_m).astype(np.uint8)
+            # In float64, as scipy's were: cells exactly one radius away fall as they always did. A
+            # band of rows at a time, and each array dropped once used: a whole float64 copy of a
+            # 4096² map's distances was 128 MiB, and the first plan on it peaked at 224 MiB.
+            inside = np.empty(clearance_px.shape, dtype=np.uint8)
+            for row in range(0, clearance_px.shape[0], REGION_BAND_ROWS):
+                band = clearance_px[row : row + REGION_BAND_ROWS]
+                inside[row : row + REGION_BAND_ROWS] = band.astype(np.float64) * self.resolution > robot_radius_m
+            del clearance_px
             _, regions = cv2.connectedComponents(inside, connectivity=4, ltype=cv2.CV_32S)
             cached = np.asarray(regions, dtype=np.int32)
             REGION_CACHE.put((self._key, robot_radius_m), cached)

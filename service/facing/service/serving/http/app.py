@@ -17,6 +17,7 @@ from fastapi_offline import FastAPIOffline
 from starlette.concurrency import run_in_threadpool
 
 from facing.core.classifier import OrientationClassifier
+from facing.service.config.memory import memory_bound_mib
 from facing.service.config.settings import Settings
 from facing.service.foxglove.view import FoxgloveView
 from facing.service.perception.detectors.base import Detector
@@ -87,6 +88,7 @@ def create_app(
         for network, provider in networks.items():
             metrics.networks.labels(network=network, provider=provider).set(1)
         log.info("serving with %s", ServingOut.of(settings, runtime.networks.detectors, networks).describe())
+        log.info("memory bound at these settings: %.0f MiB (docs/limits.md)", memory_bound_mib(settings))
         try:
             yield
         finally:
