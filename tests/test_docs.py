@@ -160,15 +160,19 @@ def test_every_setting_the_pages_name_is_one_the_service_reads() -> None:
 
 def test_the_pages_state_the_limits_the_code_enforces() -> None:
     from facing.core.boxes import MAX_BOX_SCALE
+    from facing.service.config.memory import BODY_COPIES, FRAME_SLOT_MIB, IDLE_MIB
     from facing.service.serving.protocol import MAX_TIMESTAMP_S
     from facing.service.tracking.tracking import BACKWARD_TOLERANCE_S, MAX_GAP_S
-    from tests.integration.test_resilience import FRAME_MIB
 
     serving, streams, limits = (" ".join(page(name).split()) for name in ("serving", "streams", "limits"))
     assert f"at most {MAX_BOX_SCALE} times the image's longer side ({MAX_BOX_SCALE * 768} px on a 768×576 frame)" in serving
     assert MAX_TIMESTAMP_S == 1e10 and "within ±1e10 s" in streams
     assert f"at most {MAX_GAP_S:g} s forward and {BACKWARD_TOLERANCE_S:g} s back" in streams
-    assert f"idle + `limits.max_concurrent_frames` × {FRAME_MIB} MiB + `limits.max_connections` × 3 × `limits.max_request_bytes`" in limits
+    bound = f"idle + `limits.max_concurrent_frames` × {FRAME_SLOT_MIB} MiB + `limits.max_connections` × {BODY_COPIES} × `limits.max_request_bytes`"
+    assert bound + " + 2 bytes × `planner.max_stored_cells` + `planner.grid_cache_bytes`" in limits
+    assert f"idle, the server with the bundled models holds about {IDLE_MIB} MiB" in limits
+    readme = " ".join(README.read_text().split())
+    assert f"idle (about {IDLE_MIB} MiB) + {FRAME_SLOT_MIB} MiB per frame slot" in readme
 
 
 def test_the_error_table_is_the_codes_and_statuses_the_server_answers() -> None:

@@ -32,7 +32,7 @@ ENV = {
     "FACING_LIMITS__MAX_CONNECTIONS": str(SLOTS),
     "FACING_LIMITS__MAX_CONCURRENT_FRAMES": "1",
 }
-HEALTH_BOUND_S = 0.5  # the issue asks 50 ms of p99; a single probe here, on two cores shared with the test and its decodes
+HEALTH_BOUND_S = 0.25  # one probe, on two cores shared with the test and its attacks; docs/limits.md has the measured p99s
 SLACK_S = 3.0
 
 

@@ -23,7 +23,7 @@ pytestmark = pytest.mark.slow
 FLOOD_S = 3.0  # each flood's length: bounded, and long enough that a flood never closed would show
 # /healthz's p99 beside a flood: 50 ms is the goal (docs/limits.md records what was measured); this
 # shared 2-core machine runs the flooder, the server and the poller at once, so the test allows more.
-HEALTHZ_P99_MS = 150.0
+HEALTHZ_P99_MS = 100.0  # measured 10 to 12 ms (probed from a process of its own); seconds before the message-rate limits
 
 
 @pytest.fixture(scope="module")

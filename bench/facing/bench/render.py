@@ -765,11 +765,13 @@ def soak_section(report: Mapping[str, Any]) -> str:
     if not report.get("soak"):
         return ""
     soak = report["soak"]
-    return f"""## Soak: {soak["clients"]}, for {soak["minutes"]:g} minutes
+    # The blank line first: the memory section before it ends on its table's last row.
+    return f"""
+## Soak: {soak["clients"]}, for {soak["minutes"]:g} minutes
 
 Where the streams send more frames than the cores analyse, some are dropped (the latest wins): a drop
 is not an error. `/healthz` is probed four times a second from a process of its own, each on a new
-connection (`bench/probe.py`); the server's RSS is sampled every 5 s. {made_by(report, "soak")}
+connection (`bench/probe.py`); the server's RSS is sampled every 5 s. {made_by(report, "soak").rstrip()}
 
 {table([soak])}
 """
