@@ -151,3 +151,23 @@ def test_the_net_and_the_landmarks_answer_for_a_few_dev_set_persons() -> None:
     ):
         assert 0.0 <= s.top1 <= s.within_one_class <= 1.0 and 0.0 <= s.balanced_accuracy <= 1.0
         assert math.isnan(s.mae_deg) or 0.0 <= s.mae_deg <= 180.0
+
+
+@pytest.mark.slow
+def test_the_default_route_reads_the_whole_dev_set_as_the_benchmark_recorded() -> None:
+    """Any change that moves the default route's accuracy on the dev set by a point fails here, not only
+    in ``python -m facing.bench.verify`` outside the suite. It measures; nothing is chosen on it."""
+    import json
+    from pathlib import Path
+
+    directory = default_dir()
+    if not (directory / "labels.csv").is_file():
+        pytest.skip(f"the eye-level dev set is not in {directory} (FACING_EYELEVEL_DIR)")
+    recorded = json.loads((Path(__file__).resolve().parents[2] / "docs" / "benchmarks.json").read_text())
+    expected = next(r for r in recorded["eyelevel"] if r["route"] == SERVED_ROUTE)
+    persons = load_persons(directory)
+    served, _ = served_orientations(persons, load_images(directory, persons.image), Models.bundled())
+    measured = scores(*classes_of_orientations(served), persons.label, persons.theta_deg, persons.sure)
+    assert measured.top1 == pytest.approx(expected["top-1 (all)"], abs=0.01)
+    assert measured.within_one_class == pytest.approx(expected["within one class (all)"], abs=0.01)
+    assert measured.balanced_accuracy == pytest.approx(expected["balanced accuracy"], abs=0.01)

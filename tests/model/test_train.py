@@ -260,3 +260,44 @@ def test_all_of_a_runs_problems_are_said_at_once(tmp_path: Path) -> None:
     with pytest.raises(SystemExit) as refused:
         train(parse_args(["--out", str(tmp_path / "run"), "--steps", "0", "--ema", "1"]))
     assert "--steps" in str(refused.value) and "--ema" in str(refused.value)
+
+
+def real_crops(count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The first ``count`` people of the eye-level training set, cropped to 32 × 32: side and back
+    views, whose mirror images differ from them (a zero tensor is its own mirror)."""
+    import cv2
+
+    from facing.bench.eyelevel import load_images, load_persons
+
+    directory = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "eyelevel-train"
+    persons = load_persons(directory).subset(range(count))
+    images = load_images(directory, persons.image)
+    crops = []
+    for name, (x, y, w, h) in zip(persons.image, persons.box.astype(int)):
+        crop = images[name][max(0, y) : y + h, max(0, x) : x + w]
+        crops.append(cv2.resize(crop, (32, 32), interpolation=cv2.INTER_AREA))
+    batch = np.stack(crops).transpose(0, 3, 1, 2).astype(np.float32) / 255.0
+    return batch, persons.label, persons.theta_deg
+
+
+def test_augmentation_mirrors_each_real_crop_exactly_when_it_mirrors_its_label() -> None:
+    import torch
+
+    from facing.model.train import augment
+
+    crops, labels, theta = real_crops(48)
+    images = torch.from_numpy(crops)
+    out, out_labels, out_theta = augment(
+        images, torch.from_numpy(labels), torch.from_numpy(theta).float(), torch.Generator().manual_seed(3)
+    )
+    mirrored_label = ~np.isclose(out_theta.numpy(), theta % 360.0)
+    own_mirror = np.isclose(theta % 180.0, 0.0)  # θ = 0 or 180 is its own mirror: the label cannot tell
+    flat = lambda t: (t - t.mean()).flatten()  # noqa: E731 - brightness and contrast jitter: compare by correlation
+    checked = 0
+    for i in np.flatnonzero(~own_mirror):
+        as_is = float(torch.nn.functional.cosine_similarity(flat(out[i]), flat(images[i]), dim=0))
+        as_mirror = float(torch.nn.functional.cosine_similarity(flat(out[i]), flat(images[i].flip(2)), dim=0))
+        assert (as_mirror > as_is) == mirrored_label[i], (i, labels[i], as_is, as_mirror)
+        assert out_labels[i] == (8 - labels[i]) % 8 if mirrored_label[i] else out_labels[i] == labels[i]
+        checked += 1
+    assert checked >= 30 and mirrored_label[~own_mirror].any() and not mirrored_label[~own_mirror].all()
