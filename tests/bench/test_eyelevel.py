@@ -171,3 +171,13 @@ def test_the_default_route_reads_the_whole_dev_set_as_the_benchmark_recorded() -
     assert measured.top1 == pytest.approx(expected["top-1 (all)"], abs=0.01)
     assert measured.within_one_class == pytest.approx(expected["within one class (all)"], abs=0.01)
     assert measured.balanced_accuracy == pytest.approx(expected["balanced accuracy"], abs=0.01)
+
+
+def test_the_worst_sources_are_those_of_ten_people_or_more_lowest_first() -> None:
+    from facing.bench.eyelevel import worst_sources
+
+    sources = ("a",) * 10 + ("b",) * 12 + ("c",) * 3
+    label = np.zeros(len(sources), dtype=np.int64)
+    persons = Persons(sources, np.zeros((len(sources), 4)), np.zeros(len(sources)), label, np.ones(len(sources), dtype=bool), sources)
+    predicted = np.where(np.arange(len(sources)) < 5, 1, 0)  # half of a's wrong, all of b's and c's right
+    assert worst_sources(persons, predicted) == [{"source": "a", "persons": 10, "top-1": 0.5}, {"source": "b", "persons": 12, "top-1": 1.0}]

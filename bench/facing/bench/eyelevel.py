@@ -101,6 +101,13 @@ def default_dir() -> Path:
     return Path(env) if env else REPO.parent / "shared" / "data" / "eyelevel-dev"
 
 
+def training_dir() -> Path:
+    """``FACING_EYELEVEL_TRAIN_DIR`` or ``../shared/data/eyelevel-train`` beside the repository: the
+    eye-level people one may train, fit, calibrate and choose on (leave-one-source-out)."""
+    env = os.environ.get("FACING_EYELEVEL_TRAIN_DIR")
+    return Path(env) if env else REPO.parent / "shared" / "data" / "eyelevel-train"
+
+
 @dataclass(frozen=True)
 class Persons:
     """The labelled persons, one entry each."""
@@ -499,3 +506,49 @@ def bench_eyelevel(mediapipe_python: str | None, directory: Path | None = None) 
                 )
                 rows.append(row(peer_route(name, rule), from_thetas(thetas), peer.ms_per_person, description))
     return {"eyelevel": rows, "eyelevel_notes": served_notes(persons, served)}
+
+
+def bench_training_set(directory: Path | None = None) -> dict[str, Any]:
+    """The landed routes on the eye-level training set, where a learned head is to be fitted and
+    chosen (issue 37): the net alone, the landmarks alone and the served route, each with its
+    per-class recalls and its worst sources. Nothing is fitted here, so these figures are what
+    leave-one-source-out reads of them too: the baseline every head is measured against."""
+    directory = directory or training_dir()
+    persons = load_persons(directory)
+    images = load_images(directory, persons.image)
+    models = Models.bundled()
+    probabilities, net_ms = net_probabilities(persons, images, models.classifier)
+    landmarks, landmark_ms = landmark_readings(persons, images, models.landmarker)
+    served, served_ms = served_orientations(persons, images, models)
+    served_classes, served_angles = classes_of_orientations(served)
+    rows = [
+        row(NET_ROUTE, scores(*classes_and_angles(probabilities), persons.label, persons.theta_deg, persons.sure), net_ms),
+        row(
+            LANDMARKS_ROUTE,
+            scores(*classes_of_thetas([f.theta_deg for f in landmarks]), persons.label, persons.theta_deg, persons.sure),
+            landmark_ms,
+        ),
+        row(SERVED_ROUTE, scores(served_classes, served_angles, persons.label, persons.theta_deg, persons.sure), served_ms),
+    ]
+    return {
+        "eyelevel_train": rows,
+        "eyelevel_train_notes": {
+            "persons": len(persons),
+            "images": len(images),
+            "sources": len(set(persons.source)),
+            "class_persons": np.bincount(persons.label, minlength=NUM_CLASSES).tolist(),
+            "worst_sources": worst_sources(persons, served_classes),
+        },
+    }
+
+
+def worst_sources(persons: Persons, predicted: NDArray[np.int64], least: int = 10, shown: int = 5) -> list[dict[str, Any]]:
+    """The sources of at least ``least`` persons whose top-1 is lowest, as table rows."""
+    names = np.array(persons.source)
+    right = predicted == persons.label
+    found = [
+        {"source": source, "persons": int((names == source).sum()), "top-1": round(float(right[names == source].mean()), 3)}
+        for source in dict.fromkeys(persons.source)
+        if (names == source).sum() >= least
+    ]
+    return sorted(found, key=lambda r: (r["top-1"], r["source"]))[:shown]

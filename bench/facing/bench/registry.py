@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from facing.bench import eyelevel, precision, providers, render, robot, ros2, threads, tracking, variants
+from facing.bench import eyelevel, heads, precision, providers, render, robot, ros2, threads, tracking, variants
 from facing.bench.bags import bench_bags
 from facing.bench.classifier import classifier_report
 from facing.bench.detection import detection_report
@@ -110,6 +110,20 @@ BENCHMARKS: tuple[Benchmark, ...] = (
         lambda context: eyelevel.bench_eyelevel(context.args.mediapipe_python),
         render.eyelevel_section,
         full_run=True,
+    ),
+    Benchmark(
+        "eyelevel_train",
+        "the landed routes on the eye-level training set (labelled boxes): the baseline a learned head must beat",
+        lambda context: eyelevel.bench_training_set(),
+        render.eyelevel_train_section,
+        full_run=True,
+    ),
+    Benchmark(
+        "heads",
+        "issue 37's learned heads on the eye-level training set, leave one source out (a few minutes)",
+        lambda context: heads.bench_heads(),
+        render.heads_section,
+        full_run=False,
     ),
     Benchmark(
         "robot",

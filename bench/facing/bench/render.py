@@ -777,6 +777,43 @@ connection (`bench/probe.py`); the server's RSS is sampled every 5 s. {made_by(r
 """
 
 
+def eyelevel_train_section(report: Mapping[str, Any]) -> str:
+    rows, notes = report.get("eyelevel_train"), report.get("eyelevel_train_notes")
+    if not rows or not notes:
+        return ""
+    counts = and_list([str(n) for n in notes["class_persons"]])
+    return f"""## Orientation on the eye-level training set ({notes["persons"]} persons in {notes["images"]} images from {notes["sources"]} sources, labelled boxes given)
+
+{made_by(report, "eyelevel_train")}The set a learned head is trained, fitted and chosen on (`../shared/data/eyelevel-train`,
+leave-one-source-out; issue 37). It leans to side and back views: the classes hold {counts} persons.
+Nothing here is fitted, so these are also the routes' leave-one-source-out figures: the baseline a
+head must beat. Measured as the dev set's table is (the served route is `analyse_frame` on each image
+with its boxes, landmarks for all).
+
+{table(rows)}
+
+The served route's lowest sources of ten persons or more:
+
+{table(notes["worst_sources"])}
+
+"""
+
+
+def heads_section(report: Mapping[str, Any]) -> str:
+    rows, notes = report.get("heads"), report.get("heads_notes")
+    if not rows or not notes:
+        return ""
+    return f"""## Learned heads on the eye-level training set, leave one source out ({notes["persons"]} persons, {notes["sources"]} sources)
+
+{made_by(report, "heads")}Issue 37's variants as `docs/variants.md` declares them: each head is trained once per source
+on every other source and answers for the people of the one left out ({notes["h1_folds_s"]:g} s for H1's folds).
+The served route is fitted on none of them, so its row is its plain figure. The dev set is not used.
+
+{table(rows)}
+
+"""
+
+
 Section = Callable[[Mapping[str, Any]], str]
 # The page's order. The registry names these functions, so it cannot be read from there without a
 # circle of imports; tests/bench/test_registry.py holds the registry to this order.
@@ -785,6 +822,8 @@ SECTIONS: tuple[Section, ...] = (
     orientation_section,
     variants_section,
     eyelevel_section,
+    eyelevel_train_section,
+    heads_section,
     robot_section,
     detection_section,
     rest_section,
