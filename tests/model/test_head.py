@@ -81,9 +81,10 @@ def test_leave_one_source_out_never_trains_on_the_source_it_answers_for() -> Non
     sources = [f"s{k}" for k in np.repeat(np.arange(3), 10)]
     seen: list[set[float]] = []
 
-    def spy(train_features: np.ndarray, train_theta: np.ndarray) -> object:
+    def spy(train_features: np.ndarray, train_theta: np.ndarray, mirrored: np.ndarray) -> object:
         seen.append(set(train_features[:, 0].tolist()))
-        return train_head(train_features, train_theta, HeadTraining(epochs=1))
+        assert len(mirrored) == len(train_features)
+        return train_head(train_features, train_theta, HeadTraining(epochs=1), mirrored)
 
     out = leave_one_source_out(features, theta, sources, train=spy)  # type: ignore[arg-type]
     assert seen == [{1.0, 2.0}, {0.0, 2.0}, {0.0, 1.0}]

@@ -74,7 +74,7 @@ def mirror_features(features: NDArray[np.float32]) -> NDArray[np.float32]:
 
 
 class HeadNet(nn.Module):
-    """H1 of issue 37: standardised features, one hidden layer, eight logits."""
+    """Issue 37's head: standardised features (H1's, or more: H3 adds appearance), one hidden layer, eight logits."""
 
     mean: torch.Tensor
     scale: torch.Tensor
@@ -83,7 +83,7 @@ class HeadNet(nn.Module):
         super().__init__()
         self.register_buffer("mean", torch.from_numpy(np.asarray(mean, dtype=np.float32)))
         self.register_buffer("scale", torch.from_numpy(np.asarray(scale, dtype=np.float32)))
-        self.layers = nn.Sequential(nn.Linear(FEATURES, hidden), nn.ReLU(), nn.Linear(hidden, 8))
+        self.layers = nn.Sequential(nn.Linear(len(mean), hidden), nn.ReLU(), nn.Linear(hidden, 8))
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
         logits: torch.Tensor = self.layers((features - self.mean) / self.scale)
@@ -103,15 +103,23 @@ class HeadTraining:
     seed: int = 0
 
 
-def train_head(features: NDArray[np.float32], theta_deg: NDArray[np.floating], training: HeadTraining = HeadTraining()) -> HeadNet:
-    """A head trained on these people, half of each batch mirrored."""
+def train_head(
+    features: NDArray[np.float32],
+    theta_deg: NDArray[np.floating],
+    training: HeadTraining = HeadTraining(),
+    mirrored: NDArray[np.float32] | None = None,
+) -> HeadNet:
+    """A head trained on these people, half of each batch mirrored: ``mirrored`` holds each person's
+    features seen in a mirror (by default ``mirror_features``, which knows H1's layout; appearance
+    features must come from the flipped image itself)."""
     generator = torch.Generator().manual_seed(training.seed)
     torch.manual_seed(training.seed)
-    both = np.concatenate([features, mirror_features(features)])
+    mirrored = mirror_features(features) if mirrored is None else mirrored
+    both = np.concatenate([features, mirrored])
     scale = both.std(axis=0)
     net = HeadNet(both.mean(axis=0), np.where(scale > 1e-6, scale, 1.0).astype(np.float32), training.hidden)
     optimiser = torch.optim.Adam(net.parameters(), lr=training.learning_rate, weight_decay=training.weight_decay)
-    plain, mirrored = torch.from_numpy(features), torch.from_numpy(mirror_features(features))
+    plain, mirrored_t = torch.from_numpy(features), torch.from_numpy(np.ascontiguousarray(mirrored))
     theta = torch.as_tensor(np.asarray(theta_deg, dtype=np.float32))
     centres = torch.arange(8, dtype=torch.float32) * 45.0
     net.train()
@@ -120,7 +128,7 @@ def train_head(features: NDArray[np.float32], theta_deg: NDArray[np.floating], t
         for start in range(0, len(order), training.batch):
             index = order[start : start + training.batch]
             flip = torch.rand(len(index), generator=generator) < 0.5
-            inputs = torch.where(flip[:, None], mirrored[index], plain[index])
+            inputs = torch.where(flip[:, None], mirrored_t[index], plain[index])
             targets = circular_targets(torch.where(flip, (360.0 - theta[index]) % 360.0, theta[index]), centres, training.sigma_deg)
             loss = nn.functional.cross_entropy(net(inputs), targets)  # soft targets: their cross-entropy
             optimiser.zero_grad()
@@ -135,17 +143,26 @@ def head_probabilities(net: HeadNet, features: NDArray[np.float32]) -> NDArray[n
     return torch.softmax(net(torch.from_numpy(np.asarray(features, dtype=np.float32))), dim=1).numpy().astype(np.float64)
 
 
-Train = Callable[[NDArray[np.float32], NDArray[np.floating]], HeadNet]
+Train = Callable[[NDArray[np.float32], NDArray[np.floating], NDArray[np.float32]], HeadNet]
+
+
+def train_default(features: NDArray[np.float32], theta_deg: NDArray[np.floating], mirrored: NDArray[np.float32]) -> HeadNet:
+    return train_head(features, theta_deg, HeadTraining(), mirrored)
 
 
 def leave_one_source_out(
-    features: NDArray[np.float32], theta_deg: NDArray[np.floating], sources: Sequence[str], train: Train = train_head
+    features: NDArray[np.float32],
+    theta_deg: NDArray[np.floating],
+    sources: Sequence[str],
+    train: Train = train_default,
+    mirrored: NDArray[np.float32] | None = None,
 ) -> NDArray[np.float64]:
     """Each person's probabilities from the head trained on every source but their own."""
     names = np.asarray(sources)
+    mirrored = mirror_features(features) if mirrored is None else mirrored
     out = np.zeros((len(features), 8), dtype=np.float64)
     for source in dict.fromkeys(sources):
         held_out = names == source
-        net = train(features[~held_out], np.asarray(theta_deg)[~held_out])
+        net = train(features[~held_out], np.asarray(theta_deg)[~held_out], mirrored[~held_out])
         out[held_out] = head_probabilities(net, features[held_out])
     return out
