@@ -7,12 +7,16 @@ import pytest
 
 from facing.core.orientation import angle_to_class, shoulder_theta
 from facing.model.head import (
+    CROP_HEIGHT,
+    CROP_WIDTH,
     FEATURES,
     IMAGE,
     MIRRORED_LANDMARKS,
     NET,
     WORLD,
+    HeadInputs,
     HeadTraining,
+    appearance_crop,
     head_features,
     head_probabilities,
     leave_one_source_out,
@@ -64,7 +68,7 @@ def test_a_head_learns_the_shoulder_line_and_its_mirror() -> None:
     rng = np.random.default_rng(2)
     theta = rng.uniform(0, 360, 800)
     features = np.stack([person(rng, t) for t in theta])
-    net = train_head(features, theta, HeadTraining())
+    net = train_head(HeadInputs.of(features), theta, HeadTraining())
     test_theta = rng.uniform(0, 360, 100)
     test = np.stack([person(rng, t) for t in test_theta])
     right = np.argmax(head_probabilities(net, test), axis=1) == angle_to_class(test_theta)
@@ -81,11 +85,51 @@ def test_leave_one_source_out_never_trains_on_the_source_it_answers_for() -> Non
     sources = [f"s{k}" for k in np.repeat(np.arange(3), 10)]
     seen: list[set[float]] = []
 
-    def spy(train_features: np.ndarray, train_theta: np.ndarray, mirrored: np.ndarray) -> object:
-        seen.append(set(train_features[:, 0].tolist()))
-        assert len(mirrored) == len(train_features)
-        return train_head(train_features, train_theta, HeadTraining(epochs=1), mirrored)
+    def spy(inputs: HeadInputs, train_theta: np.ndarray) -> object:
+        seen.append(set(inputs.features[:, 0].tolist()))
+        assert len(inputs.mirrored) == len(inputs.features) == len(train_theta)
+        return train_head(inputs, train_theta, HeadTraining(epochs=1))
 
-    out = leave_one_source_out(features, theta, sources, train=spy)  # type: ignore[arg-type]
+    out = leave_one_source_out(HeadInputs.of(features), theta, sources, train=spy)  # type: ignore[arg-type]
     assert seen == [{1.0, 2.0}, {0.0, 2.0}, {0.0, 1.0}]
     assert out.shape == (30, 8) and np.allclose(out.sum(axis=1), 1.0)
+
+
+def test_the_folds_side_by_side_answer_as_one_after_another() -> None:
+    rng = np.random.default_rng(4)
+    theta = rng.uniform(0, 360, 24)
+    inputs = HeadInputs.of(np.stack([person(rng, t) for t in theta]))
+    sources = [f"s{k}" for k in np.repeat(np.arange(3), 8)]
+    alone = leave_one_source_out(inputs, theta, sources)
+    side_by_side = leave_one_source_out(inputs, theta, sources, workers=2)
+    np.testing.assert_allclose(side_by_side, alone, atol=1e-5)  # each fold seeded alike, whichever process runs it
+
+
+def test_the_crop_is_the_box_stretched_with_the_frames_edge_repeated_past_it() -> None:
+    image = np.zeros((100, 200, 3), dtype=np.uint8)
+    image[:, :100] = 200  # left half bright
+    inside = appearance_crop(image, (20, 10, 40, 80))
+    assert inside.shape == (CROP_HEIGHT, CROP_WIDTH, 3) and np.all(inside == 200)
+    across = appearance_crop(image, (80, 0, 40, 100))  # half in the bright half, half in the dark
+    assert np.all(across[:, : CROP_WIDTH // 2 - 1] == 200) and np.all(across[:, CROP_WIDTH // 2 + 1 :] == 0)
+    past = appearance_crop(image, (-50, -50, 100, 100))  # mostly outside: the corner's pixels repeated
+    assert past.shape == (CROP_HEIGHT, CROP_WIDTH, 3) and np.all(past == 200)
+
+
+def test_an_appearance_head_reads_which_way_a_crop_faces_and_its_mirror() -> None:
+    # Bodies the features cannot tell apart (all alike), whose crops say which side they face:
+    # a bright patch on the crop's left for class 2 (90°) and on its right for its mirror, class 6 (270°).
+    # Only the CNN can learn it, and only if training flips the crops whenever it mirrors the labels.
+    rng = np.random.default_rng(5)
+    theta = rng.choice([90.0, 270.0], 400)
+    features = np.tile(person(rng, 0.0), (400, 1))
+    crops = rng.integers(0, 60, (400, CROP_HEIGHT, CROP_WIDTH, 3)).astype(np.uint8)
+    crops[theta == 90.0, 20:60, 4:24] = 250
+    crops[theta == 270.0, 20:60, CROP_WIDTH - 24 : CROP_WIDTH - 4] = 250
+    net = train_head(HeadInputs(features, features, crops), theta, HeadTraining(epochs=15))
+    test_theta = np.array([90.0, 270.0] * 20)
+    test_crops = rng.integers(0, 60, (40, CROP_HEIGHT, CROP_WIDTH, 3)).astype(np.uint8)
+    test_crops[test_theta == 90.0, 20:60, 4:24] = 250
+    test_crops[test_theta == 270.0, 20:60, CROP_WIDTH - 24 : CROP_WIDTH - 4] = 250
+    predicted = np.argmax(head_probabilities(net, np.tile(features[:1], (40, 1)), test_crops), axis=1)
+    assert np.mean(predicted == angle_to_class(test_theta)) > 0.9

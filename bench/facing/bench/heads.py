@@ -1,6 +1,6 @@
 """Issue 37's learned heads on the eye-level training set, by leave-one-source-out (docs/variants.md).
 
-    python -m facing.bench --only heads        # a few minutes on 2 cores
+    python -m facing.bench --only heads        # about an hour on 2 cores (H2's CNN, 99 times)
 
 Each person's features come from the served models on its labelled box (``facing.model.head``); each
 variant is trained 99 times, once per source left out, and answers for the people of that source. The
@@ -9,6 +9,7 @@ landed route's row is its plain figure on the set, as nothing of it is fitted.
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -33,13 +34,19 @@ from facing.bench.eyelevel import (
     served_orientations,
     training_dir,
 )
-from facing.model.head import head_features, leave_one_source_out, mirror_features
+from facing.core.orientation import pooled_probabilities
+from facing.model.head import HeadInputs, appearance_crop, head_features, leave_one_source_out, mirror_features
 from facing.service.perception.bundled import BUNDLED_BLAZEPOSE
 from facing.service.perception.landmarks import LANDMARKS_OUTPUT, WORLD_OUTPUT, BodyLandmarker, region_from_box
 
-H1_ROUTE, H3_ROUTE = "H1", "H3"
-H1_DESCRIPTION = "H1: a perceptron over the landmarks (world, image, visibility, presence), the net's probabilities and the box"
-H3_DESCRIPTION = "H3: H1's inputs and the landmark model's own features (the layer under its landmark and world outputs)"
+H1_ROUTE, H2_ROUTE, H3_ROUTE = "H1", "H2", "H3"
+DESCRIPTIONS = {
+    H1_ROUTE: "H1: a perceptron over the landmarks (world, image, visibility, presence), the net's probabilities and the box",
+    H2_ROUTE: "H2: H1's inputs and the box at 64 × 128 through a small CNN (16, 32, 64 channels, stride 2, pooled), trained with it",
+    H3_ROUTE: "H3: H1's inputs and the landmark model's own features (the layer under its landmark and world outputs)",
+}
+# The pools of the served route's probabilities with a head's, declared with the heads (docs/variants.md).
+POOL_WEIGHTS = (0.25, 0.5, 0.75)
 
 
 def with_features_output(path: Path) -> tuple[ort.InferenceSession, str]:
@@ -88,33 +95,60 @@ def training_features(persons: Persons, images: dict[str, NDArray[np.uint8]], mo
     )
 
 
+def appearance_crops(persons: Persons, images: dict[str, NDArray[np.uint8]]) -> NDArray[np.uint8]:
+    """Each person's box at H2's crop size."""
+    return np.stack([appearance_crop(images[n], b) for n, b in zip(persons.image, persons.box)])
+
+
 def bench_heads(directory: Path | None = None) -> dict[str, Any]:
-    """The landed route and each measured head, scored on all the training set's people."""
+    """The landed route, each declared head and each declared pool of the two, scored on all the
+    training set's people (every head's figure by leave-one-source-out)."""
     directory = directory or training_dir()
     persons = load_persons(directory)
     images = load_images(directory, persons.image)
     models = Models.bundled()
     served, served_ms = served_orientations(persons, images, models)
+    served_probabilities = np.array([o.probabilities for o in served], dtype=np.float64)
     features = training_features(persons, images, models)
-    started = time.perf_counter()
-    h1 = leave_one_source_out(features, persons.theta_deg, persons.source)
-    folds_s = time.perf_counter() - started
     appearance, appearance_mirrored = appearance_features(persons, images)
-    h3 = leave_one_source_out(
-        np.concatenate([features, appearance], axis=1),
-        persons.theta_deg,
-        persons.source,
-        mirrored=np.concatenate([mirror_features(features), appearance_mirrored], axis=1),
-    )
-    rows = [
-        row(SERVED_ROUTE, scores(*classes_of_orientations(served), persons.label, persons.theta_deg, persons.sure), served_ms),
-        row(H1_ROUTE, scores(*classes_and_angles(h1), persons.label, persons.theta_deg, persons.sure), None, H1_DESCRIPTION),
-        row(H3_ROUTE, scores(*classes_and_angles(h3), persons.label, persons.theta_deg, persons.sure), None, H3_DESCRIPTION),
-    ]
+    workers = max(1, min(2, os.cpu_count() or 1))
+    inputs = {
+        H1_ROUTE: HeadInputs.of(features),
+        H2_ROUTE: HeadInputs.of(features, appearance_crops(persons, images)),
+        H3_ROUTE: HeadInputs(
+            np.concatenate([features, appearance], axis=1),
+            np.concatenate([mirror_features(features), appearance_mirrored], axis=1),
+        ),
+    }
+    heads: dict[str, NDArray[np.float64]] = {}
+    seconds: dict[str, float] = {}
+    for route, seen in inputs.items():
+        started = time.perf_counter()
+        heads[route] = leave_one_source_out(seen, persons.theta_deg, persons.source, workers=workers)
+        seconds[route] = round(time.perf_counter() - started, 1)
+
+    def scored(probabilities: NDArray[np.float64]) -> Any:
+        return scores(*classes_and_angles(probabilities), persons.label, persons.theta_deg, persons.sure)
+
+    rows = [row(SERVED_ROUTE, scores(*classes_of_orientations(served), persons.label, persons.theta_deg, persons.sure), served_ms)]
+    rows += [row(route, scored(heads[route]), None, DESCRIPTIONS[route]) for route in heads]
+    for route, probabilities in heads.items():
+        for weight in POOL_WEIGHTS:
+            pooled = pooled_probabilities(served_probabilities, probabilities, weight)
+            rows.append(row(pool_route(route, weight), scored(pooled), None, pool_description(route, weight)))
     notes = {
         "persons": len(persons),
         "sources": len(set(persons.source)),
-        "h1_folds_s": round(folds_s, 1),
+        "folds_s": seconds,
+        "fold_workers": workers,
         "h3_features": appearance.shape[1],
     }
     return {"heads": rows, "heads_notes": notes}
+
+
+def pool_route(head: str, weight: float) -> str:
+    return f"served×{head} {weight:g}"
+
+
+def pool_description(head: str, weight: float) -> str:
+    return f"the served probabilities and {head}'s pooled log-linearly, {head} weighing {weight:g}"

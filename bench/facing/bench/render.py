@@ -799,6 +799,13 @@ The served route's lowest sources of ten persons or more:
 """
 
 
+def folds_s(notes: Mapping[str, Any]) -> str:
+    if "folds_s" not in notes:  # the first runs timed H1 alone
+        return f"{notes['h1_folds_s']:g} s for H1's folds"
+    workers = notes.get("fold_workers", 1)
+    return ", ".join(f"{route}'s folds {s:g} s" for route, s in notes["folds_s"].items()) + f", {workers} at a time"
+
+
 def heads_section(report: Mapping[str, Any]) -> str:
     rows, notes = report.get("heads"), report.get("heads_notes")
     if not rows or not notes:
@@ -806,7 +813,8 @@ def heads_section(report: Mapping[str, Any]) -> str:
     return f"""## Learned heads on the eye-level training set, leave one source out ({notes["persons"]} persons, {notes["sources"]} sources)
 
 {made_by(report, "heads")}Issue 37's variants as `docs/variants.md` declares them: each head is trained once per source
-on every other source and answers for the people of the one left out ({notes["h1_folds_s"]:g} s for H1's folds).
+on every other source and answers for the people of the one left out ({folds_s(notes)}). Each
+`served×H w` row pools the served route's probabilities with the head's log-linearly, the head weighing w.
 The served route is fitted on none of them, so its row is its plain figure. The dev set is not used.
 
 {table(rows)}

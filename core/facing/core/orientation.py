@@ -81,6 +81,19 @@ def angle_from_probabilities(probabilities: ArrayLike) -> FloatArray:
     return circular_mean_deg(np.broadcast_to(class_centres_deg(), p.shape), weights=p, axis=-1)
 
 
+def pooled_probabilities(first: ArrayLike, second: ArrayLike, weight: float) -> FloatArray:
+    """Two routes' class probabilities (..., 8) pooled log-linearly, ``second`` weighing ``weight``
+    and ``first`` 1 − ``weight``: a product of experts, so a class either rules out stays out."""
+    a = np.clip(np.asarray(first, dtype=np.float64), 1e-9, None)
+    b = np.clip(np.asarray(second, dtype=np.float64), 1e-9, None)
+    if not 0.0 <= weight <= 1.0:
+        raise ValueError(f"the second route's weight must be within 0…1, got {weight}")
+    log = (1.0 - weight) * np.log(a) + weight * np.log(b)
+    pooled = np.exp(log - log.max(axis=-1, keepdims=True))
+    out: FloatArray = pooled / pooled.sum(axis=-1, keepdims=True)
+    return out
+
+
 def signed_angle_deg(from_xy: ArrayLike, to_xy: ArrayLike) -> FloatArray:
     """Counter-clockwise angle from one ground-plane vector to another, in [0, 360)."""
     a = np.asarray(from_xy, dtype=np.float64)

@@ -12,9 +12,12 @@ one left out: the rule issue 37's variants are chosen by (``docs/variants.md``).
 
 from __future__ import annotations
 
+import multiprocessing
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import torch
 from numpy.typing import NDArray
@@ -73,20 +76,85 @@ def mirror_features(features: NDArray[np.float32]) -> NDArray[np.float32]:
     return out
 
 
+# H2's crop: the person's box, stretched to this width × height (docs/variants.md).
+CROP_WIDTH, CROP_HEIGHT = 64, 128
+
+
+def appearance_crop(image: NDArray[np.uint8], box: Sequence[float]) -> NDArray[np.uint8]:
+    """The person's box (``[x, y, w, h]`` pixels) at ``CROP_WIDTH`` × ``CROP_HEIGHT``, its parts past
+    the frame's edge filled by repeating the edge (as the net's own crops are)."""
+    x, y, w, h = (float(v) for v in box)
+    x0, y0 = int(np.floor(x)), int(np.floor(y))
+    x1, y1 = max(x0 + 1, int(np.ceil(x + w))), max(y0 + 1, int(np.ceil(y + h)))
+    rows = np.clip(np.arange(y0, y1), 0, image.shape[0] - 1)
+    cols = np.clip(np.arange(x0, x1), 0, image.shape[1] - 1)
+    cut = image[rows[:, None], cols[None, :]]
+    return np.asarray(cv2.resize(cut, (CROP_WIDTH, CROP_HEIGHT), interpolation=cv2.INTER_AREA), dtype=np.uint8)
+
+
+def crop_tensor(crops: NDArray[np.uint8]) -> torch.Tensor:
+    """N × H × W × 3 RGB bytes as the head's N × 3 × H × W input in 0…1."""
+    return torch.from_numpy(np.ascontiguousarray(np.asarray(crops, dtype=np.float32).transpose(0, 3, 1, 2) / 255.0))
+
+
+@dataclass(frozen=True)
+class HeadInputs:
+    """What a head sees of each person: the features (rows), the same person's features seen in a
+    mirror, and for H2 the crops (N × ``CROP_HEIGHT`` × ``CROP_WIDTH`` × 3 RGB; the mirror's is the crop
+    flipped left–right)."""
+
+    features: NDArray[np.float32]
+    mirrored: NDArray[np.float32]
+    crops: NDArray[np.uint8] | None = None
+
+    @classmethod
+    def of(cls, features: NDArray[np.float32], crops: NDArray[np.uint8] | None = None) -> HeadInputs:
+        """H1's inputs (whose mirror ``mirror_features`` knows), with crops for H2 where given."""
+        return cls(features, mirror_features(features), crops)
+
+    def __len__(self) -> int:
+        return len(self.features)
+
+    def subset(self, index: NDArray[np.bool_] | NDArray[np.int64]) -> HeadInputs:
+        return HeadInputs(self.features[index], self.mirrored[index], None if self.crops is None else self.crops[index])
+
+
 class HeadNet(nn.Module):
-    """Issue 37's head: standardised features (H1's, or more: H3 adds appearance), one hidden layer, eight logits."""
+    """Issue 37's head: standardised features (H1's, or more: H3 adds the landmark model's), and for
+    H2 the crop through three 3 × 3 stride-2 convolutions of 16, 32 and 64 channels with global
+    average pooling; one hidden layer; eight logits."""
 
     mean: torch.Tensor
     scale: torch.Tensor
 
-    def __init__(self, mean: NDArray[np.float32], scale: NDArray[np.float32], hidden: int = 64) -> None:
+    def __init__(self, mean: NDArray[np.float32], scale: NDArray[np.float32], hidden: int = 64, appearance: bool = False) -> None:
         super().__init__()
         self.register_buffer("mean", torch.from_numpy(np.asarray(mean, dtype=np.float32)))
         self.register_buffer("scale", torch.from_numpy(np.asarray(scale, dtype=np.float32)))
-        self.layers = nn.Sequential(nn.Linear(len(mean), hidden), nn.ReLU(), nn.Linear(hidden, 8))
+        self.appearance = appearance
+        self.cnn = (
+            nn.Sequential(
+                nn.Conv2d(3, 16, 3, stride=2, padding=1),
+                nn.ReLU(),
+                nn.Conv2d(16, 32, 3, stride=2, padding=1),
+                nn.ReLU(),
+                nn.Conv2d(32, 64, 3, stride=2, padding=1),
+                nn.ReLU(),
+                nn.AdaptiveAvgPool2d(1),
+                nn.Flatten(),
+            )
+            if appearance
+            else None
+        )
+        self.layers = nn.Sequential(nn.Linear(len(mean) + (64 if appearance else 0), hidden), nn.ReLU(), nn.Linear(hidden, 8))
 
-    def forward(self, features: torch.Tensor) -> torch.Tensor:
-        logits: torch.Tensor = self.layers((features - self.mean) / self.scale)
+    def forward(self, features: torch.Tensor, crops: torch.Tensor | None = None) -> torch.Tensor:
+        inputs = (features - self.mean) / self.scale
+        if self.cnn is not None:
+            if crops is None:
+                raise ValueError("an appearance head needs the crops")
+            inputs = torch.cat([inputs, self.cnn(crops - 0.5)], dim=1)
+        logits: torch.Tensor = self.layers(inputs)
         return logits
 
 
@@ -103,23 +171,18 @@ class HeadTraining:
     seed: int = 0
 
 
-def train_head(
-    features: NDArray[np.float32],
-    theta_deg: NDArray[np.floating],
-    training: HeadTraining = HeadTraining(),
-    mirrored: NDArray[np.float32] | None = None,
-) -> HeadNet:
-    """A head trained on these people, half of each batch mirrored: ``mirrored`` holds each person's
-    features seen in a mirror (by default ``mirror_features``, which knows H1's layout; appearance
-    features must come from the flipped image itself)."""
+def train_head(inputs: HeadInputs, theta_deg: NDArray[np.floating], training: HeadTraining = HeadTraining()) -> HeadNet:
+    """A head trained on these people, half of each batch mirrored (the mirrored features, and the
+    crop flipped left–right where the head sees crops)."""
     generator = torch.Generator().manual_seed(training.seed)
     torch.manual_seed(training.seed)
-    mirrored = mirror_features(features) if mirrored is None else mirrored
-    both = np.concatenate([features, mirrored])
+    both = np.concatenate([inputs.features, inputs.mirrored])
     scale = both.std(axis=0)
-    net = HeadNet(both.mean(axis=0), np.where(scale > 1e-6, scale, 1.0).astype(np.float32), training.hidden)
+    appearance = inputs.crops is not None
+    net = HeadNet(both.mean(axis=0), np.where(scale > 1e-6, scale, 1.0).astype(np.float32), training.hidden, appearance)
     optimiser = torch.optim.Adam(net.parameters(), lr=training.learning_rate, weight_decay=training.weight_decay)
-    plain, mirrored_t = torch.from_numpy(features), torch.from_numpy(np.ascontiguousarray(mirrored))
+    plain, mirrored = torch.from_numpy(inputs.features), torch.from_numpy(np.ascontiguousarray(inputs.mirrored))
+    crops = None if inputs.crops is None else crop_tensor(inputs.crops)
     theta = torch.as_tensor(np.asarray(theta_deg, dtype=np.float32))
     centres = torch.arange(8, dtype=torch.float32) * 45.0
     net.train()
@@ -128,9 +191,12 @@ def train_head(
         for start in range(0, len(order), training.batch):
             index = order[start : start + training.batch]
             flip = torch.rand(len(index), generator=generator) < 0.5
-            inputs = torch.where(flip[:, None], mirrored_t[index], plain[index])
+            features = torch.where(flip[:, None], mirrored[index], plain[index])
+            batch_crops = None
+            if crops is not None:
+                batch_crops = torch.where(flip[:, None, None, None], crops[index].flip(3), crops[index])
             targets = circular_targets(torch.where(flip, (360.0 - theta[index]) % 360.0, theta[index]), centres, training.sigma_deg)
-            loss = nn.functional.cross_entropy(net(inputs), targets)  # soft targets: their cross-entropy
+            loss = nn.functional.cross_entropy(net(features, batch_crops), targets)  # soft targets: their cross-entropy
             optimiser.zero_grad()
             torch.autograd.backward(loss)
             optimiser.step()
@@ -138,31 +204,63 @@ def train_head(
 
 
 @torch.no_grad()
-def head_probabilities(net: HeadNet, features: NDArray[np.float32]) -> NDArray[np.float64]:
+def head_probabilities(net: HeadNet, features: NDArray[np.float32], crops: NDArray[np.uint8] | None = None) -> NDArray[np.float64]:
     net.eval()
-    return torch.softmax(net(torch.from_numpy(np.asarray(features, dtype=np.float32))), dim=1).numpy().astype(np.float64)
+    logits = net(torch.from_numpy(np.asarray(features, dtype=np.float32)), None if crops is None else crop_tensor(crops))
+    return torch.softmax(logits, dim=1).numpy().astype(np.float64)
 
 
-Train = Callable[[NDArray[np.float32], NDArray[np.floating], NDArray[np.float32]], HeadNet]
+Train = Callable[[HeadInputs, NDArray[np.floating]], HeadNet]
 
 
-def train_default(features: NDArray[np.float32], theta_deg: NDArray[np.floating], mirrored: NDArray[np.float32]) -> HeadNet:
-    return train_head(features, theta_deg, HeadTraining(), mirrored)
+def train_default(inputs: HeadInputs, theta_deg: NDArray[np.floating]) -> HeadNet:
+    return train_head(inputs, theta_deg, HeadTraining())
+
+
+# A worker process's copy of the set, sent once when it starts rather than with each fold.
+_WORKER: dict[str, object] = {}
+
+
+def _start_worker(inputs: HeadInputs, theta_deg: NDArray[np.floating], names: NDArray[np.str_], train: Train) -> None:
+    torch.set_num_threads(1)  # one core a fold: the folds run side by side
+    _WORKER.update(inputs=inputs, theta=theta_deg, names=names, train=train)
+
+
+def _fold(source: str) -> tuple[str, NDArray[np.float64]]:
+    inputs, theta, names, train = (_WORKER[k] for k in ("inputs", "theta", "names", "train"))
+    assert isinstance(inputs, HeadInputs) and isinstance(names, np.ndarray) and isinstance(theta, np.ndarray) and callable(train)
+    return source, answer_left_out(inputs, theta, names, source, train)
+
+
+def answer_left_out(
+    inputs: HeadInputs, theta_deg: NDArray[np.floating], names: NDArray[np.str_], source: str, train: Train
+) -> NDArray[np.float64]:
+    """The probabilities for ``source``'s people of a head trained on every other source."""
+    held_out = names == source
+    net = train(inputs.subset(~held_out), np.asarray(theta_deg)[~held_out])
+    left = inputs.subset(held_out)
+    return head_probabilities(net, left.features, left.crops)
 
 
 def leave_one_source_out(
-    features: NDArray[np.float32],
+    inputs: HeadInputs,
     theta_deg: NDArray[np.floating],
     sources: Sequence[str],
     train: Train = train_default,
-    mirrored: NDArray[np.float32] | None = None,
+    workers: int = 1,
 ) -> NDArray[np.float64]:
-    """Each person's probabilities from the head trained on every source but their own."""
+    """Each person's probabilities from the head trained on every source but their own; with
+    ``workers`` > 1 the folds run in that many processes (``train`` must then be a module-level function)."""
     names = np.asarray(sources)
-    mirrored = mirror_features(features) if mirrored is None else mirrored
-    out = np.zeros((len(features), 8), dtype=np.float64)
-    for source in dict.fromkeys(sources):
-        held_out = names == source
-        net = train(features[~held_out], np.asarray(theta_deg)[~held_out], mirrored[~held_out])
-        out[held_out] = head_probabilities(net, features[held_out])
+    theta = np.asarray(theta_deg, dtype=np.float64)
+    out = np.zeros((len(inputs), 8), dtype=np.float64)
+    order = list(dict.fromkeys(sources))
+    if workers <= 1:
+        for source in order:
+            out[names == source] = answer_left_out(inputs, theta, names, source, train)
+        return out
+    context = multiprocessing.get_context("spawn")  # a forked torch can hang on its own thread pool
+    with ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker, initargs=(inputs, theta, names, train)) as pool:
+        for source, probabilities in pool.map(_fold, order):
+            out[names == source] = probabilities
     return out
