@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from facing.core.orientation import angle_to_class, shoulder_theta
-from facing.model.head import (
+from facing.core.head_inputs import (
     CROP_HEIGHT,
     CROP_WIDTH,
     FEATURES,
@@ -14,15 +13,12 @@ from facing.model.head import (
     MIRRORED_LANDMARKS,
     NET,
     WORLD,
-    HeadInputs,
-    HeadTraining,
     appearance_crop,
     head_features,
-    head_probabilities,
-    leave_one_source_out,
     mirror_features,
-    train_head,
 )
+from facing.core.orientation import angle_to_class, shoulder_theta
+from facing.model.head import HeadInputs, HeadTraining, head_probabilities, leave_one_source_out, train_head
 
 
 def person(rng: np.random.Generator, theta_deg: float) -> np.ndarray:

@@ -49,8 +49,9 @@ from facing.core.orientation import (
     class_to_angle,
 )
 from facing.model.dataset import cache_dir
-from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL, BUNDLED_MOVENET
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_HEAD, BUNDLED_MODEL, BUNDLED_MOVENET
 from facing.service.perception.detectors.movenet import MoveNetDetector
+from facing.service.perception.head import OrientationHead
 from facing.service.perception.keypoint_orientation import REFINED_KAPPA, keypoint_theta
 from facing.service.perception.landmark_orientation import NET_MAX_HEIGHT_PX
 from facing.service.perception.landmarks import BodyLandmarker, BodyLandmarks
@@ -291,13 +292,16 @@ class Models:
     classifier: OrientationClassifier
     detector: MoveNetDetector
     landmarker: BodyLandmarker
+    head: OrientationHead | None = None  # the learned head, pooled in as served where one is bundled
 
     @classmethod
-    def bundled(cls) -> Models:
+    def bundled(cls, head: bool = True) -> Models:
+        """The bundled models; ``head`` False: the route without the learned head (what it is fitted over)."""
         return cls(
             OrientationClassifier.load(BUNDLED_MODEL),
             MoveNetDetector(BUNDLED_MOVENET),
             BodyLandmarker.load(BUNDLED_BLAZEPOSE),
+            OrientationHead.load(BUNDLED_HEAD) if head and BUNDLED_HEAD.is_file() else None,
         )
 
 
@@ -372,7 +376,7 @@ def served_orientations(
     def analyse(name: str, index: NDArray[np.int64]) -> list[Orientation]:
         given = None if keypoints is None else [keypoints[i] for i in index]
         known = KnownBoxes(persons.box[index], keypoints=given)
-        landmarks = LandmarkPass(models.landmarker, people=len(index), refine=refine)
+        landmarks = LandmarkPass(models.landmarker, people=len(index), refine=refine, head=models.head)
         analysis = analyse_frame(images[name], models.classifier, models.detector, known, keypoint_kappa, landmarks)
         return [person.orientation for person in analysis.persons]
 
@@ -512,11 +516,12 @@ def bench_training_set(directory: Path | None = None) -> dict[str, Any]:
     """The landed routes on the eye-level training set, where a learned head is to be fitted and
     chosen (issue 37): the net alone, the landmarks alone and the served route, each with its
     per-class recalls and its worst sources. Nothing is fitted here, so these figures are what
-    leave-one-source-out reads of them too: the baseline every head is measured against."""
+    leave-one-source-out reads of them too: the baseline every head is measured against. The
+    learned head is left out: it was trained on these people, so only its own folds may score it."""
     directory = directory or training_dir()
     persons = load_persons(directory)
     images = load_images(directory, persons.image)
-    models = Models.bundled()
+    models = Models.bundled(head=False)
     probabilities, net_ms = net_probabilities(persons, images, models.classifier)
     landmarks, landmark_ms = landmark_readings(persons, images, models.landmarker)
     served, served_ms = served_orientations(persons, images, models)

@@ -34,8 +34,9 @@ from facing.bench.eyelevel import (
     served_orientations,
     training_dir,
 )
+from facing.core.head_inputs import appearance_crop, head_features, mirror_features
 from facing.core.orientation import pooled_probabilities
-from facing.model.head import HeadInputs, appearance_crop, head_features, leave_one_source_out, mirror_features
+from facing.model.head import HeadInputs, leave_one_source_out
 from facing.service.perception.bundled import BUNDLED_BLAZEPOSE
 from facing.service.perception.landmarks import LANDMARKS_OUTPUT, WORLD_OUTPUT, BodyLandmarker, region_from_box
 
@@ -106,7 +107,7 @@ def bench_heads(directory: Path | None = None) -> dict[str, Any]:
     directory = directory or training_dir()
     persons = load_persons(directory)
     images = load_images(directory, persons.image)
-    models = Models.bundled()
+    models = Models.bundled(head=False)
     served, served_ms = served_orientations(persons, images, models)
     served_probabilities = np.array([o.probabilities for o in served], dtype=np.float64)
     features = training_features(persons, images, models)

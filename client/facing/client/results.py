@@ -16,7 +16,7 @@ class Orientation:
     keypoint_deg: float | None = None  # θ from the 2D keypoints alone, where they were weighed in
     landmark_deg: float | None = None  # θ from the 3D body landmarks alone (landmark_people > 0)
     landmark_confidence: float | None = None
-    sources: tuple[str, ...] = ("net",)  # what the probabilities weigh: "net", "keypoints", "landmarks"
+    sources: tuple[str, ...] = ("net",)  # what the probabilities weigh: "net", "keypoints", "landmarks", "head"
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> Orientation:

@@ -3,6 +3,7 @@
 facing synth --n 20000 --out data/synth       synthetic people (model/facing/model/synth/generate.py)
 facing train --out runs/paper                 train and select (model/facing/model/train.py)
 facing export runs/paper/checkpoint.pt        ONNX model and card (model/facing/model/export.py)
+facing train-head                             the learned head over the route, ONNX and card (bench/facing/bench/fit_head.py)
 facing eval service/facing/service/models/orientation.onnx --out runs/eval   the paper's tables (model/facing/model/evaluate.py)
 facing baselines --out runs/baselines         HOG + SVM, linear and Gaussian (model/facing/model/baselines.py)
 """
@@ -16,6 +17,8 @@ COMMANDS = {
     "synth": "facing.model.synth.generate",
     "train": "facing.model.train",
     "export": "facing.model.export",
+    # Its inputs are what the served models compute, so it lives with the benchmarks that run them.
+    "train-head": "facing.bench.fit_head",
     "eval": "facing.model.evaluate",
     "baselines": "facing.model.baselines",
 }

@@ -13,83 +13,20 @@ one left out: the rule issue 37's variants are chosen by (``docs/variants.md``).
 from __future__ import annotations
 
 import multiprocessing
+import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 
-import cv2
 import numpy as np
+import onnx
 import torch
 from numpy.typing import NDArray
 from torch import nn
 
+from facing.core.head_inputs import CROP_HEIGHT, CROP_WIDTH, mirror_features
 from facing.model.train import circular_targets
-
-LANDMARKS = 33
-# BlazePose's landmarks with left and right swapped: nose; eyes (inner, centre, outer), ears, mouth;
-# shoulders, elbows, wrists, pinkies, index fingers, thumbs, hips, knees, ankles, heels, toes.
-MIRRORED_LANDMARKS = np.array([0, 4, 5, 6, 1, 2, 3, 8, 7, 10, 9] + [i + 1 if i % 2 else i - 1 for i in range(11, 33)])
-MIRRORED_CLASSES = np.array([(8 - k) % 8 for k in range(8)])
-# The layout of one person's features: world x, y, z; image x, y within the box; visibility.
-WORLD, IMAGE, VISIBILITY = slice(0, 99), slice(99, 165), slice(165, 198)
-PRESENCE, NET, BOX = 198, slice(199, 207), slice(207, 209)
-FEATURES = 209
-
-
-def head_features(
-    world: NDArray[np.floating],
-    image_xy: NDArray[np.floating],
-    visibility: NDArray[np.floating],
-    presence: float,
-    net_probabilities: NDArray[np.floating],
-    box: Sequence[float],
-) -> NDArray[np.float32]:
-    """One person's features: the world landmarks (metres, hips at the origin, x right), the image
-    landmarks in the box's own frame (0…1 across and down), their visibility, the presence, the
-    net's probabilities, and the box's height (log of pixels over 100) and aspect (width / height)."""
-    x, y, w, h = (float(v) for v in box)
-    inside = (np.asarray(image_xy, dtype=np.float64) - [x, y]) / [max(w, 1.0), max(h, 1.0)]
-    return np.concatenate(
-        [
-            np.asarray(world, dtype=np.float64).reshape(-1),
-            inside.reshape(-1),
-            np.asarray(visibility, dtype=np.float64).reshape(-1),
-            [float(presence)],
-            np.asarray(net_probabilities, dtype=np.float64).reshape(-1),
-            [np.log(max(h, 1.0) / 100.0), w / max(h, 1.0)],
-        ]
-    ).astype(np.float32)
-
-
-def mirror_features(features: NDArray[np.float32]) -> NDArray[np.float32]:
-    """The features the same person would give seen in a mirror (rows of ``features``)."""
-    out = np.array(features, dtype=np.float32, copy=True)
-    n = len(out)
-    world = out[:, WORLD].reshape(n, LANDMARKS, 3)[:, MIRRORED_LANDMARKS].copy()
-    world[:, :, 0] *= -1.0
-    image = out[:, IMAGE].reshape(n, LANDMARKS, 2)[:, MIRRORED_LANDMARKS].copy()
-    image[:, :, 0] = 1.0 - image[:, :, 0]
-    out[:, WORLD] = world.reshape(n, -1)
-    out[:, IMAGE] = image.reshape(n, -1)
-    out[:, VISIBILITY] = out[:, VISIBILITY][:, MIRRORED_LANDMARKS]
-    out[:, NET] = out[:, NET][:, MIRRORED_CLASSES]
-    return out
-
-
-# H2's crop: the person's box, stretched to this width × height (docs/variants.md).
-CROP_WIDTH, CROP_HEIGHT = 64, 128
-
-
-def appearance_crop(image: NDArray[np.uint8], box: Sequence[float]) -> NDArray[np.uint8]:
-    """The person's box (``[x, y, w, h]`` pixels) at ``CROP_WIDTH`` × ``CROP_HEIGHT``, its parts past
-    the frame's edge filled by repeating the edge (as the net's own crops are)."""
-    x, y, w, h = (float(v) for v in box)
-    x0, y0 = int(np.floor(x)), int(np.floor(y))
-    x1, y1 = max(x0 + 1, int(np.ceil(x + w))), max(y0 + 1, int(np.ceil(y + h)))
-    rows = np.clip(np.arange(y0, y1), 0, image.shape[0] - 1)
-    cols = np.clip(np.arange(x0, x1), 0, image.shape[1] - 1)
-    cut = image[rows[:, None], cols[None, :]]
-    return np.asarray(cv2.resize(cut, (CROP_WIDTH, CROP_HEIGHT), interpolation=cv2.INTER_AREA), dtype=np.uint8)
 
 
 def crop_tensor(crops: NDArray[np.uint8]) -> torch.Tensor:
@@ -264,3 +201,47 @@ def leave_one_source_out(
         for source, probabilities in pool.map(_fold, order):
             out[names == source] = probabilities
     return out
+
+
+class HeadWithSoftmax(nn.Module):
+    """The head as the service runs it: probabilities out."""
+
+    def __init__(self, net: HeadNet) -> None:
+        super().__init__()
+        self.net = net
+
+    def forward(self, features: torch.Tensor, crops: torch.Tensor | None = None) -> torch.Tensor:
+        return torch.softmax(self.net(features, crops), dim=1)
+
+
+def export_head_onnx(net: HeadNet, path: Path, metadata: dict[str, str]) -> None:
+    """Write ``net`` as the ONNX graph the service's ``OrientationHead`` loads: ``features`` (N × F)
+    and, for an appearance head, ``crops`` (N × 3 × 128 × 64 in 0…1) in, ``probabilities`` (N × 8) out."""
+    wrapped = HeadWithSoftmax(net).eval()
+    features = torch.zeros(1, len(net.mean))
+    names = ["features"]
+    example: tuple[torch.Tensor, ...] = (features,)
+    if net.appearance:
+        example = (features, torch.zeros(1, 3, CROP_HEIGHT, CROP_WIDTH))
+        names.append("crops")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # the TorchScript exporter; the parity test guards the graph
+        torch.onnx.export(
+            wrapped,
+            example,
+            str(path),
+            input_names=names,
+            output_names=["probabilities"],
+            dynamic_axes={name: {0: "batch"} for name in [*names, "probabilities"]},
+            opset_version=17,
+            dynamo=False,
+        )
+    model = onnx.load(str(path))
+    del model.metadata_props[:]
+    for key, value in metadata.items():
+        prop = model.metadata_props.add()
+        prop.key, prop.value = key, value
+    model.producer_name = "facing"
+    onnx.checker.check_model(model)
+    onnx.save(model, str(path))

@@ -26,7 +26,7 @@ from facing.core.errors import validation_message
 from facing.core.geometry import CameraModel
 from facing.core.onnx_sessions import OnnxOptions, ProviderName
 from facing.core.paths import ExistingDir, ExistingFile
-from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_HEAD, BUNDLED_MODEL
 from facing.service.perception.detectors.registry import DetectorSettings
 from facing.service.perception.imaging import MAX_JPEG_SCANS, MAX_SIDE
 from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA
@@ -176,6 +176,17 @@ class LandmarkSettings(BaseModel):
         ),
     )
     model_path: ExistingFile = Field(BUNDLED_BLAZEPOSE, description="BlazePose GHUM landmark ONNX model (scripts/convert_blazepose)")
+    head: bool = Field(
+        BUNDLED_HEAD.is_file(),
+        description=(
+            "pool the learned orientation head (head_path) into the orientation of each person whose landmarks are read;"
+            " on where a head is bundled (docs/training.md)"
+        ),
+    )
+    head_path: ExistingFile | None = Field(
+        BUNDLED_HEAD if BUNDLED_HEAD.is_file() else None,
+        description="the learned orientation head's ONNX file (facing train-head); its weight in the pool is in its metadata",
+    )
     refine: bool = Field(
         False, description="a second landmark pass on the region the first pass's landmarks give (MediaPipe's tracking), twice the cost"
     )

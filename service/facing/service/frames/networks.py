@@ -20,6 +20,7 @@ from facing.service.config.settings import LandmarkSettings, LimitSettings, Plan
 from facing.service.frames.perceiver import Perceiver
 from facing.service.perception.detectors.base import Detector
 from facing.service.perception.detectors.registry import DetectorSettings, build_detectors
+from facing.service.perception.head import OrientationHead
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.perception.pipeline import KnownBoxes
 
@@ -78,7 +79,12 @@ class Networks:
         built = detectors or detectors_for(settings)
         default = settings.detectors.default
         landmarker = BodyLandmarker.load(settings.landmarks.model_path, onnx) if settings.landmarks.people > 0 else None
-        perceiver = Perceiver.configured(settings.landmarks, settings.planner.robot_radius_m, model, built[default], landmarker)
+        head = None
+        if landmarker is not None and settings.landmarks.head:
+            if settings.landmarks.head_path is None:
+                raise ValueError("landmarks.head is on but no head is bundled or given: set landmarks.head_path, or landmarks.head false")
+            head = OrientationHead.load(settings.landmarks.head_path, onnx)
+        perceiver = Perceiver.configured(settings.landmarks, settings.planner.robot_radius_m, model, built[default], landmarker, head)
         return cls(model, built, default, perceiver)
 
     def runs_on(self) -> dict[str, str]:
@@ -88,6 +94,8 @@ class Networks:
         where |= {f"detector.{name}": detector.runs_on for name, detector in sorted(self.detectors.items())}
         if self.perceiver.landmarks is not None:
             where["landmarks"] = runs_on(self.perceiver.landmarks.landmarker.session)
+            if self.perceiver.landmarks.head is not None:
+                where["head"] = runs_on(self.perceiver.landmarks.head.session)
         return where
 
     def warm_up(self) -> None:

@@ -20,6 +20,7 @@ from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel, FloorPosition
 from facing.service.config.settings import LandmarkSettings
 from facing.service.perception.detectors.base import Detector
+from facing.service.perception.head import OrientationHead
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, Orientation, Person, analyse_crops, analyse_frame
 from facing.service.planning.grid import OccupancyGrid
@@ -73,12 +74,13 @@ class Perceiver:
         classifier: OrientationClassifier,
         detector: Detector,
         landmarker: BodyLandmarker | None = None,
+        head: OrientationHead | None = None,
     ) -> Perceiver:
         """The path as the landmark settings and the planner's robot radius configure it; landmarks
-        where ``landmarks.people`` asks for them and a landmarker is given."""
+        where ``landmarks.people`` asks for them and a landmarker is given, with the learned head where given."""
         landmark_pass = None
         if landmarker is not None and landmarks.people > 0:
-            landmark_pass = LandmarkPass(landmarker, landmarks.people, landmarks.refine, budget_ms=landmarks.frame_budget_ms)
+            landmark_pass = LandmarkPass(landmarker, landmarks.people, landmarks.refine, budget_ms=landmarks.frame_budget_ms, head=head)
         return cls(classifier, detector, landmarks.keypoint_kappa, robot_radius_m, landmark_pass)
 
     def with_detector(self, detector: Detector) -> Perceiver:

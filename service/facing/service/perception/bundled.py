@@ -9,3 +9,4 @@ BUNDLED_MODEL = MODELS_DIR / "orientation.onnx"  # the orientation net (facing.m
 BUNDLED_MOVENET = MODELS_DIR / "movenet-multipose.onnx"
 BUNDLED_BLAZEPOSE = MODELS_DIR / "blazepose-full.onnx"
 BUNDLED_CENTERNET = MODELS_DIR / "centernet.onnx"
+BUNDLED_HEAD = MODELS_DIR / "orientation-head.onnx"  # the learned head over the route (facing train-head writes it)

@@ -17,13 +17,14 @@ from numpy.typing import NDArray
 from facing.core.classifier import OrientationClassifier
 from facing.core.crop import cut_crops, cut_whole
 from facing.core.geometry import CameraModel
-from facing.core.orientation import angle_from_probabilities, class_to_angle
+from facing.core.orientation import angle_from_probabilities, class_to_angle, pooled_probabilities
 from facing.service.perception.detectors.base import Detector
+from facing.service.perception.head import OrientationHead
 from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
 from facing.service.perception.landmark_orientation import elevated_view, fuse_landmarks, net_is_weighed_in, track_weight
 from facing.service.perception.landmarks import BodyLandmarker, BodyLandmarks
 
-Source = Literal["net", "keypoints", "landmarks"]
+Source = Literal["net", "keypoints", "landmarks", "head"]
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,7 @@ class LandmarkPass:
     per_frame: int | None = None  # a stream's share: this many of the ``people`` a frame, in turn (None: all)
     turn: int = 0  # which of them this frame, counted in frames
     budget_ms: float | None = None  # REST: read while the frame's analysis has taken less than this (the first always)
+    head: OrientationHead | None = None  # the learned head, pooled in for each person whose landmarks are read
 
     def chosen(self, boxes: NDArray[np.floating]) -> list[int]:
         return landmark_turn(boxes, self.people, self.per_frame, self.turn)
@@ -111,12 +113,14 @@ def fused_orientation(
     keypoint_kappa: float,
     landmarks: BodyLandmarks | None,
     elevated: bool = False,
+    head: tuple[NDArray[np.floating], float] | None = None,
 ) -> Orientation:
     """One person's orientation from every source there is for them.
 
     The net counts unless the landmarks answer where it does not know the people: at eye level,
     or, seen from above (``elevated``), for someone taller than it knows (``landmark_orientation``);
-    the keypoints' and the landmarks' likelihoods multiply in."""
+    the keypoints' and the landmarks' likelihoods multiply in; then the learned head's probabilities,
+    where there are any, are pooled in at their weight (``head``: probabilities and weight)."""
     sources: list[Source] = []
     seen = landmarks is not None and landmarks.theta_deg is not None
     if not seen or net_is_weighed_in(height_px, elevated):
@@ -130,6 +134,9 @@ def fused_orientation(
     if landmarks is not None and landmarks.theta_deg is not None:
         probabilities = fuse_landmarks(probabilities, landmarks.theta_deg, landmarks.confidence, height_px)
         sources.append("landmarks")
+    if head is not None:
+        probabilities = pooled_probabilities(probabilities, head[0], head[1])
+        sources.append("head")
     k = int(np.argmax(probabilities))
     return Orientation(
         class_=k,
@@ -191,9 +198,12 @@ def analyse_frame(
         t_landmarks = time.perf_counter()
         read = landmarks.read(boxes, start, lambda _: image)
         timings["landmarks"] = (time.perf_counter() - t_landmarks) * 1000
+    # The head learned eye-level people only: from above it is neither trained nor chosen.
+    heads = {} if elevated else head_answers(landmarks, {i: image for i in read}, boxes, net, read, timings)
     keypoint_degs = [None if k is None or keypoint_kappa <= 0 else keypoint_theta(k) for k in per_person]
     orientations = [
-        fused_orientation(net[i], float(boxes[i][3]), keypoint_degs[i], keypoint_kappa, read.get(i), elevated) for i in range(len(boxes))
+        fused_orientation(net[i], float(boxes[i][3]), keypoint_degs[i], keypoint_kappa, read.get(i), elevated, heads.get(i))
+        for i in range(len(boxes))
     ]
     rounded_keypoints = [None if person is None else tuple(tuple(round(float(v), 3) for v in k) for k in person) for person in per_person]
     landmarks_on = landmarks is not None
@@ -225,4 +235,25 @@ def analyse_crops(
     net = classifier.classify(np.stack([cut_whole(crop, classifier.config) for crop in crops]))
     whole = np.array([[0.0, 0.0, crop.shape[1], crop.shape[0]] for crop in crops], dtype=np.float64)
     read = {} if landmarks is None else landmarks.read(whole, started, lambda i: crops[i])
-    return [fused_orientation(p, float(whole[i][3]), None, 0.0, read.get(i)) for i, p in enumerate(net)]
+    heads = head_answers(landmarks, {i: crops[i] for i in read}, whole, net, read)
+    return [fused_orientation(p, float(whole[i][3]), None, 0.0, read.get(i), head=heads.get(i)) for i, p in enumerate(net)]
+
+
+def head_answers(
+    landmarks: LandmarkPass | None,
+    image_of: dict[int, NDArray[np.uint8]],
+    boxes: NDArray[np.floating],
+    net: NDArray[np.floating],
+    read: dict[int, BodyLandmarks],
+    timings: dict[str, float] | None = None,
+) -> dict[int, tuple[NDArray[np.float64], float]]:
+    """The learned head's probabilities and weight for each person whose landmarks were read,
+    where the pass has a head; the milliseconds it took in ``timings["head"]``."""
+    if landmarks is None or landmarks.head is None or not read:
+        return {}
+    started = time.perf_counter()
+    answers = landmarks.head.probabilities(image_of, boxes, net, read)
+    if timings is not None:
+        timings["head"] = (time.perf_counter() - started) * 1000
+    weight = landmarks.head.card.weight
+    return {i: (p, weight) for i, p in answers.items()}

@@ -42,7 +42,7 @@ class OrientationOut(BaseModel):
         None, ge=0, le=1, description="how far landmark_deg can be trusted: the person's presence × the shoulders' visibility"
     )
     sources: list[Source] = Field(
-        description="what the probabilities weigh: the net (left out for people taller than it knows where landmarks answer), keypoints, landmarks"
+        description="what the probabilities weigh: the net (left out for people taller than it knows where landmarks answer), keypoints, landmarks, and the learned head (pooled in where landmarks were read)"
     )
 
 
