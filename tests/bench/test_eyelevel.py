@@ -12,6 +12,7 @@ from facing.bench.eyelevel import (
     SERVED_ROUTE,
     Models,
     Persons,
+    breakdown,
     classes_and_angles,
     classes_of_orientations,
     classes_of_thetas,
@@ -24,6 +25,7 @@ from facing.bench.eyelevel import (
     scores,
     served_notes,
     served_orientations,
+    training_dir,
 )
 from facing.bench.mediapipe_peer import joints_theta
 from facing.bench.render import eyelevel_conclusions
@@ -181,3 +183,20 @@ def test_the_worst_sources_are_those_of_ten_people_or_more_lowest_first() -> Non
     persons = Persons(sources, np.zeros((len(sources), 4)), np.zeros(len(sources)), label, np.ones(len(sources), dtype=bool), sources)
     predicted = np.where(np.arange(len(sources)) < 5, 1, 0)  # half of a's wrong, all of b's and c's right
     assert worst_sources(persons, predicted) == [{"source": "a", "persons": 10, "top-1": 0.5}, {"source": "b", "persons": 12, "top-1": 1.0}]
+
+
+def test_the_breakdown_counts_each_group_and_scores_each_route_in_it() -> None:
+    persons = load_persons(training_dir()).subset(np.arange(60))
+
+    def answering(classes: np.ndarray) -> list[Orientation]:
+        return [Orientation(int(k), 45.0 * int(k), 45.0 * int(k), tuple(float(j == k) for j in range(8))) for k in classes]
+
+    right = answering(persons.label)
+    wrong_on_class_0 = answering(np.where(persons.label == 0, 4, persons.label))
+    rows = {r["group"]: r for r in breakdown(persons, {"a": right, "b": wrong_on_class_0})}
+    assert rows["class 0 (0°)"]["persons"] == int((persons.label == 0).sum())
+    assert rows["class 0 (0°)"]["a top-1"] == 1.0 and rows["class 0 (0°)"]["b top-1"] == 0.0
+    heights = [r for name, r in rows.items() if name.startswith("height")]
+    sources = [r for name, r in rows.items() if name.startswith("source")]
+    assert sum(r["persons"] for r in heights) == sum(r["persons"] for r in sources) == 60
+    assert all(r["a top-1"] == 1.0 for r in heights)

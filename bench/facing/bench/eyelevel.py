@@ -28,7 +28,7 @@ import subprocess
 import tarfile
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -71,12 +71,14 @@ LABEL_PRECISION_DEG = 15.0  # the set's README: θ judged by eye to about 15°
 # The routes by id, each with its description; the first judged one is the route chosen for serving.
 NET_ROUTE, MOVENET_ROUTE, LANDMARKS_ROUTE, LANDMARKS_REFINED_ROUTE = "net", "movenet", "landmarks", "landmarks-refined"
 SERVED_ROUTE, SERVED_REFINED_ROUTE, WITH_KEYPOINTS_ROUTE = "served", "served-refined", "served-keypoints"
+LANDED_ROUTE = "served-without-head"
 ROUTES: dict[str, str] = {
     NET_ROUTE: "the bundled net alone (crops of the boxes, one batch per image)",
     MOVENET_ROUTE: "MoveNet keypoints alone (each person's own crop, as --detectors.movenet.refine-people)",
     LANDMARKS_ROUTE: "3D landmarks alone (bundled BlazePose full, ONNX; shoulder-line θ of the world landmarks)",
     LANDMARKS_REFINED_ROUTE: "3D landmarks alone, refined (two passes, --landmarks.refine)",
-    SERVED_ROUTE: "fused, as served: net + 3D landmarks (analyse_frame on the boxes, landmarks for all, keypoints off)",
+    SERVED_ROUTE: "fused, as served: net + 3D landmarks (+ the learned head where bundled; analyse_frame on the boxes, landmarks for all, keypoints off)",
+    LANDED_ROUTE: "the served route with the learned head left out (--landmarks.head false): the route before issue 37",
     SERVED_REFINED_ROUTE: "fused, as served: net + 3D landmarks, refined (analyse_frame, --landmarks.refine)",
     WITH_KEYPOINTS_ROUTE: f"fused, as served: net + 3D landmarks + refined MoveNet keypoints (analyse_frame, κ = {REFINED_KAPPA:g})",
 }
@@ -509,7 +511,37 @@ def bench_eyelevel(mediapipe_python: str | None, directory: Path | None = None) 
                     f" world landmarks → θ by {PEER_RULES[rule]})"
                 )
                 rows.append(row(peer_route(name, rule), from_thetas(thetas), peer.ms_per_person, description))
-    return {"eyelevel": rows, "eyelevel_notes": served_notes(persons, served)}
+    report: dict[str, Any] = {"eyelevel": rows, "eyelevel_notes": served_notes(persons, served)}
+    if models.head is not None:
+        landed, landed_ms = served_orientations(persons, images, Models.bundled(head=False))
+        rows.insert(
+            rows.index(next(r for r in rows if r["route"] == SERVED_ROUTE)) + 1, row(LANDED_ROUTE, from_orientations(landed), landed_ms)
+        )
+        report["eyelevel_breakdown"] = breakdown(persons, {SERVED_ROUTE: served, LANDED_ROUTE: landed})
+    return report
+
+
+# The people's heights in pixels that the breakdown groups by (the net knows people up to NET_MAX_HEIGHT_PX).
+HEIGHT_BINS_PX = (120, 240, 480)
+
+
+def breakdown(persons: Persons, routes: Mapping[str, Sequence[Orientation]]) -> list[dict[str, Any]]:
+    """Top-1 of each route by the label's class, by the person's height and by source: where a
+    change helps and where it hurts."""
+    right = {name: classes_of_orientations(o)[0] == persons.label for name, o in routes.items()}
+    heights = persons.box[:, 3]
+    edges = (0, *HEIGHT_BINS_PX, np.inf)
+    groups: list[tuple[str, NDArray[np.bool_]]] = [(f"class {k} ({45 * k}°)", persons.label == k) for k in range(NUM_CLASSES)]
+    groups += [
+        (f"height {lo:g}–{hi - 1:g} px" if np.isfinite(hi) else f"height ≥ {lo:g} px", (heights >= lo) & (heights < hi))
+        for lo, hi in zip(edges[:-1], edges[1:])
+    ]
+    groups += [(f"source {source}", np.array(persons.source) == source) for source in sorted(set(persons.source))]
+    return [
+        {"group": name, "persons": int(mask.sum()), **{f"{route} top-1": round(float(r[mask].mean()), 3) for route, r in right.items()}}
+        for name, mask in groups
+        if mask.any()
+    ]
 
 
 def bench_training_set(directory: Path | None = None) -> dict[str, Any]:

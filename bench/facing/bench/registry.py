@@ -120,7 +120,7 @@ BENCHMARKS: tuple[Benchmark, ...] = (
     ),
     Benchmark(
         "heads",
-        "issue 37's learned heads on the eye-level training set, leave one source out (a few minutes)",
+        "issue 37's learned heads and their pools with the route on the eye-level training set, leave one source out (about an hour)",
         lambda context: heads.bench_heads(),
         render.heads_section,
         full_run=False,

@@ -466,6 +466,18 @@ the landmarks and the fusion), plus MoveNet's where it weighs the keypoints in.{
 
 {table(eyelevel_targets(rows))}
 
+{eyelevel_breakdown(report)}"""
+
+
+def eyelevel_breakdown(report: Mapping[str, Any]) -> str:
+    rows = report.get("eyelevel_breakdown")
+    if not rows:
+        return ""
+    return f"""The served route beside itself without the learned head, top-1 by the label's class, the person's height
+and source (measured once, after the head was chosen on the training set):
+
+{table(rows)}
+
 """
 
 
