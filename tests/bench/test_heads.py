@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from facing.bench.heads import with_features_output
+from facing.bench.heads import chosen_route, head_of, with_features_output
 from facing.service.perception.bundled import BUNDLED_BLAZEPOSE
 from facing.service.perception.landmarks import LANDMARKS_OUTPUT, WORLD_OUTPUT, BodyLandmarker
 
@@ -19,3 +19,21 @@ def test_the_exposed_layer_feeds_both_outputs_and_leaves_them_as_they_were() -> 
     np.testing.assert_allclose(landmarks, expected_landmarks, atol=1e-4)
     np.testing.assert_allclose(world, expected_world, atol=1e-4)
     assert features.size == 1152 and np.all(features >= 0) and np.all(features <= 6)  # a ReLU6 layer
+
+
+def scored(route: str, top1: float, within_one: float) -> dict[str, object]:
+    return {"route": route, "top-1 (all)": top1, "within one class (all)": within_one}
+
+
+def test_the_rule_takes_top_1_then_within_one_then_the_cheaper_and_must_beat_the_landed_route() -> None:
+    served = scored("served", 0.576, 0.846)
+    assert chosen_route([served, scored("H1", 0.597, 0.843), scored("H2", 0.590, 0.90)]) == "H1"  # 0.7 points: top-1 decides
+    assert chosen_route([served, scored("H1", 0.597, 0.843), scored("H2", 0.594, 0.90)]) == "H2"  # within half a point
+    assert chosen_route([served, scored("H2", 0.60, 0.85), scored("served×H1 0.5", 0.60, 0.85)]) == "served×H1 0.5"  # cheaper
+    assert chosen_route([served, scored("H3", 0.578, 0.840)]) is None  # within half a point of it, and worse within one
+    assert chosen_route([served, scored("H3", 0.579, 0.850)]) == "H3"
+    assert chosen_route([served, scored("H1", 0.576, 0.846)]) is None  # as good is not better
+
+
+def test_a_pool_costs_its_head() -> None:
+    assert head_of("served×H2 0.25") == "H2" and head_of("H3") == "H3"

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -144,6 +145,7 @@ def bench_heads(directory: Path | None = None) -> dict[str, Any]:
         "fold_workers": workers,
         "h3_features": appearance.shape[1],
     }
+    notes["chosen"] = chosen_route(rows)
     return {"heads": rows, "heads_notes": notes}
 
 
@@ -153,3 +155,42 @@ def pool_route(head: str, weight: float) -> str:
 
 def pool_description(head: str, weight: float) -> str:
     return f"the served probabilities and {head}'s pooled log-linearly, {head} weighing {weight:g}"
+
+
+# docs/variants.md's cost order: H1 reuses what the route computes, H3 its landmark pass, H2 adds a CNN.
+COST_ORDER = (H1_ROUTE, H3_ROUTE, H2_ROUTE)
+TIE_POINTS = 0.005  # within half a point of top-1, the better within-one-class wins
+
+
+def head_of(route: str) -> str:
+    """The head a row is made of: its own name, or the one a pool (``served×H w``) weighs."""
+    return route.split("×")[1].split()[0] if "×" in route else route
+
+
+def better(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
+    """Whether row ``a`` wins over ``b`` by the declared rule: more top-1, or within half a point
+    of it the better within-one-class, or as good on both the cheaper."""
+    top_a, top_b = a["top-1 (all)"], b["top-1 (all)"]
+    if abs(top_a - top_b) > TIE_POINTS:
+        return bool(top_a > top_b)
+    near_a, near_b = a["within one class (all)"], b["within one class (all)"]
+    if near_a != near_b:
+        return bool(near_a > near_b)
+    if SERVED_ROUTE in (a["route"], b["route"]):
+        return a["route"] == SERVED_ROUTE  # as good as the landed route is not better: it costs nothing more
+    return COST_ORDER.index(head_of(a["route"])) < COST_ORDER.index(head_of(b["route"]))
+
+
+def chosen_route(rows: Sequence[Mapping[str, Any]]) -> str | None:
+    """The head or pool the declared rule serves, or None where none beats the landed route."""
+    candidates = [r for r in rows if r["route"] != SERVED_ROUTE]
+    if not candidates:
+        return None
+    best = candidates[0]
+    for r in candidates[1:]:
+        if better(r, best):
+            best = r
+    served = next((r for r in rows if r["route"] == SERVED_ROUTE), None)
+    if served is not None and not better(best, served):
+        return None
+    return str(best["route"])

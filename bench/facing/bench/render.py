@@ -831,7 +831,15 @@ The served route is fitted on none of them, so its row is its plain figure. The 
 
 {table(rows)}
 
-"""
+{head_choice(notes)}"""
+
+
+def head_choice(notes: Mapping[str, Any]) -> str:
+    if "chosen" not in notes:
+        return ""
+    if notes["chosen"] is None:
+        return "By the declared rule (`heads.chosen_route`) no head or pool beats the served route: none is served.\n\n"
+    return f"By the declared rule (`heads.chosen_route`: top-1, within half a point the better within-one, then the cheaper; and it must beat the served route so) the one to serve is **{notes['chosen']}**.\n\n"
 
 
 Section = Callable[[Mapping[str, Any]], str]
