@@ -177,7 +177,7 @@ def better(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
     if near_a != near_b:
         return bool(near_a > near_b)
     if SERVED_ROUTE in (a["route"], b["route"]):
-        return a["route"] == SERVED_ROUTE  # as good as the landed route is not better: it costs nothing more
+        return bool(a["route"] == SERVED_ROUTE)  # as good as the landed route is not better: it costs nothing more
     return COST_ORDER.index(head_of(a["route"])) < COST_ORDER.index(head_of(b["route"]))
 
 
