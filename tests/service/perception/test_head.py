@@ -13,15 +13,16 @@ import numpy as np
 import onnx
 import pytest
 
+from facing.bench.eyelevel import load_images, load_persons, training_dir
 from facing.core.classifier import OrientationClassifier
 from facing.core.crop import cut_crops
 from facing.core.geometry import CameraModel
 from facing.core.head_inputs import FEATURES
-from facing.core.orientation import pooled_probabilities
+from facing.core.orientation import angle_from_probabilities, circular_difference_deg, pooled_probabilities
 from facing.model.head import HeadInputs, HeadTraining, export_head_onnx, head_probabilities, train_head
 from facing.service.config.settings import load_settings
 from facing.service.frames.networks import detector_for
-from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_MODEL
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_HEAD, BUNDLED_MODEL
 from facing.service.perception.head import HEAD_METADATA_KEY, OrientationHead
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, analyse_crops, analyse_frame, tallest
@@ -115,3 +116,33 @@ def test_a_camera_that_looks_down_on_people_leaves_the_head_out(
     for camera, headed in ((pets_camera, False), (eye_level, True), (None, True)):
         analysis = analyse_frame(image, classifier, detector, KnownBoxes(boxes), 0.0, LandmarkPass(landmarker, people=3, head=head), camera)
         assert all(("head" in p.orientation.sources) == headed for p in analysis.persons), camera
+
+
+def test_the_bundled_head_reads_real_people_in_a_mirror_as_the_mirrored_class(
+    route: tuple[OrientationClassifier, BodyLandmarker, np.ndarray, np.ndarray],
+) -> None:
+    # Real people of the training set, each read straight and in the image flipped left–right: the
+    # head learnt with half of each batch mirrored, so the mirror image must mostly read as the
+    # mirrored class (k ↔ (8 − k) mod 8, orientation.md), and its θ as 360° − θ.
+    classifier, landmarker, _, _ = route
+    head = OrientationHead.load(BUNDLED_HEAD)
+    persons = load_persons(training_dir())
+    chosen = np.flatnonzero(persons.box[:, 3] >= 150)[::12][:40]
+    agree, gaps = 0, []
+    for i in chosen:
+        image = load_images(training_dir(), [persons.image[i]])[persons.image[i]]
+        box = persons.box[i]
+        flipped = np.ascontiguousarray(image[:, ::-1])
+        flipped_box = np.array([image.shape[1] - box[0] - box[2], box[1], box[2], box[3]])
+        answers = []
+        for frame, b in ((image, box), (flipped, flipped_box)):
+            boxes = b[None].astype(np.float64)
+            net = classifier.classify(cut_crops(frame, boxes, classifier.config))
+            read = {0: landmarker.landmarks(frame, boxes[0])}
+            answers.append(head.probabilities({0: frame}, boxes, net, read)[0])
+        straight, mirrored = answers
+        assert straight.sum() == pytest.approx(1.0, abs=1e-5) and mirrored.sum() == pytest.approx(1.0, abs=1e-5)
+        agree += int(np.argmax(mirrored)) == (8 - int(np.argmax(straight))) % 8
+        gaps.append(abs(float(circular_difference_deg(angle_from_probabilities(mirrored), 360.0 - angle_from_probabilities(straight)))))
+    assert agree / len(chosen) >= 0.7, f"{agree} of {len(chosen)} read as the mirrored class"
+    assert float(np.median(gaps)) < 25.0

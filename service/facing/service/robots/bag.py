@@ -38,7 +38,7 @@ from tqdm import tqdm
 
 from facing.core.errors import FacingError, validation_message
 from facing.core.geometry import LEVEL_FROM_OPTICAL, CameraModel, camera_rotation
-from facing.service.config.settings import SETTINGS_ERRORS, FoxgloveSettings, load_settings, settings_problem
+from facing.service.config.settings import FoxgloveSettings, load_settings
 from facing.service.foxglove.view import FoxgloveView
 from facing.service.frames.networks import Networks
 from facing.service.frames.stream import StreamChange, StreamFrames
@@ -58,6 +58,7 @@ from facing.service.robots.bag_frames import (
 from facing.service.robots.bag_output import OutputBag, refuse_taken
 from facing.service.robots.interfaces import CAMERA_INFO, TF_MESSAGE
 from facing.service.robots.qos import SENSOR_DATA
+from facing.service.robots.refusals import REFUSED, refuse
 from facing.service.robots.situation import Fallbacks, Odometry, Situation, add_situation_flags, add_transforms, fallbacks_of, names_of
 from facing.service.robots.transforms import TransformBuffer
 
@@ -254,12 +255,8 @@ def main(argv: list[str] | None = None) -> int:
                 names=names_of(args),
                 odom_topic=args.odom_topic,
             )
-    except SETTINGS_ERRORS as exc:
-        print(f"facing bag: bad settings: {settings_problem(exc)}", file=sys.stderr)
-        return 2
-    except (FacingError, OSError) as exc:
-        print(f"facing bag: {exc}", file=sys.stderr)
-        return 2
+    except REFUSED as exc:
+        return refuse("bag", exc)
     except KeyboardInterrupt as exc:
         print(f"facing bag: interrupted: {exc}" if str(exc) else "facing bag: interrupted", file=sys.stderr)
         return 130

@@ -35,13 +35,14 @@ from typing import Any
 import numpy as np
 
 from facing.core.errors import FacingError
-from facing.service.config.settings import SETTINGS_ERRORS, load_settings, settings_problem
+from facing.service.config.settings import load_settings
 from facing.service.frames.networks import Networks
 from facing.service.frames.stream import FrameAnswer, StreamChange, StreamFrames
 from facing.service.robots.answers import TOPICS, FrameNames, frame_messages
 from facing.service.robots.bag_frames import Intrinsics, camera_info_beside, decode_message, intrinsics_of
 from facing.service.robots.interfaces import CAMERA_INFO, COMPRESSED, IMAGE, ODOMETRY, TF_MESSAGE, Stamp, dds_type, to_dds
 from facing.service.robots.qos import LATCHED_READER, RELIABLE, SENSOR_DATA, Profile
+from facing.service.robots.refusals import REFUSED, refuse
 from facing.service.robots.situation import Fallbacks, Odometry, Situation, add_situation_flags, add_transforms, fallbacks_of, names_of
 from facing.service.robots.transforms import TransformBuffer
 
@@ -270,12 +271,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         settings = load_settings([])
         node = FacingNode(Networks.load(settings), settings.stream.budget_ms, options)
-    except SETTINGS_ERRORS as exc:
-        print(f"facing ros2: bad settings: {settings_problem(exc)}", file=sys.stderr)
-        return 2
-    except (FacingError, OSError) as exc:
-        print(f"facing ros2: {exc}", file=sys.stderr)
-        return 2
+    except REFUSED as exc:
+        return refuse("ros2", exc)
     log.info("ready")
     counts = node.run(stop)
     log.info("stopped: %s", counts.line())
