@@ -13,7 +13,6 @@ from typing import Any, TypeVar
 from pydantic import BaseModel, ValidationError
 
 from facing.core import errors
-from facing.service.serving.http.errors import body_error
 
 Model = TypeVar("Model", bound=BaseModel)
 
@@ -29,7 +28,7 @@ def validated_json(model: type[Model], body: bytes) -> Model:
         invalid = next((p for p in problems if p["type"] == "json_invalid"), None)
         if invalid is not None:
             raise errors.InvalidRequest(f"the body is not JSON: {invalid.get('ctx', {}).get('error', invalid['msg'])}") from None
-        raise body_error([{**p, "loc": ("body", *p["loc"])} for p in problems]) from None
+        raise errors.InvalidRequest(errors.validation_message(problems)) from None
 
 
 SCHEMA_REF = "#/components/schemas/{model}"
