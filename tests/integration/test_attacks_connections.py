@@ -19,6 +19,7 @@ from facing.bench.memory import rss_mib
 from facing.bench.probe import healthz_ms
 from tests.frames import encode, frame_rgb
 from tests.integration.conftest import start_server, stop, wait_ready
+from tests.metrics import served_metric, wait_for_metric
 from tests.service.perception.crafted import jpeg_claiming, jpeg_with_repeated_scans, png_of_zeros
 
 pytestmark = pytest.mark.slow
@@ -195,25 +196,11 @@ def test_crops_are_bounded_together_by_what_one_frame_may_cost(server: tuple[str
     assert healthz_s(url) < HEALTH_BOUND_S
 
 
-def metric(url: str, name: str, labels: str) -> float:
-    text = httpx.get(f"{url}/metrics", timeout=10).text
-    series = f"{name}{{{labels}}} " if labels else f"{name} "
-    line = next((line for line in text.splitlines() if line.startswith(series)), None)
-    return 0.0 if line is None else float(line.rsplit(" ", 1)[1])
-
-
-def wait_for_metric(url: str, name: str, value: float, timeout_s: float = 30) -> None:
-    deadline = time.monotonic() + timeout_s
-    while metric(url, name, "") != value:
-        assert time.monotonic() < deadline, f"{name} never reached {value}"
-        time.sleep(0.02)
-
-
 def test_a_request_whose_client_has_gone_is_abandoned_before_its_analysis(server: tuple[str, int]) -> None:
     url, _ = server
-    analysed = ("facing_stage_seconds_count", 'stage="total"')
-    abandoned = ("facing_requests_total", 'route="/v1/frames",status="400"')
-    before_analysed, before_abandoned = metric(url, *analysed), metric(url, *abandoned)
+    analysed: dict[str, str] = {"name": "facing_stage_seconds_count", "stage": "total"}
+    abandoned: dict[str, str] = {"name": "facing_requests_total", "route": "/v1/frames", "status": "400"}
+    before_analysed, before_abandoned = served_metric(url, **analysed), served_metric(url, **abandoned)
     frame = frame_rgb()
     height, width = frame.shape[:2]
     # Seconds of analysis, the landmarks read for every box: the one frame slot held meanwhile.
@@ -237,14 +224,14 @@ def test_a_request_whose_client_has_gone_is_abandoned_before_its_analysis(server
         head = f"POST /v1/frames HTTP/1.1\r\nHost: facing\r\nContent-Type: image/jpeg\r\nContent-Length: {len(body)}\r\n\r\n"
         gone.sendall(head.encode() + body)
         wait_for_metric(url, "facing_frame_slots_waiting", 1)
-        assert metric(url, "facing_frame_slots_in_use", "") == 1  # still the holder's: seconds of analysis
+        assert served_metric(url, "facing_frame_slots_in_use") == 1  # still the holder's: seconds of analysis
     thread.join(timeout=120)
     assert holder == [200]
     deadline = time.monotonic() + 10
-    while metric(url, *abandoned) == before_abandoned and time.monotonic() < deadline:
+    while served_metric(url, **abandoned) == before_abandoned and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert metric(url, *abandoned) == before_abandoned + 1  # answered 400 to nobody, and logged
-    assert metric(url, *analysed) == before_analysed + 1  # the holder's frame only
+    assert served_metric(url, **abandoned) == before_abandoned + 1  # answered 400 to nobody, and logged
+    assert served_metric(url, **analysed) == before_analysed + 1  # the holder's frame only
 
 
 def test_a_kept_alive_connection_whose_next_headers_stall_is_closed(server: tuple[str, int]) -> None:

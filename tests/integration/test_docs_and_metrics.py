@@ -11,6 +11,7 @@ import pytest
 from websockets.sync.client import connect
 
 from tests.frames import encode, frame_rgb
+from tests.metrics import metric
 
 pytestmark = pytest.mark.slow
 
@@ -24,12 +25,6 @@ def test_the_docs_page_loads_its_assets_from_this_server(http: httpx.Client) -> 
         asset = http.get(source)
         assert asset.status_code == 200 and len(asset.content) > 1000, source
     assert "'/openapi.json'" in page.text or '"/openapi.json"' in page.text
-
-
-def metric(text: str, name: str, **labels: str) -> float:
-    wanted = ",".join(f'{k}="{v}"' for k, v in labels.items())
-    match = re.search(rf"^{name}{{{re.escape(wanted)}}} (\S+)$" if labels else rf"^{name} (\S+)$", text, re.MULTILINE)
-    return float(match.group(1)) if match else 0.0
 
 
 def test_metrics_name_every_route_and_count_the_persons_of_streams(http: httpx.Client, server_url: str) -> None:
