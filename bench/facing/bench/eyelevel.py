@@ -154,6 +154,22 @@ def load_persons(directory: Path) -> Persons:
     return persons
 
 
+def load_sets(directories: Sequence[Path]) -> tuple[Persons, dict[str, NDArray[np.uint8]]]:
+    """Any number of sets in this format (``labels.csv`` and ``images/``) as one: each person's image
+    named by its path, so that two sets' same-named images stay apart; each source by its set's own name."""
+    parts = [(load_persons(d), d) for d in directories]
+    persons = Persons(
+        tuple(str(d / "images" / name) for p, d in parts for name in p.image),
+        np.concatenate([p.box for p, _ in parts]).reshape(-1, 4),
+        np.concatenate([p.theta_deg for p, _ in parts]),
+        np.concatenate([p.label for p, _ in parts]),
+        np.concatenate([p.sure for p, _ in parts]),
+        tuple(source or d.name for p, d in parts for source in (p.source or ("",) * len(p))),
+    )
+    images = {str(d / "images" / k): v for p, d in parts for k, v in load_images(d, p.image).items()}
+    return persons, images
+
+
 def load_images(directory: Path, names: Sequence[str]) -> dict[str, NDArray[np.uint8]]:
     """Each named image once, RGB."""
     images: dict[str, NDArray[np.uint8]] = {}

@@ -17,15 +17,17 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import re
 import time
 from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from facing.bench.eyelevel import Models, load_images, load_persons, training_dir
+from facing.bench.eyelevel import Models, load_sets, training_dir
 from facing.bench.heads import DESCRIPTIONS, H1_ROUTE, H2_ROUTE, H3_ROUTE, appearance_crops, pool_route, training_features
 from facing.core.head_inputs import FEATURES
 from facing.model.head import HeadInputs, HeadTraining, export_head_onnx, head_probabilities, train_head
@@ -35,7 +37,8 @@ from facing.service.perception.head import HEAD_METADATA_KEY, OrientationHead
 # The choice docs/variants.md records (2026-12-24, issue 37): the variant and its pool weight.
 CHOSEN_VARIANT, CHOSEN_WEIGHT = H1_ROUTE, 0.25
 SERVABLE = (H1_ROUTE, H2_ROUTE)  # H3 reads a layer of the landmark model the service does not expose
-BENCHMARKS = Path(__file__).resolve().parents[3] / "docs" / "benchmarks.json"
+REPO = Path(__file__).resolve().parents[3]
+BENCHMARKS = REPO / "docs" / "benchmarks.json"
 PARITY_TOLERANCE = 1e-4
 
 
@@ -97,6 +100,7 @@ def card_text(
     counts: Counter[str],
     rows: list[dict[str, Any]],
     parity: float,
+    sets: Sequence[Path] = (),
 ) -> str:
     table = ""
     if rows:
@@ -121,7 +125,8 @@ route's own (the net, the landmarks) log-linearly, the head weighing **{weight:g
 landmarks are read (`sources` then ends in `"head"`; `--landmarks.head false` leaves it out).
 
 ## Data
-`../shared/data/eyelevel-train`: {persons} real people seen near eye level in images and video frames from
+Trained on {", ".join(f"`{os.path.relpath(d, REPO)}`" for d in sets) or "`../shared/data/eyelevel-train`"}: {persons} people in all.
+`../shared/data/eyelevel-train` holds real people seen near eye level in images and video frames from
 {sources} public repositories, each with a box and a hand label of the torso's direction
 (`../shared/docs/orientation.md`), deduplicated against the dev set and the independent sets. Two labellers
 agree on the class for 78 % of the people and within one class for 94 % (the set's README), so top-1 near
@@ -154,15 +159,15 @@ probabilities on all {persons} training people within {parity:.1e} (tolerance {P
 """
 
 
-def fit(variant: str, weight: float, out: Path, directory: Path | None = None) -> Path:
-    """Train ``variant`` on the whole set, export it into ``out`` with its card; the ONNX file's path."""
+def fit(variant: str, weight: float, out: Path, directories: Sequence[Path] = ()) -> Path:
+    """Train ``variant`` on the whole of the sets (by default the eye-level training set), export it
+    into ``out`` with its card; the ONNX file's path."""
     if variant not in SERVABLE:
         raise SystemExit(f"variant {variant!r} cannot be served; choose one of {', '.join(SERVABLE)}")
     if not 0.0 < weight <= 1.0:
         raise SystemExit(f"--weight must be within (0, 1], got {weight}")
-    directory = directory or training_dir()
-    persons = load_persons(directory)
-    images = load_images(directory, persons.image)
+    directories = list(directories) or [training_dir()]
+    persons, images = load_sets(directories)
     print(f"features of {len(persons)} people from the bundled models…", flush=True)
     features = training_features(persons, images, Models.bundled(head=False))
     crops = appearance_crops(persons, images) if variant == H2_ROUTE else None
@@ -176,7 +181,7 @@ def fit(variant: str, weight: float, out: Path, directory: Path | None = None) -
         "appearance": crops is not None,
         "features": FEATURES,
         "training": dataclasses.asdict(training),
-        "data": f"../shared/data/eyelevel-train: {len(persons)} people, {len(set(persons.source))} sources",
+        "data": f"{', '.join(d.name for d in directories)}: {len(persons)} people, {len(set(persons.source))} sources",
     }
     export_head_onnx(net, path, {HEAD_METADATA_KEY: json.dumps(meta)})
     head = OrientationHead.load(path)
@@ -188,8 +193,9 @@ def fit(variant: str, weight: float, out: Path, directory: Path | None = None) -
     parity = float(np.abs(exported - expected).max())
     if parity > PARITY_TOLERANCE:
         raise SystemExit(f"the exported head differs from the trained one by {parity:.2e} (> {PARITY_TOLERANCE:g})")
+    counts = sum((licences(d) for d in directories if (d / "SOURCES.md").is_file()), Counter[str]())
     text = card_text(
-        variant, weight, training, len(persons), len(set(persons.source)), licences(directory), loso_rows(variant, weight), parity
+        variant, weight, training, len(persons), len(set(persons.source)), counts, loso_rows(variant, weight), parity, directories
     )
     (out / "HEAD.md").write_text(text, encoding="utf-8")
     print(f"wrote {path} and {out / 'HEAD.md'} (parity {parity:.1e})")
@@ -203,7 +209,13 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--weight", type=float, default=CHOSEN_WEIGHT, help="the head's weight in the pool with the route, (0, 1]")
     parser.add_argument("--out", type=Path, default=MODELS_DIR, help="where the ONNX file and HEAD.md go (default: the bundled models)")
-    parser.add_argument("--data", type=Path, default=None, help="the training set (default: ../shared/data/eyelevel-train)")
+    parser.add_argument(
+        "--data",
+        type=Path,
+        nargs="+",
+        default=[],
+        help="sets in the eye-level training set's format (labels.csv, images/), any number (default: ../shared/data/eyelevel-train)",
+    )
     args = parser.parse_args(argv)
     fit(args.variant, args.weight, args.out, args.data)
 
