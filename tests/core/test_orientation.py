@@ -162,3 +162,16 @@ def test_the_shoulder_line_gives_the_torso_theta(
 def test_coincident_shoulders_give_no_theta() -> None:
     assert o.shoulder_theta(shoulders_only((0.1, -0.5, 0.3), (0.1, -0.5, 0.3))) is None
     assert o.shoulder_theta(shoulders_only((0.0, -0.6, 0.0), (0.0, -0.4, 0.0))) is None  # one above the other: no ground-plane line
+
+
+def test_pooling_weighs_each_route_and_keeps_out_what_either_rules_out() -> None:
+    a = np.array([0.7, 0.2, 0.1, 0, 0, 0, 0, 0])
+    b = np.array([0.1, 0.8, 0.1, 0, 0, 0, 0, 0])
+    np.testing.assert_allclose(o.pooled_probabilities(a, b, 0.0), a / a.sum(), atol=1e-6)
+    np.testing.assert_allclose(o.pooled_probabilities(a, b, 1.0), b / b.sum(), atol=1e-6)
+    half = o.pooled_probabilities(a, b, 0.5)
+    assert half.sum() == pytest.approx(1.0) and np.argmax(half) == 1  # √(0.2·0.8) > √(0.7·0.1)
+    assert half[3:].max() < 1e-6
+    assert np.argmax(o.pooled_probabilities(a, b, 0.25)) == 0
+    with pytest.raises(ValueError, match="within 0…1"):
+        o.pooled_probabilities(a, b, 1.5)
