@@ -9,6 +9,7 @@ from facing.service.config.settings import (
     PRESETS,
     RENAMED,
     ROBOT_PRESET,
+    LandmarkSettings,
     Settings,
     env_name,
     environment,
@@ -16,7 +17,7 @@ from facing.service.config.settings import (
     settings_problem,
 )
 from facing.service.config.settings_doc import rows
-from facing.service.perception.bundled import BUNDLED_MODEL
+from facing.service.perception.bundled import BUNDLED_HEAD, BUNDLED_MODEL
 from facing.service.perception.detectors.hog import DETECTOR as HOG
 
 
@@ -167,3 +168,13 @@ def test_providers_are_named_comma_separated_or_as_json(monkeypatch: pytest.Monk
     monkeypatch.setenv("FACING_SERVER__PROVIDERS", "gpu")
     with pytest.raises(ValidationError, match="'tensorrt', 'cuda', 'openvino' or 'cpu'"):
         load_settings([])
+
+
+def test_the_head_is_on_exactly_where_one_is_bundled_and_on_without_one_is_refused() -> None:
+    defaults = load_settings([]).landmarks
+    assert defaults.head == BUNDLED_HEAD.is_file() and (defaults.head_path is not None) == BUNDLED_HEAD.is_file()
+    assert load_settings(["--landmarks.head", "false"]).landmarks.head is False
+    with pytest.raises(ValidationError, match="no head is bundled or given"):
+        LandmarkSettings(head=True, head_path=None)
+    with pytest.raises(ValidationError, match="head_path"):
+        load_settings(["--landmarks.head-path", "/no/such/head.onnx"])

@@ -197,6 +197,12 @@ class LandmarkSettings(BaseModel):
         description="how strongly the 2D keypoints' θ (detector 'movenet') is weighed into the net's probabilities; 0: not at all",
     )
 
+    @model_validator(mode="after")
+    def a_head_to_pool(self) -> LandmarkSettings:
+        if self.head and self.head_path is None:
+            raise ValueError("head is on but no head is bundled or given: set landmarks.head_path, or landmarks.head false")
+        return self
+
 
 class PlannerSettings(BaseModel):
     """Where people stand and where the robot should go: the camera, the robot, the maps."""

@@ -20,7 +20,7 @@ from facing.service.config.settings import LandmarkSettings, LimitSettings, Plan
 from facing.service.frames.perceiver import Perceiver
 from facing.service.perception.detectors.base import Detector
 from facing.service.perception.detectors.registry import DetectorSettings, build_detectors
-from facing.service.perception.head import OrientationHead
+from facing.service.perception.head import HeadCard, OrientationHead
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.perception.pipeline import KnownBoxes
 
@@ -80,12 +80,16 @@ class Networks:
         default = settings.detectors.default
         landmarker = BodyLandmarker.load(settings.landmarks.model_path, onnx) if settings.landmarks.people > 0 else None
         head = None
-        if landmarker is not None and settings.landmarks.head:
-            if settings.landmarks.head_path is None:
-                raise ValueError("landmarks.head is on but no head is bundled or given: set landmarks.head_path, or landmarks.head false")
+        if landmarker is not None and settings.landmarks.head and settings.landmarks.head_path is not None:
             head = OrientationHead.load(settings.landmarks.head_path, onnx)
         perceiver = Perceiver.configured(settings.landmarks, settings.planner.robot_radius_m, model, built[default], landmarker, head)
         return cls(model, built, default, perceiver)
+
+    @property
+    def head_card(self) -> HeadCard | None:
+        """What the learned head pooled into the route is, where one is."""
+        landmarks = self.perceiver.landmarks
+        return None if landmarks is None or landmarks.head is None else landmarks.head.card
 
     def runs_on(self) -> dict[str, str]:
         """Where each network runs: its ONNX Runtime execution provider (the detectors that are no

@@ -13,6 +13,7 @@ from facing.core.orientation import angle_to_class
 from facing.service.config.settings import Settings
 from facing.service.frames.perceiver import Perception, SeenPerson
 from facing.service.perception.detectors.movenet import KEYPOINT_NAMES
+from facing.service.perception.head import HeadCard
 from facing.service.perception.pipeline import Orientation, Source
 from facing.service.serving.plan_schemas import GoalOut, PoseOut
 from facing.service.tracking.tracking import TrackedPerson
@@ -196,6 +197,15 @@ class StatusOut(BaseModel):
     status: str
 
 
+class HeadOut(BaseModel):
+    """The learned orientation head pooled into the route (landmarks.head), from its ONNX metadata."""
+
+    path: str = Field(description="its ONNX file (landmarks.head_path)")
+    variant: str = Field(description="the declared variant it is (docs/variants.md)")
+    weight: float = Field(ge=0, le=1, description="its probabilities' weight in the log-linear pool with the route's")
+    appearance: bool = Field(description="whether it reads the person's crop besides the landmarks, the net and the box")
+
+
 class ServingOut(BaseModel):
     """What this server runs, beside the net: the settings a user most needs to see in force."""
 
@@ -212,9 +222,11 @@ class ServingOut(BaseModel):
             " 0 made the cores this process may use) and while another call runs, 'busy' (server.onnx_busy_threads)"
         )
     )
+    head: HeadOut | None = Field(None, description="the learned orientation head pooled into the route; null where none is")
 
     @classmethod
-    def of(cls, settings: Settings, detectors: Iterable[str], networks: dict[str, str]) -> ServingOut:
+    def of(cls, settings: Settings, detectors: Iterable[str], networks: dict[str, str], head: HeadCard | None = None) -> ServingOut:
+        path = settings.landmarks.head_path
         return cls(
             preset=settings.preset,
             detector=settings.detectors.default,
@@ -222,11 +234,16 @@ class ServingOut(BaseModel):
             landmark_people=settings.landmarks.people,
             networks=networks,
             onnx_threads={"alone": intra_op_threads(settings.server.onnx()), "busy": busy_intra_op_threads(settings.server.onnx())},
+            head=None
+            if head is None or path is None
+            else HeadOut(path=str(path), variant=head.variant, weight=head.weight, appearance=head.appearance),
         )
 
     def describe(self) -> str:
         """One line for the log."""
         landmarks = f"3D landmarks for the {self.landmark_people} tallest" if self.landmark_people else "no landmark pass"
+        if self.head is not None:
+            landmarks += f" with the learned head {self.head.variant} (weight {self.head.weight:g})"
         where = ", ".join(f"{name} on {provider}" for name, provider in self.networks.items())
         return (
             f"preset {self.preset or '(none)'}, detector {self.detector} (of {', '.join(self.detectors)}), {landmarks}; {where};"

@@ -87,7 +87,7 @@ def create_app(
         networks = runtime.networks.runs_on()
         for network, provider in networks.items():
             metrics.networks.labels(network=network, provider=provider).set(1)
-        log.info("serving with %s", ServingOut.of(settings, runtime.networks.detectors, networks).describe())
+        log.info("serving with %s", ServingOut.of(settings, runtime.networks.detectors, networks, runtime.networks.head_card).describe())
         log.info("memory bound at these settings: %.0f MiB (docs/limits.md)", memory_bound_mib(settings))
         try:
             yield

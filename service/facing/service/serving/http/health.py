@@ -29,7 +29,7 @@ async def readyz(runtime: RuntimeDep) -> StatusOut:
 @router.get("/v1/model", response_model=ModelOut, tags=["model"])
 async def model_info(runtime: RuntimeDep) -> ModelOut:
     """What is served: the preset, detector and landmark pass in force, and the net's configuration, data and val metrics (its ONNX metadata)."""
-    serving = ServingOut.of(runtime.settings, runtime.networks.detectors, runtime.networks.runs_on())
+    serving = ServingOut.of(runtime.settings, runtime.networks.detectors, runtime.networks.runs_on(), runtime.networks.head_card)
     return ModelOut(path=str(runtime.settings.server.model_path), serving=serving, **runtime.networks.classifier.describe())
 
 
