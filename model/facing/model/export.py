@@ -60,8 +60,12 @@ def export_onnx(net: torch.nn.Module, config: ModelConfig, path: Path, metadata:
         warnings.simplefilter("ignore", UserWarning)
         warnings.filterwarnings("ignore", message="Converting a tensor to a Python boolean")  # torch's TracerWarning
         _export_graph(wrapped, dummy, path)
+    write_metadata(path, {METADATA_KEY: config.to_json(), **metadata})
+
+
+def write_metadata(path: Path, entries: dict[str, str]) -> None:
+    """Replace the exported graph's metadata with ``entries``, name Facing its producer, and check it."""
     model = onnx.load(str(path))
-    entries = {METADATA_KEY: config.to_json(), **metadata}
     del model.metadata_props[:]
     for key, value in entries.items():
         prop = model.metadata_props.add()

@@ -20,12 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import onnx
 import torch
 from numpy.typing import NDArray
 from torch import nn
 
 from facing.core.head_inputs import CROP_HEIGHT, CROP_WIDTH, mirror_features
+from facing.model.export import write_metadata
 from facing.model.train import circular_targets
 
 
@@ -237,11 +237,4 @@ def export_head_onnx(net: HeadNet, path: Path, metadata: dict[str, str]) -> None
             opset_version=17,
             dynamo=False,
         )
-    model = onnx.load(str(path))
-    del model.metadata_props[:]
-    for key, value in metadata.items():
-        prop = model.metadata_props.add()
-        prop.key, prop.value = key, value
-    model.producer_name = "facing"
-    onnx.checker.check_model(model)
-    onnx.save(model, str(path))
+    write_metadata(path, metadata)
