@@ -35,7 +35,7 @@ from facing.service.perception.bundled import BUNDLED_HEAD, MODELS_DIR
 from facing.service.perception.head import HEAD_METADATA_KEY, OrientationHead
 
 # The choice docs/variants.md records (2026-12-24, issue 37): the variant and its pool weight.
-CHOSEN_VARIANT, CHOSEN_WEIGHT = H1_ROUTE, 0.25
+CHOSEN_VARIANT, CHOSEN_WEIGHT = H1_ROUTE, 0.5
 SERVABLE = (H1_ROUTE, H2_ROUTE)  # H3 reads a layer of the landmark model the service does not expose
 REPO = Path(__file__).resolve().parents[3]
 BENCHMARKS = REPO / "docs" / "benchmarks.json"

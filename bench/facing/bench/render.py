@@ -839,7 +839,7 @@ def head_choice(notes: Mapping[str, Any]) -> str:
         return ""
     if notes["chosen"] is None:
         return "By the declared rule (`heads.chosen_route`) no head or pool beats the served route: none is served.\n\n"
-    return f"By the declared rule (`heads.chosen_route`: top-1, within half a point the better within-one, then the cheaper; and it must beat the served route so) the one to serve is **{notes['chosen']}**.\n\n"
+    return f"By the declared rule (`heads.chosen_route`: top-1, within half a point the better within-one, then the cheaper; and it must beat the served route by the same comparison) the one to serve is **{notes['chosen']}**.\n\n"
 
 
 Section = Callable[[Mapping[str, Any]], str]
