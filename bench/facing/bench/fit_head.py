@@ -116,13 +116,16 @@ def card_text(
             ["| " + " | ".join(keys) + " |", "| " + " | ".join("---" for _ in keys) + " |"]
             + ["| " + " | ".join(str(r[k]) for k in keys) + " |" for r in rows]
         )
-    licence_lines = "\n".join(f"- {name}: {n} repositories" for name, n in counts.most_common())
+    licence_lines = "\n".join(f"- {name}: {n} {'repository' if n == 1 else 'repositories'}" for name, n in counts.most_common())
+    mirrored_crop = ", the crop flipped" if variant == H2_ROUTE else ""
     return f"""# The learned orientation head (`orientation-head.onnx`)
 
 Made by `facing train-head` (`python -m facing.bench.fit_head --variant {variant} --weight {weight:g}`) on
 {time.strftime("%Y-%m-%d")}. {DESCRIPTIONS[variant]}. The service pools its eight probabilities with the
 route's own (the net, the landmarks) log-linearly, the head weighing **{weight:g}**, for every person whose
-landmarks are read (`sources` then ends in `"head"`; `--landmarks.head false` leaves it out).
+landmarks are read, at eye level (`sources` then ends in `"head"`; `--landmarks.head false` leaves it out).
+With a camera model that looks down on people (2.5 m up or higher) it is left out: it was neither trained nor
+chosen on views from above.
 
 ## Data
 Trained on {", ".join(f"`{os.path.relpath(d, REPO)}`" for d in sets) or "`../shared/data/eyelevel-train`"}: {persons} people in all.
@@ -144,8 +147,8 @@ Inputs per person: the 3D landmarks (world and image within the box, visibility,
 eight probabilities and the box's height and aspect ({FEATURES} numbers){", and the box at 64 × 128 through the CNN" if variant == H2_ROUTE else ""}.
 Adam, learning rate {training.learning_rate:g}, {training.epochs} epochs, batch {training.batch}, weight decay
 {training.weight_decay:g}, soft circular targets (σ = {training.sigma_deg:g}°), {training.hidden} hidden units,
-seed {training.seed}; half of each batch mirrored (landmarks left↔right and x flipped, classes k ↔ (8 − k) mod 8,
-the crop flipped). Nothing was tuned on the dev set.
+seed {training.seed}; half of each batch mirrored (landmarks left↔right and x flipped, classes k ↔ (8 − k)
+mod 8{mirrored_crop}). Nothing was tuned on the dev set.
 
 ## How it was chosen
 By leave-one-source-out over the training set's {sources} sources (each head trained on the other sources and
