@@ -11,6 +11,8 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
+from facing.bench.fit_head import CHOSEN_VARIANT, CHOSEN_WEIGHT
+from facing.service.perception.bundled import BUNDLED_HEAD
 from facing.service.perception.pipeline import tallest
 from tests.frames import encode, frame_rgb, gt_boxes
 from tests.integration.conftest import running_server, start_server, stop, wait_ready
@@ -132,7 +134,7 @@ def test_the_paper_preset_is_said_in_the_log_and_in_v1_model_and_serves_the_net_
         body = httpx.post(f"{url}/v1/frames", content=encode(frame_rgb()), headers={"Content-Type": "image/jpeg"}, timeout=60).json()
     paper = PRESETS["paper"]
     assert serving["preset"] == "paper" and serving["detector"] == paper["detectors"]["default"] == "hog"
-    assert serving["landmark_people"] == paper["landmarks"]["people"] == 0
+    assert serving["landmark_people"] == paper["landmarks"]["people"] == 0 and serving["head"] is None
     assert f"serving with preset paper, detector hog (of {', '.join(serving['detectors'])}), no landmark pass" in log_path.read_text()
     assert body["persons"] and all(p["orientation"]["sources"] == ["net"] for p in body["persons"])
     assert "landmarks" not in body["timings_ms"]
@@ -141,3 +143,15 @@ def test_the_paper_preset_is_said_in_the_log_and_in_v1_model_and_serves_the_net_
 def test_a_server_says_its_detector_and_landmark_pass_in_v1_model(landmark_server: str) -> None:
     serving = httpx.get(f"{landmark_server}/v1/model", timeout=30).json()["serving"]
     assert serving["preset"] is None and serving["detector"] == "movenet" and serving["landmark_people"] == LANDMARK_PEOPLE
+    # The bundled head, as its metadata says and as facing train-head writes it (bench.fit_head's choice).
+    assert serving["head"] == {"path": str(BUNDLED_HEAD), "variant": CHOSEN_VARIANT, "weight": CHOSEN_WEIGHT, "appearance": False}
+
+
+def test_a_server_without_the_head_pools_none_in(tmp_path: Path) -> None:
+    log_path = tmp_path / "server.log"
+    with running_server(["--landmarks.head", "false"], log_path=log_path) as url:
+        serving = httpx.get(f"{url}/v1/model", timeout=30).json()["serving"]
+        body = httpx.post(f"{url}/v1/frames", content=encode(frame_rgb()), headers={"Content-Type": "image/jpeg"}, timeout=60).json()
+    assert serving["head"] is None and "with the learned head" not in log_path.read_text()
+    assert body["persons"] and all(p["orientation"]["sources"] == ["landmarks"] for p in body["persons"])
+    assert "head" not in body["timings_ms"]
