@@ -143,15 +143,16 @@ def test_the_paper_preset_is_said_in_the_log_and_in_v1_model_and_serves_the_net_
 def test_a_server_says_its_detector_and_landmark_pass_in_v1_model(landmark_server: str) -> None:
     serving = httpx.get(f"{landmark_server}/v1/model", timeout=30).json()["serving"]
     assert serving["preset"] is None and serving["detector"] == "movenet" and serving["landmark_people"] == LANDMARK_PEOPLE
-    # The bundled head, as its metadata says and as facing train-head writes it (bench.fit_head's choice).
-    assert serving["head"] == {"path": str(BUNDLED_HEAD), "variant": CHOSEN_VARIANT, "weight": CHOSEN_WEIGHT, "appearance": False}
+    assert serving["head"] is None  # off unless asked for (docs/training.md)
 
 
-def test_a_server_without_the_head_pools_none_in(tmp_path: Path) -> None:
+def test_a_server_asked_for_the_head_says_which_and_pools_it_into_everyone_read(tmp_path: Path) -> None:
     log_path = tmp_path / "server.log"
-    with running_server(["--landmarks.head", "false"], log_path=log_path) as url:
+    with running_server(["--landmarks.head", "true"], log_path=log_path) as url:
         serving = httpx.get(f"{url}/v1/model", timeout=30).json()["serving"]
         body = httpx.post(f"{url}/v1/frames", content=encode(frame_rgb()), headers={"Content-Type": "image/jpeg"}, timeout=60).json()
-    assert serving["head"] is None and "with the learned head" not in log_path.read_text()
-    assert body["persons"] and all(p["orientation"]["sources"] == ["landmarks"] for p in body["persons"])
-    assert "head" not in body["timings_ms"]
+    # The bundled head, as its metadata says and as facing train-head writes it (bench.fit_head's choice).
+    assert serving["head"] == {"path": str(BUNDLED_HEAD), "variant": CHOSEN_VARIANT, "weight": CHOSEN_WEIGHT, "appearance": False}
+    assert f"with the learned head {CHOSEN_VARIANT} (weight {CHOSEN_WEIGHT:g})" in log_path.read_text()
+    assert body["persons"] and all(p["orientation"]["sources"] == ["landmarks", "head"] for p in body["persons"])
+    assert body["timings_ms"]["head"] > 0

@@ -71,14 +71,14 @@ LABEL_PRECISION_DEG = 15.0  # the set's README: θ judged by eye to about 15°
 # The routes by id, each with its description; the first judged one is the route chosen for serving.
 NET_ROUTE, MOVENET_ROUTE, LANDMARKS_ROUTE, LANDMARKS_REFINED_ROUTE = "net", "movenet", "landmarks", "landmarks-refined"
 SERVED_ROUTE, SERVED_REFINED_ROUTE, WITH_KEYPOINTS_ROUTE = "served", "served-refined", "served-keypoints"
-LANDED_ROUTE = "served-without-head"
+HEAD_ROUTE = "served-with-head"
 ROUTES: dict[str, str] = {
     NET_ROUTE: "the bundled net alone (crops of the boxes, one batch per image)",
     MOVENET_ROUTE: "MoveNet keypoints alone (each person's own crop, as --detectors.movenet.refine-people)",
     LANDMARKS_ROUTE: "3D landmarks alone (bundled BlazePose full, ONNX; shoulder-line θ of the world landmarks)",
     LANDMARKS_REFINED_ROUTE: "3D landmarks alone, refined (two passes, --landmarks.refine)",
-    SERVED_ROUTE: "fused, as served: net + 3D landmarks (+ the learned head where bundled; analyse_frame on the boxes, landmarks for all, keypoints off)",
-    LANDED_ROUTE: "the served route with the learned head left out (--landmarks.head false): the route before issue 37",
+    SERVED_ROUTE: "fused, as served: net + 3D landmarks (analyse_frame on the boxes, landmarks for all, keypoints off)",
+    HEAD_ROUTE: "the served route with the learned head pooled in (--landmarks.head true; issue 37)",
     SERVED_REFINED_ROUTE: "fused, as served: net + 3D landmarks, refined (analyse_frame, --landmarks.refine)",
     WITH_KEYPOINTS_ROUTE: f"fused, as served: net + 3D landmarks + refined MoveNet keypoints (analyse_frame, κ = {REFINED_KAPPA:g})",
 }
@@ -310,11 +310,11 @@ class Models:
     classifier: OrientationClassifier
     detector: MoveNetDetector
     landmarker: BodyLandmarker
-    head: OrientationHead | None = None  # the learned head, pooled in as served where one is bundled
+    head: OrientationHead | None = None  # the learned head, pooled in where asked for (--landmarks.head)
 
     @classmethod
-    def bundled(cls, head: bool = True) -> Models:
-        """The bundled models; ``head`` False: the route without the learned head (what it is fitted over)."""
+    def bundled(cls, head: bool = False) -> Models:
+        """The bundled models as served by default; ``head``: with the bundled learned head pooled in."""
         return cls(
             OrientationClassifier.load(BUNDLED_MODEL),
             MoveNetDetector(BUNDLED_MOVENET),
@@ -528,12 +528,12 @@ def bench_eyelevel(mediapipe_python: str | None, directory: Path | None = None) 
                 )
                 rows.append(row(peer_route(name, rule), from_thetas(thetas), peer.ms_per_person, description))
     report: dict[str, Any] = {"eyelevel": rows, "eyelevel_notes": served_notes(persons, served)}
-    if models.head is not None:
-        landed, landed_ms = served_orientations(persons, images, Models.bundled(head=False))
+    if BUNDLED_HEAD.is_file():
+        headed, headed_ms = served_orientations(persons, images, Models.bundled(head=True))
         rows.insert(
-            rows.index(next(r for r in rows if r["route"] == SERVED_ROUTE)) + 1, row(LANDED_ROUTE, from_orientations(landed), landed_ms)
+            rows.index(next(r for r in rows if r["route"] == SERVED_ROUTE)) + 1, row(HEAD_ROUTE, from_orientations(headed), headed_ms)
         )
-        report["eyelevel_breakdown"] = breakdown(persons, {SERVED_ROUTE: served, LANDED_ROUTE: landed})
+        report["eyelevel_breakdown"] = breakdown(persons, {SERVED_ROUTE: served, HEAD_ROUTE: headed})
     return report
 
 
@@ -569,7 +569,7 @@ def bench_training_set(directory: Path | None = None) -> dict[str, Any]:
     directory = directory or training_dir()
     persons = load_persons(directory)
     images = load_images(directory, persons.image)
-    models = Models.bundled(head=False)
+    models = Models.bundled()
     probabilities, net_ms = net_probabilities(persons, images, models.classifier)
     landmarks, landmark_ms = landmark_readings(persons, images, models.landmarker)
     served, served_ms = served_orientations(persons, images, models)

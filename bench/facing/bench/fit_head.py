@@ -121,9 +121,10 @@ def card_text(
     return f"""# The learned orientation head (`orientation-head.onnx`)
 
 Made by `facing train-head` (`python -m facing.bench.fit_head --variant {variant} --weight {weight:g}`) on
-{time.strftime("%Y-%m-%d")}. {DESCRIPTIONS[variant]}. The service pools its eight probabilities with the
+{time.strftime("%Y-%m-%d")}. {DESCRIPTIONS[variant]}. With `--landmarks.head true` (off by default: `docs/training.md` says
+why) the service pools its eight probabilities with the
 route's own (the net, the landmarks) log-linearly, the head weighing **{weight:g}**, for every person whose
-landmarks are read, at eye level (`sources` then ends in `"head"`; `--landmarks.head false` leaves it out).
+landmarks are read, at eye level (`sources` then ends in `"head"`).
 With a camera model that looks down on people (2.5 m up or higher) it is left out: it was neither trained nor
 chosen on views from above.
 
@@ -172,7 +173,7 @@ def fit(variant: str, weight: float, out: Path, directories: Sequence[Path] = ()
     directories = list(directories) or [training_dir()]
     persons, images = load_sets(directories)
     print(f"features of {len(persons)} people from the bundled models…", flush=True)
-    features = training_features(persons, images, Models.bundled(head=False))
+    features = training_features(persons, images, Models.bundled())
     crops = appearance_crops(persons, images) if variant == H2_ROUTE else None
     training = HeadTraining()
     print(f"training {variant} ({training.epochs} epochs)…", flush=True)

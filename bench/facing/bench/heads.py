@@ -108,7 +108,7 @@ def bench_heads(directory: Path | None = None) -> dict[str, Any]:
     directory = directory or training_dir()
     persons = load_persons(directory)
     images = load_images(directory, persons.image)
-    models = Models.bundled(head=False)
+    models = Models.bundled()
     served, served_ms = served_orientations(persons, images, models)
     served_probabilities = np.array([o.probabilities for o in served], dtype=np.float64)
     features = training_features(persons, images, models)

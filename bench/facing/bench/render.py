@@ -473,8 +473,8 @@ def eyelevel_breakdown(report: Mapping[str, Any]) -> str:
     rows = report.get("eyelevel_breakdown")
     if not rows:
         return ""
-    return f"""The served route beside itself without the learned head, top-1 by the label's class, the person's height
-and source (measured once, after the head was chosen on the training set):
+    return f"""The served route beside itself with the learned head pooled in (`--landmarks.head true`), top-1 by the
+label's class, the person's height and source (the head measured once, after it was chosen on the training set):
 
 {table(rows)}
 

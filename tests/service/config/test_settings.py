@@ -170,10 +170,10 @@ def test_providers_are_named_comma_separated_or_as_json(monkeypatch: pytest.Monk
         load_settings([])
 
 
-def test_the_head_is_on_exactly_where_one_is_bundled_and_on_without_one_is_refused() -> None:
+def test_the_bundled_head_is_off_unless_asked_for_and_on_without_one_is_refused() -> None:
     defaults = load_settings([]).landmarks
-    assert defaults.head == BUNDLED_HEAD.is_file() and (defaults.head_path is not None) == BUNDLED_HEAD.is_file()
-    assert load_settings(["--landmarks.head", "false"]).landmarks.head is False
+    assert defaults.head is False and defaults.head_path == BUNDLED_HEAD  # docs/training.md says why it is off
+    assert load_settings(["--landmarks.head", "true"]).landmarks.head is True
     with pytest.raises(ValidationError, match="no head is bundled or given"):
         LandmarkSettings(head=True, head_path=None)
     with pytest.raises(ValidationError, match="head_path"):

@@ -177,10 +177,10 @@ class LandmarkSettings(BaseModel):
     )
     model_path: ExistingFile = Field(BUNDLED_BLAZEPOSE, description="BlazePose GHUM landmark ONNX model (scripts/convert_blazepose)")
     head: bool = Field(
-        BUNDLED_HEAD.is_file(),
+        False,
         description=(
-            "pool the learned orientation head (head_path) into the orientation of each person whose landmarks are read;"
-            " on where a head is bundled (docs/training.md)"
+            "pool the learned orientation head (head_path) into the orientation of each eye-level person whose landmarks are read;"
+            " off by default: chosen on the eye-level training set, it read the dev set 7.9 points lower (docs/training.md)"
         ),
     )
     head_path: ExistingFile | None = Field(
