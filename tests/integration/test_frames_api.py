@@ -194,6 +194,7 @@ def test_model_endpoint_describes_the_bundled_model(http: httpx.Client) -> None:
         "landmark_people": 32,
         "networks": serving["networks"],
         "onnx_threads": {"alone": usable_cores(), "busy": 1},  # a thread a core for a call alone (issue 27)
+        "head": None,  # the learned head is off unless asked for (docs/training.md)
     }
     assert {"hog", "centernet", "movenet"} <= set(serving["detectors"])
     # Where each network runs (issue 27): the CPU build here, OpenCV for the classical detectors.
