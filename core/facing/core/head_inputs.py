@@ -80,3 +80,9 @@ def appearance_crop(image: NDArray[np.uint8], box: Sequence[float]) -> NDArray[n
     cols = np.clip(np.arange(x0, x1), 0, image.shape[1] - 1)
     cut = image[rows[:, None], cols[None, :]]
     return np.asarray(cv2.resize(cut, (CROP_WIDTH, CROP_HEIGHT), interpolation=cv2.INTER_AREA), dtype=np.uint8)
+
+
+def crop_input(crops: NDArray[np.uint8]) -> NDArray[np.float32]:
+    """N crops (N × H × W × 3 RGB bytes) as the head's N × 3 × H × W input in 0…1, for the
+    trainer and the service alike."""
+    return np.ascontiguousarray(np.asarray(crops, dtype=np.float32).transpose(0, 3, 1, 2) / np.float32(255.0))

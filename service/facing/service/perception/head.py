@@ -19,7 +19,7 @@ import numpy as np
 import onnxruntime as ort
 from numpy.typing import NDArray
 
-from facing.core.head_inputs import CROP_HEIGHT, CROP_WIDTH, FEATURES, appearance_crop, head_features
+from facing.core.head_inputs import FEATURES, appearance_crop, crop_input, head_features
 from facing.core.onnx_sessions import OnnxOptions, open_session
 from facing.service.perception.landmarks import BodyLandmarks
 
@@ -73,10 +73,16 @@ class OrientationHead:
         features = np.stack(
             [head_features(read[i].world, read[i].image_xy, read[i].visibility, read[i].presence, net[i], boxes[i]) for i in people]
         )
-        feeds = {FEATURES_INPUT: features}
-        if self.card.appearance:
-            crops = np.stack([appearance_crop(image_of[i], boxes[i]) for i in people]).astype(np.float32) / 255.0
-            feeds[CROPS_INPUT] = np.ascontiguousarray(crops.transpose(0, 3, 1, 2))
-            assert feeds[CROPS_INPUT].shape[2:] == (CROP_HEIGHT, CROP_WIDTH)
-        out = np.asarray(self.session.run([PROBABILITIES_OUTPUT], feeds)[0], dtype=np.float64)
+        crops = np.stack([appearance_crop(image_of[i], boxes[i]) for i in people]) if self.card.appearance else None
+        out = self.run(features, crops)
         return {i: out[n] for n, i in enumerate(people)}
+
+    def run(self, features: NDArray[np.float32], crops: NDArray[np.uint8] | None = None) -> NDArray[np.float64]:
+        """The head on a batch of ``head_features`` rows (and, for a head that sees appearance, the
+        crops, ``appearance_crop``): N × 8 probabilities."""
+        feeds = {FEATURES_INPUT: np.asarray(features, dtype=np.float32)}
+        if self.card.appearance:
+            if crops is None:
+                raise ValueError(f"the head {self.card.variant} sees each person's crop; none was given")
+            feeds[CROPS_INPUT] = crop_input(crops)
+        return np.asarray(self.session.run([PROBABILITIES_OUTPUT], feeds)[0], dtype=np.float64)
