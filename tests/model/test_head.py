@@ -18,7 +18,14 @@ from facing.core.head_inputs import (
     mirror_features,
 )
 from facing.core.orientation import angle_to_class, shoulder_theta
-from facing.model.head import HeadInputs, HeadTraining, head_probabilities, leave_one_source_out, train_head
+from facing.model.head import (
+    HeadInputs,
+    HeadTraining,
+    head_probabilities,
+    leave_one_source_out,
+    train_head,
+    uniform_prior_weights,
+)
 
 
 def person(rng: np.random.Generator, theta_deg: float) -> np.ndarray:
@@ -71,6 +78,30 @@ def test_a_head_learns_the_shoulder_line_and_its_mirror() -> None:
     assert right.mean() > 0.8
     mirrored_right = np.argmax(head_probabilities(net, mirror_features(test)), axis=1) == angle_to_class((360.0 - test_theta) % 360.0)
     assert mirrored_right.mean() > 0.8
+
+
+def test_the_uniform_prior_weighs_every_class_and_its_mirror_the_same() -> None:
+    theta = np.concatenate([np.full(60, 0.0), np.full(20, 90.0), np.full(5, 135.0), np.full(15, 225.0)])
+    weights = uniform_prior_weights(theta)
+    classes = angle_to_class(theta)
+    assert np.isclose(weights.mean(), 1.0)
+    # 135° (class 3) and 225° (class 5) are each other's mirror: one share, one weight
+    assert np.isclose(weights[classes == 3][0], weights[classes == 5][0])
+    total = {k: weights[classes == k].sum() for k in (0, 2)}
+    assert np.isclose(total[2], 2 * total[0])  # class 2 weighs for itself and its mirror, class 6, which has none
+    assert weights[classes == 0][0] < weights[classes == 2][0]  # the commonest class weighs least
+
+
+def test_a_head_trained_with_the_uniform_prior_does_not_learn_the_sets_lean() -> None:
+    """Features that say nothing: the plain head answers the set's commonest class, H1w's does not."""
+    rng = np.random.default_rng(5)
+    theta = np.where(rng.uniform(size=400) < 0.7, 0.0, rng.choice([45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0], 400))
+    features = rng.normal(size=(400, FEATURES)).astype(np.float32)
+    test = rng.normal(size=(200, FEATURES)).astype(np.float32)
+    plain = head_probabilities(train_head(HeadInputs.of(features), theta, HeadTraining(epochs=15)), test).mean(axis=0)
+    uniform = head_probabilities(train_head(HeadInputs.of(features), theta, HeadTraining(epochs=15, uniform_prior=True)), test)
+    assert plain[0] > 0.4
+    assert uniform.mean(axis=0)[0] < 0.25
 
 
 def test_leave_one_source_out_never_trains_on_the_source_it_answers_for() -> None:

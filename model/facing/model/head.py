@@ -24,14 +24,15 @@ import torch
 from numpy.typing import NDArray
 from torch import nn
 
-from facing.core.head_inputs import CROP_HEIGHT, CROP_WIDTH, mirror_features
+from facing.core.head_inputs import CROP_HEIGHT, CROP_WIDTH, crop_input, mirror_features
+from facing.core.orientation import angle_to_class, mirror_class
 from facing.model.export import write_metadata
 from facing.model.train import circular_targets
 
 
 def crop_tensor(crops: NDArray[np.uint8]) -> torch.Tensor:
     """N × H × W × 3 RGB bytes as the head's N × 3 × H × W input in 0…1."""
-    return torch.from_numpy(np.ascontiguousarray(np.asarray(crops, dtype=np.float32).transpose(0, 3, 1, 2) / 255.0))
+    return torch.from_numpy(crop_input(crops))
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,20 @@ class HeadTraining:
     sigma_deg: float = 20.0
     hidden: int = 64
     seed: int = 0
+    uniform_prior: bool = False  # H1w: each person weighed by 1 / their class's share (mirror included)
+
+
+def uniform_prior_weights(theta_deg: NDArray[np.floating]) -> NDArray[np.float32]:
+    """Each person's weight that makes every class weigh the same in the loss, averaging to 1.
+
+    A class's share is taken with its mirror's (k and (8 − k) mod 8), as training sees each person
+    mirrored half the time: the weight is then the same whether or not a batch flips the person."""
+    classes = angle_to_class(theta_deg)
+    counts = np.bincount(classes, minlength=8).astype(np.float64)
+    seen = 0.5 * (counts + counts[mirror_class(np.arange(8))])
+    weights = 1.0 / seen[classes]
+    normalised: NDArray[np.float32] = (weights / weights.mean()).astype(np.float32)
+    return normalised
 
 
 def train_head(inputs: HeadInputs, theta_deg: NDArray[np.floating], training: HeadTraining = HeadTraining()) -> HeadNet:
@@ -121,6 +136,7 @@ def train_head(inputs: HeadInputs, theta_deg: NDArray[np.floating], training: He
     plain, mirrored = torch.from_numpy(inputs.features), torch.from_numpy(np.ascontiguousarray(inputs.mirrored))
     crops = None if inputs.crops is None else crop_tensor(inputs.crops)
     theta = torch.as_tensor(np.asarray(theta_deg, dtype=np.float32))
+    weights = torch.from_numpy(uniform_prior_weights(theta_deg)) if training.uniform_prior else torch.ones(len(theta))
     centres = torch.arange(8, dtype=torch.float32) * 45.0
     net.train()
     for _ in range(training.epochs):
@@ -133,7 +149,8 @@ def train_head(inputs: HeadInputs, theta_deg: NDArray[np.floating], training: He
             if crops is not None:
                 batch_crops = torch.where(flip[:, None, None, None], crops[index].flip(3), crops[index])
             targets = circular_targets(torch.where(flip, (360.0 - theta[index]) % 360.0, theta[index]), centres, training.sigma_deg)
-            loss = nn.functional.cross_entropy(net(features, batch_crops), targets)  # soft targets: their cross-entropy
+            # soft targets: their cross-entropy, each person's weighed
+            loss = (nn.functional.cross_entropy(net(features, batch_crops), targets, reduction="none") * weights[index]).mean()
             optimiser.zero_grad()
             torch.autograd.backward(loss)
             optimiser.step()
@@ -152,6 +169,11 @@ Train = Callable[[HeadInputs, NDArray[np.floating]], HeadNet]
 
 def train_default(inputs: HeadInputs, theta_deg: NDArray[np.floating]) -> HeadNet:
     return train_head(inputs, theta_deg, HeadTraining())
+
+
+def train_uniform_prior(inputs: HeadInputs, theta_deg: NDArray[np.floating]) -> HeadNet:
+    """H1w's training (docs/variants.md), module-level so that the folds' processes can run it."""
+    return train_head(inputs, theta_deg, HeadTraining(uniform_prior=True))
 
 
 # A worker process's copy of the set, sent once when it starts rather than with each fold.
