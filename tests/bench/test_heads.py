@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from facing.bench.heads import chosen_route, head_of, with_features_output
+from facing.bench.heads import BALANCED, chosen_route, head_of, with_features_output
 from facing.service.perception.bundled import BUNDLED_BLAZEPOSE
 from facing.service.perception.landmarks import LANDMARKS_OUTPUT, WORLD_OUTPUT, BodyLandmarker
 
@@ -37,3 +37,13 @@ def test_the_rule_takes_top_1_then_within_one_then_the_cheaper_and_must_beat_the
 
 def test_a_pool_costs_its_head() -> None:
     assert head_of("served×H2 0.25") == "H2" and head_of("H3") == "H3"
+
+
+def test_the_second_round_chooses_by_balanced_top_1() -> None:
+    def balanced(route: str, top1: float, balanced: float) -> dict[str, object]:
+        return {**scored(route, top1, 0.85), BALANCED: balanced}
+
+    rows = [balanced("served", 0.576, 0.528), balanced("served×H1w 0.25", 0.603, 0.548), balanced("served×H1w 0.5", 0.615, 0.544)]
+    assert chosen_route(rows) == "served×H1w 0.5"  # top-1 would take the larger weight
+    assert chosen_route(rows, BALANCED) == "served×H1w 0.25"
+    assert chosen_route([rows[0], balanced("H1w", 0.578, 0.496)], BALANCED) is None

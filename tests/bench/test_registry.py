@@ -39,7 +39,7 @@ def test_a_full_run_measures_what_it_always_has() -> None:
         "eyelevel_train",
     }
     assert {b.name for b in BENCHMARKS if b.full_run} == full
-    assert {b.name for b in BENCHMARKS if not b.full_run} == {"bag", "providers", "threads", "precision", "heads"}
+    assert {b.name for b in BENCHMARKS if not b.full_run} == {"bag", "providers", "threads", "precision", "heads", "heads_prior"}
 
 
 def test_the_shared_inputs_are_read_once_and_only_when_asked_for(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -1,6 +1,7 @@
 """Issue 37's learned heads on the eye-level training set, by leave-one-source-out (docs/variants.md).
 
     python -m facing.bench --only heads        # about an hour on 2 cores (H2's CNN, 99 times)
+    python -m facing.bench --only heads_prior  # the second round, H1w: a few minutes
 
 Each person's features come from the served models on its labelled box (``facing.model.head``); each
 variant is trained 99 times, once per source left out, and answers for the people of that source. The
@@ -12,6 +13,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -37,15 +39,17 @@ from facing.bench.eyelevel import (
 )
 from facing.core.head_inputs import appearance_crop, head_features, mirror_features
 from facing.core.orientation import pooled_probabilities
-from facing.model.head import HeadInputs, leave_one_source_out
+from facing.model.head import HeadInputs, leave_one_source_out, train_uniform_prior
 from facing.service.perception.bundled import BUNDLED_BLAZEPOSE
 from facing.service.perception.landmarks import LANDMARKS_OUTPUT, WORLD_OUTPUT, BodyLandmarker, region_from_box
+from facing.service.perception.pipeline import Orientation
 
-H1_ROUTE, H2_ROUTE, H3_ROUTE = "H1", "H2", "H3"
+H1_ROUTE, H2_ROUTE, H3_ROUTE, H1W_ROUTE = "H1", "H2", "H3", "H1w"
 DESCRIPTIONS = {
     H1_ROUTE: "H1: a perceptron over the landmarks (world, image, visibility, presence), the net's probabilities and the box",
     H2_ROUTE: "H2: H1's inputs and the box at 64 × 128 through a small CNN (16, 32, 64 channels, stride 2, pooled), trained with it",
     H3_ROUTE: "H3: H1's inputs and the landmark model's own features (the layer under its landmark and world outputs)",
+    H1W_ROUTE: "H1w: H1 trained with each person weighed by 1 / their class's share (a uniform class prior)",
 }
 # The pools of the served route's probabilities with a head's, declared with the heads (docs/variants.md).
 POOL_WEIGHTS = (0.25, 0.5, 0.75)
@@ -102,42 +106,72 @@ def appearance_crops(persons: Persons, images: dict[str, NDArray[np.uint8]]) -> 
     return np.stack([appearance_crop(images[n], b) for n, b in zip(persons.image, persons.box)])
 
 
+@dataclass(frozen=True)
+class TrainingSet:
+    """The training set's people, with the served route's answers and the heads' features on them."""
+
+    persons: Persons
+    images: dict[str, NDArray[np.uint8]]
+    served: list[Orientation]
+    served_ms: float
+    features: NDArray[np.float32]
+
+    @classmethod
+    def read(cls, directory: Path | None = None) -> TrainingSet:
+        directory = directory or training_dir()
+        persons = load_persons(directory)
+        images = load_images(directory, persons.image)
+        models = Models.bundled()
+        served, served_ms = served_orientations(persons, images, models)
+        return cls(persons, images, served, served_ms, training_features(persons, images, models))
+
+    @property
+    def served_probabilities(self) -> NDArray[np.float64]:
+        return np.array([o.probabilities for o in self.served], dtype=np.float64)
+
+    def scored(self, probabilities: NDArray[np.float64]) -> Any:
+        p = self.persons
+        return scores(*classes_and_angles(probabilities), p.label, p.theta_deg, p.sure)
+
+    def served_row(self) -> dict[str, Any]:
+        p = self.persons
+        return row(SERVED_ROUTE, scores(*classes_of_orientations(self.served), p.label, p.theta_deg, p.sure), self.served_ms)
+
+    def head_rows(self, route: str, probabilities: NDArray[np.float64]) -> list[dict[str, Any]]:
+        """A head's row and those of its declared pools with the served route."""
+        rows = [row(route, self.scored(probabilities), None, DESCRIPTIONS[route])]
+        for weight in POOL_WEIGHTS:
+            pooled = pooled_probabilities(self.served_probabilities, probabilities, weight)
+            rows.append(row(pool_route(route, weight), self.scored(pooled), None, pool_description(route, weight)))
+        return rows
+
+
+def fold_workers() -> int:
+    return max(1, min(2, os.cpu_count() or 1))
+
+
 def bench_heads(directory: Path | None = None) -> dict[str, Any]:
     """The landed route, each declared head and each declared pool of the two, scored on all the
     training set's people (every head's figure by leave-one-source-out)."""
-    directory = directory or training_dir()
-    persons = load_persons(directory)
-    images = load_images(directory, persons.image)
-    models = Models.bundled()
-    served, served_ms = served_orientations(persons, images, models)
-    served_probabilities = np.array([o.probabilities for o in served], dtype=np.float64)
-    features = training_features(persons, images, models)
-    appearance, appearance_mirrored = appearance_features(persons, images)
-    workers = max(1, min(2, os.cpu_count() or 1))
+    data = TrainingSet.read(directory)
+    persons, features = data.persons, data.features
+    appearance, appearance_mirrored = appearance_features(persons, data.images)
+    workers = fold_workers()
     inputs = {
         H1_ROUTE: HeadInputs.of(features),
-        H2_ROUTE: HeadInputs.of(features, appearance_crops(persons, images)),
+        H2_ROUTE: HeadInputs.of(features, appearance_crops(persons, data.images)),
         H3_ROUTE: HeadInputs(
             np.concatenate([features, appearance], axis=1),
             np.concatenate([mirror_features(features), appearance_mirrored], axis=1),
         ),
     }
-    heads: dict[str, NDArray[np.float64]] = {}
+    rows = [data.served_row()]
     seconds: dict[str, float] = {}
     for route, seen in inputs.items():
         started = time.perf_counter()
-        heads[route] = leave_one_source_out(seen, persons.theta_deg, persons.source, workers=workers)
+        probabilities = leave_one_source_out(seen, persons.theta_deg, persons.source, workers=workers)
         seconds[route] = round(time.perf_counter() - started, 1)
-
-    def scored(probabilities: NDArray[np.float64]) -> Any:
-        return scores(*classes_and_angles(probabilities), persons.label, persons.theta_deg, persons.sure)
-
-    rows = [row(SERVED_ROUTE, scores(*classes_of_orientations(served), persons.label, persons.theta_deg, persons.sure), served_ms)]
-    rows += [row(route, scored(heads[route]), None, DESCRIPTIONS[route]) for route in heads]
-    for route, probabilities in heads.items():
-        for weight in POOL_WEIGHTS:
-            pooled = pooled_probabilities(served_probabilities, probabilities, weight)
-            rows.append(row(pool_route(route, weight), scored(pooled), None, pool_description(route, weight)))
+        rows += data.head_rows(route, probabilities)
     notes = {
         "persons": len(persons),
         "sources": len(set(persons.source)),
@@ -149,6 +183,28 @@ def bench_heads(directory: Path | None = None) -> dict[str, Any]:
     return {"heads": rows, "heads_notes": notes}
 
 
+def bench_prior_heads(directory: Path | None = None) -> dict[str, Any]:
+    """The second round (docs/variants.md): H1w and its pools against the landed route, chosen by
+    balanced top-1, as the first round's head lost the dev set's front views to the training set's
+    prior (class 0 is 19 % of it and 51 % of the dev set)."""
+    data = TrainingSet.read(directory)
+    persons, workers = data.persons, fold_workers()
+    started = time.perf_counter()
+    probabilities = leave_one_source_out(
+        HeadInputs.of(data.features), persons.theta_deg, persons.source, train=train_uniform_prior, workers=workers
+    )
+    seconds = round(time.perf_counter() - started, 1)
+    rows = [data.served_row(), *data.head_rows(H1W_ROUTE, probabilities)]
+    notes = {
+        "persons": len(persons),
+        "sources": len(set(persons.source)),
+        "folds_s": seconds,
+        "fold_workers": workers,
+        "chosen": chosen_route(rows, BALANCED),
+    }
+    return {"heads_prior": rows, "heads_prior_notes": notes}
+
+
 def pool_route(head: str, weight: float) -> str:
     return f"served×{head} {weight:g}"
 
@@ -157,9 +213,10 @@ def pool_description(head: str, weight: float) -> str:
     return f"the served probabilities and {head}'s pooled log-linearly, {head} weighing {weight:g}"
 
 
-# docs/variants.md's cost order: H1 reuses what the route computes, H3 its landmark pass, H2 adds a CNN.
-COST_ORDER = (H1_ROUTE, H3_ROUTE, H2_ROUTE)
-TIE_POINTS = 0.005  # within half a point of top-1, the better within-one-class wins
+# docs/variants.md's cost order: H1 (and H1w) reuse what the route computes, H3 its landmark pass, H2 adds a CNN.
+COST_ORDER = (H1_ROUTE, H1W_ROUTE, H3_ROUTE, H2_ROUTE)
+TIE_POINTS = 0.005  # within half a point of the measure, the better within-one-class wins
+TOP1, BALANCED = "top-1 (all)", "balanced accuracy"  # the first round's measure, and the second's
 
 
 def head_of(route: str) -> str:
@@ -167,10 +224,11 @@ def head_of(route: str) -> str:
     return route.split("×")[1].split()[0] if "×" in route else route
 
 
-def better(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
-    """Whether row ``a`` wins over ``b`` by the declared rule: more top-1, or within half a point
-    of it the better within-one-class, or as good on both the cheaper."""
-    top_a, top_b = a["top-1 (all)"], b["top-1 (all)"]
+def better(a: Mapping[str, Any], b: Mapping[str, Any], measure: str = TOP1) -> bool:
+    """Whether row ``a`` wins over ``b`` by the declared rule: more of ``measure`` (top-1, or balanced
+    top-1 in the second round), or within half a point of it the better within-one-class, or as good
+    on both the cheaper."""
+    top_a, top_b = a[measure], b[measure]
     if abs(top_a - top_b) > TIE_POINTS:
         return bool(top_a > top_b)
     near_a, near_b = a["within one class (all)"], b["within one class (all)"]
@@ -181,16 +239,16 @@ def better(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
     return COST_ORDER.index(head_of(a["route"])) < COST_ORDER.index(head_of(b["route"]))
 
 
-def chosen_route(rows: Sequence[Mapping[str, Any]]) -> str | None:
+def chosen_route(rows: Sequence[Mapping[str, Any]], measure: str = TOP1) -> str | None:
     """The head or pool the declared rule serves, or None where none beats the landed route."""
     candidates = [r for r in rows if r["route"] != SERVED_ROUTE]
     if not candidates:
         return None
     best = candidates[0]
     for r in candidates[1:]:
-        if better(r, best):
+        if better(r, best, measure):
             best = r
     served = next((r for r in rows if r["route"] == SERVED_ROUTE), None)
-    if served is not None and not better(best, served):
+    if served is not None and not better(best, served, measure):
         return None
     return str(best["route"])

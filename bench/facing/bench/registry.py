@@ -126,6 +126,13 @@ BENCHMARKS: tuple[Benchmark, ...] = (
         full_run=False,
     ),
     Benchmark(
+        "heads_prior",
+        "issue 37's second round: H1 with a uniform class prior (H1w) and its pools against the route, by balanced top-1",
+        lambda context: heads.bench_prior_heads(),
+        render.heads_prior_section,
+        full_run=False,
+    ),
+    Benchmark(
         "robot",
         "the robot's settings without boxes: people found, their orientation, a real server's latency",
         robot_measure,

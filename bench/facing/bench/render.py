@@ -842,6 +842,32 @@ def head_choice(notes: Mapping[str, Any]) -> str:
     return f"By the declared rule (`heads.chosen_route`: top-1, within half a point the better within-one, then the cheaper; and it must beat the served route by the same comparison) the one to serve is **{notes['chosen']}**.\n\n"
 
 
+def heads_prior_section(report: Mapping[str, Any]) -> str:
+    rows, notes = report.get("heads_prior"), report.get("heads_prior_notes")
+    if not rows or not notes:
+        return ""
+    chosen = notes["chosen"]
+    choice = (
+        "By the second round's rule (`heads.chosen_route` on balanced top-1) neither H1w nor a pool beats the served route: none is served."
+        if chosen is None
+        else f"By the second round's rule (`heads.chosen_route` on balanced top-1: within half a point the better within-one, then the cheaper; and it must beat the served route) the one to serve is **{chosen}**."
+    )
+    return f"""## The second round: a head with a uniform class prior ({notes["persons"]} persons, {notes["sources"]} sources)
+
+{made_by(report, "heads_prior")}The first round's head lost the dev set's front views: the training set leans to side and back
+views by design, and a head trained on it learns that lean. H1w (declared in `docs/variants.md`
+before it was measured) is H1 trained with each person weighed by one over their class's share, so
+that its probabilities carry no class prior; it and its pools are chosen against the served route by
+balanced top-1 (each class weighing the same), by leave one source out ({notes["folds_s"]:g} s of
+folds, {notes["fold_workers"]} at a time). The dev set is not used.
+
+{table(rows)}
+
+{choice}
+
+"""
+
+
 Section = Callable[[Mapping[str, Any]], str]
 # The page's order. The registry names these functions, so it cannot be read from there without a
 # circle of imports; tests/bench/test_registry.py holds the registry to this order.
@@ -852,6 +878,7 @@ SECTIONS: tuple[Section, ...] = (
     eyelevel_section,
     eyelevel_train_section,
     heads_section,
+    heads_prior_section,
     robot_section,
     detection_section,
     rest_section,
