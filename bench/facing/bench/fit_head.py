@@ -28,15 +28,15 @@ from typing import Any
 import numpy as np
 
 from facing.bench.eyelevel import Models, load_sets, training_dir
-from facing.bench.heads import DESCRIPTIONS, H1_ROUTE, H2_ROUTE, H3_ROUTE, appearance_crops, pool_route, training_features
+from facing.bench.heads import DESCRIPTIONS, H1_ROUTE, H1W_ROUTE, H2_ROUTE, H3_ROUTE, appearance_crops, pool_route, training_features
 from facing.core.head_inputs import FEATURES
 from facing.model.head import HeadInputs, HeadTraining, export_head_onnx, head_probabilities, train_head
 from facing.service.perception.bundled import BUNDLED_HEAD, MODELS_DIR
 from facing.service.perception.head import HEAD_METADATA_KEY, OrientationHead
 
-# The choice docs/variants.md records (2026-12-24, issue 37): the variant and its pool weight.
-CHOSEN_VARIANT, CHOSEN_WEIGHT = H1_ROUTE, 0.5
-SERVABLE = (H1_ROUTE, H2_ROUTE)  # H3 reads a layer of the landmark model the service does not expose
+# The choice docs/variants.md records (issue 37's second round, 2026-12-24): the variant and its pool weight.
+CHOSEN_VARIANT, CHOSEN_WEIGHT = H1W_ROUTE, 0.25
+SERVABLE = (H1_ROUTE, H1W_ROUTE, H2_ROUTE)  # H3 reads a layer of the landmark model the service does not expose
 REPO = Path(__file__).resolve().parents[3]
 BENCHMARKS = REPO / "docs" / "benchmarks.json"
 PARITY_TOLERANCE = 1e-4
@@ -83,12 +83,16 @@ def licences(directory: Path) -> Counter[str]:
 
 
 def loso_rows(variant: str, weight: float, benchmarks: Path = BENCHMARKS) -> list[dict[str, Any]]:
-    """The leave-one-source-out rows the choice was made by: the served route, the head alone and the pool."""
+    """The leave-one-source-out rows the choice was made by: the served route, the head alone and the
+    pool, from the round that measured the variant (the first, ``heads``, or the second, ``heads_prior``)."""
     if not benchmarks.is_file():
         return []
-    rows = json.loads(benchmarks.read_text(encoding="utf-8")).get("heads") or []
+    report = json.loads(benchmarks.read_text(encoding="utf-8"))
     wanted = {"served", variant, pool_route(variant, weight)}
-    return [r for r in rows if r["route"] in wanted]
+    for rows in (report.get("heads") or [], report.get("heads_prior") or []):
+        if any(r["route"] == variant for r in rows):
+            return [r for r in rows if r["route"] in wanted]
+    return []
 
 
 def card_text(
@@ -148,12 +152,12 @@ Inputs per person: the 3D landmarks (world and image within the box, visibility,
 eight probabilities and the box's height and aspect ({FEATURES} numbers){", and the box at 64 × 128 through the CNN" if variant == H2_ROUTE else ""}.
 Adam, learning rate {training.learning_rate:g}, {training.epochs} epochs, batch {training.batch}, weight decay
 {training.weight_decay:g}, soft circular targets (σ = {training.sigma_deg:g}°), {training.hidden} hidden units,
-seed {training.seed}; half of each batch mirrored (landmarks left↔right and x flipped, classes k ↔ (8 − k)
+seed {training.seed}{"; each person weighed by one over their class's share (with its mirror's), a uniform class prior" if training.uniform_prior else ""}; half of each batch mirrored (landmarks left↔right and x flipped, classes k ↔ (8 − k)
 mod 8{mirrored_crop}). Nothing was tuned on the dev set.
 
 ## How it was chosen
 By leave-one-source-out over the training set's {sources} sources (each head trained on the other sources and
-scored on the one left out; `python -m facing.bench --only heads`, `docs/variants.md`):
+scored on the one left out; `python -m facing.bench --only {"heads_prior" if variant == H1W_ROUTE else "heads"}`, `docs/variants.md`):
 
 {table}
 
@@ -175,7 +179,7 @@ def fit(variant: str, weight: float, out: Path, directories: Sequence[Path] = ()
     print(f"features of {len(persons)} people from the bundled models…", flush=True)
     features = training_features(persons, images, Models.bundled())
     crops = appearance_crops(persons, images) if variant == H2_ROUTE else None
-    training = HeadTraining()
+    training = HeadTraining(uniform_prior=variant == H1W_ROUTE)
     print(f"training {variant} ({training.epochs} epochs)…", flush=True)
     net = train_head(HeadInputs.of(features, crops), persons.theta_deg, training)
     path = out / BUNDLED_HEAD.name
@@ -190,10 +194,7 @@ def fit(variant: str, weight: float, out: Path, directories: Sequence[Path] = ()
     export_head_onnx(net, path, {HEAD_METADATA_KEY: json.dumps(meta)})
     head = OrientationHead.load(path)
     expected = head_probabilities(net, features, crops)
-    feeds: dict[str, np.ndarray] = {"features": features}
-    if crops is not None:
-        feeds["crops"] = np.ascontiguousarray(crops.astype(np.float32).transpose(0, 3, 1, 2) / 255.0)
-    exported = np.asarray(head.session.run(["probabilities"], feeds)[0], dtype=np.float64)
+    exported = head.run(features, crops)
     parity = float(np.abs(exported - expected).max())
     if parity > PARITY_TOLERANCE:
         raise SystemExit(f"the exported head differs from the trained one by {parity:.2e} (> {PARITY_TOLERANCE:g})")
@@ -209,7 +210,7 @@ def fit(variant: str, weight: float, out: Path, directories: Sequence[Path] = ()
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="facing train-head", description=__doc__.split("\n\n")[0])
     parser.add_argument(
-        "--variant", default=CHOSEN_VARIANT, choices=[H1_ROUTE, H2_ROUTE, H3_ROUTE], help="the declared head (docs/variants.md)"
+        "--variant", default=CHOSEN_VARIANT, choices=[H1_ROUTE, H1W_ROUTE, H2_ROUTE, H3_ROUTE], help="the declared head (docs/variants.md)"
     )
     parser.add_argument("--weight", type=float, default=CHOSEN_WEIGHT, help="the head's weight in the pool with the route, (0, 1]")
     parser.add_argument("--out", type=Path, default=MODELS_DIR, help="where the ONNX file and HEAD.md go (default: the bundled models)")
