@@ -200,3 +200,20 @@ def test_the_breakdown_counts_each_group_and_scores_each_route_in_it() -> None:
     sources = [r for name, r in rows.items() if name.startswith("source")]
     assert sum(r["persons"] for r in heights) == sum(r["persons"] for r in sources) == 60
     assert all(r["a top-1"] == 1.0 for r in heights)
+
+
+@pytest.mark.slow
+def test_the_default_route_reads_the_dev_set_as_the_benchmark_recorded() -> None:
+    """The served route on all 330 dev-set people within a point of ``docs/benchmarks.json``: a
+    change that moves the default's accuracy fails here, not only when the benchmark is rerun."""
+    import json
+    from pathlib import Path
+
+    recorded = json.loads((Path(__file__).resolve().parents[2] / "docs" / "benchmarks.json").read_text(encoding="utf-8"))
+    expected = next(r for r in recorded["eyelevel"] if r["route"] == SERVED_ROUTE)
+    persons = load_persons(default_dir())
+    orientations, _ = served_orientations(persons, load_images(default_dir(), persons.image), Models.bundled())
+    measured = scores(*classes_of_orientations(orientations), persons.label, persons.theta_deg, persons.sure)
+    assert len(persons) == 330
+    assert abs(measured.top1 - expected["top-1 (all)"]) <= 0.01
+    assert abs(measured.within_one_class - expected["within one class (all)"]) <= 0.01

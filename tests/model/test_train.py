@@ -149,6 +149,40 @@ def test_mirroring_maps_the_continuous_angle_with_the_class() -> None:
     assert np.allclose(mirrored_theta[flipped].numpy(), mirror_angle(theta[flipped].numpy()))
 
 
+def test_mirroring_flips_real_crops_with_their_labels() -> None:
+    """Real side views (classes 2 and 6, which a flip swaps) of the eye-level training set: each crop
+    whose label was mirrored is its original flipped left–right, brightness aside, and each other
+    crop is its original. Flipping the labels and not the images fails here (zeros cannot tell)."""
+    import torch
+
+    from facing.bench.eyelevel import load_images, load_persons, training_dir
+    from facing.core.config import ModelConfig
+    from facing.core.crop import cut_crops, to_network_input
+    from facing.model.train import augment
+
+    persons = load_persons(training_dir())
+    side = np.flatnonzero(np.isin(persons.label, (2, 6)))[:32]
+    images = load_images(training_dir(), [persons.image[i] for i in side])
+    config = ModelConfig()
+    crops = np.concatenate([cut_crops(images[persons.image[i]], persons.box[i : i + 1], config) for i in side])
+    originals = torch.from_numpy(to_network_input(crops, config))
+    labels = torch.from_numpy(persons.label[side])
+    out, out_labels, _ = augment(originals, labels, torch.from_numpy(persons.theta_deg[side]).float(), torch.Generator().manual_seed(1))
+
+    def correlation(a: torch.Tensor, b: torch.Tensor) -> float:
+        return float(np.corrcoef(a.flatten().numpy(), b.flatten().numpy())[0, 1])
+
+    flipped = out_labels != labels
+    assert flipped.any() and (~flipped).any()
+    assert (out_labels[flipped] == (8 - labels[flipped]) % 8).all()
+    for i in range(len(side)):
+        as_flipped, as_is = correlation(out[i], originals[i].flip(2)), correlation(out[i], originals[i])
+        if flipped[i]:
+            assert as_flipped > 0.999 and as_is < as_flipped
+        else:
+            assert as_is > 0.999 and as_flipped < as_is
+
+
 def test_a_larger_input_trains_exports_and_serves_at_its_size(tmp_path: Path, pets_dir: Path, video_path: Path) -> None:
     args = ["--out", str(tmp_path / "run"), "--steps", "10", "--eval-every", "10", "--jitter-copies", "1", "--input-size", "48"]
     summary = train(parse_args(args))
