@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from facing.bench import eyelevel, heads, precision, providers, render, robot, ros2, threads, tracking, variants
+from facing.bench import confidence, eyelevel, heads, precision, providers, render, robot, ros2, threads, tracking, variants
 from facing.bench.bags import bench_bags
 from facing.bench.classifier import classifier_report
 from facing.bench.detection import detection_report
@@ -131,6 +131,13 @@ BENCHMARKS: tuple[Benchmark, ...] = (
         lambda context: heads.bench_prior_heads(),
         render.heads_prior_section,
         full_run=False,
+    ),
+    Benchmark(
+        "confidence",
+        "issue 38's confidence calibrations by leave-one-source-out on the eye-level training set, the chosen one on the dev set once",
+        lambda context: confidence.bench_confidence(),
+        render.confidence_section,
+        full_run=True,
     ),
     Benchmark(
         "robot",

@@ -868,6 +868,38 @@ folds, {notes["fold_workers"]} at a time). The dev set is not used.
 """
 
 
+def confidence_section(report: Mapping[str, Any]) -> str:
+    rows, dev, deciles, notes = (report.get(k) for k in ("confidence", "confidence_dev", "confidence_dev_diagram", "confidence_notes"))
+    if not rows or not dev or not deciles or not notes:
+        return ""
+    net = notes["dev_net_only"]
+    return f"""## Confidence: how sure an answer is, calibrated ({notes["persons"]} training people, {notes["sources"]} sources; the dev set's {notes["dev_persons"]} once)
+
+{made_by(report, "confidence")}Issue 38's variants as `docs/variants.md` declares them: an answer's `confidence` is the
+probability that its class is right. K0 is the largest probability as the route gives it; K1 one
+temperature; K2 a logistic model on six numbers the route computes (`core.calibration.SCORE_NAMES`).
+Each is fitted on the training set's served and net-only answers with one source left out and scored
+on that source's served answers: log loss of "the class is right" (the rule: lowest, within 0.005 the
+simpler), the expected calibration error over ten equal-count bins (ECE), and top-1 of the surest
+30, 50 and 70 %.
+
+{table(rows)}
+
+By the rule the confidence served is **{notes["chosen"]}** (`server.confidence_path`, written by
+`facing fit-confidence`). Fitted on all the training set, it measures the dev set once, beside K0:
+
+{table(dev)}
+
+The dev set's reliability diagram under {notes["chosen"]} (deciles of confidence):
+
+{table(deciles)}
+
+On the dev set's people answered by the net alone (as when a frame's budget reads no landmarks for
+them), {notes["chosen"]} gives a mean confidence of {net["mean confidence"]:.2f} where {100 * net["top-1"]:.1f} % are right (ECE {net["ECE"]:.3f}).
+
+"""
+
+
 Section = Callable[[Mapping[str, Any]], str]
 # The page's order. The registry names these functions, so it cannot be read from there without a
 # circle of imports; tests/bench/test_registry.py holds the registry to this order.
@@ -879,6 +911,7 @@ SECTIONS: tuple[Section, ...] = (
     eyelevel_train_section,
     heads_section,
     heads_prior_section,
+    confidence_section,
     robot_section,
     detection_section,
     rest_section,

@@ -4,6 +4,7 @@ facing synth --n 20000 --out data/synth       synthetic people (model/facing/mod
 facing train --out runs/paper                 train and select (model/facing/model/train.py)
 facing export runs/paper/checkpoint.pt        ONNX model and card (model/facing/model/export.py)
 facing train-head                             the learned head over the route, ONNX and card (bench/facing/bench/fit_head.py)
+facing fit-confidence                         the answers' confidence calibration, JSON (bench/facing/bench/confidence.py)
 facing eval service/facing/service/models/orientation.onnx --out runs/eval   the paper's tables (model/facing/model/evaluate.py)
 facing baselines --out runs/baselines         HOG + SVM, linear and Gaussian (model/facing/model/baselines.py)
 """
@@ -19,6 +20,7 @@ COMMANDS = {
     "export": "facing.model.export",
     # Its inputs are what the served models compute, so it lives with the benchmarks that run them.
     "train-head": "facing.bench.fit_head",
+    "fit-confidence": "facing.bench.confidence",
     "eval": "facing.model.evaluate",
     "baselines": "facing.model.baselines",
 }
