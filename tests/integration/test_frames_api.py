@@ -30,6 +30,7 @@ def check_person(person: dict[str, object]) -> None:
     probabilities = orientation["probabilities"]
     assert len(probabilities) == 8 and abs(sum(probabilities) - 1) < 1e-3
     assert orientation["class"] == int(np.argmax(probabilities))
+    assert orientation["confidence"] == pytest.approx(max(probabilities), abs=1e-6)  # calibrated: the largest is the confidence
 
 
 def test_health_and_readiness(http: httpx.Client) -> None:
@@ -245,9 +246,13 @@ def test_goals_come_with_a_camera_model_and_the_robot_pose(http: httpx.Client, j
         assert ((goal["x"] - position["x"]) ** 2 + (goal["y"] - position["y"]) ** 2) ** 0.5 <= 2.0 + 0.01  # positions are rounded to mm
         look = np.arctan2(position["y"] - goal["y"], position["x"] - goal["x"])
         assert abs(np.angle(np.exp(1j * (look - goal["yaw"])))) < 0.01
-        # The second look keeps the robot's range from the person (the robot is at the origin).
+        assert goal["orientation_confidence"] == person["orientation"]["confidence"]
+        # The second look, proposed where the answer is less sure than planner.second_look_below (0.5),
+        # keeps the robot's range from the person (the robot is at the origin).
         second = person["second_look"]
-        assert np.hypot(second["x"] - position["x"], second["y"] - position["y"]) == pytest.approx(position["range_m"], abs=0.01)
+        assert (second is None) == (person["orientation"]["confidence"] >= 0.5)
+        if second is not None:
+            assert np.hypot(second["x"] - position["x"], second["y"] - position["y"]) == pytest.approx(position["range_m"], abs=0.01)
     bad = http.post("/v1/frames", params={"robot": "{]"}, content=jpeg, headers={"Content-Type": "image/jpeg"})
     assert bad.status_code == 422 and bad.json()["error"]["code"] == "invalid_parameter" and "robot" in bad.json()["error"]["message"]
     missing = http.post("/v1/frames", params={"robot": robot, "map_id": "nowhere"}, content=jpeg, headers={"Content-Type": "image/jpeg"})

@@ -17,6 +17,7 @@ class Orientation:
     landmark_deg: float | None = None  # θ from the 3D body landmarks alone (landmark_people > 0)
     landmark_confidence: float | None = None
     sources: tuple[str, ...] = ("net",)  # what the probabilities weigh: "net", "keypoints", "landmarks", "head"
+    confidence: float | None = None  # the probability that class_ is right, calibrated; the largest of probabilities
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> Orientation:
@@ -33,6 +34,7 @@ class Orientation:
             optional("landmark_deg"),
             optional("landmark_confidence"),
             tuple(str(s) for s in data.get("sources", ("net",))),
+            optional("confidence"),  # a server from before issue 38 sends none
         )
 
 

@@ -71,6 +71,13 @@ def test_on_open_floor_the_goal_is_in_front_of_the_person_looking_at_them() -> N
     assert look is not None and (look.x, look.y, look.yaw) == pytest.approx((2 - math.sqrt(2), -math.sqrt(2), math.pi / 4), abs=1e-4)
 
 
+def test_a_sure_answer_gets_its_goal_and_no_second_look() -> None:
+    sure = place((40.0, 20.0, 20.0, 80.0), 180.0, LEVEL, Pose2D(0.0, 0.0, 0.0), None, RADIUS, unsure=False)
+    unsure = place((40.0, 20.0, 20.0, 80.0), 180.0, LEVEL, Pose2D(0.0, 0.0, 0.0), None, RADIUS, unsure=True)
+    assert sure.goal == unsure.goal and sure.goal is not None
+    assert sure.second_look is None and unsure.second_look is not None
+
+
 def test_someone_beyond_what_an_open_floor_reaches_is_placed_with_no_goal() -> None:
     """A foot point a hair under the horizon puts a person kilometres away: once a 500 (and an
     internal error in a stream, found by the stream's state-machine test with a Haar detection)."""

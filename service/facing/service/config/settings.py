@@ -26,7 +26,7 @@ from facing.core.errors import validation_message
 from facing.core.geometry import CameraModel
 from facing.core.onnx_sessions import OnnxOptions, ProviderName
 from facing.core.paths import ExistingDir, ExistingFile
-from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_HEAD, BUNDLED_MODEL
+from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_CONFIDENCE, BUNDLED_HEAD, BUNDLED_MODEL
 from facing.service.perception.detectors.registry import DetectorSettings
 from facing.service.perception.imaging import MAX_JPEG_SCANS, MAX_SIDE
 from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA
@@ -45,6 +45,10 @@ class ServerSettings(BaseModel):
     host: str = Field("127.0.0.1", description="address to listen on (0.0.0.0 in a container)")
     port: int = Field(8000, ge=0, le=65535, description="TCP port (0 picks a free one)")
     model_path: ExistingFile = Field(BUNDLED_MODEL, description="exported ONNX orientation model")
+    confidence_path: ExistingFile = Field(
+        BUNDLED_CONFIDENCE,
+        description="how each answer's confidence is calibrated (JSON, facing fit-confidence; fitted on the eye-level training set)",
+    )
     onnx_threads: int = Field(
         0, ge=0, description="ONNX Runtime intra-op threads for a network call alone in the process, for every network (0: one per core)"
     )
@@ -213,6 +217,13 @@ class PlannerSettings(BaseModel):
         "for floor positions; requests may give their own",
     )
     robot_radius_m: float = Field(0.3, gt=0, le=2, description="the robot's radius; free space is inflated by it")
+    second_look_below: float = Field(
+        0.5,
+        ge=0,
+        le=1,
+        description="propose a second look at a person when their orientation's confidence is below this (0: never, 1: always); "
+        "the default asks for one where the answer is more likely wrong than right",
+    )
     maps_dir: ExistingDir | None = Field(None, description="map_server YAML files loaded at start, each by its file stem as map id")
     max_maps: int = Field(32, gt=0, description="most maps stored at once")
     max_map_cells: int = Field(4096 * 4096, gt=0, description="largest map, width × height cells")

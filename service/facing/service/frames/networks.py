@@ -18,6 +18,7 @@ from facing.core.classifier import OrientationClassifier
 from facing.core.onnx_sessions import CALLS_IN_FLIGHT, runs_on
 from facing.service.config.settings import LandmarkSettings, LimitSettings, PlannerSettings, ServerSettings
 from facing.service.frames.perceiver import Perceiver
+from facing.service.perception.confidence import load_calibration
 from facing.service.perception.detectors.base import Detector
 from facing.service.perception.detectors.registry import DetectorSettings, build_detectors
 from facing.service.perception.head import HeadCard, OrientationHead
@@ -82,7 +83,16 @@ class Networks:
         head = None
         if landmarker is not None and settings.landmarks.head and settings.landmarks.head_path is not None:
             head = OrientationHead.load(settings.landmarks.head_path, onnx)
-        perceiver = Perceiver.configured(settings.landmarks, settings.planner.robot_radius_m, model, built[default], landmarker, head)
+        perceiver = Perceiver.configured(
+            settings.landmarks,
+            settings.planner.robot_radius_m,
+            model,
+            built[default],
+            landmarker,
+            head,
+            load_calibration(settings.server.confidence_path),
+            settings.planner.second_look_below,
+        )
         return cls(model, built, default, perceiver)
 
     @property

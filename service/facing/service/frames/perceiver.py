@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from facing.core.calibration import UNCALIBRATED, ConfidenceCalibration
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel, FloorPosition
 from facing.service.config.settings import LandmarkSettings
@@ -65,6 +66,8 @@ class Perceiver:
     keypoint_kappa: float
     robot_radius_m: float
     landmarks: LandmarkPass | None = None
+    calibration: ConfidenceCalibration = UNCALIBRATED  # how each answer's confidence is made
+    second_look_below: float = 1.0  # a second look is proposed for answers less sure than this
 
     @classmethod
     def configured(
@@ -75,13 +78,15 @@ class Perceiver:
         detector: Detector,
         landmarker: BodyLandmarker | None = None,
         head: OrientationHead | None = None,
+        calibration: ConfidenceCalibration = UNCALIBRATED,
+        second_look_below: float = 1.0,
     ) -> Perceiver:
         """The path as the landmark settings and the planner's robot radius configure it; landmarks
         where ``landmarks.people`` asks for them and a landmarker is given, with the learned head where given."""
         landmark_pass = None
         if landmarker is not None and landmarks.people > 0:
             landmark_pass = LandmarkPass(landmarker, landmarks.people, landmarks.refine, budget_ms=landmarks.frame_budget_ms, head=head)
-        return cls(classifier, detector, landmarks.keypoint_kappa, robot_radius_m, landmark_pass)
+        return cls(classifier, detector, landmarks.keypoint_kappa, robot_radius_m, landmark_pass, calibration, second_look_below)
 
     def with_detector(self, detector: Detector) -> Perceiver:
         return replace(self, detector=detector)
@@ -107,15 +112,18 @@ class Perceiver:
     ) -> Perception:
         """Every person in ``image`` (RGB). With ``known`` boxes the detector is skipped and exactly
         those are classified, in order."""
-        analysis = analyse_frame(image, self.classifier, self.detector, known, self.keypoint_kappa, self.landmarks, surroundings.camera)
+        analysis = analyse_frame(
+            image, self.classifier, self.detector, known, self.keypoint_kappa, self.landmarks, surroundings.camera, self.calibration
+        )
         camera, robot, grid = surroundings.camera, surroundings.robot, surroundings.grid
         persons = []
         for person in analysis.persons:
-            placed = place(person.box, person.orientation.continuous_deg, camera, robot, grid, self.robot_radius_m)
+            unsure = (person.orientation.confidence or 0.0) < self.second_look_below
+            placed = place(person.box, person.orientation.continuous_deg, camera, robot, grid, self.robot_radius_m, unsure)
             persons.append(SeenPerson(person, placed.position, placed.in_map, placed.goal, placed.second_look))
         return Perception(persons, analysis.width, analysis.height, dict(analysis.timings_ms))
 
     def perceive_crops(self, crops: Sequence[NDArray[np.uint8]], started: float | None = None) -> list[Orientation]:
         """One orientation per pre-cut crop (RGB), each crop one person (``pipeline.analyse_crops``);
         the landmark budget counts from ``started`` (a ``perf_counter`` time; None: now)."""
-        return analyse_crops(crops, self.classifier, self.landmarks, started)
+        return analyse_crops(crops, self.classifier, self.landmarks, started, self.calibration)

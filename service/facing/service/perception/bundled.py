@@ -10,3 +10,4 @@ BUNDLED_MOVENET = MODELS_DIR / "movenet-multipose.onnx"
 BUNDLED_BLAZEPOSE = MODELS_DIR / "blazepose-full.onnx"
 BUNDLED_CENTERNET = MODELS_DIR / "centernet.onnx"
 BUNDLED_HEAD = MODELS_DIR / "orientation-head.onnx"  # the learned head over the route (facing train-head writes it)
+BUNDLED_CONFIDENCE = MODELS_DIR / "confidence.json"  # how an answer's confidence is calibrated (facing fit-confidence writes it)

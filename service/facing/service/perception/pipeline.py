@@ -14,6 +14,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from facing.core.calibration import UNCALIBRATED, ConfidenceCalibration, confidence_score
 from facing.core.classifier import OrientationClassifier
 from facing.core.crop import cut_crops, cut_whole
 from facing.core.geometry import CameraModel
@@ -31,12 +32,13 @@ Source = Literal["net", "keypoints", "landmarks", "head"]
 class Orientation:
     class_: int  # the class k, centred on 45k degrees (the JSON's "class")
     class_centre_deg: float
-    continuous_deg: float  # circular mean of the class centres weighted by the probabilities
+    continuous_deg: float  # circular mean of the class centres weighted by the probabilities before calibration
     probabilities: tuple[float, ...]
     keypoint_deg: float | None = None  # θ from the keypoints alone, where they were weighed in
     landmark_deg: float | None = None  # θ from the 3D landmarks alone, where they were weighed in
     landmark_confidence: float | None = None
     sources: tuple[Source, ...] = ("net",)  # what the probabilities weigh
+    confidence: float | None = None  # the probability that class_ is right: the largest of the calibrated probabilities
 
 
 @dataclass(frozen=True)
@@ -114,13 +116,16 @@ def fused_orientation(
     landmarks: BodyLandmarks | None,
     elevated: bool = False,
     head: tuple[NDArray[np.floating], float] | None = None,
+    calibration: ConfidenceCalibration = UNCALIBRATED,
 ) -> Orientation:
     """One person's orientation from every source there is for them.
 
     The net counts unless the landmarks answer where it does not know the people: at eye level,
     or, seen from above (``elevated``), for someone taller than it knows (``landmark_orientation``);
     the keypoints' and the landmarks' likelihoods multiply in; then the learned head's probabilities,
-    where there are any, are pooled in at their weight (``head``: probabilities and weight)."""
+    where there are any, are pooled in at their weight (``head``: probabilities and weight). Last,
+    ``calibration`` makes the probabilities' largest the chance that the class is right
+    (``confidence``); it cannot change the class."""
     sources: list[Source] = []
     seen = landmarks is not None and landmarks.theta_deg is not None
     if not seen or net_is_weighed_in(height_px, elevated):
@@ -137,16 +142,22 @@ def fused_orientation(
     if head is not None:
         probabilities = pooled_probabilities(probabilities, head[0], head[1])
         sources.append("head")
+    # θ is the route's own estimate; the calibration rescales how sure it is, not where it points.
+    continuous_deg = float(angle_from_probabilities(probabilities))
+    theta = landmarks.theta_deg if landmarks is not None else None
+    score = confidence_score(probabilities, theta, None if landmarks is None else landmarks.confidence, continuous_deg, height_px)
+    probabilities = calibration.calibrated(probabilities, score)
     k = int(np.argmax(probabilities))
     return Orientation(
         class_=k,
         class_centre_deg=float(class_to_angle(k)),
-        continuous_deg=round(float(angle_from_probabilities(probabilities)), 2),
+        continuous_deg=round(continuous_deg, 2),
         probabilities=tuple(round(float(p), 6) for p in probabilities),
         keypoint_deg=None if keypoint_deg is None or keypoint_kappa <= 0 else round(keypoint_deg, 2),
         landmark_deg=None if landmarks is None or landmarks.theta_deg is None else round(landmarks.theta_deg, 2),
         landmark_confidence=None if landmarks is None else round(landmarks.confidence, 4),
         sources=tuple(sources),
+        confidence=round(float(probabilities[k]), 6),
     )
 
 
@@ -168,6 +179,7 @@ def analyse_frame(
     keypoint_kappa: float = DEFAULT_KAPPA,
     landmarks: LandmarkPass | None = None,
     camera: CameraModel | None = None,
+    calibration: ConfidenceCalibration = UNCALIBRATED,
 ) -> FrameAnalysis:
     """Every person in ``image`` (RGB) with their orientation.
 
@@ -176,6 +188,7 @@ def analyse_frame(
     ``keypoint_kappa`` (0: not); with a ``landmarks`` pass, the tallest people's 3D landmarks too.
     ``camera``: the camera model where one is known, which says whether the camera sees people
     from above (``landmark_orientation.elevated_view``); without one, a robot's eye level.
+    ``calibration``: how each answer's confidence is made (``fused_orientation``).
     """
     elevated = elevated_view(camera)
     timings: dict[str, float] = {}
@@ -202,7 +215,7 @@ def analyse_frame(
     heads = {} if elevated else head_answers(landmarks, {i: image for i in read}, boxes, net, read, timings)
     keypoint_degs = [None if k is None or keypoint_kappa <= 0 else keypoint_theta(k) for k in per_person]
     orientations = [
-        fused_orientation(net[i], float(boxes[i][3]), keypoint_degs[i], keypoint_kappa, read.get(i), elevated, heads.get(i))
+        fused_orientation(net[i], float(boxes[i][3]), keypoint_degs[i], keypoint_kappa, read.get(i), elevated, heads.get(i), calibration)
         for i in range(len(boxes))
     ]
     rounded_keypoints = [None if person is None else tuple(tuple(round(float(v), 3) for v in k) for k in person) for person in per_person]
@@ -225,6 +238,7 @@ def analyse_crops(
     classifier: OrientationClassifier,
     landmarks: LandmarkPass | None = None,
     started: float | None = None,
+    calibration: ConfidenceCalibration = UNCALIBRATED,
 ) -> list[Orientation]:
     """Each pre-cut crop (RGB) is one person, the whole crop their box: one orientation each, in
     order; with a ``landmarks`` pass the tallest crops get 3D landmarks, as the tallest of a frame do,
@@ -236,7 +250,10 @@ def analyse_crops(
     whole = np.array([[0.0, 0.0, crop.shape[1], crop.shape[0]] for crop in crops], dtype=np.float64)
     read = {} if landmarks is None else landmarks.read(whole, started, lambda i: crops[i])
     heads = head_answers(landmarks, {i: crops[i] for i in read}, whole, net, read)
-    return [fused_orientation(p, float(whole[i][3]), None, 0.0, read.get(i), head=heads.get(i)) for i, p in enumerate(net)]
+    return [
+        fused_orientation(p, float(whole[i][3]), None, 0.0, read.get(i), head=heads.get(i), calibration=calibration)
+        for i, p in enumerate(net)
+    ]
 
 
 def head_answers(

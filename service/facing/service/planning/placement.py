@@ -36,10 +36,12 @@ def place(
     robot: Pose2D | None,
     grid: OccupancyGrid | None,
     robot_radius_m: float,
+    unsure: bool = True,
 ) -> Placement:
     """The person in ``box`` (pixels) facing ``theta_deg``: a floor position with a camera model, and
     with the robot's pose in the map too, the goal on ``grid`` (None: open floor around robot and
-    person) and the second look (on the stored map only: open floor has no walls to look past)."""
+    person) and, where the orientation is ``unsure`` (its confidence below the planner's
+    ``second_look_below``), the second look (on the stored map only: open floor has no walls to look past)."""
     position = person_position(camera, box, theta_deg) if camera is not None else None
     if position is None or robot is None:
         return Placement(position)
@@ -54,5 +56,5 @@ def place(
     else:
         grid_or_floor = grid
     planned = plan(target, robot, grid_or_floor, robot_radius_m)
-    look = second_viewpoint(grid, (target.x, target.y), robot, robot_radius_m)
+    look = second_viewpoint(grid, (target.x, target.y), robot, robot_radius_m) if unsure else None
     return Placement(position, target, planned.goal, look)

@@ -134,14 +134,21 @@ class GoalOut(PoseOut):
     score: float
     observed_class: int = Field(description="the class the robot will see from there (0: face on)")
     ring_m: float
+    orientation_confidence: float | None = Field(
+        None,
+        ge=0,
+        le=1,
+        description="how sure the orientation the goal was planned from is (its confidence); null where the client gave the facing",
+    )
 
     @classmethod
-    def from_candidate(cls, c: Candidate, frame_id: str = "map") -> GoalOut:
+    def from_candidate(cls, c: Candidate, frame_id: str = "map", orientation_confidence: float | None = None) -> GoalOut:
         return cls(
             **PoseOut.from_pose(Pose2D(c.x, c.y, c.yaw), frame_id).model_dump(),
             score=round(c.score, 6),
             observed_class=c.observed_class,
             ring_m=c.ring_m,
+            orientation_confidence=orientation_confidence,
         )
 
 

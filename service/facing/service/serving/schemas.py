@@ -28,10 +28,12 @@ class OrientationOut(BaseModel):
         description="orientation class k: θ in [45k − 22.5°, 45k + 22.5°) for the 8 classes of the bundled model (GET /v1/model: config.class_centres_deg)",
     )
     class_centre_deg: float = Field(description="the class centre, 45k degrees")
-    continuous_deg: float = Field(description="circular mean of the class centres weighted by the probabilities, [0, 360)")
+    continuous_deg: float = Field(
+        description="circular mean of the class centres weighted by the route's probabilities before calibration (which rescales how sure, not where), [0, 360)"
+    )
     probabilities: list[float] = Field(
         min_length=1,
-        description="one per class of the served model: the net's softmax, with the keypoints' and landmarks' θ weighed in where there are any",
+        description="one per class of the served model: the net's softmax, with the keypoints' and landmarks' θ weighed in where there are any, calibrated so that their largest is confidence",
     )
     keypoint_deg: float | None = Field(
         None, description="θ from the shoulders, hips and nose alone (detector 'movenet'); null without them or with keypoint_kappa 0"
@@ -44,6 +46,11 @@ class OrientationOut(BaseModel):
     )
     sources: list[Source] = Field(
         description="what the probabilities weigh: the net (left out for people taller than it knows where landmarks answer), keypoints, landmarks, and the learned head (pooled in where landmarks were read)"
+    )
+    confidence: float = Field(
+        ge=0,
+        le=1,
+        description="the probability that class is right, calibrated on real eye-level people (server.confidence_path); the largest of probabilities",
     )
 
 
@@ -70,7 +77,9 @@ class PersonOut(BaseModel):
         None, description="where the robot should stand to see this person's face (map frame), when the robot pose and camera are known"
     )
     second_look: PoseOut | None = Field(
-        None, description="where to look at this person again first (as /v1/plan's second_look), when the robot pose and camera are known"
+        None,
+        description="where to look at this person again first (as /v1/plan's second_look), when the robot pose and camera are known "
+        "and the orientation's confidence is below planner.second_look_below",
     )
 
 
@@ -84,6 +93,7 @@ def orientation_out(o: Orientation) -> OrientationOut:
         landmark_deg=o.landmark_deg,
         landmark_confidence=o.landmark_confidence,
         sources=list(o.sources),
+        confidence=max(o.probabilities) if o.confidence is None else o.confidence,
     )
 
 
@@ -106,7 +116,7 @@ def person_fields(seen: SeenPerson) -> dict[str, Any]:
         "orientation": orientation_out(p.orientation),
         "keypoints": None if p.keypoints is None else {name: list(k) for name, k in zip(KEYPOINT_NAMES, p.keypoints)},
         "position": None if seen.position is None else PositionOut(**asdict(seen.position)),
-        "goal": None if seen.goal is None else GoalOut.from_candidate(seen.goal),
+        "goal": None if seen.goal is None else GoalOut.from_candidate(seen.goal, orientation_confidence=p.orientation.confidence),
         "second_look": None if seen.second_look is None else PoseOut.from_pose(seen.second_look),
     }
 
