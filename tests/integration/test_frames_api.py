@@ -247,12 +247,10 @@ def test_goals_come_with_a_camera_model_and_the_robot_pose(http: httpx.Client, j
         look = np.arctan2(position["y"] - goal["y"], position["x"] - goal["x"])
         assert abs(np.angle(np.exp(1j * (look - goal["yaw"])))) < 0.01
         assert goal["orientation_confidence"] == person["orientation"]["confidence"]
-        # The second look, proposed where the answer is less sure than planner.second_look_below (0.5),
-        # keeps the robot's range from the person (the robot is at the origin).
+        # The second look (for everyone: planner.second_look_below is 1 by default) keeps the robot's
+        # range from the person (the robot is at the origin).
         second = person["second_look"]
-        assert (second is None) == (person["orientation"]["confidence"] >= 0.5)
-        if second is not None:
-            assert np.hypot(second["x"] - position["x"], second["y"] - position["y"]) == pytest.approx(position["range_m"], abs=0.01)
+        assert np.hypot(second["x"] - position["x"], second["y"] - position["y"]) == pytest.approx(position["range_m"], abs=0.01)
     bad = http.post("/v1/frames", params={"robot": "{]"}, content=jpeg, headers={"Content-Type": "image/jpeg"})
     assert bad.status_code == 422 and bad.json()["error"]["code"] == "invalid_parameter" and "robot" in bad.json()["error"]["message"]
     missing = http.post("/v1/frames", params={"robot": robot, "map_id": "nowhere"}, content=jpeg, headers={"Content-Type": "image/jpeg"})

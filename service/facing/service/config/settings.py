@@ -218,11 +218,11 @@ class PlannerSettings(BaseModel):
     )
     robot_radius_m: float = Field(0.3, gt=0, le=2, description="the robot's radius; free space is inflated by it")
     second_look_below: float = Field(
-        0.5,
+        1.0,
         ge=0,
         le=1,
-        description="propose a second look at a person when their orientation's confidence is below this (0: never, 1: always); "
-        "the default asks for one where the answer is more likely wrong than right",
+        description="propose a second look at a person when their orientation's confidence is below this (0: never; 1, the default: always); "
+        "0.5 asks for one where the answer is more likely wrong than right (27 % of the eye-level dev set's people)",
     )
     maps_dir: ExistingDir | None = Field(None, description="map_server YAML files loaded at start, each by its file stem as map id")
     max_maps: int = Field(32, gt=0, description="most maps stored at once")

@@ -32,7 +32,7 @@ Source = Literal["net", "keypoints", "landmarks", "head"]
 class Orientation:
     class_: int  # the class k, centred on 45k degrees (the JSON's "class")
     class_centre_deg: float
-    continuous_deg: float  # circular mean of the class centres weighted by the probabilities before calibration
+    continuous_deg: float  # circular mean of the class centres weighted by the probabilities
     probabilities: tuple[float, ...]
     keypoint_deg: float | None = None  # θ from the keypoints alone, where they were weighed in
     landmark_deg: float | None = None  # θ from the 3D landmarks alone, where they were weighed in
@@ -142,11 +142,12 @@ def fused_orientation(
     if head is not None:
         probabilities = pooled_probabilities(probabilities, head[0], head[1])
         sources.append("head")
-    # θ is the route's own estimate; the calibration rescales how sure it is, not where it points.
-    continuous_deg = float(angle_from_probabilities(probabilities))
     theta = landmarks.theta_deg if landmarks is not None else None
-    score = confidence_score(probabilities, theta, None if landmarks is None else landmarks.confidence, continuous_deg, height_px)
+    route_deg = float(angle_from_probabilities(probabilities))
+    score = confidence_score(probabilities, theta, None if landmarks is None else landmarks.confidence, route_deg, height_px)
     probabilities = calibration.calibrated(probabilities, score)
+    # θ from the calibrated probabilities, as a sighting's fusion reads them (planning.second_look).
+    continuous_deg = float(angle_from_probabilities(probabilities))
     k = int(np.argmax(probabilities))
     return Orientation(
         class_=k,

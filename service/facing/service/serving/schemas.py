@@ -28,9 +28,7 @@ class OrientationOut(BaseModel):
         description="orientation class k: θ in [45k − 22.5°, 45k + 22.5°) for the 8 classes of the bundled model (GET /v1/model: config.class_centres_deg)",
     )
     class_centre_deg: float = Field(description="the class centre, 45k degrees")
-    continuous_deg: float = Field(
-        description="circular mean of the class centres weighted by the route's probabilities before calibration (which rescales how sure, not where), [0, 360)"
-    )
+    continuous_deg: float = Field(description="circular mean of the class centres weighted by the probabilities, [0, 360)")
     probabilities: list[float] = Field(
         min_length=1,
         description="one per class of the served model: the net's softmax, with the keypoints' and landmarks' θ weighed in where there are any, calibrated so that their largest is confidence",
