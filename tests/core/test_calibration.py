@@ -23,7 +23,7 @@ from facing.core.calibration import (
 def test_tempering_keeps_the_order_of_the_classes_and_sums_to_one(weights: list[float], temperature: float) -> None:
     p = np.asarray(weights) / np.sum(weights)
     t = tempered(p, temperature)
-    assert t.sum() == pytest.approx(1.0) and np.argmax(t) == np.argmax(p)
+    assert t.sum() == pytest.approx(1.0) and p[np.argmax(t)] == pytest.approx(p.max())  # tied classes may trade places
     if temperature > 1:
         assert t.max() <= p.max() + 1e-12  # flatter
     else:
@@ -71,7 +71,8 @@ def test_a_confidence_becomes_the_largest_probability_and_never_changes_the_answ
     assert out.sum() == pytest.approx(1.0) and np.all(out >= 0)
     assert out[k] == pytest.approx(out.max()) and out[k] >= confidence - 1e-9  # raised only to keep the answer
     others = np.delete(np.arange(8), k)
-    np.testing.assert_allclose(out[others] / out[others].sum(), p[others] / p[others].sum(), rtol=1e-6, atol=1e-12)
+    if out[others].sum() > 0:  # at a confidence of 1 the others are 0, their ratios undefined
+        np.testing.assert_allclose(out[others] / out[others].sum(), p[others] / p[others].sum(), rtol=1e-6, atol=1e-12)
 
 
 def test_a_confidence_below_the_runner_up_is_raised_to_keep_the_answer() -> None:

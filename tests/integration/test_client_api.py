@@ -191,7 +191,8 @@ def test_the_cli_classifies_an_image_and_draws_it(server_url: str, tmp_path: Pat
     result = run_cli("--server", server_url, "image", str(image), "--annotate", str(tmp_path / "drawn.jpg"))
     assert result.returncode == 0, result.stderr
     answer = json.loads(result.stdout)
-    assert answer["image"] == {"width": 768, "height": 576} and answer["persons"]
+    assert (answer["image"]["width"], answer["image"]["height"]) == (768, 576) and answer["persons"]
+    assert answer["image"]["view"]["source"] == "estimated" and answer["image"]["view"]["elevated"]  # PETS's people, 7 m below
     # Exactly the server's JSON (a user once saw class_index where the server says class).
     served = httpx.post(f"{server_url}/v1/frames", content=image.read_bytes(), headers={"Content-Type": "image/jpeg"}, timeout=60).json()
     assert {k: v for k, v in answer.items() if k != "timings_ms"} == {k: v for k, v in served.items() if k != "timings_ms"}

@@ -146,13 +146,27 @@ def test_a_server_says_its_detector_and_landmark_pass_in_v1_model(landmark_serve
     assert serving["head"] is None  # off unless asked for (docs/training.md)
 
 
+PETS_LIKE_CAMERA = '{"fx": 800, "fy": 800, "cx": 384, "cy": 288, "height_m": 7.0, "pitch_rad": 0.3}'
+
+
 def test_a_server_asked_for_the_head_says_which_and_pools_it_into_everyone_read(tmp_path: Path) -> None:
     log_path = tmp_path / "server.log"
-    with running_server(["--landmarks.head", "true"], log_path=log_path) as url:
+    # The head is for eye level: PETS's people would put this frame's camera 7 m up and leave it out,
+    # so the view is taken as eye level here (as a robot's camera is).
+    with running_server(["--landmarks.head", "true", "--landmarks.view-from-people", "false"], log_path=log_path) as url:
         serving = httpx.get(f"{url}/v1/model", timeout=30).json()["serving"]
         body = httpx.post(f"{url}/v1/frames", content=encode(frame_rgb()), headers={"Content-Type": "image/jpeg"}, timeout=60).json()
+        elevated = httpx.post(
+            f"{url}/v1/frames",
+            params={"camera": PETS_LIKE_CAMERA},
+            content=encode(frame_rgb()),
+            headers={"Content-Type": "image/jpeg"},
+            timeout=60,
+        ).json()
     # The bundled head, as its metadata says and as facing train-head writes it (bench.fit_head's choice).
     assert serving["head"] == {"path": str(BUNDLED_HEAD), "variant": CHOSEN_VARIANT, "weight": CHOSEN_WEIGHT, "appearance": False}
     assert f"with the learned head {CHOSEN_VARIANT} (weight {CHOSEN_WEIGHT:g})" in log_path.read_text()
     assert body["persons"] and all(p["orientation"]["sources"] == ["landmarks", "head"] for p in body["persons"])
     assert body["timings_ms"]["head"] > 0
+    # Seen from above (a camera model 7 m up), the head is left out.
+    assert elevated["persons"] and all("head" not in p["orientation"]["sources"] for p in elevated["persons"])

@@ -384,6 +384,7 @@ def served_orientations(
     refine: bool = False,
     keypoints: Sequence[NDArray[np.float64]] | None = None,
     keypoint_kappa: float = 0.0,
+    estimate_view: bool = False,
 ) -> tuple[list[Orientation], float]:
     """Each person's orientation as the service answers it: ``analyse_frame`` on each image with
     its persons' boxes (and their keypoints, where given) and landmarks for every one of them;
@@ -395,7 +396,9 @@ def served_orientations(
         given = None if keypoints is None else [keypoints[i] for i in index]
         known = KnownBoxes(persons.box[index], keypoints=given)
         landmarks = LandmarkPass(models.landmarker, people=len(index), refine=refine, head=models.head)
-        analysis = analyse_frame(images[name], models.classifier, models.detector, known, keypoint_kappa, landmarks)
+        analysis = analyse_frame(
+            images[name], models.classifier, models.detector, known, keypoint_kappa, landmarks, estimate_view=estimate_view
+        )
         return [person.orientation for person in analysis.persons]
 
     if where:

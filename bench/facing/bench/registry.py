@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from facing.bench import confidence, eyelevel, heads, precision, providers, render, robot, ros2, threads, tracking, variants
+from facing.bench import confidence, eyelevel, heads, precision, providers, render, robot, ros2, threads, tracking, variants, view
 from facing.bench.bags import bench_bags
 from facing.bench.classifier import classifier_report
 from facing.bench.detection import detection_report
@@ -137,6 +137,13 @@ BENCHMARKS: tuple[Benchmark, ...] = (
         "issue 38's confidence calibrations by leave-one-source-out on the eye-level training set, the chosen one on the dev set once",
         lambda context: confidence.bench_confidence(),
         render.confidence_section,
+        full_run=True,
+    ),
+    Benchmark(
+        "view",
+        "issue 38's view found from the frame's people (V2) against eye level assumed (V0), chosen on the training sets, then measured",
+        lambda context: view.bench_view(),
+        render.view_section,
         full_run=True,
     ),
     Benchmark(

@@ -900,6 +900,33 @@ them), {notes["chosen"]} gives a mean confidence of {net["mean confidence"]:.2f}
 """
 
 
+def view_section(report: Mapping[str, Any]) -> str:
+    rows, measured, estimates, notes = (report.get(k) for k in ("view", "view_measured", "view_estimates", "view_notes"))
+    if not rows or not measured or not estimates or not notes:
+        return ""
+    return f"""## The view found from the frame's people, with no camera model
+
+{made_by(report, "view")}Issue 38's variants as `docs/variants.md` declares them: V0 takes every frame to be seen at eye
+level; V2 fits the people's box heights against their foot points' rows (`core.view`) and reads the
+frame as seen from above where the camera comes out 2.5 m up or higher. The training sets (PETS
+train persons on their labelled boxes, every 8th frame; the eye-level training set), no camera
+model given:
+
+{table(rows)}
+
+By the rule (V2 if it raises PETS train's top-1 and costs the eye-level training set at most half a
+point) the view served is **{notes["chosen"]}** (`--landmarks.view-from-people`). Measured once,
+after the choice:
+
+{table(measured)}
+
+The estimates against PETS's calibration ({notes["pets_camera_height_m"]:g} m up):
+
+{table(estimates)}
+
+"""
+
+
 Section = Callable[[Mapping[str, Any]], str]
 # The page's order. The registry names these functions, so it cannot be read from there without a
 # circle of imports; tests/bench/test_registry.py holds the registry to this order.
@@ -912,6 +939,7 @@ SECTIONS: tuple[Section, ...] = (
     heads_section,
     heads_prior_section,
     confidence_section,
+    view_section,
     robot_section,
     detection_section,
     rest_section,

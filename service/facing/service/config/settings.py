@@ -187,6 +187,11 @@ class LandmarkSettings(BaseModel):
             " off by default: chosen on the eye-level training set, it read the dev set 7.9 points lower (docs/training.md)"
         ),
     )
+    view_from_people: bool = Field(
+        True,
+        description="with no camera model, estimate from the frame's people (their heights against their foot points) whether the camera "
+        "looks down on them, and read the frame as seen from above where it is 2.5 m up or higher; the answer's image.view says what was used",
+    )
     head_path: ExistingFile | None = Field(
         BUNDLED_HEAD if BUNDLED_HEAD.is_file() else None,
         description="the learned orientation head's ONNX file (facing train-head); its weight in the pool is in its metadata",

@@ -24,6 +24,7 @@ from facing.service.perception.detectors.base import Detector
 from facing.service.perception.head import OrientationHead
 from facing.service.perception.landmarks import BodyLandmarker
 from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, Orientation, Person, analyse_crops, analyse_frame
+from facing.service.perception.view import EYE_LEVEL, View
 from facing.service.planning.grid import OccupancyGrid
 from facing.service.planning.placement import place
 from facing.service.planning.planner import Candidate, Pose2D
@@ -55,6 +56,7 @@ class Perception:
     width: int
     height: int
     timings_ms: dict[str, float] = field(default_factory=dict)
+    view: View = EYE_LEVEL  # how the frame's view was taken
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,7 @@ class Perceiver:
     landmarks: LandmarkPass | None = None
     calibration: ConfidenceCalibration = UNCALIBRATED  # how each answer's confidence is made
     second_look_below: float = 1.0  # a second look is proposed for answers less sure than this
+    estimate_view: bool = False  # with no camera model, whether the frame's people say if it is seen from above
 
     @classmethod
     def configured(
@@ -86,7 +89,16 @@ class Perceiver:
         landmark_pass = None
         if landmarker is not None and landmarks.people > 0:
             landmark_pass = LandmarkPass(landmarker, landmarks.people, landmarks.refine, budget_ms=landmarks.frame_budget_ms, head=head)
-        return cls(classifier, detector, landmarks.keypoint_kappa, robot_radius_m, landmark_pass, calibration, second_look_below)
+        return cls(
+            classifier,
+            detector,
+            landmarks.keypoint_kappa,
+            robot_radius_m,
+            landmark_pass,
+            calibration,
+            second_look_below,
+            landmarks.view_from_people,
+        )
 
     def with_detector(self, detector: Detector) -> Perceiver:
         return replace(self, detector=detector)
@@ -113,7 +125,15 @@ class Perceiver:
         """Every person in ``image`` (RGB). With ``known`` boxes the detector is skipped and exactly
         those are classified, in order."""
         analysis = analyse_frame(
-            image, self.classifier, self.detector, known, self.keypoint_kappa, self.landmarks, surroundings.camera, self.calibration
+            image,
+            self.classifier,
+            self.detector,
+            known,
+            self.keypoint_kappa,
+            self.landmarks,
+            surroundings.camera,
+            self.calibration,
+            self.estimate_view,
         )
         camera, robot, grid = surroundings.camera, surroundings.robot, surroundings.grid
         persons = []
@@ -121,7 +141,7 @@ class Perceiver:
             unsure = (person.orientation.confidence or 0.0) < self.second_look_below
             placed = place(person.box, person.orientation.continuous_deg, camera, robot, grid, self.robot_radius_m, unsure)
             persons.append(SeenPerson(person, placed.position, placed.in_map, placed.goal, placed.second_look))
-        return Perception(persons, analysis.width, analysis.height, dict(analysis.timings_ms))
+        return Perception(persons, analysis.width, analysis.height, dict(analysis.timings_ms), analysis.view)
 
     def perceive_crops(self, crops: Sequence[NDArray[np.uint8]], started: float | None = None) -> list[Orientation]:
         """One orientation per pre-cut crop (RGB), each crop one person (``pipeline.analyse_crops``);

@@ -21,6 +21,7 @@ from facing.service.frames.perceiver import Perceiver, Perception, SeenPerson, S
 from facing.service.frames.scheduling import Detection, FramePlan, StreamScheduler
 from facing.service.perception import strips
 from facing.service.perception.pipeline import KnownBoxes
+from facing.service.perception.view import EYE_LEVEL, View
 from facing.service.planning.maps import MapStore
 from facing.service.planning.planner import Pose2D
 from facing.service.tracking.tracking import WALKING_WEIGHT, TrackedPerson, Tracker
@@ -44,6 +45,7 @@ class FrameAnswer:
     timings_ms: dict[str, float]
     camera: CameraModel | None  # what the people were placed with
     robot: Pose2D | None
+    view: View = EYE_LEVEL  # how the frame's view was taken
 
     @property
     def width(self) -> int:
@@ -176,7 +178,7 @@ class StreamFrames:
             np.array([p.track_weight for p in people], dtype=np.float64),
         )
         persons = [StreamPerson(seen, track) for seen, track in zip(perception.persons, tracks)]
-        return FrameAnswer(plan, persons, image, perception.timings_ms, self.camera, robot)
+        return FrameAnswer(plan, persons, image, perception.timings_ms, self.camera, robot, perception.view)
 
     def perceive(
         self, perceiver: Perceiver, image: NDArray[np.uint8], when: float, plan: FramePlan, around: Surroundings

@@ -22,8 +22,9 @@ from facing.core.orientation import angle_from_probabilities, class_to_angle, po
 from facing.service.perception.detectors.base import Detector
 from facing.service.perception.head import OrientationHead
 from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
-from facing.service.perception.landmark_orientation import elevated_view, fuse_landmarks, net_is_weighed_in, track_weight
+from facing.service.perception.landmark_orientation import fuse_landmarks, net_is_weighed_in, track_weight
 from facing.service.perception.landmarks import BodyLandmarker, BodyLandmarks
+from facing.service.perception.view import EYE_LEVEL, View, frame_view
 
 Source = Literal["net", "keypoints", "landmarks", "head"]
 
@@ -56,6 +57,7 @@ class FrameAnalysis:
     width: int
     height: int
     timings_ms: dict[str, float] = field(default_factory=dict)
+    view: View = EYE_LEVEL  # how the frame's view was taken (given, estimated or assumed)
 
 
 @dataclass(frozen=True)
@@ -181,6 +183,7 @@ def analyse_frame(
     landmarks: LandmarkPass | None = None,
     camera: CameraModel | None = None,
     calibration: ConfidenceCalibration = UNCALIBRATED,
+    estimate_view: bool = False,
 ) -> FrameAnalysis:
     """Every person in ``image`` (RGB) with their orientation.
 
@@ -189,9 +192,10 @@ def analyse_frame(
     ``keypoint_kappa`` (0: not); with a ``landmarks`` pass, the tallest people's 3D landmarks too.
     ``camera``: the camera model where one is known, which says whether the camera sees people
     from above (``landmark_orientation.elevated_view``); without one, a robot's eye level.
-    ``calibration``: how each answer's confidence is made (``fused_orientation``).
+    ``calibration``: how each answer's confidence is made (``fused_orientation``). With
+    ``estimate_view`` and no camera model, the frame's people say whether it is seen from above
+    (``perception.view``).
     """
-    elevated = elevated_view(camera)
     timings: dict[str, float] = {}
     start = time.perf_counter()
     if known is None:
@@ -202,6 +206,8 @@ def analyse_frame(
     else:
         timings["detect"] = 0.0
     boxes = known.boxes
+    view = frame_view(camera, boxes, estimate_view)
+    elevated = view.elevated
     scores = list(known.scores) if known.scores is not None else [None] * len(boxes)
     per_person = [None] * len(boxes) if known.keypoints is None else list(known.keypoints)
     t_classify = time.perf_counter()
@@ -231,7 +237,7 @@ def analyse_frame(
         )
         for box, s, o, k in zip(boxes, scores, orientations, rounded_keypoints)
     ]
-    return FrameAnalysis(persons, int(image.shape[1]), int(image.shape[0]), timings)
+    return FrameAnalysis(persons, int(image.shape[1]), int(image.shape[0]), timings, view)
 
 
 def analyse_crops(

@@ -41,7 +41,7 @@ from facing.core.geometry import CameraModel
 from facing.service.frames.stream import KEEP, FrameAnswer, StreamChange, StreamConfiguration
 from facing.service.perception.detectors.registry import DETECTOR_NAMES
 from facing.service.serving.plan_schemas import RobotPoseIn
-from facing.service.serving.schemas import ErrorBody, ImageOut, TrackedPersonOut, rounded_timings
+from facing.service.serving.schemas import ErrorBody, ImageOut, TrackedPersonOut, ViewOut, rounded_timings
 
 # Capture times are seconds on the client's clock (Unix time is about 1.8e9 now): larger ones are a
 # client's mistake, and they lose the precision that a frame's spacing needs.
@@ -246,7 +246,7 @@ class StreamResult(BaseModel):
             detected=answer.plan.detected,
             detection=answer.plan.label,
             persons=[TrackedPersonOut.from_stream(p.seen, p.track) for p in answer.persons],
-            image=ImageOut(width=answer.width, height=answer.height),
+            image=ImageOut(width=answer.width, height=answer.height, view=ViewOut.of(answer.view)),
             timings_ms=rounded_timings(answer.timings_ms),
             age_ms=round(age_ms, 2),
             late=age_ms > budget_ms,

@@ -15,6 +15,7 @@ from facing.service.frames.perceiver import Perception, SeenPerson
 from facing.service.perception.detectors.movenet import KEYPOINT_NAMES
 from facing.service.perception.head import HeadCard
 from facing.service.perception.pipeline import Orientation, Source
+from facing.service.perception.view import View
 from facing.service.serving.plan_schemas import GoalOut, PoseOut
 from facing.service.tracking.tracking import TrackedPerson
 
@@ -100,9 +101,24 @@ class CropsOut(BaseModel):
     timings_ms: dict[str, float]
 
 
+class ViewOut(BaseModel):
+    source: Literal["given", "estimated", "assumed"] = Field(
+        description="where the view came from: the camera model given, estimated from the frame's people (landmarks.view_from_people), or eye level assumed"
+    )
+    elevated: bool = Field(description="whether the frame was read as seen from above (a camera 2.5 m up or higher)")
+    camera_height_m: float | None = Field(None, description="the camera's height, given or estimated; null where assumed")
+    horizon_y: float | None = Field(None, description="the estimate's horizon, image row in pixels; null unless estimated")
+    people: int | None = Field(None, description="how many people the estimate came from; null unless estimated")
+
+    @classmethod
+    def of(cls, view: View) -> ViewOut:
+        return cls(**asdict(view))
+
+
 class ImageOut(BaseModel):
     width: int
     height: int
+    view: ViewOut = Field(default_factory=lambda: ViewOut(source="assumed", elevated=False), description="how the frame's view was taken")
 
 
 def person_fields(seen: SeenPerson) -> dict[str, Any]:
@@ -136,7 +152,7 @@ class FrameOut(BaseModel):
     def from_perception(cls, perception: Perception) -> FrameOut:
         return cls(
             persons=[person_out(seen) for seen in perception.persons],
-            image=ImageOut(width=perception.width, height=perception.height),
+            image=ImageOut(width=perception.width, height=perception.height, view=ViewOut.of(perception.view)),
             timings_ms=rounded_timings(perception.timings_ms),
         )
 

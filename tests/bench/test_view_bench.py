@@ -1,0 +1,32 @@
+"""bench.view: the declared rule, and the estimates' summary."""
+
+from __future__ import annotations
+
+from facing.bench.view import chosen, views_summary
+from facing.service.perception.view import EYE_LEVEL, View
+
+
+def rows(pets_v0: float, pets_v2: float, eye_v0: float, eye_v2: float) -> dict[str, dict[str, dict[str, float]]]:
+    return {
+        "V0": {"pets train": {"top-1": pets_v0}, "eye-level train": {"top-1": eye_v0}},
+        "V2": {"pets train": {"top-1": pets_v2}, "eye-level train": {"top-1": eye_v2}},
+    }
+
+
+def test_v2_must_gain_on_pets_train_and_cost_the_eye_level_set_at_most_half_a_point() -> None:
+    assert chosen(rows(0.465, 0.629, 0.576, 0.576)) == "V2"
+    assert chosen(rows(0.465, 0.629, 0.576, 0.572)) == "V2"  # 0.4 points
+    assert chosen(rows(0.465, 0.629, 0.576, 0.570)) == "V0"  # 0.6 points
+    assert chosen(rows(0.465, 0.465, 0.576, 0.580)) == "V0"  # no gain where it is meant to help
+
+
+def test_the_summary_counts_the_estimated_frames_and_their_error() -> None:
+    views = [
+        EYE_LEVEL,
+        View("estimated", True, 7.5, 10.0, 4),
+        View("estimated", True, 6.5, 12.0, 5),
+        View("estimated", False, 1.5, 200.0, 3),
+    ]
+    summary = views_summary(views, truth_m=7.0)
+    assert summary["frames"] == 4 and summary["estimated"] == 3 and summary["elevated"] == 2
+    assert summary["median height (m)"] == 6.5 and summary["median height error (m)"] == 0.5
