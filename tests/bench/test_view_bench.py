@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import math
+
 from facing.bench.view import chosen, views_summary
+from facing.core.geometry import CameraModel
 from facing.service.perception.view import EYE_LEVEL, View
 
 
@@ -23,10 +26,13 @@ def test_v2_must_gain_on_pets_train_and_cost_the_eye_level_set_at_most_half_a_po
 def test_the_summary_counts_the_estimated_frames_and_their_error() -> None:
     views = [
         EYE_LEVEL,
-        View("estimated", True, 7.5, 10.0, 4),
-        View("estimated", True, 6.5, 12.0, 5),
-        View("estimated", False, 1.5, 200.0, 3),
+        View("estimated", True, 7.5, 88.0, 4),
+        View("estimated", True, 6.5, 88.0, 5),
+        View("estimated", False, 1.5, 88.0, 3),
     ]
-    summary = views_summary(views, truth_m=7.0)
+    truth = CameraModel(fx=200.0, fy=200.0, cx=384.0, cy=288.0, height_m=7.0, pitch_rad=math.radians(40.0))
+    summary = views_summary(views, truth)
     assert summary["frames"] == 4 and summary["estimated"] == 3 and summary["elevated"] == 2
     assert summary["median height (m)"] == 6.5 and summary["median height error (m)"] == 0.5
+    # the horizon 200 px above the centre at a focal length of 200 px: the axis 45° below it
+    assert summary["median pitch (°)"] == 45.0 and summary["median pitch error (°)"] == 5.0

@@ -42,7 +42,10 @@ def test_a_frame_returns_the_walking_people(http: httpx.Client, jpeg: bytes) -> 
     response = http.post("/v1/frames", content=jpeg, headers={"Content-Type": "image/jpeg"})
     assert response.status_code == 200, response.text
     body = response.json()
-    assert body["image"] == {"width": 768, "height": 576}
+    assert (body["image"]["width"], body["image"]["height"]) == (768, 576)
+    # No camera model: the frame's six people put the camera well above them (PETS's is 7 m up).
+    view = body["image"]["view"]
+    assert view["source"] == "estimated" and view["elevated"] and view["people"] >= 3 and view["camera_height_m"] > 2.5
     # The default route reads 3D landmarks for the tallest people, as the frame budget allows.
     assert set(body["timings_ms"]) == {"decode", "detect", "classify", "landmarks", "total"}
     persons = body["persons"]

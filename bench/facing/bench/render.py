@@ -904,6 +904,7 @@ def view_section(report: Mapping[str, Any]) -> str:
     rows, measured, estimates, notes = (report.get(k) for k in ("view", "view_measured", "view_estimates", "view_notes"))
     if not rows or not measured or not estimates or not notes:
         return ""
+    pitch = f", {notes['pets_camera_pitch_deg']:g}° down" if "pets_camera_pitch_deg" in notes else ""
     return f"""## The view found from the frame's people, with no camera model
 
 {made_by(report, "view")}Issue 38's variants as `docs/variants.md` declares them: V0 takes every frame to be seen at eye
@@ -920,7 +921,8 @@ after the choice:
 
 {table(measured)}
 
-The estimates against PETS's calibration ({notes["pets_camera_height_m"]:g} m up):
+The estimates against PETS's calibration ({notes["pets_camera_height_m"]:g} m up{pitch}), the pitch from each
+estimate's horizon with PETS's focal length and centre:
 
 {table(estimates)}
 

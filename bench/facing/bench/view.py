@@ -72,18 +72,24 @@ def eyelevel_scored(directory_is_dev: bool, models: Models, estimate: bool) -> d
     return scored(np.array([o.class_ for o in orientations]), np.asarray(persons.label))
 
 
-def views_summary(views: Sequence[View], truth_m: float | None = None) -> dict[str, Any]:
-    """How often a frame's view was estimated, how often as seen from above, and the heights' median (and error)."""
-    estimated = [v for v in views if v.source == "estimated"]
-    heights = np.array([v.camera_height_m for v in estimated if v.camera_height_m is not None])
+def views_summary(views: Sequence[View], truth: CameraModel | None = None) -> dict[str, Any]:
+    """How often a frame's view was estimated, how often as seen from above, and the heights'
+    median; against a ``truth`` camera model, the median errors of the height and of the pitch the
+    horizon gives with that camera's focal length and centre."""
+    estimated = [v for v in views if v.source == "estimated" and v.camera_height_m is not None]
+    heights = np.array([v.camera_height_m for v in estimated], dtype=np.float64)
     out: dict[str, Any] = {
         "frames": len(views),
         "estimated": len(estimated),
         "elevated": sum(v.elevated for v in views),
         "median height (m)": round(float(np.median(heights)), 2) if len(heights) else None,
     }
-    if truth_m is not None and len(heights):
-        out["median height error (m)"] = round(float(np.median(np.abs(heights - truth_m))), 2)
+    if truth is not None and len(heights):
+        horizons = np.array([v.horizon_y for v in estimated if v.horizon_y is not None], dtype=np.float64)
+        pitch = np.degrees(np.arctan2(truth.cy - horizons, truth.fy))  # the optical axis this far below the horizon
+        out["median height error (m)"] = round(float(np.median(np.abs(heights - truth.height_m))), 2)
+        out["median pitch (°)"] = round(float(np.median(pitch)), 1)
+        out["median pitch error (°)"] = round(float(np.median(np.abs(pitch - np.degrees(truth.pitch_rad)))), 1)
     return out
 
 
@@ -135,9 +141,9 @@ def bench_view() -> dict[str, Any]:
             },
         ],
         "view_estimates": [
-            {"boxes": "PETS train, labelled", **views_summary(train_views["V2"], camera.height_m)},
-            {"boxes": "PETS val, labelled", **views_summary(val_views, camera.height_m)},
-            {"boxes": "PETS val, the detector's", **views_summary(found_views, camera.height_m)},
+            {"boxes": "PETS train, labelled", **views_summary(train_views["V2"], camera)},
+            {"boxes": "PETS val, labelled", **views_summary(val_views, camera)},
+            {"boxes": "PETS val, the detector's", **views_summary(found_views, camera)},
         ],
         "view_notes": {
             "chosen": choice,
