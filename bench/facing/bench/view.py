@@ -148,6 +148,7 @@ def bench_view() -> dict[str, Any]:
         "view_notes": {
             "chosen": choice,
             "pets_camera_height_m": round(camera.height_m, 2),
+            "pets_camera_pitch_deg": round(float(np.degrees(camera.pitch_rad)), 1),
             "seconds": round(time.perf_counter() - started, 1),
         },
     }
