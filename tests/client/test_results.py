@@ -108,7 +108,9 @@ def test_the_clients_result_types_have_the_fields_of_the_servers_answers() -> No
         # What the server may leave out the client must not need (it may take more: older servers sent less).
         assert wire - set(schema.get("required", [])) - {"frame_id"} <= optional, client_type.__name__
     # The perception path's own orientation is the same shape the server answers with.
-    assert {("class" if f.name == "class_" else f.name) for f in fields(ServedOrientation)} == set(
+    # (its confidence is a property: the largest of its calibrated probabilities)
+    assert {("class" if f.name == "class_" else f.name) for f in fields(ServedOrientation)} | {"confidence"} == set(
         OrientationOut.model_json_schema(by_alias=True)["properties"]
     )
+    assert ServedOrientation(1, 45.0, 45.0, (0.1, 0.6, 0.3) + (0.0,) * (NUM_CLASSES - 3)).confidence == 0.6
     assert len(Orientation(0, 0.0, 0.0, (1.0,) + (0.0,) * (NUM_CLASSES - 1)).probabilities) == NUM_CLASSES

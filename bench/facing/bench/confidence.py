@@ -16,7 +16,7 @@ import argparse
 import json
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -73,14 +73,10 @@ class Answers:
         return Answers(self.probabilities[index], self.score[index], self.label[index], self.person[index])
 
     def join(self, other: Answers) -> Answers:
-        return Answers(*(np.concatenate([a, b]) for a, b in zip(asdict_arrays(self), asdict_arrays(other))))
+        return Answers(*(np.concatenate([getattr(self, f.name), getattr(other, f.name)]) for f in fields(Answers)))
 
     def confidence(self, calibration: ConfidenceCalibration) -> NDArray[np.float64]:
         return np.array([calibration.calibrated(p, s).max() for p, s in zip(self.probabilities, self.score)])
-
-
-def asdict_arrays(answers: Answers) -> tuple[NDArray[Any], ...]:
-    return (answers.probabilities, answers.score, answers.label, answers.person)
 
 
 def score_of(orientation: Orientation, height_px: float) -> NDArray[np.float64]:

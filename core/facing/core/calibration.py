@@ -143,6 +143,11 @@ class ConfidenceCalibration:
         if self.kind == "K2" and len(self.weights) != len(SCORE_NAMES):
             raise ValueError(f"K2 weighs {len(SCORE_NAMES)} numbers, got {len(self.weights)} weights")
 
+    @property
+    def reads_score(self) -> bool:
+        """Whether ``calibrated`` needs the answer's ``confidence_score`` (only K2 does)."""
+        return self.kind == "K2"
+
     def calibrated(self, probabilities: ArrayLike, score: ArrayLike | None = None) -> NDArray[np.float64]:
         """The answer's probabilities, calibrated: their largest is the confidence. K2 needs the
         answer's ``confidence_score``."""

@@ -39,7 +39,12 @@ class Orientation:
     landmark_deg: float | None = None  # θ from the 3D landmarks alone, where they were weighed in
     landmark_confidence: float | None = None
     sources: tuple[Source, ...] = ("net",)  # what the probabilities weigh
-    confidence: float | None = None  # the probability that class_ is right: the largest of the calibrated probabilities
+
+    @property
+    def confidence(self) -> float:
+        """The probability that ``class_`` is right: the probabilities are calibrated so that their
+        largest is it (``core.calibration``)."""
+        return max(self.probabilities)
 
 
 @dataclass(frozen=True)
@@ -144,9 +149,11 @@ def fused_orientation(
     if head is not None:
         probabilities = pooled_probabilities(probabilities, head[0], head[1])
         sources.append("head")
-    theta = landmarks.theta_deg if landmarks is not None else None
-    route_deg = float(angle_from_probabilities(probabilities))
-    score = confidence_score(probabilities, theta, None if landmarks is None else landmarks.confidence, route_deg, height_px)
+    score = None
+    if calibration.reads_score:
+        theta = landmarks.theta_deg if landmarks is not None else None
+        route_deg = float(angle_from_probabilities(probabilities))
+        score = confidence_score(probabilities, theta, None if landmarks is None else landmarks.confidence, route_deg, height_px)
     probabilities = calibration.calibrated(probabilities, score)
     # θ from the calibrated probabilities, as a sighting's fusion reads them (planning.second_look).
     continuous_deg = float(angle_from_probabilities(probabilities))
@@ -160,7 +167,6 @@ def fused_orientation(
         landmark_deg=None if landmarks is None or landmarks.theta_deg is None else round(landmarks.theta_deg, 2),
         landmark_confidence=None if landmarks is None else round(landmarks.confidence, 4),
         sources=tuple(sources),
-        confidence=round(float(probabilities[k]), 6),
     )
 
 

@@ -112,7 +112,7 @@ def person_message(p: StreamPerson) -> Any:
         orientation_class=orientation.class_,
         theta=math.radians(orientation.continuous_deg),
         probabilities=np.asarray(orientation.probabilities, dtype=np.float64),
-        confidence=float(max(orientation.probabilities) if orientation.confidence is None else orientation.confidence),
+        confidence=orientation.confidence,
         sources=list(orientation.sources),
         has_pose=position is not None,
         pose=pose(position.x, position.y, position.facing_yaw) if position else pose(0.0, 0.0, 0.0),

@@ -92,7 +92,7 @@ def orientation_out(o: Orientation) -> OrientationOut:
         landmark_deg=o.landmark_deg,
         landmark_confidence=o.landmark_confidence,
         sources=list(o.sources),
-        confidence=max(o.probabilities) if o.confidence is None else o.confidence,
+        confidence=o.confidence,
     )
 
 
