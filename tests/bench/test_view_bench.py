@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from facing.bench.view import chosen, views_summary
+from facing.bench.view import chosen, chosen_for_streams, views_summary
 from facing.core.geometry import CameraModel
 from facing.service.perception.view import EYE_LEVEL, View
 
@@ -36,3 +36,15 @@ def test_the_summary_counts_the_estimated_frames_and_their_error() -> None:
     assert summary["median height (m)"] == 6.5 and summary["median height error (m)"] == 0.5
     # the horizon 200 px above the centre at a focal length of 200 px: the axis 45° below it
     assert summary["median pitch (°)"] == 45.0 and summary["median pitch error (°)"] == 5.0
+
+
+def test_v3_must_gain_on_pets_train_streamed_with_heights_no_worse() -> None:
+    def rows(v2: float, v3: float, error_v2: float | None, error_v3: float | None) -> dict[str, dict[str, float | None]]:
+        return {"V2": {"top-1": v2, "median height error (m)": error_v2}, "V3": {"top-1": v3, "median height error (m)": error_v3}}
+
+    assert chosen_for_streams(rows(0.60, 0.62, 0.7, 0.6)) == "V3"
+    assert chosen_for_streams(rows(0.60, 0.62, 0.7, 0.7)) == "V3"  # heights no worse
+    assert chosen_for_streams(rows(0.60, 0.62, 0.7, 0.8)) == "V2"  # worse heights
+    assert chosen_for_streams(rows(0.60, 0.60, 0.7, 0.5)) == "V2"  # no gain
+    assert chosen_for_streams(rows(0.60, 0.62, None, 0.9)) == "V3"  # V2 estimated nothing
+    assert chosen_for_streams(rows(0.60, 0.62, 0.7, None)) == "V2"  # V3 estimated nothing

@@ -93,13 +93,13 @@ def test_the_clients_result_types_have_the_fields_of_the_servers_answers() -> No
     the same fields (the JSON's ``class`` is ``class_``), and optional wherever the server's are."""
     from dataclasses import MISSING, fields
 
-    from facing.client.results import Orientation, Pose, Position
+    from facing.client.results import Orientation, Pose, Position, View
     from facing.core.orientation import NUM_CLASSES
     from facing.service.perception.pipeline import Orientation as ServedOrientation
     from facing.service.serving.plan_schemas import PoseOut
-    from facing.service.serving.schemas import OrientationOut, PositionOut
+    from facing.service.serving.schemas import OrientationOut, PositionOut, ViewOut
 
-    for client_type, served in ((Orientation, OrientationOut), (Position, PositionOut), (Pose, PoseOut)):
+    for client_type, served in ((Orientation, OrientationOut), (Position, PositionOut), (Pose, PoseOut), (View, ViewOut)):
         schema = served.model_json_schema(by_alias=True)
         client_fields = {"class" if f.name == "class_" else f.name: f for f in fields(client_type)}
         wire = set(schema["properties"]) - {"frame_id"} if client_type is Position else set(schema["properties"])

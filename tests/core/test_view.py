@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from facing.core.view import MAX_CAMERA_HEIGHT_M, PERSON_HEIGHT_M, estimate_view
+from facing.core.view import MAX_CAMERA_HEIGHT_M, PERSON_HEIGHT_M, ViewEvidence, estimate_view
 
 
 def people(camera_height_m: float, distances_m: list[float], pitch_rad: float = 0.0, f: float = 800.0, cy: float = 288.0) -> np.ndarray:
@@ -56,3 +56,28 @@ def test_a_row_of_people_at_one_size_says_nothing_of_the_height() -> None:
     boxes[:, 3] += np.array([0.0, 0.5, 1.0])
     found = estimate_view(boxes)
     assert found is None or found.camera_height_m <= MAX_CAMERA_HEIGHT_M
+
+
+def test_one_person_walking_in_depth_says_over_frames_what_no_frame_can() -> None:
+    """V3: each frame has one person, whom no frame alone can place; the window's line can."""
+    evidence = ViewEvidence(frames=40)
+    for d in np.linspace(10.0, 30.0, 30):
+        frame = people(7.0, [float(d)])
+        assert estimate_view(frame) is None
+        evidence.add(frame, (768, 576))
+    found = estimate_view(evidence.boxes((768, 576)))
+    assert found is not None and found.camera_height_m == pytest.approx(7.0, rel=1e-3) and found.people == 30
+
+
+def test_the_window_is_bounded_and_starts_afresh_for_another_frame_size() -> None:
+    evidence = ViewEvidence(frames=5)
+    for d in range(10, 20):
+        evidence.add(people(7.0, [float(d), float(d) + 1]), (768, 576))
+    assert evidence.frames == 5 and len(evidence.boxes((768, 576))) == 10
+    assert len(evidence.boxes((640, 480))) == 0  # another size: what was seen does not apply
+    evidence.add(people(7.0, [12.0]), (640, 480))
+    assert evidence.frames == 1 and len(evidence.boxes((640, 480))) == 1
+    evidence.add(np.zeros((0, 4)), (640, 480))  # a frame with nobody still counts as a frame
+    assert evidence.frames == 2
+    with pytest.raises(ValueError, match="at least one frame"):
+        ViewEvidence(frames=0)

@@ -926,6 +926,28 @@ estimate's horizon with PETS's focal length and centre:
 
 {table(estimates)}
 
+{view_streams_part(report)}"""
+
+
+def view_streams_part(report: Mapping[str, Any]) -> str:
+    rows, measured, notes = (report.get(k) for k in ("view_streams", "view_streams_measured", "view_stream_notes"))
+    if not rows or not notes:
+        return ""
+    after = (
+        f"Measured once, after the choice:\n\n{table(measured)}\n"
+        if measured
+        else "With V2 chosen, a stream reads each frame alone, as measured above.\n"
+    )
+    return f"""### Over a stream's frames (V3)
+
+V3 fits the same line to the people of a stream's last {notes["window_frames"]} frames, the frame's
+own included. PETS train persons streamed on their labelled boxes, all {notes["train_frames"]}
+labelled frames in order, no camera model:
+
+{table(rows)}
+
+By the rule (V3 if it raises the top-1 over V2 with heights no worse) streams read **{notes["chosen"]}**
+(`--landmarks.view-frames`). {after}
 """
 
 

@@ -38,10 +38,11 @@ from facing.bench.serving import bench_stream, percentile, post_frame, start_ser
 from facing.core.boxes import match_boxes
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel
+from facing.core.view import ViewEvidence
 from facing.model import pets
 from facing.service.config.settings import Settings
 from facing.service.frames.networks import detector_for
-from facing.service.frames.perceiver import Perceiver, Surroundings
+from facing.service.frames.perceiver import Perceiver, Perception, Surroundings
 from facing.service.perception.landmarks import BodyLandmarker
 
 EYELEVEL_IOU = 0.3
@@ -117,14 +118,38 @@ def pets_val_row(
 ) -> dict[str, Any]:
     """One setting's orientation of the PETS val persons it finds, as eye level and with the camera
     given: the setting ``name`` of ``CONFIGS``, or ``setup`` (its description and its changes) under that name; ``perceiver``: that setting's path, already loaded."""
+    row, _ = pets_val_perceived(name, labels, frames, setup, perceiver)
+    return row
+
+
+def pets_val_perceived(
+    name: str,
+    labels: pets.Labels,
+    frames: dict[int, NDArray[np.uint8]],
+    setup: tuple[str, dict[str, Any]] | None = None,
+    perceiver: Perceiver | None = None,
+    view_frames: int = 1,
+) -> tuple[dict[str, Any], dict[int, Perception]]:
+    """``pets_val_row``'s row, and what the setting perceived in each labelled frame with no camera
+    model (for what else a bench reads from it, such as the view). With ``view_frames`` above 1 the
+    frames are a stream whose last ``view_frames`` frames' detections say the view (V3)."""
     description, config = setup or CONFIGS[name]
     perceiver = perceiver or perceiver_for(config)
     row: dict[str, Any] = {"settings": name, "description": description}
-    for view, surroundings in (("eye_level", Surroundings()), ("camera_given", Surroundings(camera=pets_camera()))):
+    eye_level: dict[int, Perception] = {}
+    evidence = ViewEvidence(view_frames - 1) if view_frames > 1 else None
+    for view, surroundings in (("eye_level", Surroundings(view_evidence=evidence)), ("camera_given", Surroundings(camera=pets_camera()))):
         predicted = np.full(len(labels), -1, dtype=np.int64)
         for number in np.unique(labels.frame):
             index = np.flatnonzero(labels.frame == number)
-            seen = perceiver.perceive(frames[int(number)], surroundings).persons
+            image = frames[int(number)]
+            perception = perceiver.perceive(image, surroundings)
+            if view == "eye_level":
+                eye_level[int(number)] = perception
+                if evidence is not None:
+                    detected = [p.person.box for p in perception.persons]
+                    evidence.add(np.array(detected, dtype=np.float64).reshape(-1, 4), (image.shape[1], image.shape[0]))
+            seen = perception.persons
             boxes = np.array([p.person.box for p in seen], dtype=np.float64).reshape(-1, 4)
             for d, t in match_boxes(boxes, labels.box[index].astype(np.float64), PETS_IOU):
                 predicted[index[t]] = seen[d].person.orientation.class_
@@ -132,7 +157,7 @@ def pets_val_row(
         row["found"] = f"{int(found.sum())} of {len(labels)}"
         row[f"top1_of_found_{view}"] = round(float(np.mean(predicted[found] == labels.label[found])), 3) if found.any() else None
         row[f"top1_of_all_{view}"] = round(float(np.mean(predicted == labels.label)), 3)
-    return row
+    return row, eye_level
 
 
 def found_people(detected: list[NDArray[np.float64]], persons: Persons, names: list[str]) -> list[tuple[int, int]]:

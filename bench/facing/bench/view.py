@@ -19,9 +19,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from facing.bench.eyelevel import Models, default_dir, load_images, load_persons, served_orientations, training_dir
-from facing.bench.robot import perceiver_for, pets_camera, pets_val_inputs, pets_val_row
+from facing.bench.robot import perceiver_for, pets_camera, pets_val_inputs, pets_val_perceived
 from facing.core.geometry import CameraModel
+from facing.core.view import WINDOW_FRAMES, ViewEvidence
 from facing.model import pets
+from facing.service.frames.perceiver import Perceiver
 from facing.service.perception.pipeline import KnownBoxes, LandmarkPass, analyse_frame
 from facing.service.perception.view import View
 
@@ -29,30 +31,46 @@ TRAIN_EVERY = 8  # PETS train: every 8th labelled frame, as the rule was declare
 COST_POINTS = 0.005  # the eye-level training set may lose at most half a point
 
 
+PetsInputs = tuple[pets.Labels, dict[int, NDArray[np.uint8]]]  # a split's labels and its labelled frames
+
+
 def pets_labelled(
-    split: pets.Split, models: Models, estimate: bool, camera: CameraModel | None = None
+    inputs: PetsInputs, models: Models, estimate: bool, camera: CameraModel | None = None, view_frames: int = 1
 ) -> tuple[dict[str, Any], list[View]]:
     """The route on the labelled boxes of a PETS split's persons (no camera model, or ``camera``
-    given); and each frame's view."""
-    labels, frames = pets_val_inputs() if split == "val" else pets_train_inputs()
-    wanted = sorted(frames)
+    given), the frames in order as a stream whose last ``view_frames`` frames say the view (V3; 1:
+    each frame alone, V2); and each frame's view."""
+    labels, frames = inputs
+    evidence = ViewEvidence(view_frames - 1) if view_frames > 1 else None
     predicted, truth, views = [], [], []
-    for number in wanted:
+    for number in sorted(frames):
         index = np.flatnonzero(labels.frame == number)
         boxes = labels.box[index].astype(np.float64)
         landmarks = LandmarkPass(models.landmarker, people=len(boxes))
+        image = frames[number]
         analysis = analyse_frame(
-            frames[number], models.classifier, models.detector, KnownBoxes(boxes), 0.0, landmarks, camera, estimate_view=estimate
+            image,
+            models.classifier,
+            models.detector,
+            KnownBoxes(boxes),
+            0.0,
+            landmarks,
+            camera,
+            estimate_view=estimate,
+            earlier_view=evidence,
         )
+        if evidence is not None:
+            evidence.add(boxes, (image.shape[1], image.shape[0]))
         predicted += [p.orientation.class_ for p in analysis.persons]
         truth += labels.label[index].tolist()
         views.append(analysis.view)
     return scored(np.array(predicted), np.array(truth)), views
 
 
-def pets_train_inputs() -> tuple[pets.Labels, dict[int, NDArray[np.uint8]]]:
+def pets_train_inputs(every: int = TRAIN_EVERY) -> PetsInputs:
+    """The PETS train persons' labels, and every ``every``-th of their labelled frames."""
     labels = pets.split_labels(pets.load_labels(), "train")
-    wanted = sorted(set(int(f) for f in labels.frame))[::TRAIN_EVERY]
+    wanted = sorted(set(int(f) for f in labels.frame))[::every]
     return labels, pets.read_frames(pets.default_video_path(), set(wanted))
 
 
@@ -93,6 +111,16 @@ def views_summary(views: Sequence[View], truth: CameraModel | None = None) -> di
     return out
 
 
+def chosen_for_streams(rows: dict[str, dict[str, Any]]) -> str:
+    """V3's declared rule over PETS train streamed (``rows[variant]``: its top-1 and its estimates'
+    median height error): V3 if it raises the top-1 over V2 and its heights are no worse."""
+    v2, v3 = rows["V2"], rows["V3"]
+    gains = v3["top-1"] > v2["top-1"]
+    error_v2, error_v3 = v2.get("median height error (m)"), v3.get("median height error (m)")
+    no_worse = error_v3 is not None and (error_v2 is None or error_v3 <= error_v2)
+    return "V3" if gains and no_worse else "V2"
+
+
 def chosen(rows: dict[str, dict[str, dict[str, Any]]]) -> str:
     """The declared rule over the training sets' rows (``rows[variant][set]``)."""
     v0, v2 = rows["V0"], rows["V2"]
@@ -107,19 +135,21 @@ def bench_view() -> dict[str, Any]:
     camera = pets_camera()
     training: dict[str, dict[str, dict[str, Any]]] = {}
     train_views: dict[str, list[View]] = {}
+    train_inputs = pets_train_inputs()
     for variant, estimate in (("V0", False), ("V2", True)):
-        pets_row, train_views[variant] = pets_labelled("train", models, estimate)
+        pets_row, train_views[variant] = pets_labelled(train_inputs, models, estimate)
         training[variant] = {"pets train": pets_row, "eye-level train": eyelevel_scored(False, models, estimate)}
     choice = chosen(training)
     estimate = choice == "V2"
     # Measured once, after the choice: the dev set, and PETS val with boxes and without.
-    val, val_views = pets_labelled("val", models, estimate)
-    val_camera, _ = pets_labelled("val", models, False, camera)
+    val_inputs = pets_val_inputs()
+    val, val_views = pets_labelled(val_inputs, models, estimate)
+    val_camera, _ = pets_labelled(val_inputs, models, False, camera)
     dev = eyelevel_scored(True, models, estimate)
     perceiver = perceiver_for({"landmarks": {"view_from_people": estimate}})
-    labels, frames = pets_val_inputs()
-    found = pets_val_row("default", labels, frames, ("the default, as chosen", {}), perceiver)
-    found_views = [perceiver.perceive(frames[n]).view for n in sorted(frames)]
+    found, perceived = pets_val_perceived("default", *val_inputs, ("the default, as chosen", {}), perceiver)
+    found_views = [perceived[n].view for n in sorted(perceived)]
+    streams = bench_streams(models, camera, val_inputs, perceiver)
     rows = [{"variant": variant, "set": name, **row} for variant, sets in training.items() for name, row in sets.items()]
     return {
         "view": rows,
@@ -145,10 +175,43 @@ def bench_view() -> dict[str, Any]:
             {"boxes": "PETS val, labelled", **views_summary(val_views, camera)},
             {"boxes": "PETS val, the detector's", **views_summary(found_views, camera)},
         ],
+        **streams,
         "view_notes": {
             "chosen": choice,
+            "chosen_for_streams": streams["view_stream_notes"]["chosen"],
             "pets_camera_height_m": round(camera.height_m, 2),
             "pets_camera_pitch_deg": round(float(np.degrees(camera.pitch_rad)), 1),
             "seconds": round(time.perf_counter() - started, 1),
         },
+    }
+
+
+def bench_streams(models: Models, camera: CameraModel, val_inputs: PetsInputs, perceiver: Perceiver) -> dict[str, Any]:
+    """V3 against V2 on PETS train as a stream (labelled boxes, every labelled frame in order), by
+    the declared rule; then, where V3 is chosen, the PETS val persons streamed the same way, on their
+    labelled boxes and found by the detector, once."""
+    train = pets_train_inputs(every=1)
+    rows: dict[str, dict[str, Any]] = {}
+    for variant, frames in (("V2", 1), ("V3", WINDOW_FRAMES)):
+        row, views = pets_labelled(train, models, True, view_frames=frames)
+        rows[variant] = {**row, **views_summary(views, camera)}
+    choice = chosen_for_streams(rows)
+    measured: list[dict[str, Any]] = []
+    if choice == "V3":
+        labelled, labelled_views = pets_labelled(val_inputs, models, True, view_frames=WINDOW_FRAMES)
+        found, perceived = pets_val_perceived("default", *val_inputs, ("V3", {}), perceiver, view_frames=WINDOW_FRAMES)
+        found_views = [perceived[n].view for n in sorted(perceived)]
+        measured = [
+            {"set": "PETS val streamed, labelled boxes, no camera model", **labelled, **views_summary(labelled_views, camera)},
+            {
+                "set": "PETS val streamed, found by the detector, no camera model",
+                "persons": found["found"],
+                "top-1": found["top1_of_all_eye_level"],
+                **views_summary(found_views, camera),
+            },
+        ]
+    return {
+        "view_streams": [{"variant": variant, "set": "PETS train streamed, labelled boxes", **row} for variant, row in rows.items()],
+        "view_streams_measured": measured,
+        "view_stream_notes": {"chosen": choice, "window_frames": WINDOW_FRAMES, "train_frames": len(train[1])},
     }

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 
@@ -136,17 +136,39 @@ class Person:
 
 
 @dataclass(frozen=True)
+class View:
+    """How the server took the frame's view: the camera model given, estimated from the people (over
+    a stream's last frames), or eye level assumed; read from above where ``elevated``."""
+
+    source: str = "assumed"  # "given", "estimated" or "assumed"
+    elevated: bool = False
+    camera_height_m: float | None = None
+    horizon_y: float | None = None  # image row, pixels, where estimated
+    people: int | None = None
+    frames: int | None = None
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any] | None) -> View:
+        if data is None:  # a server from before issue 38 sends none
+            return cls()
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+
+@dataclass(frozen=True)
 class FrameResult:
     persons: tuple[Person, ...]
     width: int
     height: int
     timings_ms: dict[str, float]
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)  # the server's JSON, as it came
+    view: View = View()
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> FrameResult:
         persons = tuple(Person.from_json(p) for p in data["persons"])
-        return cls(persons, data["image"]["width"], data["image"]["height"], dict(data["timings_ms"]), data)
+        image = data["image"]
+        return cls(persons, image["width"], image["height"], dict(data["timings_ms"]), data, View.from_json(image.get("view")))
 
 
 @dataclass(frozen=True)
@@ -165,6 +187,7 @@ class StreamResult(FrameResult):
             frame.height,
             frame.timings_ms,
             data,
+            frame.view,
             int(data["frame_id"]),
             float(data["age_ms"]),
             int(data["dropped"]),

@@ -9,16 +9,18 @@ Pure numpy; the constants are the ones declared with V2.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 PERSON_HEIGHT_M = 1.7  # an adult's height: what turns the slope into metres
 MIN_PEOPLE = 3
 MIN_FOOT_SPREAD = 0.1  # of the tallest box's height: foot points this far apart in the image, at least
 MIN_R2 = 0.7  # the line must explain this much of the heights' variance
 MAX_CAMERA_HEIGHT_M = 20.0  # above it the slope is too flat to trust (a row of people at one depth)
+WINDOW_FRAMES = 150  # V3: a stream's evidence is its last this many frames' people (10 s at 15 fps)
 
 
 @dataclass(frozen=True)
@@ -52,3 +54,33 @@ def estimate_view(boxes: ArrayLike) -> ViewEstimate | None:
     if camera_height > MAX_CAMERA_HEIGHT_M:
         return None
     return ViewEstimate(round(camera_height, 3), round(float(-intercept / slope), 1), len(b), round(r2, 3))
+
+
+class ViewEvidence:
+    """A stream's people over its last ``frames`` frames (V3): the boxes the line of
+    ``estimate_view`` is fitted to, so that people walking in depth over time say what one frame
+    cannot. Bounded: at most ``frames`` frames are kept, and a change of the frames' size (another
+    camera, or another scale) starts afresh."""
+
+    def __init__(self, frames: int = WINDOW_FRAMES) -> None:
+        if frames < 1:
+            raise ValueError(f"a view's window holds at least one frame, got {frames}")
+        self.window: deque[NDArray[np.float64]] = deque(maxlen=frames)
+        self.size: tuple[int, int] | None = None
+
+    def add(self, boxes: ArrayLike, size: tuple[int, int]) -> None:
+        """A frame's people (N × [x, y, w, h] pixels) in a frame ``size`` (width, height) pixels."""
+        if size != self.size:
+            self.window.clear()
+            self.size = size
+        self.window.append(np.asarray(boxes, dtype=np.float64).reshape(-1, 4).copy())
+
+    def boxes(self, size: tuple[int, int]) -> NDArray[np.float64]:
+        """The window's boxes, for a frame of ``size``; none where the window's frames had another size."""
+        if size != self.size or not self.window:
+            return np.zeros((0, 4))
+        return np.concatenate(list(self.window))
+
+    @property
+    def frames(self) -> int:
+        return len(self.window)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from facing.core.geometry import CameraModel
+from facing.core.view import ViewEvidence
 from facing.service.perception.view import EYE_LEVEL, frame_view
 
 PETS_LIKE = np.array([[100.0, 150.0, 30.0, 75.0], [300.0, 250.0, 40.0, 100.0], [500.0, 380.0, 52.0, 130.0], [200.0, 480.0, 62.0, 155.0]])
@@ -31,3 +32,17 @@ def test_people_at_eye_level_keep_it() -> None:
     boxes = np.stack([np.arange(4) * 100.0, heads, (feet - heads) * 0.4, feet - heads], axis=1)
     view = frame_view(None, boxes, estimate=True)
     assert view.source == "estimated" and not view.elevated and view.camera_height_m is not None and view.camera_height_m < 2.5
+
+
+def test_a_stream_s_earlier_people_say_the_view_beside_the_frame_s_own() -> None:
+    evidence = ViewEvidence()
+    for box in PETS_LIKE[:3]:
+        evidence.add(box[None], (768, 576))
+    alone = frame_view(None, PETS_LIKE[3:], estimate=True, earlier=None, size=(768, 576))
+    assert alone == EYE_LEVEL  # one person alone cannot say
+    view = frame_view(None, PETS_LIKE[3:], estimate=True, earlier=evidence, size=(768, 576))
+    assert view.source == "estimated" and view.elevated and view.people == 4 and view.frames == 4
+    one_frame = frame_view(None, PETS_LIKE, estimate=True, size=(768, 576))  # the same four people in one frame
+    assert one_frame.frames == 1 and view.camera_height_m == one_frame.camera_height_m and view.horizon_y == one_frame.horizon_y
+    assert frame_view(None, PETS_LIKE[3:], estimate=True, earlier=evidence, size=(640, 480)) == EYE_LEVEL  # another camera's frames
+    assert frame_view(None, PETS_LIKE[3:], estimate=False, earlier=evidence, size=(768, 576)) == EYE_LEVEL

@@ -26,6 +26,7 @@ from facing.core.errors import validation_message
 from facing.core.geometry import CameraModel
 from facing.core.onnx_sessions import OnnxOptions, ProviderName
 from facing.core.paths import ExistingDir, ExistingFile
+from facing.core.view import WINDOW_FRAMES
 from facing.service.perception.bundled import BUNDLED_BLAZEPOSE, BUNDLED_CONFIDENCE, BUNDLED_HEAD, BUNDLED_MODEL
 from facing.service.perception.detectors.registry import DetectorSettings
 from facing.service.perception.imaging import MAX_JPEG_SCANS, MAX_SIDE
@@ -191,6 +192,13 @@ class LandmarkSettings(BaseModel):
         True,
         description="with no camera model, estimate from the frame's people (their heights against their foot points) whether the camera "
         "looks down on them, and read the frame as seen from above where it is 2.5 m up or higher; the answer's image.view says what was used",
+    )
+    view_frames: int = Field(
+        1,
+        ge=1,
+        le=3000,
+        description="on a stream, how many of its last frames' people estimate the view together, the frame's own included "
+        f"(1: each frame alone; V3 in docs/variants.md reads {WINDOW_FRAMES}); a detector's boxes are the evidence, not the tracker's; a change of the frames' size starts afresh",
     )
     head_path: ExistingFile | None = Field(
         BUNDLED_HEAD if BUNDLED_HEAD.is_file() else None,

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from facing.core.calibration import UNCALIBRATED, ConfidenceCalibration
 from facing.core.classifier import OrientationClassifier
 from facing.core.geometry import CameraModel, FloorPosition
+from facing.core.view import ViewEvidence
 from facing.service.config.settings import LandmarkSettings
 from facing.service.perception.detectors.base import Detector
 from facing.service.perception.head import OrientationHead
@@ -37,6 +38,7 @@ class Surroundings:
     camera: CameraModel | None = None  # → floor positions
     robot: Pose2D | None = None  # the robot in the map frame; with a camera → goals and second looks
     grid: OccupancyGrid | None = None  # the map goals are planned on; None: open floor around robot and person
+    view_evidence: ViewEvidence | None = None  # a stream's people of its earlier frames: what says the view with this frame's (V3)
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,7 @@ class Perceiver:
     calibration: ConfidenceCalibration = UNCALIBRATED  # how each answer's confidence is made
     second_look_below: float = 1.0  # a second look is proposed for answers less sure than this
     estimate_view: bool = False  # with no camera model, whether the frame's people say if it is seen from above
+    view_frames: int = 1  # on a stream, the last frames whose people say it together, this one included (V3)
 
     @classmethod
     def configured(
@@ -98,6 +101,7 @@ class Perceiver:
             calibration,
             second_look_below,
             landmarks.view_from_people,
+            landmarks.view_frames,
         )
 
     def with_detector(self, detector: Detector) -> Perceiver:
@@ -134,6 +138,7 @@ class Perceiver:
             surroundings.camera,
             self.calibration,
             self.estimate_view,
+            surroundings.view_evidence,
         )
         camera, robot, grid = surroundings.camera, surroundings.robot, surroundings.grid
         persons = []

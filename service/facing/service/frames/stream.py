@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from facing.core.errors import FacingError
 from facing.core.geometry import CameraModel
+from facing.core.view import ViewEvidence
 from facing.service.frames.networks import Networks
 from facing.service.frames.perceiver import Perceiver, Perception, SeenPerson, Surroundings
 from facing.service.frames.scheduling import Detection, FramePlan, StreamScheduler
@@ -117,6 +118,9 @@ class StreamFrames:
         landmarks = self.perceiver.landmarks
         self.scheduler = StreamScheduler(budget_ms, self.detector.cost_follows_area, landmarks.people if landmarks else 0)
         self.tracker = Tracker()
+        # The people of the stream's last frames, for the view they say with each frame's own (V3).
+        earlier = self.perceiver.view_frames - 1
+        self.view_evidence = ViewEvidence(earlier) if self.perceiver.estimate_view and earlier > 0 else None
 
     def configure(self, change: StreamChange) -> StreamConfiguration:
         """The fields given, checked against what the stream can have first, then applied all
@@ -165,11 +169,15 @@ class StreamFrames:
         perceiver = self.perceiver.with_detector(self.detector).with_landmark_share(plan.landmark_people, plan.turn)
         robot = robot or self.robot
         grid = None if self.map_id is None or self.maps is None else self.maps.get(self.map_id)
-        perception, searched = self.perceive(perceiver, image, when, plan, Surroundings(self.camera, robot, grid))
+        perception, searched = self.perceive(perceiver, image, when, plan, Surroundings(self.camera, robot, grid, self.view_evidence))
         perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
         read = sum(seen.person.orientation.landmark_confidence is not None for seen in perception.persons)
         self.scheduler.done(plan, perception.timings_ms, read, searched)
         people = [seen.person for seen in perception.persons]
+        if self.view_evidence is not None:
+            # What a detector found is evidence of the view; the tracker's predicted boxes only repeat it.
+            found = np.array([p.box for p in people if p.score is not None], dtype=np.float64).reshape(-1, 4)
+            self.view_evidence.add(found, (int(image.shape[1]), int(image.shape[0])))
         tracks = self.tracker.update(
             np.array([p.box for p in people], dtype=np.float64).reshape(-1, 4),
             np.array([p.orientation.continuous_deg for p in people], dtype=np.float64),

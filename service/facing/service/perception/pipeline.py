@@ -19,6 +19,7 @@ from facing.core.classifier import OrientationClassifier
 from facing.core.crop import cut_crops, cut_whole
 from facing.core.geometry import CameraModel
 from facing.core.orientation import angle_from_probabilities, class_to_angle, pooled_probabilities
+from facing.core.view import ViewEvidence
 from facing.service.perception.detectors.base import Detector
 from facing.service.perception.head import OrientationHead
 from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
@@ -190,6 +191,7 @@ def analyse_frame(
     camera: CameraModel | None = None,
     calibration: ConfidenceCalibration = UNCALIBRATED,
     estimate_view: bool = False,
+    earlier_view: ViewEvidence | None = None,
 ) -> FrameAnalysis:
     """Every person in ``image`` (RGB) with their orientation.
 
@@ -200,7 +202,7 @@ def analyse_frame(
     from above (``landmark_orientation.elevated_view``); without one, a robot's eye level.
     ``calibration``: how each answer's confidence is made (``fused_orientation``). With
     ``estimate_view`` and no camera model, the frame's people say whether it is seen from above
-    (``perception.view``).
+    (``perception.view``), with a stream's people of ``earlier_view`` frames beside them.
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -212,7 +214,7 @@ def analyse_frame(
     else:
         timings["detect"] = 0.0
     boxes = known.boxes
-    view = frame_view(camera, boxes, estimate_view)
+    view = frame_view(camera, boxes, estimate_view, earlier_view, (int(image.shape[1]), int(image.shape[0])))
     elevated = view.elevated
     scores = list(known.scores) if known.scores is not None else [None] * len(boxes)
     per_person = [None] * len(boxes) if known.keypoints is None else list(known.keypoints)

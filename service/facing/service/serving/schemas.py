@@ -108,7 +108,11 @@ class ViewOut(BaseModel):
     elevated: bool = Field(description="whether the frame was read as seen from above (a camera 2.5 m up or higher)")
     camera_height_m: float | None = Field(None, description="the camera's height, given or estimated; null where assumed")
     horizon_y: float | None = Field(None, description="the estimate's horizon, image row in pixels; null unless estimated")
-    people: int | None = Field(None, description="how many people the estimate came from; null unless estimated")
+    people: int | None = Field(None, description="how many people (boxes) the estimate came from; null unless estimated")
+    frames: int | None = Field(
+        None,
+        description="how many frames those people were seen in: 1 for a frame alone, more over a stream's last frames; null unless estimated",
+    )
 
     @classmethod
     def of(cls, view: View) -> ViewOut:
