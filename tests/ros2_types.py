@@ -142,6 +142,9 @@ class Person(IdlStruct, typename="facing_msgs::msg::dds_::Person_"):
 class PersonArray(IdlStruct, typename="facing_msgs::msg::dds_::PersonArray_"):
     header: Header
     pose_frame_id: str
+    view_source: str
+    view_elevated: bool
+    camera_height: float64
     persons: sequence[Person]
 
 

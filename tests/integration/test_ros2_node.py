@@ -21,7 +21,7 @@ from cyclonedds.domain import DomainParticipant
 from facing.service.robots.camera_bag import video_frames
 from tests import ros2_types as ros
 from tests.ros2_robot import Robot, publish_mount, stamp_ns
-from tests.ros_bags import FIRST_STAMP_NS, PERIOD_NS, write_robot_bag
+from tests.ros_bags import FIRST_STAMP_NS, PERIOD_NS, Mount, write_robot_bag
 
 pytestmark = pytest.mark.slow
 
@@ -77,12 +77,14 @@ def test_a_second_participant_gets_every_answer_on_the_standard_topics_with_its_
     # The first frame comes before any CameraInfo: answered, without positions, and said once.
     first = robot.wait_for_answer(robot.publish(0, frames[0], with_info=False))
     assert first.persons and not any(p.has_pose for p in first.persons)
+    assert first.view_source in ("estimated", "assumed")  # no camera model yet: PETS's people may say it
     answers = [robot.wait_for_answer(robot.publish(index, rgb)) for index, rgb in enumerate(frames) if index > 0]
     log = stop(node)
     assert log.count("no CameraInfo on /front_cam/camera_info yet") == 1
     assert "stopped: 5 frames received, 5 answered, 0 replaced by a newer one, 0 failed" in log
     stamps = [FIRST_STAMP_NS + i * PERIOD_NS for i in range(1, 5)]
     assert [stamp_ns(a.header) for a in answers] == stamps
+    assert all(a.view_source == "given" and a.camera_height == pytest.approx(Mount().z, abs=1e-6) for a in answers)
     assert sorted(stamp_ns(m.header) for m in robot.received["positions"]) == [FIRST_STAMP_NS, *stamps]
     assert sorted(stamp_ns(m.header) for m in robot.received["goals"]) == stamps
     for message in robot.received["tf"]:

@@ -81,6 +81,7 @@ def test_a_robots_bag_comes_out_with_positions_goals_transforms_and_its_exact_st
     mount = Mount()
     for index, (_, message, _) in enumerate(persons):
         assert message.header.frame_id == OPTICAL_FRAME and message.pose_frame_id == "base_footprint"
+        assert message.view_source == "given" and message.camera_height == pytest.approx(mount.z, abs=1e-6)
         assert len(message.persons) >= 3
         for person in message.persons:
             assert 0 <= person.theta < 2 * math.pi and person.orientation_class in range(8)

@@ -2,7 +2,8 @@
 axes and radians; θ of docs/orientation.md), every one stamped with the image's own stamp:
 
 - ``/facing/persons``, ``facing_msgs/msg/PersonArray`` (the interface package, ``ros/facing_msgs``):
-  the image's header, then each person's box, class, θ, probabilities, confidence, sources, track
+  the image's header, how the frame's view was taken (given, estimated or assumed, and the camera's
+  height), then each person's box, class, θ, probabilities, confidence, sources, track
   id and floor pose in the base frame;
 - ``/facing/positions``, ``geometry_msgs/msg/PoseArray`` in the base frame: the people on the floor,
   yaw where they face;
@@ -129,7 +130,12 @@ def frame_messages(stamp: Stamp, camera_frame: str, answer: FrameAnswer, names: 
             "/facing/persons",
             PERSON_ARRAY,
             t[PERSON_ARRAY](
-                header=header(stamp, camera_frame), pose_frame_id=names.base, persons=[person_message(p) for p in answer.persons]
+                header=header(stamp, camera_frame),
+                pose_frame_id=names.base,
+                view_source=answer.view.source,
+                view_elevated=answer.view.elevated,
+                camera_height=math.nan if answer.view.camera_height_m is None else answer.view.camera_height_m,
+                persons=[person_message(p) for p in answer.persons],
             ),
         ),
         Message(
