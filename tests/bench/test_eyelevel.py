@@ -217,3 +217,17 @@ def test_the_default_route_reads_the_dev_set_as_the_benchmark_recorded() -> None
     assert len(persons) == 330
     assert abs(measured.top1 - expected["top-1 (all)"]) <= 0.01
     assert abs(measured.within_one_class - expected["within one class (all)"]) <= 0.01
+
+
+def test_the_confidence_breakdown_sets_each_group_s_confidence_beside_its_share_right() -> None:
+    from facing.bench.confidence import confidence_breakdown
+
+    persons = load_persons(training_dir()).subset(np.arange(60))
+    right = persons.label != 0  # every class 0 answer wrong
+    confidence = np.where(persons.label == 0, 0.9, 0.6)
+    rows = {r["group"]: r for r in confidence_breakdown(persons, confidence, right)}
+    zero = rows["class 0 (0°)"]
+    assert zero["top-1"] == 0.0 and zero["mean confidence"] == 0.9 and zero["confidence − top-1"] == 0.9
+    others = [r for name, r in rows.items() if name.startswith("class") and name != "class 0 (0°)"]
+    assert others and all(r["top-1"] == 1.0 and r["confidence − top-1"] == -0.4 for r in others)
+    assert sum(r["persons"] for name, r in rows.items() if name.startswith("height")) == 60

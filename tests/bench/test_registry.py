@@ -39,6 +39,7 @@ def test_a_full_run_measures_what_it_always_has() -> None:
         "eyelevel_train",
         "confidence",
         "view",
+        "view_scenes",
     }
     assert {b.name for b in BENCHMARKS if b.full_run} == full
     assert {b.name for b in BENCHMARKS if not b.full_run} == {"bag", "providers", "threads", "precision", "heads", "heads_prior"}

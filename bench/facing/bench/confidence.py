@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from facing.bench.eyelevel import (
     Models,
     Persons,
+    breakdown_groups,
     default_dir,
     load_images,
     load_persons,
@@ -132,6 +133,21 @@ def diagram(confidence: NDArray[np.float64], right: NDArray[np.bool_]) -> list[d
     ]
 
 
+def confidence_breakdown(persons: Persons, confidence: NDArray[np.float64], right: NDArray[np.bool_]) -> list[dict[str, Any]]:
+    """Top-1 beside the mean confidence by the label's class, the person's height and source: where
+    the confidence runs above or below how often the answers are right."""
+    return [
+        {
+            "group": name,
+            "persons": int(mask.sum()),
+            "top-1": round(float(right[mask].mean()), 3),
+            "mean confidence": round(float(confidence[mask].mean()), 3),
+            "confidence − top-1": round(float(confidence[mask].mean() - right[mask].mean()), 3),
+        }
+        for name, mask in breakdown_groups(persons)
+    ]
+
+
 def fitted_on_training_set(kind: str, models: Models | None = None) -> tuple[ConfidenceCalibration, int]:
     """``kind`` fitted on all of the training set's served and net-only answers; the people it saw."""
     persons, served, net_only = answered(training_dir(), models or Models.bundled())
@@ -172,6 +188,7 @@ def bench_confidence() -> dict[str, Any]:
         "confidence": rows,
         "confidence_dev": dev_rows,
         "confidence_dev_diagram": diagram(dev_confidence, dev_served.right),
+        "confidence_dev_breakdown": confidence_breakdown(dev_persons, dev_confidence, dev_served.right),
         "confidence_notes": notes,
     }
 

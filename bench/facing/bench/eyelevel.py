@@ -548,6 +548,15 @@ def breakdown(persons: Persons, routes: Mapping[str, Sequence[Orientation]]) -> 
     """Top-1 of each route by the label's class, by the person's height and by source: where a
     change helps and where it hurts."""
     right = {name: classes_of_orientations(o)[0] == persons.label for name, o in routes.items()}
+    return [
+        {"group": name, "persons": int(mask.sum()), **{f"{route} top-1": round(float(r[mask].mean()), 3) for route, r in right.items()}}
+        for name, mask in breakdown_groups(persons)
+    ]
+
+
+def breakdown_groups(persons: Persons) -> list[tuple[str, NDArray[np.bool_]]]:
+    """The groups the breakdowns read a set by, each with its people: the label's class, the
+    person's height (``HEIGHT_BINS_PX``) and the source; empty groups left out."""
     heights = persons.box[:, 3]
     edges = (0, *HEIGHT_BINS_PX, np.inf)
     groups: list[tuple[str, NDArray[np.bool_]]] = [(f"class {k} ({45 * k}°)", persons.label == k) for k in range(NUM_CLASSES)]
@@ -556,11 +565,7 @@ def breakdown(persons: Persons, routes: Mapping[str, Sequence[Orientation]]) -> 
         for lo, hi in zip(edges[:-1], edges[1:])
     ]
     groups += [(f"source {source}", np.array(persons.source) == source) for source in sorted(set(persons.source))]
-    return [
-        {"group": name, "persons": int(mask.sum()), **{f"{route} top-1": round(float(r[mask].mean()), 3) for route, r in right.items()}}
-        for name, mask in groups
-        if mask.any()
-    ]
+    return [(name, mask) for name, mask in groups if mask.any()]
 
 
 def bench_training_set(directory: Path | None = None) -> dict[str, Any]:

@@ -17,7 +17,21 @@ from typing import Any
 
 import numpy as np
 
-from facing.bench import confidence, eyelevel, heads, precision, providers, render, robot, ros2, threads, tracking, variants, view
+from facing.bench import (
+    confidence,
+    eyelevel,
+    heads,
+    precision,
+    providers,
+    render,
+    robot,
+    ros2,
+    threads,
+    tracking,
+    variants,
+    view,
+    view_scenes,
+)
 from facing.bench.bags import bench_bags
 from facing.bench.classifier import classifier_report
 from facing.bench.detection import detection_report
@@ -144,6 +158,13 @@ BENCHMARKS: tuple[Benchmark, ...] = (
         "issue 38's view found from the frame's people (V2) against eye level assumed (V0), chosen on the training sets, then measured",
         lambda context: view.bench_view(),
         render.view_section,
+        full_run=True,
+    ),
+    Benchmark(
+        "view_scenes",
+        "issue 38's view estimate against known cameras 0.5 to 8 m up: synthetic scenes of anny bodies, their boxes from the meshes",
+        lambda context: view_scenes.bench_view_scenes(),
+        render.view_scenes_section,
         full_run=True,
     ),
     Benchmark(

@@ -897,6 +897,17 @@ The dev set's reliability diagram under {notes["chosen"]} (deciles of confidence
 On the dev set's people answered by the net alone (as when a frame's budget reads no landmarks for
 them), {notes["chosen"]} gives a mean confidence of {net["mean confidence"]:.2f} where {100 * net["top-1"]:.1f} % are right (ECE {net["ECE"]:.3f}).
 
+{confidence_breakdown_part(report.get("confidence_dev_breakdown"), notes["chosen"])}"""
+
+
+def confidence_breakdown_part(rows: Sequence[Mapping[str, Any]] | None, chosen: str) -> str:
+    if not rows:
+        return ""
+    return f"""The dev set under {chosen} by the label's class, the person's height and source: where the
+confidence runs above the share right (a positive gap) or below it.
+
+{table(rows)}
+
 """
 
 
@@ -927,6 +938,26 @@ estimate's horizon with PETS's focal length and centre:
 {table(estimates)}
 
 {view_streams_part(report)}"""
+
+
+def view_scenes_section(report: Mapping[str, Any]) -> str:
+    rows, notes = report.get("view_scenes"), report.get("view_scenes_notes")
+    if not rows or not notes:
+        return ""
+    return f"""## The view estimate against known cameras
+
+{made_by(report, "view_scenes")}PETS has one camera; these are {notes["scenes_per_height"]} synthetic scenes per camera height,
+each of {notes["people"]} posed anny bodies (the body model, phenotypes and poses of `facing synth`) at
+random places and yaws on the floor, seen by a camera pitched to look 5 to 25 m ahead with a field of
+view of 45–65° and a slight roll. Each body's box is its projected mesh's: the estimate
+(`core.view`, V2's constants, nothing fitted here) reads boxes, so a detector's errors are not in
+these numbers. "Elevated called right": the frame read as seen from above exactly where the camera
+is 2.5 m up or higher (a scene the estimate cannot read stays at eye level); the pitch is the one
+its horizon gives.
+
+{table(rows)}
+
+"""
 
 
 def view_streams_part(report: Mapping[str, Any]) -> str:
@@ -964,6 +995,7 @@ SECTIONS: tuple[Section, ...] = (
     heads_prior_section,
     confidence_section,
     view_section,
+    view_scenes_section,
     robot_section,
     detection_section,
     rest_section,
