@@ -40,9 +40,18 @@ def test_a_full_run_measures_what_it_always_has() -> None:
         "confidence",
         "view",
         "view_scenes",
+        "pace",
     }
     assert {b.name for b in BENCHMARKS if b.full_run} == full
-    assert {b.name for b in BENCHMARKS if not b.full_run} == {"bag", "providers", "threads", "precision", "heads", "heads_prior"}
+    assert {b.name for b in BENCHMARKS if not b.full_run} == {
+        "bag",
+        "providers",
+        "threads",
+        "precision",
+        "heads",
+        "heads_prior",
+        "rereading",
+    }
 
 
 def test_the_shared_inputs_are_read_once_and_only_when_asked_for(monkeypatch: pytest.MonkeyPatch) -> None:

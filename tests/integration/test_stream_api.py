@@ -86,6 +86,27 @@ def test_frames_sent_faster_than_processed_are_dropped_latest_wins(unlimited_ser
     assert [a["frame_id"] for a in answers] == sorted(a["frame_id"] for a in answers)  # type: ignore[type-var]
 
 
+def test_the_two_stages_answer_frames_and_failures_in_the_order_they_came(unlimited_server: str, video_path: object) -> None:
+    """Frames a little faster than a frame's whole cost, a broken one among them: the next frame is
+    detected while the one before finishes, yet every answer, the broken frame's error too, comes
+    in the order the frames were sent."""
+    good = frames(video_path, 3)
+    sent = [*good, b"not an image at all", *good]
+    with connect(ws_url(unlimited_server), max_size=None) as ws:
+        for i, data in enumerate(sent):
+            ws.send(json.dumps({"type": "frame", "frame_id": i, "timestamp": i / 15}))
+            ws.send(data)
+            time.sleep(0.06 if i != 3 else 0.3)  # the broken frame waits long enough to be taken, not replaced
+        messages = []
+        while not messages or messages[-1].get("frame_id") != len(sent) - 1:
+            messages.append(receive_json(ws))
+    ids = [m["frame_id"] for m in messages]
+    assert ids == sorted(ids) and len(set(ids)) == len(ids)  # type: ignore[type-var]
+    broken = [m for m in messages if m["type"] == "error"]
+    assert [m["frame_id"] for m in broken] == [3] and broken[0]["error"]["code"] == "unsupported_media_type"  # type: ignore[index]
+    assert messages[-1]["type"] == "result" and messages[-1]["processed"] + messages[-1]["dropped"] <= len(sent)
+
+
 def test_frames_over_the_rate_limit_are_dropped_and_counted(server_url: str, video_path: object) -> None:
     jpeg = frames(video_path, 1)[0]
     burst = Settings().stream.max_burst

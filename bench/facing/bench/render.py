@@ -562,6 +562,45 @@ def stream_note(rows: Sequence[Mapping[str, Any]]) -> str:
     )
 
 
+def pace_section(report: Mapping[str, Any]) -> str:
+    rows, targets = report.get("pace"), report.get("pace_targets")
+    if not rows or not targets:
+        return ""
+    return f"""## Keeping up with a camera: the default stream beside the paper's route (issue 39)
+
+{made_by(report, "pace")}Three real servers side by side in one run: the default (its stream's two stages at once: the
+next frame decoded and detected while the one before reads its landmarks), the default one frame at
+a time (`--stream.pipeline false`, the stream before issue 39) and `--preset paper`. One client's
+`POST /v1/frames` of PETS frames, interleaved server by server; then on each server in turn a stream
+of 150 consecutive vtest.avi frames at 768 × 576 (six people a frame) at each rate.
+
+{table(rows)}
+
+Against issue 39's targets:
+
+{table(targets)}
+
+"""
+
+
+def rereading_section(report: Mapping[str, Any]) -> str:
+    rows, notes = report.get("rereading"), report.get("rereading_notes")
+    if not rows or not notes:
+        return ""
+    return f"""## Which people a stream's frame reads landmarks for (issue 39's R0–R2)
+
+{made_by(report, "rereading")}All {notes["frames"]} PETS frames as one stream at 7 fps through `StreamFrames` in process, every
+frame detected whole, no camera model: R0 reads everyone every frame, R1 and R2 {notes["share"]} a frame (in
+turn, or the most due first, `Tracker.due_order`). Top-1 and within one class of the track's smoothed
+θ, frame by frame, on the labelled boxes the stream's boxes match (IoU ≥ 0.5); MOTA and IDF1 over
+every person. By the rule declared in `docs/variants.md` (R2 if its train top-1 is above R1's) the
+stream order served is **{notes["chosen"]}**; the val columns were measured once, after the choice.
+
+{table(rows)}
+
+"""
+
+
 def stream_section(report: Mapping[str, Any]) -> str:
     if not report.get("stream"):
         return ""
@@ -969,6 +1008,14 @@ def view_streams_part(report: Mapping[str, Any]) -> str:
         if measured
         else "With V2 chosen, a stream reads each frame alone, as measured above.\n"
     )
+    found = report.get("view_streams_found")
+    if found:
+        after += f"""
+Not in the rule, which was declared on labelled boxes: the same training stream as the detector
+finds it (top-1 of all the labelled people, no camera model), what a stream has:
+
+{table(found)}
+"""
     return f"""### Over a stream's frames (V3)
 
 V3 fits the same line to the people of a stream's last {notes["window_frames"]} frames, the frame's
@@ -1000,6 +1047,8 @@ SECTIONS: tuple[Section, ...] = (
     detection_section,
     rest_section,
     stream_section,
+    pace_section,
+    rereading_section,
     ros2_section,
     bag_section,
     providers_section,

@@ -196,6 +196,20 @@ def bench_streams(models: Models, camera: CameraModel, val_inputs: PetsInputs, p
         row, views = pets_labelled(train, models, True, view_frames=frames)
         rows[variant] = {**row, **views_summary(views, camera)}
     choice = chosen_for_streams(rows)
+    # Not in the rule, which was declared on labelled boxes: the same training stream as the
+    # detector finds it, what a stream has (checked after the val persons were measured once).
+    found_rows = []
+    for variant, frames in (("V2", 1), ("V3", WINDOW_FRAMES)):
+        found, perceived = pets_val_perceived("default", *train, (variant, {}), perceiver, view_frames=frames)
+        found_rows.append(
+            {
+                "variant": variant,
+                "set": "PETS train streamed, found by the detector",
+                "persons": found["found"],
+                "top-1": found["top1_of_all_eye_level"],
+                **views_summary([perceived[n].view for n in sorted(perceived)], camera),
+            }
+        )
     measured: list[dict[str, Any]] = []
     if choice == "V3":
         labelled, labelled_views = pets_labelled(val_inputs, models, True, view_frames=WINDOW_FRAMES)
@@ -212,6 +226,7 @@ def bench_streams(models: Models, camera: CameraModel, val_inputs: PetsInputs, p
         ]
     return {
         "view_streams": [{"variant": variant, "set": "PETS train streamed, labelled boxes", **row} for variant, row in rows.items()],
+        "view_streams_found": found_rows,
         "view_streams_measured": measured,
         "view_stream_notes": {"chosen": choice, "window_frames": WINDOW_FRAMES, "train_frames": len(train[1])},
     }

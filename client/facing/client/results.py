@@ -96,6 +96,7 @@ class Person:
     fused_deg: float | None = None  # smoothed, leaning toward the walking direction
     walking_deg: float | None = None
     still_s: float | None = None
+    landmarks_age_s: float | None = None  # since the track's landmarks were last read (0: this frame); None: never
 
     @classmethod
     def from_json(cls, p: dict[str, Any]) -> Person:
@@ -116,6 +117,7 @@ class Person:
             fused_deg=(p.get("fused") or {}).get("continuous_deg"),
             walking_deg=(p.get("walking") or {}).get("continuous_deg"),
             still_s=p.get("still_s"),
+            landmarks_age_s=p.get("landmarks_age_s"),
         )
 
     def sighting(self, robot: dict[str, float]) -> dict[str, Any]:

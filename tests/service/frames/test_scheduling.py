@@ -17,6 +17,7 @@ def run(scheduler: StreamScheduler, detect_ms: float, frames: int, has_tracks: b
     plans = []
     for _ in range(frames):
         plan = scheduler.plan(has_tracks)
+        scheduler.begin(plan)
         plans.append(plan)
         fraction = 1.0 / plan.strip_count if plan.detection is Detection.STRIP else 1.0
         detect = 0.0 if plan.detection is Detection.TRACKS else detect_ms * fraction

@@ -26,10 +26,9 @@ def test_frames_keep_their_tracks_and_follow_the_plan(video_path: Path) -> None:
 
 def test_a_stream_s_view_is_said_by_its_frames_so_far(video_path: Path) -> None:
     """V3 on real PETS frames, every frame detected: the estimate's evidence is every person the
-    detector found in the frames so far, and it says PETS's 7 m camera looks down; each frame alone
-    (the default) reads the first frames at eye level."""
-    settings = load_settings(["--landmarks.view-frames", "150"])
-    frames = StreamFrames(Networks.load(settings), budget_ms=150.0)
+    detector found in the frames so far, and it says PETS's 7 m camera looks down; with each frame
+    alone (V2) the stream keeps no evidence."""
+    frames = StreamFrames(Networks.load(load_settings([])), budget_ms=150.0)  # V3 is the default
     frames.scheduler.detect_every = 1
     answers = [frames.process(rgb, when) for when, rgb in video_frames(video_path, 12)]
     estimated = [(n, a.view) for n, a in enumerate(answers) if a.view.source == "estimated"]
@@ -38,5 +37,38 @@ def test_a_stream_s_view_is_said_by_its_frames_so_far(video_path: Path) -> None:
         assert view.frames == n + 1 and view.people == sum(len(a.persons) for a in answers[: n + 1])
         assert view.elevated and view.camera_height_m is not None and view.camera_height_m > 2.5
     assert frames.view_evidence is not None and frames.view_evidence.frames == len(answers)
-    alone = StreamFrames(Networks.load(load_settings([])), budget_ms=150.0)
+    alone = StreamFrames(Networks.load(load_settings(["--landmarks.view-frames", "1"])), budget_ms=150.0)
     assert alone.view_evidence is None
+
+
+def test_the_next_frame_detected_while_the_one_before_finishes_answers_as_one_at_a_time(video_path: Path) -> None:
+    """The two-stage pipeline: frame n + 1's ``detect`` on another thread while frame n's ``finish``
+    runs gives what ``process`` gives frame by frame: the same people, orientations and tracks."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    images = list(video_frames(video_path, 5))
+    settings = load_settings([])
+    networks = Networks.load(settings)
+
+    def stream() -> StreamFrames:
+        frames = StreamFrames(networks, budget_ms=1000.0)
+        frames.scheduler.detect_every = 1  # every frame detected whole: the plans do not hang on timings
+        return frames
+
+    one_at_a_time = stream()
+    expected = [one_at_a_time.process(rgb, when) for when, rgb in images]
+    pipelined = stream()
+    answers = []
+    with ThreadPoolExecutor(max_workers=1) as first_stage:
+        detected = pipelined.detect(images[0][1], images[0][0])
+        for when, rgb in images[1:]:
+            following = first_stage.submit(pipelined.detect, rgb, when)
+            answers.append(pipelined.finish(detected))
+            detected = following.result()
+        answers.append(pipelined.finish(detected))
+
+    def seen(answer: object) -> list[tuple[object, ...]]:
+        return [(p.seen.person.box, p.seen.person.orientation.class_, p.track.track_id) for p in answer.persons]  # type: ignore[attr-defined]
+
+    assert [seen(a) for a in answers] == [seen(a) for a in expected]
+    assert [a.plan.turn for a in answers] == list(range(5))

@@ -277,3 +277,12 @@ def test_crops_are_read_each_in_its_own_image(landmarker: BodyLandmarker, video_
     read = LandmarkPass(landmarker, people=2).read(whole, time.perf_counter(), lambda i: crops[i])
     for i in range(2):
         assert read[i].theta_deg == landmarker.landmarks(crops[i], whole[i]).theta_deg
+
+
+def test_a_stream_s_due_order_picks_its_share_among_the_tallest() -> None:
+    from facing.service.perception.pipeline import landmark_due
+
+    boxes = np.array([[0, 0, 10, 100], [0, 0, 10, 50], [0, 0, 10, 80], [0, 0, 10, 20]], dtype=np.float64)
+    assert landmark_due(boxes, people=3, per_frame=2, order=[3, 1, 0, 2]) == [1, 0]  # 3 is not among the 3 tallest
+    assert landmark_due(boxes, people=4, per_frame=None, order=[3, 1, 0, 2]) == [3, 1, 0, 2]
+    assert landmark_due(boxes, people=4, per_frame=0, order=[2, 0]) == [2]  # a share is at least one

@@ -157,3 +157,35 @@ def test_a_net_only_answer_for_a_tall_person_does_not_move_a_track_while_landmar
     assert track_weight(("net",), small, landmarks_on=True, elevated=False) == 0.0  # at eye level it is near chance
     assert track_weight(("landmarks",), tall, landmarks_on=True) == 1.0
     assert track_weight(("net", "keypoints"), tall, landmarks_on=True) == 1.0
+
+
+def three_people() -> np.ndarray:
+    return np.array([[100.0, 100.0, 40.0, 100.0], [300.0, 100.0, 40.0, 120.0], [500.0, 100.0, 40.0, 110.0]])
+
+
+def test_new_people_are_due_first_then_the_reading_longest_ago() -> None:
+    tracker = Tracker()
+    boxes = three_people()
+    assert tracker.due_order(boxes, 0.0) == [1, 2, 0]  # nobody read: the tallest first
+    nan = np.nan
+    tracker.update(boxes, np.zeros(3), 0.0, read_confidences=np.array([0.6, nan, nan]))  # 0 read at t = 0
+    tracker.update(boxes, np.zeros(3), 0.5, read_confidences=np.array([nan, 0.6, nan]))  # 1 read at t = 0.5
+    assert tracker.due_order(boxes, 1.0) == [2, 0, 1]  # 2 never read; 0 read a second ago; 1 half a second ago
+    tracker.update(boxes, np.zeros(3), 1.0, read_confidences=np.array([nan, nan, 0.6]))
+    answered = tracker.update(boxes, np.zeros(3), 1.5)
+    assert [a.landmarks_age_s for a in answered] == [1.5, 1.0, 0.5]
+    newcomer = np.concatenate([boxes, [[650.0, 300.0, 20.0, 50.0]]])
+    assert tracker.due_order(newcomer, 2.0)[0] == 3  # a new track before any read one, however small
+
+
+def test_an_unsure_reading_and_a_turning_person_are_due_sooner() -> None:
+    boxes = three_people()[:2]
+    unsure = Tracker()
+    unsure.update(boxes, np.zeros(2), 0.0, read_confidences=np.array([0.9, 0.2]))
+    assert unsure.due_order(boxes, 0.5) == [1, 0]  # read at the same time; the second less sure
+    turning = Tracker()
+    turning.update(boxes, np.zeros(2), 0.0, read_confidences=np.array([0.5, 0.5]))
+    for step in range(1, 5):  # the first turns 30° every tenth of a second; the second stays
+        turning.update(boxes, np.array([30.0 * step, 0.0]), 0.1 * step)
+    assert turning.due_order(boxes, 0.5) == [0, 1]
+    assert turning.due_order(boxes, 0.5) == turning.due_order(boxes, 0.5)  # asking changes nothing

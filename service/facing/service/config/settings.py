@@ -193,12 +193,18 @@ class LandmarkSettings(BaseModel):
         description="with no camera model, estimate from the frame's people (their heights against their foot points) whether the camera "
         "looks down on them, and read the frame as seen from above where it is 2.5 m up or higher; the answer's image.view says what was used",
     )
+    stream_order: Literal["turn", "due"] = Field(
+        "turn",
+        description="which people a stream's frame reads landmarks for when its budget affords fewer than all: 'turn', the "
+        "tallest in turn; 'due', those whose tracks are most due a reading (never read, longest ago, turning, walking or unsure "
+        "first; issue 39's R2 in docs/variants.md); the others carry their track's orientation (landmarks_age_s)",
+    )
     view_frames: int = Field(
-        1,
+        WINDOW_FRAMES,
         ge=1,
         le=3000,
         description="on a stream, how many of its last frames' people estimate the view together, the frame's own included "
-        f"(1: each frame alone; V3 in docs/variants.md reads {WINDOW_FRAMES}); a detector's boxes are the evidence, not the tracker's; a change of the frames' size starts afresh",
+        "(1: each frame alone, V2 in docs/variants.md; the default is V3's, chosen on PETS train); a detector's boxes are the evidence, not the tracker's; a change of the frames' size starts afresh",
     )
     head_path: ExistingFile | None = Field(
         BUNDLED_HEAD if BUNDLED_HEAD.is_file() else None,
@@ -265,6 +271,11 @@ class StreamSettings(BaseModel):
     max_burst: int = Field(10, ge=1, description="frames a stream may send at once, above max_fps, before the rate limit refuses them")
     budget_ms: float = Field(
         150.0, gt=0, description="default latency budget of a stream: frames older than this when their turn comes are dropped"
+    )
+    pipeline: bool = Field(
+        True,
+        description="run a stream's frames in two stages at once: the next frame decoded and detected while the one before "
+        "reads its landmarks (two cores busy; answers still in frame order); false: one frame at a time",
     )
 
 

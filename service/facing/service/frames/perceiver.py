@@ -74,6 +74,7 @@ class Perceiver:
     second_look_below: float = 1.0  # a second look is proposed for answers less sure than this
     estimate_view: bool = False  # with no camera model, whether the frame's people say if it is seen from above
     view_frames: int = 1  # on a stream, the last frames whose people say it together, this one included (V3)
+    stream_order: str = "turn"  # on a stream, which people a frame's share of landmarks goes to: "turn" or "due" (R2)
 
     @classmethod
     def configured(
@@ -102,6 +103,7 @@ class Perceiver:
             second_look_below,
             landmarks.view_from_people,
             landmarks.view_frames,
+            landmarks.stream_order,
         )
 
     def with_detector(self, detector: Detector) -> Perceiver:
@@ -113,12 +115,14 @@ class Perceiver:
             return self
         return replace(self, landmarks=replace(self.landmarks, budget_ms=budget_ms))
 
-    def with_landmark_share(self, per_frame: int, turn: int) -> Perceiver:
-        """The same path with a stream's share of the landmarks this frame (``pipeline.landmark_turn``),
-        which replaces the REST frame budget: a stream's scheduler sets its share by its own."""
+    def with_landmark_share(self, per_frame: int, turn: int, order: Sequence[int] | None = None) -> Perceiver:
+        """The same path with a stream's share of the landmarks this frame, in turn
+        (``pipeline.landmark_turn``) or, given the people's ``order`` by how due they are, the most due
+        (``pipeline.landmark_due``); it replaces the REST frame budget: a stream's scheduler sets its share by its own."""
         if self.landmarks is None:
             return self
-        return replace(self, landmarks=replace(self.landmarks, per_frame=per_frame, turn=turn, budget_ms=None))
+        due = None if order is None else tuple(order)
+        return replace(self, landmarks=replace(self.landmarks, per_frame=per_frame, turn=turn, budget_ms=None, order=due))
 
     def perceive(
         self,

@@ -120,7 +120,7 @@ class StreamScheduler:
     full_frame_ms: float = 0.0  # the last whole frame's detection, or a strip's scaled up to the frame
     frames_since_detection: int = 0
     strip_turn: int = 0
-    answered: int = 0
+    begun: int = 0  # frames planned and begun: the next one's turn
     landmarks: LandmarkBudget = field(init=False)
 
     def __post_init__(self) -> None:
@@ -132,7 +132,7 @@ class StreamScheduler:
         detection = self.detection(has_tracks, count)
         detect_ms = {Detection.FULL: self.full_frame_ms, Detection.STRIP: self.full_frame_ms / count, Detection.TRACKS: 0.0}[detection]
         share = self.landmarks.share(self.budget_ms, detect_ms) if self.landmark_people else 0
-        return FramePlan(detection, self.strip_turn % count, count, detect_ms, share, self.answered, self.budget_ms)
+        return FramePlan(detection, self.strip_turn % count, count, detect_ms, share, self.begun, self.budget_ms)
 
     def detection(self, has_tracks: bool, strip_count: int) -> Detection:
         if not has_tracks:
@@ -145,17 +145,23 @@ class StreamScheduler:
             return Detection.FULL if self.frames_since_detection + 1 >= strip_count else Detection.TRACKS
         return Detection.STRIP
 
-    def done(self, plan: FramePlan, timings_ms: Mapping[str, float], landmarks_read: int, searched_fraction: float = 1.0) -> None:
-        """What the planned frame cost: its stage timings (``total``, and ``detect`` and ``landmarks``
-        where they ran), how many people it read landmarks for, and for a strip the fraction of the
-        frame's width it searched."""
+    def begin(self, plan: FramePlan) -> None:
+        """The planned frame starts: what follows from its plan alone (the frames since a
+        detection, the strips' and the landmarks' turns) counts now, so that a stream may plan
+        its next frame before this one is done (the two-stage pipeline)."""
         if plan.detection is Detection.TRACKS:
             self.frames_since_detection += 1
         else:
-            # What a whole frame would cost, from what this one (or its strip) cost: keeps the strip count honest.
-            self.full_frame_ms = timings_ms["detect"] / max(searched_fraction, 1e-6)
             self.frames_since_detection = 0
         if plan.detection is Detection.STRIP:
             self.strip_turn += 1
+        self.begun += 1
+
+    def done(self, plan: FramePlan, timings_ms: Mapping[str, float], landmarks_read: int, searched_fraction: float = 1.0) -> None:
+        """What the begun frame cost: its stage timings (``total``, and ``detect`` and ``landmarks``
+        where they ran), how many people it read landmarks for, and for a strip the fraction of the
+        frame's width it searched."""
+        if plan.detection is not Detection.TRACKS:
+            # What a whole frame would cost, from what this one (or its strip) cost: keeps the strip count honest.
+            self.full_frame_ms = timings_ms["detect"] / max(searched_fraction, 1e-6)
         self.landmarks.note(timings_ms, landmarks_read)
-        self.answered += 1

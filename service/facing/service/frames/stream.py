@@ -8,6 +8,7 @@ messages.
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 
@@ -18,9 +19,10 @@ from facing.core.errors import FacingError
 from facing.core.geometry import CameraModel
 from facing.core.view import ViewEvidence
 from facing.service.frames.networks import Networks
-from facing.service.frames.perceiver import Perceiver, Perception, SeenPerson, Surroundings
+from facing.service.frames.perceiver import Perceiver, SeenPerson, Surroundings
 from facing.service.frames.scheduling import Detection, FramePlan, StreamScheduler
 from facing.service.perception import strips
+from facing.service.perception.detectors.base import Detections, Detector
 from facing.service.perception.pipeline import KnownBoxes
 from facing.service.perception.view import EYE_LEVEL, View
 from facing.service.planning.maps import MapStore
@@ -104,6 +106,39 @@ class InvalidConfig(FacingError):
     code = "invalid_control"
 
 
+@dataclass(frozen=True)
+class DetectedFrame:
+    """A stream's frame after its first stage (``StreamFrames.detect``): its plan and what its
+    detection found; the second stage (``StreamFrames.finish``) does the rest."""
+
+    image: NDArray[np.uint8]  # RGB
+    when: float  # seconds, the stream's clock
+    robot: Pose2D | None  # the frame's own pose, where it brought one
+    started: float  # when its handling began (a ``perf_counter`` time)
+    decode_ms: float
+    plan: FramePlan
+    detector: Detector  # the one it was detected with (a config message may switch the stream's)
+    found: Detections | None  # None: the plan detected nothing (Detection.TRACKS)
+    region: strips.Strip | None  # the strip searched, for Detection.STRIP
+    detect_ms: float
+
+    def known_boxes(self, predicted: NDArray[np.float64]) -> tuple[KnownBoxes, float]:
+        """The boxes the frame's people are read in, with the tracks' ``predicted`` boxes where the
+        plan carries them (all of them with no detection; those outside a strip's own columns for a
+        strip); and the fraction of the frame's width the detector searched."""
+        if self.found is None:
+            return KnownBoxes(predicted), 1.0
+        scores: list[float | None] = [float(v) for v in self.found.scores]
+        keypoints: list[NDArray[np.float64] | None] | None = None if self.found.keypoints is None else list(self.found.keypoints)
+        if self.region is None:
+            return KnownBoxes(self.found.boxes, scores, keypoints), 1.0
+        carried = predicted[strips.carried_over(self.region, predicted, self.found.boxes)]
+        boxes = np.concatenate([self.found.boxes, carried]) if len(carried) else self.found.boxes
+        scores = [round(float(v), 4) for v in self.found.scores] + [None] * len(carried)
+        keypoints = None if keypoints is None else [*keypoints, *[None] * len(carried)]
+        return KnownBoxes(boxes, scores, keypoints), max(self.region.x1 - self.region.x0, 1) / self.image.shape[1]
+
+
 class StreamFrames:
     """One stream's state: its detector, camera, robot pose and map, its scheduler and its tracks."""
 
@@ -118,6 +153,9 @@ class StreamFrames:
         landmarks = self.perceiver.landmarks
         self.scheduler = StreamScheduler(budget_ms, self.detector.cost_follows_area, landmarks.people if landmarks else 0)
         self.tracker = Tracker()
+        # The scheduler's, the tracks' and the configuration's state, read and changed by both
+        # stages (``detect`` of one frame may run while ``finish`` of the one before does).
+        self.state = threading.RLock()
         # The people of the stream's last frames, for the view they say with each frame's own (V3).
         earlier = self.perceiver.view_frames - 1
         self.view_evidence = ViewEvidence(earlier) if self.perceiver.estimate_view and earlier > 0 else None
@@ -125,26 +163,27 @@ class StreamFrames:
     def configure(self, change: StreamChange) -> StreamConfiguration:
         """The fields given, checked against what the stream can have first, then applied all
         together (a change refused with ``InvalidConfig`` changes nothing); the whole configuration after it."""
-        if not isinstance(change.detector, Keep) and change.detector not in self.detectors:
-            raise InvalidConfig(f"detector must be one of {sorted(self.detectors)}")
-        if isinstance(change.map_id, str) and (self.maps is None or change.map_id not in self.maps):
-            raise InvalidConfig(f"no stored map {change.map_id!r}: store it with PUT /v1/maps/{{id}}")
-        if not isinstance(change.budget_ms, Keep):
-            self.scheduler.budget_ms = change.budget_ms
-        if not isinstance(change.detector, Keep):
-            self.detector = self.detectors[change.detector]
-            self.scheduler.cost_follows_area = self.detector.cost_follows_area
-        if not isinstance(change.detect_every, Keep):
-            self.scheduler.detect_every = change.detect_every
-        if not isinstance(change.walking_fusion, Keep):
-            self.tracker.walking_weight = WALKING_WEIGHT if change.walking_fusion else 0.0
-        if not isinstance(change.camera, Keep):
-            self.camera = change.camera
-        if not isinstance(change.robot, Keep):
-            self.robot = change.robot
-        if not isinstance(change.map_id, Keep):
-            self.map_id = change.map_id
-        return self.configuration()
+        with self.state:
+            if not isinstance(change.detector, Keep) and change.detector not in self.detectors:
+                raise InvalidConfig(f"detector must be one of {sorted(self.detectors)}")
+            if isinstance(change.map_id, str) and (self.maps is None or change.map_id not in self.maps):
+                raise InvalidConfig(f"no stored map {change.map_id!r}: store it with PUT /v1/maps/{{id}}")
+            if not isinstance(change.budget_ms, Keep):
+                self.scheduler.budget_ms = change.budget_ms
+            if not isinstance(change.detector, Keep):
+                self.detector = self.detectors[change.detector]
+                self.scheduler.cost_follows_area = self.detector.cost_follows_area
+            if not isinstance(change.detect_every, Keep):
+                self.scheduler.detect_every = change.detect_every
+            if not isinstance(change.walking_fusion, Keep):
+                self.tracker.walking_weight = WALKING_WEIGHT if change.walking_fusion else 0.0
+            if not isinstance(change.camera, Keep):
+                self.camera = change.camera
+            if not isinstance(change.robot, Keep):
+                self.robot = change.robot
+            if not isinstance(change.map_id, Keep):
+                self.map_id = change.map_id
+            return self.configuration()
 
     def configuration(self) -> StreamConfiguration:
         return StreamConfiguration(
@@ -162,51 +201,66 @@ class StreamFrames:
     ) -> FrameAnswer:
         """One RGB frame, taken at ``when`` (seconds), through the perception path as the scheduler
         plans it, and its tracks; ``robot`` is this frame's pose where it brings its own, ``started``
-        when its handling began (a ``perf_counter`` time) and ``decode_ms`` what decoding it cost."""
-        started = time.perf_counter() if started is None else started
-        self.tracker.advance_clock(when)
-        plan = self.scheduler.plan(has_tracks=bool(self.tracker.tracks))
-        perceiver = self.perceiver.with_detector(self.detector).with_landmark_share(plan.landmark_people, plan.turn)
-        robot = robot or self.robot
-        grid = None if self.map_id is None or self.maps is None else self.maps.get(self.map_id)
-        perception, searched = self.perceive(perceiver, image, when, plan, Surroundings(self.camera, robot, grid, self.view_evidence))
-        perception.timings_ms = {"decode": decode_ms, **perception.timings_ms, "total": (time.perf_counter() - started) * 1000}
-        read = sum(seen.person.orientation.landmark_confidence is not None for seen in perception.persons)
-        self.scheduler.done(plan, perception.timings_ms, read, searched)
-        people = [seen.person for seen in perception.persons]
-        if self.view_evidence is not None:
-            # What a detector found is evidence of the view; the tracker's predicted boxes only repeat it.
-            found = np.array([p.box for p in people if p.score is not None], dtype=np.float64).reshape(-1, 4)
-            self.view_evidence.add(found, (int(image.shape[1]), int(image.shape[0])))
-        tracks = self.tracker.update(
-            np.array([p.box for p in people], dtype=np.float64).reshape(-1, 4),
-            np.array([p.orientation.continuous_deg for p in people], dtype=np.float64),
-            when,
-            self.camera,
-            np.array([p.track_weight for p in people], dtype=np.float64),
-        )
-        persons = [StreamPerson(seen, track) for seen, track in zip(perception.persons, tracks)]
-        return FrameAnswer(plan, persons, image, perception.timings_ms, self.camera, robot, perception.view)
+        when its handling began (a ``perf_counter`` time) and ``decode_ms`` what decoding it cost.
+        Both stages, one after the other (``detect`` then ``finish``)."""
+        return self.finish(self.detect(image, when, robot, started, decode_ms))
 
-    def perceive(
-        self, perceiver: Perceiver, image: NDArray[np.uint8], when: float, plan: FramePlan, around: Surroundings
-    ) -> tuple[Perception, float]:
-        """The frame's people where the plan says to look: the whole frame, one strip of it (the
-        tracks elsewhere carried over on their predicted boxes), or the tracks' predicted boxes
-        alone; and the fraction of the frame's width the detector searched."""
-        if plan.detection is Detection.FULL:
-            return perceiver.perceive(image, around), 1.0
-        if plan.detection is Detection.TRACKS:
-            return perceiver.perceive(image, around, KnownBoxes(self.tracker.predicted_boxes(when, image.shape[1], image.shape[0]))), 1.0
+    def detect(
+        self, image: NDArray[np.uint8], when: float, robot: Pose2D | None = None, started: float | None = None, decode_ms: float = 0.0
+    ) -> DetectedFrame:
+        """A frame's first stage: its plan, and the detection it plans (the whole frame, one strip,
+        or none). It reads the stream's state only to plan, so it may run while the frame before
+        is in ``finish`` (the two-stage pipeline: the two stages on two cores)."""
+        started = time.perf_counter() if started is None else started
+        with self.state:
+            # Tracks the frame's clock forgets (a jump) are none to carry: such a frame is detected whole.
+            plan = self.scheduler.plan(has_tracks=bool(self.tracker.tracks) and not self.tracker.forgets_at(when))
+            self.scheduler.begin(plan)
+            detector = self.detector
+            tracked = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0]) if plan.detection is Detection.STRIP else None
         detect_started = time.perf_counter()
-        predicted = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0])
-        region = plan.strip(image.shape[1], predicted)
-        found = strips.detect_in_strip(perceiver.detector, image, region)
-        detect_ms = (time.perf_counter() - detect_started) * 1000
-        carried = predicted[strips.carried_over(region, predicted, found.boxes)]
-        boxes = np.concatenate([found.boxes, carried]) if len(carried) else found.boxes
-        scores: list[float | None] = [round(float(v), 4) for v in found.scores] + [None] * len(carried)
-        keypoints = None if found.keypoints is None else [*found.keypoints, *[None] * len(carried)]
-        perception = perceiver.perceive(image, around, KnownBoxes(boxes, scores, keypoints))
-        perception.timings_ms["detect"] = detect_ms
-        return perception, max(region.x1 - region.x0, 1) / image.shape[1]
+        found, region = None, None
+        if plan.detection is Detection.FULL:
+            found = detector.detect(image)
+        elif plan.detection is Detection.STRIP:
+            region = plan.strip(image.shape[1], tracked if tracked is not None else np.zeros((0, 4)))
+            found = strips.detect_in_strip(detector, image, region)
+        detect_ms = (time.perf_counter() - detect_started) * 1000 if found is not None else 0.0
+        return DetectedFrame(image, when, robot, started, decode_ms, plan, detector, found, region, detect_ms)
+
+    def finish(self, frame: DetectedFrame) -> FrameAnswer:
+        """A frame's second stage, after its ``detect``: the people (with the tracks the plan
+        carries), their orientations, placements and tracks. Frames finish in the order they were detected."""
+        image, when, plan = frame.image, frame.when, frame.plan
+        with self.state:
+            self.tracker.advance_clock(when)
+            predicted = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0])
+            robot = frame.robot or self.robot
+            grid = None if self.map_id is None or self.maps is None else self.maps.get(self.map_id)
+            around = Surroundings(self.camera, robot, grid, self.view_evidence)
+        known, searched = frame.known_boxes(predicted)
+        with self.state:
+            order = self.tracker.due_order(known.boxes, when) if self.perceiver.stream_order == "due" else None
+        perceiver = self.perceiver.with_detector(frame.detector).with_landmark_share(plan.landmark_people, plan.turn, order)
+        perception = perceiver.perceive(image, around, known)
+        timings = dict(perception.timings_ms)
+        timings["detect"] = frame.detect_ms
+        perception.timings_ms = {"decode": frame.decode_ms, **timings, "total": (time.perf_counter() - frame.started) * 1000}
+        read = sum(seen.person.orientation.landmark_confidence is not None for seen in perception.persons)
+        people = [seen.person for seen in perception.persons]
+        with self.state:
+            self.scheduler.done(plan, perception.timings_ms, read, searched)
+            if self.view_evidence is not None:
+                # What a detector found is evidence of the view; the tracker's predicted boxes only repeat it.
+                found = np.array([p.box for p in people if p.score is not None], dtype=np.float64).reshape(-1, 4)
+                self.view_evidence.add(found, (int(image.shape[1]), int(image.shape[0])))
+            tracks = self.tracker.update(
+                np.array([p.box for p in people], dtype=np.float64).reshape(-1, 4),
+                np.array([p.orientation.continuous_deg for p in people], dtype=np.float64),
+                when,
+                around.camera,
+                np.array([p.track_weight for p in people], dtype=np.float64),
+                np.array([np.nan if p.orientation.landmark_confidence is None else p.orientation.confidence for p in people]),
+            )
+        persons = [StreamPerson(seen, track) for seen, track in zip(perception.persons, tracks)]
+        return FrameAnswer(plan, persons, image, perception.timings_ms, around.camera, robot, perception.view)

@@ -78,8 +78,11 @@ class LandmarkPass:
     turn: int = 0  # which of them this frame, counted in frames
     budget_ms: float | None = None  # REST: read while the frame's analysis has taken less than this (the first always)
     head: OrientationHead | None = None  # the learned head, pooled in for each person whose landmarks are read
+    order: tuple[int, ...] | None = None  # a stream's people by how due their readings are (R2); None: in turn
 
     def chosen(self, boxes: NDArray[np.floating]) -> list[int]:
+        if self.order is not None:
+            return landmark_due(boxes, self.people, self.per_frame, self.order)
         return landmark_turn(boxes, self.people, self.per_frame, self.turn)
 
     def read(self, boxes: NDArray[np.floating], started: float, image_of: Callable[[int], NDArray[np.uint8]]) -> dict[int, BodyLandmarks]:
@@ -114,6 +117,14 @@ def landmark_turn(boxes: NDArray[np.floating], people: int, per_frame: int | Non
     share = max(per_frame, 1)
     start = (turn * share) % len(candidates)
     return [candidates[(start + k) % len(candidates)] for k in range(share)]
+
+
+def landmark_due(boxes: NDArray[np.floating], people: int, per_frame: int | None, order: Sequence[int]) -> list[int]:
+    """Which people get landmarks this frame where a stream orders them by how due they are
+    (``Tracker.due_order``): of the ``people`` tallest, the ``per_frame`` first in ``order``."""
+    candidates = set(tallest(boxes, people))
+    due = [i for i in order if i in candidates]
+    return due if per_frame is None else due[: max(per_frame, 1)]
 
 
 def fused_orientation(

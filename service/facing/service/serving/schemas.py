@@ -189,6 +189,11 @@ class TrackedPersonOut(PersonOut):
     walking: WalkingOut | None = Field(description="the walking direction, while the person walks")
     fused: AngleOut = Field(description="smoothed θ leaning toward the walking direction by how fast the person walks")
     still_s: float = Field(description="seconds since the person last moved")
+    landmarks_age_s: float | None = Field(
+        None,
+        description="seconds since this track's 3D landmarks were last read (0: this frame); a person not read this frame carries "
+        "the track's smoothed and fused θ from that reading; null: never read",
+    )
 
     @classmethod
     def from_stream(cls, seen: SeenPerson, tracked: TrackedPerson) -> TrackedPersonOut:
@@ -204,6 +209,7 @@ class TrackedPersonOut(PersonOut):
             walking=walking,
             fused=AngleOut.of(tracked.fused_deg),
             still_s=tracked.still_s,
+            landmarks_age_s=tracked.landmarks_age_s,
         )
 
 

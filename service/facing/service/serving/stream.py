@@ -30,14 +30,12 @@ import time
 from dataclasses import dataclass, field
 
 import anyio
-import numpy as np
-from numpy.typing import NDArray
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from facing.core.errors import FacingError
 from facing.service.config.settings import LimitSettings, StreamSettings
 from facing.service.foxglove.view import StreamView
-from facing.service.frames.stream import FrameAnswer
+from facing.service.frames.stream import DetectedFrame, FrameAnswer
 from facing.service.perception.imaging import decode_image
 from facing.service.serving.http.decoding import Decoder
 from facing.service.serving.metrics import Metrics
@@ -170,12 +168,17 @@ class StreamSession:
         self.guard = MessageGuard.of(runtime.settings.limits, runtime.settings.stream)
         self.wake = asyncio.Event()
         self.send_lock = asyncio.Lock()
+        # The two-stage pipeline's hand-off: a frame detected waits here for the second stage. One
+        # place, so that at most four frames are held (waiting, detecting, here, finishing), and
+        # the second stage takes them in the order they came.
+        self.detected: asyncio.Queue[tuple[PendingFrame, DetectedFrame | Exception]] = asyncio.Queue(maxsize=1)
 
     async def run(self) -> None:
         """Serve until the client goes (the module's docstring says how a stream ends)."""
         try:
             async with anyio.create_task_group() as tasks:
-                tasks.start_soon(self.process_frames)
+                tasks.start_soon(self.detect_frames)
+                tasks.start_soon(self.finish_frames)
                 try:
                     await self.receive_messages()
                 finally:
@@ -262,17 +265,35 @@ class StreamSession:
         await self.send(ConfigAck.of(configuration))
         return False
 
-    async def process_frames(self) -> None:
+    async def detect_frames(self) -> None:
+        """The pipeline's first stage: the latest frame decoded and detected, then handed on (a
+        failure too, so that its error is answered in its turn)."""
         while True:
             await self.wake.wait()
             self.wake.clear()
             if (frame := self.slot.take()) is not None:
-                await self.answer(frame)
+                detected: DetectedFrame | Exception
+                try:
+                    detected = await self.work.detect(frame)
+                except Exception as exc:  # answered by the second stage, in order
+                    detected = exc
+                if self.runtime.settings.stream.pipeline:
+                    await self.detected.put((frame, detected))
+                else:
+                    await self.answer(frame, detected)
 
-    async def answer(self, frame: PendingFrame) -> None:
-        """The frame processed and its result sent; a frame that fails is answered with an error."""
+    async def finish_frames(self) -> None:
+        """The second stage: each detected frame finished while the next one is detected, and
+        answered; a frame that fails is answered with an error."""
+        while True:
+            frame, detected = await self.detected.get()
+            await self.answer(frame, detected)
+
+    async def answer(self, frame: PendingFrame, detected: DetectedFrame | Exception) -> None:
         try:
-            answer = await self.work.answer(frame)
+            if isinstance(detected, Exception):
+                raise detected
+            answer = await self.work.finish(frame, detected)
         except FacingError as exc:
             await self.send(StreamError.of(exc.code, str(exc), frame.frame_id))
         except Exception:
@@ -298,29 +319,35 @@ async def close_on_fault(websocket: WebSocket, metrics: Metrics, exc: BaseExcept
 
 
 class FrameWork:
-    """A stream's frames from bytes to answers, away from the socket: each holds one of the server's
-    frame slots for its decoding and its analysis, as a REST frame does; it is decoded in the
-    decoder's threads with its deadline (limits.decode_timeout_s), so a frame that takes too long to
-    decode is refused and frees its slot; then analysed, and shown on the Foxglove view."""
+    """A stream's frames from bytes to answers, away from the socket, in two stages: ``detect``
+    decodes a frame in the decoder's threads with its deadline (limits.decode_timeout_s, so a frame
+    that takes too long to decode is refused and frees its slot) and runs its detection; ``finish``
+    reads its people and tracks and shows it on the Foxglove view. Each stage holds one of the
+    server's frame slots, as a REST frame does, so the next frame's detection runs beside the frame
+    before's landmarks."""
 
     def __init__(self, runtime: Runtime, metrics: Metrics, decoder: Decoder) -> None:
         self.runtime, self.metrics, self.decoder = runtime, metrics, decoder
         self.frames = runtime.stream_frames()
         self.view = None if runtime.foxglove is None else runtime.foxglove.stream()
 
-    async def answer(self, frame: PendingFrame) -> FrameAnswer:
+    async def detect(self, frame: PendingFrame) -> DetectedFrame:
         limits = self.runtime.settings.limits
         async with self.runtime.frame_slots:
             started = time.perf_counter()
             image = await self.decoder.run(lambda: decode_image(frame.data, limits.max_pixels, limits.max_side, limits.max_jpeg_scans))
             decode_ms = (time.perf_counter() - started) * 1000
-            answer = await anyio.to_thread.run_sync(self.process, frame, image, started, decode_ms)
+            robot = None if frame.robot is None else frame.robot.pose()
+            return await anyio.to_thread.run_sync(self.frames.detect, image, frame.when, robot, started, decode_ms)
+
+    async def finish(self, frame: PendingFrame, detected: DetectedFrame) -> FrameAnswer:
+        async with self.runtime.frame_slots:
+            answer = await anyio.to_thread.run_sync(self.finish_and_show, frame, detected)
         self.metrics.observe_frame(answer.timings_ms, len(answer.persons), "processed")
         return answer
 
-    def process(self, frame: PendingFrame, image: NDArray[np.uint8], started: float, decode_ms: float) -> FrameAnswer:
-        robot = None if frame.robot is None else frame.robot.pose()
-        answer = self.frames.process(image, frame.when, robot, started, decode_ms)
+    def finish_and_show(self, frame: PendingFrame, detected: DetectedFrame) -> FrameAnswer:
+        answer = self.frames.finish(detected)
         if self.view is not None:
             show(self.view, answer, frame, self.metrics)
         return answer

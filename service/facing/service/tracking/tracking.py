@@ -48,10 +48,29 @@ BACKWARD_TOLERANCE_S = 1.0
 # A predicted box with less than this share of its area inside the frame is not carried over: the
 # person is walking out of view, and a detection picks them up again if they come back.
 MIN_VISIBLE = 0.5
+# Issue 39's R2 (docs/variants.md): how due a track's landmarks are grows with the seconds since
+# they were read, by how fast the person turns (per TURN_DUE_DEG_S) and walks (per walking speed),
+# and by how unsure that reading was; a track never read is due first.
+TURN_DUE_DEG_S = 90.0
+TURN_SMOOTHING = 0.5  # weight of the newest step in a track's turning rate
+
+
+def due_score(age_s: float | None, turn_deg_s: float, speed: float, walking_speed: float, confidence: float) -> float:
+    """How due a track's next landmark reading is (higher: sooner): ``age_s`` since its last one
+    (None: never read, due before any read one), scaled up by its turning rate, its walking speed
+    against ``walking_speed`` and how unsure the last reading was (``confidence`` 0…1)."""
+    if age_s is None:
+        return math.inf
+    return max(age_s, 0.0) * (1.0 + turn_deg_s / TURN_DUE_DEG_S) * (1.0 + speed / walking_speed) * (2.0 - min(max(confidence, 0.0), 1.0))
 
 
 def unit(angle_deg: float) -> NDArray[np.float64]:
     return np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))])
+
+
+def circular_step_deg(a_deg: float, b_deg: float) -> float:
+    """b − a on the circle, in (−180°, 180°]."""
+    return (b_deg - a_deg + 180.0) % 360.0 - 180.0
 
 
 def angle_of(vector: NDArray[np.float64]) -> float:
@@ -84,6 +103,10 @@ class Track:
     # (time, foot point) over the last second: floor metres or image pixels, as ``on_floor`` says
     footprints: deque[tuple[float, float, float]] = field(default_factory=lambda: deque(maxlen=64))
     on_floor: bool = False
+    read_s: float | None = None  # when its landmarks were last read; None: never
+    read_confidence: float = 0.0  # the confidence of the answer that reading gave
+    turn_deg_s: float = 0.0  # how fast its smoothed θ turns, smoothed
+    speed: float = 0.0  # its walking speed at the last update (m/s or heights/s)
 
     @property
     def box(self) -> NDArray[np.float64]:
@@ -116,6 +139,7 @@ class TrackedPerson:
     speed_unit: str  # "m/s" or "heights/s"
     fused_deg: float  # smoothed, leaning toward walking_deg by how fast the person walks
     still_s: float
+    landmarks_age_s: float | None = None  # since the track's landmarks were last read (0: this frame); None: never
 
 
 class Tracker:
@@ -138,9 +162,13 @@ class Tracker:
 
     def advance_clock(self, time_s: float) -> None:
         """Move on to ``time_s``; forget every track if the clock jumped (``MAX_GAP_S``)."""
-        if self.clock_s is not None and not -BACKWARD_TOLERANCE_S <= time_s - self.clock_s <= MAX_GAP_S:
+        if self.forgets_at(time_s):
             self.tracks = []  # identities go on from _next_id: a new track is never mistaken for an old one
         self.clock_s = time_s
+
+    def forgets_at(self, time_s: float) -> bool:
+        """Whether moving on to ``time_s`` forgets every track: the clock jumps back, or too far on."""
+        return self.clock_s is not None and not -BACKWARD_TOLERANCE_S <= time_s - self.clock_s <= MAX_GAP_S
 
     def predicted_boxes(self, time_s: float, width: int, height: int) -> NDArray[np.float64]:
         """The boxes of the tracks seen in the last frame, moved on to ``time_s`` and clipped to
@@ -160,6 +188,23 @@ class Tracker:
         rows, cols = linear_sum_assignment(-overlap)
         return {int(r): self.tracks[int(c)] for r, c in zip(rows, cols) if overlap[r, c] >= self.min_iou}
 
+    def due_order(self, boxes: NDArray[np.float64], time_s: float) -> list[int]:
+        """The boxes (N × 4, this frame's, before ``update``) by how due their tracks' landmark
+        readings are (``due_score``), most due first; new people and people never read first, the
+        taller first among equals. Changes nothing."""
+        boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        assigned = self._assign(boxes, time_s)
+        scores = []
+        for i in range(len(boxes)):
+            track = assigned.get(i)
+            if track is None:
+                scores.append(math.inf)
+                continue
+            age = None if track.read_s is None else time_s - track.read_s
+            walking = (FLOOR if track.on_floor else IMAGE).walking
+            scores.append(due_score(age, track.turn_deg_s, track.speed, walking, track.read_confidence))
+        return sorted(range(len(boxes)), key=lambda i: (-scores[i], -boxes[i, 3], i))
+
     def update(
         self,
         boxes: NDArray[np.float64],
@@ -167,13 +212,17 @@ class Tracker:
         time_s: float,
         camera: CameraModel | None = None,
         weights: NDArray[np.float64] | None = None,
+        read_confidences: NDArray[np.float64] | None = None,
     ) -> list[TrackedPerson]:
         """Match this frame's boxes to tracks; one answer per box, in the boxes' order.
 
         ``weights`` (0…1 per box, 1 if None) scale how far each answer moves its track's smoothed
-        θ: 0 keeps what the track carries (a new track still starts from the answer)."""
+        θ: 0 keeps what the track carries (a new track still starts from the answer).
+        ``read_confidences``: per box, the confidence of an answer its landmarks were read for this
+        frame, NaN where they were not (None: none read)."""
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         trust = np.ones(len(boxes)) if weights is None else np.clip(np.asarray(weights, dtype=np.float64), 0.0, 1.0)
+        read = np.full(len(boxes), np.nan) if read_confidences is None else np.asarray(read_confidences, dtype=np.float64)
         self.advance_clock(time_s)
         assigned = self._assign(boxes, time_s)
         answers = []
@@ -185,13 +234,19 @@ class Tracker:
                 self._next_id += 1
                 self.tracks.append(track)
             else:
-                track.filter.predict(time_s - track.last_time_s)
+                before, elapsed = track.smoothed_deg, time_s - track.last_time_s
+                track.filter.predict(elapsed)
                 track.filter.update(box)
                 step = self.smoothing * float(trust[i])
                 blended = (1 - step) * track.heading + step * observed
                 norm = np.linalg.norm(blended)
                 track.heading = blended / norm if norm > 1e-9 else observed
                 track.last_time_s, track.misses = time_s, 0
+                if elapsed > 0:
+                    turning = abs(circular_step_deg(before, track.smoothed_deg)) / elapsed
+                    track.turn_deg_s = (1 - TURN_SMOOTHING) * track.turn_deg_s + TURN_SMOOTHING * turning
+            if not math.isnan(read[i]):
+                track.read_s, track.read_confidence = time_s, float(read[i])
             answers.append(self._describe(track, time_s, camera))
         seen = {a.track_id for a in answers}
         for track in self.tracks:
@@ -223,6 +278,7 @@ class Tracker:
             blended = (1 - weight) * track.heading + weight * unit(walking_deg)
             norm = np.linalg.norm(blended)
             fused = blended / norm if norm > 1e-9 else track.heading
+        track.speed = speed
         return TrackedPerson(
             track_id=track.track_id,
             smoothed_deg=round(track.smoothed_deg, 2),
@@ -231,4 +287,5 @@ class Tracker:
             speed_unit="m/s" if on_floor else "heights/s",
             fused_deg=round(angle_of(fused), 2),
             still_s=round(time_s - track.moving_since_s, 3),
+            landmarks_age_s=None if track.read_s is None else round(time_s - track.read_s, 3),
         )
