@@ -142,13 +142,9 @@ def pets_val_perceived(
         predicted = np.full(len(labels), -1, dtype=np.int64)
         for number in np.unique(labels.frame):
             index = np.flatnonzero(labels.frame == number)
-            image = frames[int(number)]
-            perception = perceiver.perceive(image, surroundings)
+            perception = perceiver.perceive(frames[int(number)], surroundings)  # its detections join the evidence
             if view == "eye_level":
                 eye_level[int(number)] = perception
-                if evidence is not None:
-                    detected = [p.person.box for p in perception.persons]
-                    evidence.add(np.array(detected, dtype=np.float64).reshape(-1, 4), (image.shape[1], image.shape[0]))
             seen = perception.persons
             boxes = np.array([p.person.box for p in seen], dtype=np.float64).reshape(-1, 4)
             for d, t in match_boxes(boxes, labels.box[index].astype(np.float64), PETS_IOU):

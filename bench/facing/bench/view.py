@@ -59,7 +59,7 @@ def pets_labelled(
             estimate_view=estimate,
             earlier_view=evidence,
         )
-        if evidence is not None:
+        if evidence is not None:  # labelled boxes carry no detector's score: they join as the stream's detections would
             evidence.add(boxes, (image.shape[1], image.shape[0]))
         predicted += [p.orientation.class_ for p in analysis.persons]
         truth += labels.label[index].tolist()

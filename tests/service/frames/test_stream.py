@@ -72,3 +72,14 @@ def test_the_next_frame_detected_while_the_one_before_finishes_answers_as_one_at
 
     assert [seen(a) for a in answers] == [seen(a) for a in expected]
     assert [a.plan.turn for a in answers] == list(range(5))
+
+
+def test_a_frame_planned_to_carry_tracks_that_a_clock_jump_forgot_is_detected_whole(video_path: Path) -> None:
+    frames = StreamFrames(Networks.load(load_settings([])), budget_ms=150.0)
+    frames.scheduler.detect_every = 5  # the tracks carried for four frames after each detection
+    (when, first), (_, second) = list(video_frames(video_path, 2))
+    assert frames.process(first, when).persons
+    jumped = frames.process(second, when + 3600.0)  # an hour on: every track forgotten
+    assert jumped.plan.detection is Detection.FULL and jumped.plan.detected  # planned to carry tracks; the answer says what ran
+    assert len(jumped.persons) >= 3 and jumped.timings_ms["detect"] > 0
+    assert all(p.seen.person.score is not None for p in jumped.persons)  # found by the detector, not carried

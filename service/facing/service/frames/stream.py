@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,7 +23,7 @@ from facing.service.frames.perceiver import Perceiver, SeenPerson, Surroundings
 from facing.service.frames.scheduling import Detection, FramePlan, StreamScheduler
 from facing.service.perception import strips
 from facing.service.perception.detectors.base import Detections, Detector
-from facing.service.perception.pipeline import KnownBoxes
+from facing.service.perception.pipeline import KnownBoxes, detect_people
 from facing.service.perception.view import EYE_LEVEL, View
 from facing.service.planning.maps import MapStore
 from facing.service.planning.planner import Pose2D
@@ -213,18 +213,16 @@ class StreamFrames:
         is in ``finish`` (the two-stage pipeline: the two stages on two cores)."""
         started = time.perf_counter() if started is None else started
         with self.state:
-            # Tracks the frame's clock forgets (a jump) are none to carry: such a frame is detected whole.
-            plan = self.scheduler.plan(has_tracks=bool(self.tracker.tracks) and not self.tracker.forgets_at(when))
+            plan = self.scheduler.plan(has_tracks=bool(self.tracker.tracks))
             self.scheduler.begin(plan)
             detector = self.detector
             tracked = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0]) if plan.detection is Detection.STRIP else None
         detect_started = time.perf_counter()
         found, region = None, None
-        if plan.detection is Detection.FULL:
-            found = detector.detect(image)
-        elif plan.detection is Detection.STRIP:
+        if plan.detection is Detection.STRIP:
             region = plan.strip(image.shape[1], tracked if tracked is not None else np.zeros((0, 4)))
-            found = strips.detect_in_strip(detector, image, region)
+        if plan.detection is not Detection.TRACKS:
+            found = detect_people(detector, image, region)
         detect_ms = (time.perf_counter() - detect_started) * 1000 if found is not None else 0.0
         return DetectedFrame(image, when, robot, started, decode_ms, plan, detector, found, region, detect_ms)
 
@@ -234,10 +232,17 @@ class StreamFrames:
         image, when, plan = frame.image, frame.when, frame.plan
         with self.state:
             self.tracker.advance_clock(when)
+            forgotten = plan.detection is not Detection.FULL and not self.tracker.tracks
             predicted = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0])
             robot = frame.robot or self.robot
             grid = None if self.map_id is None or self.maps is None else self.maps.get(self.map_id)
             around = Surroundings(self.camera, robot, grid, self.view_evidence)
+        if forgotten:  # the clock jumped after the plan meant to carry tracks: none are left, so the whole frame is searched
+            detect_started = time.perf_counter()
+            found = detect_people(frame.detector, image)
+            detect_ms = frame.detect_ms + (time.perf_counter() - detect_started) * 1000
+            plan = replace(plan, detection=Detection.FULL, detect_ms=detect_ms)
+            frame = replace(frame, plan=plan, found=found, region=None, detect_ms=detect_ms)
         known, searched = frame.known_boxes(predicted)
         with self.state:
             order = self.tracker.due_order(known.boxes, when) if self.perceiver.stream_order == "due" else None
@@ -250,10 +255,6 @@ class StreamFrames:
         people = [seen.person for seen in perception.persons]
         with self.state:
             self.scheduler.done(plan, perception.timings_ms, read, searched)
-            if self.view_evidence is not None:
-                # What a detector found is evidence of the view; the tracker's predicted boxes only repeat it.
-                found = np.array([p.box for p in people if p.score is not None], dtype=np.float64).reshape(-1, 4)
-                self.view_evidence.add(found, (int(image.shape[1]), int(image.shape[0])))
             tracks = self.tracker.update(
                 np.array([p.box for p in people], dtype=np.float64).reshape(-1, 4),
                 np.array([p.orientation.continuous_deg for p in people], dtype=np.float64),

@@ -20,7 +20,8 @@ from facing.core.crop import cut_crops, cut_whole
 from facing.core.geometry import CameraModel
 from facing.core.orientation import angle_from_probabilities, class_to_angle, pooled_probabilities
 from facing.core.view import ViewEvidence
-from facing.service.perception.detectors.base import Detector
+from facing.service.perception import strips
+from facing.service.perception.detectors.base import Detections, Detector
 from facing.service.perception.head import OrientationHead
 from facing.service.perception.keypoint_orientation import DEFAULT_KAPPA, fuse, keypoint_theta
 from facing.service.perception.landmark_orientation import fuse_landmarks, net_is_weighed_in, track_weight
@@ -119,6 +120,12 @@ def landmark_turn(boxes: NDArray[np.floating], people: int, per_frame: int | Non
     return [candidates[(start + k) % len(candidates)] for k in range(share)]
 
 
+def detect_people(detector: Detector, image: NDArray[np.uint8], region: strips.Strip | None = None) -> Detections:
+    """A stream's first stage: the people ``detector`` finds in the whole frame, or in ``region``
+    alone (a strip, ``strips.detect_in_strip``), before the frame is read (``analyse_frame`` with them as known boxes)."""
+    return detector.detect(image) if region is None else strips.detect_in_strip(detector, image, region)
+
+
 def landmark_due(boxes: NDArray[np.floating], people: int, per_frame: int | None, order: Sequence[int]) -> list[int]:
     """Which people get landmarks this frame where a stream orders them by how due they are
     (``Tracker.due_order``): of the ``people`` tallest, the ``per_frame`` first in ``order``."""
@@ -213,7 +220,9 @@ def analyse_frame(
     from above (``landmark_orientation.elevated_view``); without one, a robot's eye level.
     ``calibration``: how each answer's confidence is made (``fused_orientation``). With
     ``estimate_view`` and no camera model, the frame's people say whether it is seen from above
-    (``perception.view``), with a stream's people of ``earlier_view`` frames beside them.
+    (``perception.view``), with a stream's people of ``earlier_view`` frames beside them; the people
+    a detector found in this frame (those with a score) then join ``earlier_view``, for the frames
+    after it (the tracker's predicted boxes and a client's only repeat or stand in for them).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -225,9 +234,12 @@ def analyse_frame(
     else:
         timings["detect"] = 0.0
     boxes = known.boxes
-    view = frame_view(camera, boxes, estimate_view, earlier_view, (int(image.shape[1]), int(image.shape[0])))
+    size = (int(image.shape[1]), int(image.shape[0]))
+    view = frame_view(camera, boxes, estimate_view, earlier_view, size)
     elevated = view.elevated
     scores = list(known.scores) if known.scores is not None else [None] * len(boxes)
+    if earlier_view is not None:
+        earlier_view.add(np.asarray(boxes, dtype=np.float64).reshape(-1, 4)[[s is not None for s in scores]], size)
     per_person = [None] * len(boxes) if known.keypoints is None else list(known.keypoints)
     t_classify = time.perf_counter()
     net = classifier.classify(cut_crops(image, boxes, classifier.config))

@@ -27,9 +27,12 @@ import asyncio
 import contextlib
 import logging
 import time
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 
 import anyio
+import numpy as np
+from numpy.typing import NDArray
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from facing.core.errors import FacingError
@@ -168,17 +171,14 @@ class StreamSession:
         self.guard = MessageGuard.of(runtime.settings.limits, runtime.settings.stream)
         self.wake = asyncio.Event()
         self.send_lock = asyncio.Lock()
-        # The two-stage pipeline's hand-off: a frame detected waits here for the second stage. One
-        # place, so that at most four frames are held (waiting, detecting, here, finishing), and
-        # the second stage takes them in the order they came.
-        self.detected: asyncio.Queue[tuple[PendingFrame, DetectedFrame | Exception]] = asyncio.Queue(maxsize=1)
+        self.stages = FrameStages(self.work, self.slot, self.wake, runtime.settings.stream.pipeline, self.answer)
 
     async def run(self) -> None:
         """Serve until the client goes (the module's docstring says how a stream ends)."""
         try:
             async with anyio.create_task_group() as tasks:
-                tasks.start_soon(self.detect_frames)
-                tasks.start_soon(self.finish_frames)
+                tasks.start_soon(self.stages.detect_frames)
+                tasks.start_soon(self.stages.finish_frames)
                 try:
                     await self.receive_messages()
                 finally:
@@ -265,48 +265,75 @@ class StreamSession:
         await self.send(ConfigAck.of(configuration))
         return False
 
-    async def detect_frames(self) -> None:
-        """The pipeline's first stage: the latest frame decoded and detected, then handed on (a
-        failure too, so that its error is answered in its turn)."""
-        while True:
-            await self.wake.wait()
-            self.wake.clear()
-            if (frame := self.slot.take()) is not None:
-                detected: DetectedFrame | Exception
-                try:
-                    detected = await self.work.detect(frame)
-                except Exception as exc:  # answered by the second stage, in order
-                    detected = exc
-                if self.runtime.settings.stream.pipeline:
-                    await self.detected.put((frame, detected))
-                else:
-                    await self.answer(frame, detected)
-
-    async def finish_frames(self) -> None:
-        """The second stage: each detected frame finished while the next one is detected, and
-        answered; a frame that fails is answered with an error."""
-        while True:
-            frame, detected = await self.detected.get()
-            await self.answer(frame, detected)
-
-    async def answer(self, frame: PendingFrame, detected: DetectedFrame | Exception) -> None:
-        try:
-            if isinstance(detected, Exception):
-                raise detected
-            answer = await self.work.finish(frame, detected)
-        except FacingError as exc:
-            await self.send(StreamError.of(exc.code, str(exc), frame.frame_id))
-        except Exception:
-            await self.send(internal_error(self.metrics, frame.frame_id))
+    async def answer(self, frame: PendingFrame, outcome: FrameAnswer | Exception) -> None:
+        """A frame's answer sent, or its failure: an error the client can act on, or one logged."""
+        if isinstance(outcome, FacingError):
+            await self.send(StreamError.of(outcome.code, str(outcome), frame.frame_id))
+        elif isinstance(outcome, Exception):
+            await self.send(internal_error(self.metrics, frame.frame_id, outcome))
         else:
             self.slot.counts.processed += 1
             age_ms = (time.monotonic() - frame.received_s) * 1000
-            await self.send(StreamResult.of(answer, frame.frame_id, frame.capture_timestamp, age_ms, self.slot.counts))
+            await self.send(StreamResult.of(outcome, frame.frame_id, frame.capture_timestamp, age_ms, self.slot.counts))
 
 
-def internal_error(metrics: Metrics, frame_id: int | None) -> StreamError:
-    """A failure nobody expected: logged with its traceback, counted, and answered; the stream goes on."""
-    log.exception("stream: processing %s failed", "a control message" if frame_id is None else f"frame {frame_id}")
+class FrameStages:
+    """A stream's frames through its ``FrameWork`` as two tasks, each answer handed to ``deliver``
+    in the frames' order: the first stage takes the latest waiting frame and detects it, the second
+    finishes it while the first detects the next (``pipelined``; else one frame at a time, both
+    stages in the first task). The hand-off holds one frame, so that at most four are held
+    (waiting, detecting, handed off, finishing); a failure is handed on too, answered in its turn."""
+
+    def __init__(
+        self,
+        work: FrameWork,
+        slot: FrameSlot,
+        wake: asyncio.Event,
+        pipelined: bool,
+        deliver: Callable[[PendingFrame, FrameAnswer | Exception], Awaitable[None]],
+    ) -> None:
+        self.work, self.slot, self.wake, self.pipelined, self.deliver = work, slot, wake, pipelined, deliver
+        self.detected: asyncio.Queue[tuple[PendingFrame, DetectedFrame | Exception]] = asyncio.Queue(maxsize=1)
+
+    async def detect_frames(self) -> None:
+        while True:
+            await self.wake.wait()
+            self.wake.clear()
+            if (frame := self.slot.take()) is None:
+                continue
+            if not self.pipelined:
+                await self.deliver(frame, await caught(self.work.whole(frame)))
+                continue
+            detected: DetectedFrame | Exception
+            try:
+                detected = await self.work.detect(frame)
+            except Exception as exc:
+                detected = exc
+            await self.detected.put((frame, detected))
+
+    async def finish_frames(self) -> None:
+        while True:
+            await self.finish(*await self.detected.get())
+
+    async def finish(self, frame: PendingFrame, detected: DetectedFrame | Exception) -> None:
+        if isinstance(detected, Exception):
+            await self.deliver(frame, detected)
+        else:
+            await self.deliver(frame, await caught(self.work.finish(frame, detected)))
+
+
+async def caught(work: Awaitable[FrameAnswer]) -> FrameAnswer | Exception:
+    """The answer ``work`` gives, or the exception it raised: a frame's failure is answered, not raised."""
+    try:
+        return await work
+    except Exception as exc:
+        return exc
+
+
+def internal_error(metrics: Metrics, frame_id: int | None, exc: BaseException | None = None) -> StreamError:
+    """A failure nobody expected (``exc``, else the one being handled): logged with its traceback,
+    counted, and answered; the stream goes on."""
+    log.error("stream: processing %s failed", "a control message" if frame_id is None else f"frame {frame_id}", exc_info=exc or True)
     metrics.internal_errors.labels(where="stream").inc()
     return StreamError.of("internal_error", "the server failed to process this message; it has been logged", frame_id)
 
@@ -332,18 +359,38 @@ class FrameWork:
         self.view = None if runtime.foxglove is None else runtime.foxglove.stream()
 
     async def detect(self, frame: PendingFrame) -> DetectedFrame:
-        limits = self.runtime.settings.limits
         async with self.runtime.frame_slots:
-            started = time.perf_counter()
-            image = await self.decoder.run(lambda: decode_image(frame.data, limits.max_pixels, limits.max_side, limits.max_jpeg_scans))
-            decode_ms = (time.perf_counter() - started) * 1000
+            image, started, decode_ms = await self.decoded(frame)
             robot = None if frame.robot is None else frame.robot.pose()
             return await anyio.to_thread.run_sync(self.frames.detect, image, frame.when, robot, started, decode_ms)
+
+    async def whole(self, frame: PendingFrame) -> FrameAnswer:
+        """Both stages in one frame slot, one after the other (``stream.pipeline`` false)."""
+        async with self.runtime.frame_slots:
+            image, started, decode_ms = await self.decoded(frame)
+            answer = await anyio.to_thread.run_sync(self.process, frame, image, started, decode_ms)
+        self.metrics.observe_frame(answer.timings_ms, len(answer.persons), "processed")
+        return answer
+
+    async def decoded(self, frame: PendingFrame) -> tuple[NDArray[np.uint8], float, float]:
+        """The frame's image, decoded in the decoder's threads; when that began (``perf_counter``) and its milliseconds."""
+        limits = self.runtime.settings.limits
+        started = time.perf_counter()
+        image = await self.decoder.run(lambda: decode_image(frame.data, limits.max_pixels, limits.max_side, limits.max_jpeg_scans))
+        return image, started, (time.perf_counter() - started) * 1000
 
     async def finish(self, frame: PendingFrame, detected: DetectedFrame) -> FrameAnswer:
         async with self.runtime.frame_slots:
             answer = await anyio.to_thread.run_sync(self.finish_and_show, frame, detected)
         self.metrics.observe_frame(answer.timings_ms, len(answer.persons), "processed")
+        return answer
+
+    def process(self, frame: PendingFrame, image: NDArray[np.uint8], started: float, decode_ms: float) -> FrameAnswer:
+        """A decoded frame's both stages, one after the other, in this thread (as a bag's frames are run)."""
+        robot = None if frame.robot is None else frame.robot.pose()
+        answer = self.frames.process(image, frame.when, robot, started, decode_ms)
+        if self.view is not None:
+            show(self.view, answer, frame, self.metrics)
         return answer
 
     def finish_and_show(self, frame: PendingFrame, detected: DetectedFrame) -> FrameAnswer:
