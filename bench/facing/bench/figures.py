@@ -77,6 +77,11 @@ def tracking(report: Mapping[str, Any]) -> str:
     return f"MOTA {identity['MOTA']:.3f}, IDF1 {identity['IDF1']:.3f}, {identity['ID switches']} ID switches"
 
 
+def paced_stream(report: Mapping[str, Any]) -> str:
+    row = next(r for r in report["pace"] if r["server"] == "default" and r["what"].startswith("stream at 15 fps"))
+    return f"{row['answered']} of {row['sent']} frames answered, age p95 {row['age_p95_ms']:g} ms"
+
+
 FIGURES = (
     Figure("eye-level dev set (330 real people), the default route, labelled boxes: top-1", "eyelevel", eyelevel_top1("served")),
     Figure("the same, the paper's 32 × 32 net alone (`--preset paper`)", "eyelevel", eyelevel_top1("net")),
@@ -85,6 +90,7 @@ FIGURES = (
     Figure("person detection on PETS09-S2L1 (IoU ≥ 0.5)", "robot", pets_detection),
     Figure("`POST /v1/frames`, three people at 640 × 480", "robot", latency("POST /v1/frames")),
     Figure("a 7 fps stream of them", "robot", latency("stream at 7 fps")),
+    Figure("a 15 fps stream of vtest.avi at 768 × 576 (six people a frame)", "pace", paced_stream),
     Figure("tracks over all 795 PETS09-S2L1 frames", "tracking", tracking),
 )
 
