@@ -109,19 +109,6 @@ def perceiver_for(config: dict[str, Any]) -> Perceiver:
     )
 
 
-def pets_val_row(
-    name: str,
-    labels: pets.Labels,
-    frames: dict[int, NDArray[np.uint8]],
-    setup: tuple[str, dict[str, Any]] | None = None,
-    perceiver: Perceiver | None = None,
-) -> dict[str, Any]:
-    """One setting's orientation of the PETS val persons it finds, as eye level and with the camera
-    given: the setting ``name`` of ``CONFIGS``, or ``setup`` (its description and its changes) under that name; ``perceiver``: that setting's path, already loaded."""
-    row, _ = pets_val_perceived(name, labels, frames, setup, perceiver)
-    return row
-
-
 def pets_val_perceived(
     name: str,
     labels: pets.Labels,
@@ -130,8 +117,10 @@ def pets_val_perceived(
     perceiver: Perceiver | None = None,
     view_frames: int = 1,
 ) -> tuple[dict[str, Any], dict[int, Perception]]:
-    """``pets_val_row``'s row, and what the setting perceived in each labelled frame with no camera
-    model (for what else a bench reads from it, such as the view). With ``view_frames`` above 1 the
+    """One setting's orientation of the PETS val persons it finds, as eye level and with the camera
+    given: the setting ``name`` of ``CONFIGS``, or ``setup`` (its description and its changes) under
+    that name; ``perceiver``: that setting's path, already loaded. With the row, what the setting
+    perceived in each labelled frame with no camera model (for what else a bench reads from it, such as the view). With ``view_frames`` above 1 the
     frames are a stream whose last ``view_frames`` frames' detections say the view (V3)."""
     description, config = setup or CONFIGS[name]
     perceiver = perceiver or perceiver_for(config)
@@ -286,7 +275,7 @@ def route_inputs(directory: Path | None = None) -> RouteInputs:
 
 
 def pets_val_inputs() -> tuple[pets.Labels, dict[int, NDArray[np.uint8]]]:
-    """What ``pets_val_row`` measures on: the PETS val persons' labels and their frames."""
+    """What ``pets_val_perceived`` measures on: the PETS val persons' labels and their frames."""
     val = pets.split_labels(pets.load_labels(), "val")
     return val, pets.read_frames(pets.default_video_path(), {int(f) for f in val.frame})
 
@@ -298,10 +287,10 @@ def accuracy_row(
     route: RouteInputs,
     val: tuple[pets.Labels, dict[int, NDArray[np.uint8]]],
 ) -> dict[str, Any]:
-    """``config_row`` with ``pets_val_row``'s top-1 of the persons found beside it (``pets_val_…``):
+    """``config_row`` with ``pets_val_perceived``'s top-1 of the persons found beside it (``pets_val_…``):
     one setting's every gated accuracy figure, from one loaded path."""
     row = config_row(name, *route, setup, perceiver)
-    val_row = pets_val_row(name, *val, setup, perceiver)
+    val_row, _ = pets_val_perceived(name, *val, setup, perceiver)
     return row | {f"pets_val_{key}": value for key, value in val_row.items() if key.startswith("top1_of_found")}
 
 
@@ -314,7 +303,7 @@ def bench_robot(directory: Path | None = None) -> dict[str, Any]:
     val, val_frames = pets_val_inputs()
     pets_val = []
     for name in PETS_VAL_ROWS:
-        pets_val.append(pets_val_row(name, val, val_frames))
+        pets_val.append(pets_val_perceived(name, val, val_frames)[0])
         print(json.dumps(pets_val[-1]))
     del val_frames
     jpegs = three_person_jpegs(persons, images)
