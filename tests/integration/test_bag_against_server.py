@@ -31,7 +31,9 @@ def test_the_bags_people_are_what_v1_frames_answers(
 ) -> None:
     frames = list(video_frames(video_path, FRAMES))
     write_camera_bag(tmp_path / "in", frames, compressed=compressed, storage=storage)  # type: ignore[arg-type]
-    run_bag(tmp_path / "in", tmp_path / "out", progress=False)
+    # Each frame's view read from that frame alone, as /v1/frames reads a still image: a stream's
+    # view over its last frames (V3, the bag's default) is the stream's own, not the server's per image.
+    run_bag(tmp_path / "in", tmp_path / "out", progress=False, service_args=["--landmarks.view-frames", "1"])
     written = messages(tmp_path / "out", "/facing/persons")
     bagged = messages(tmp_path / "in", "/camera/image_raw/compressed" if compressed else "/camera/image_raw")
     assert len(written) == len(bagged) == FRAMES
