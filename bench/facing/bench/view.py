@@ -74,6 +74,12 @@ def pets_train_inputs(every: int = TRAIN_EVERY) -> PetsInputs:
     return labels, pets.read_frames(pets.default_video_path(), set(wanted))
 
 
+def every_nth(inputs: PetsInputs, every: int) -> PetsInputs:
+    """The same labels with every ``every``-th of the frames, without reading the video again."""
+    labels, frames = inputs
+    return labels, {n: frames[n] for n in sorted(frames)[::every]}
+
+
 def scored(predicted: NDArray[np.int64], truth: NDArray[np.int64]) -> dict[str, Any]:
     distance = np.minimum((predicted - truth) % 8, (truth - predicted) % 8)
     return {
@@ -135,7 +141,8 @@ def bench_view() -> dict[str, Any]:
     camera = pets_camera()
     training: dict[str, dict[str, dict[str, Any]]] = {}
     train_views: dict[str, list[View]] = {}
-    train_inputs = pets_train_inputs()
+    train_all = pets_train_inputs(every=1)  # read once: V3's stream takes every labelled frame, the rule's V2 every 8th
+    train_inputs = every_nth(train_all, TRAIN_EVERY)
     for variant, estimate in (("V0", False), ("V2", True)):
         pets_row, train_views[variant] = pets_labelled(train_inputs, models, estimate)
         training[variant] = {"pets train": pets_row, "eye-level train": eyelevel_scored(False, models, estimate)}
@@ -149,7 +156,7 @@ def bench_view() -> dict[str, Any]:
     perceiver = perceiver_for({"landmarks": {"view_from_people": estimate}})
     found, perceived = pets_val_perceived("default", *val_inputs, ("the default, as chosen", {}), perceiver)
     found_views = [perceived[n].view for n in sorted(perceived)]
-    streams = bench_streams(models, camera, val_inputs, perceiver)
+    streams = bench_streams(models, camera, train_all, val_inputs, perceiver)
     rows = [{"variant": variant, "set": name, **row} for variant, sets in training.items() for name, row in sets.items()]
     return {
         "view": rows,
@@ -186,11 +193,10 @@ def bench_view() -> dict[str, Any]:
     }
 
 
-def bench_streams(models: Models, camera: CameraModel, val_inputs: PetsInputs, perceiver: Perceiver) -> dict[str, Any]:
+def bench_streams(models: Models, camera: CameraModel, train: PetsInputs, val_inputs: PetsInputs, perceiver: Perceiver) -> dict[str, Any]:
     """V3 against V2 on PETS train as a stream (labelled boxes, every labelled frame in order), by
     the declared rule; then, where V3 is chosen, the PETS val persons streamed the same way, on their
     labelled boxes and found by the detector, once."""
-    train = pets_train_inputs(every=1)
     rows: dict[str, dict[str, Any]] = {}
     for variant, frames in (("V2", 1), ("V3", WINDOW_FRAMES)):
         row, views = pets_labelled(train, models, True, view_frames=frames)

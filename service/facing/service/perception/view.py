@@ -44,7 +44,7 @@ def frame_view(
         return EYE_LEVEL
     evidence = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     frames = 1
-    if earlier is not None and earlier.frames and earlier.size == size:
+    if earlier is not None and earlier.size == size:
         evidence = np.concatenate([evidence, earlier.boxes(size)])
         frames += earlier.frames
     found = estimate_view(evidence)

@@ -25,6 +25,7 @@ from scipy.optimize import linear_sum_assignment
 
 from facing.core.boxes import clip_boxes, iou_matrix
 from facing.core.geometry import CameraModel, ground_point
+from facing.core.orientation import circular_difference_deg
 from facing.service.tracking.kalman import BoxKalman
 
 
@@ -66,11 +67,6 @@ def due_score(age_s: float | None, turn_deg_s: float, speed: float, walking_spee
 
 def unit(angle_deg: float) -> NDArray[np.float64]:
     return np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))])
-
-
-def circular_step_deg(a_deg: float, b_deg: float) -> float:
-    """b − a on the circle, in (−180°, 180°]."""
-    return (b_deg - a_deg + 180.0) % 360.0 - 180.0
 
 
 def angle_of(vector: NDArray[np.float64]) -> float:
@@ -162,13 +158,9 @@ class Tracker:
 
     def advance_clock(self, time_s: float) -> None:
         """Move on to ``time_s``; forget every track if the clock jumped (``MAX_GAP_S``)."""
-        if self.forgets_at(time_s):
+        if self.clock_s is not None and not -BACKWARD_TOLERANCE_S <= time_s - self.clock_s <= MAX_GAP_S:
             self.tracks = []  # identities go on from _next_id: a new track is never mistaken for an old one
         self.clock_s = time_s
-
-    def forgets_at(self, time_s: float) -> bool:
-        """Whether moving on to ``time_s`` forgets every track: the clock jumps back, or too far on."""
-        return self.clock_s is not None and not -BACKWARD_TOLERANCE_S <= time_s - self.clock_s <= MAX_GAP_S
 
     def predicted_boxes(self, time_s: float, width: int, height: int) -> NDArray[np.float64]:
         """The boxes of the tracks seen in the last frame, moved on to ``time_s`` and clipped to
@@ -243,7 +235,7 @@ class Tracker:
                 track.heading = blended / norm if norm > 1e-9 else observed
                 track.last_time_s, track.misses = time_s, 0
                 if elapsed > 0:
-                    turning = abs(circular_step_deg(before, track.smoothed_deg)) / elapsed
+                    turning = abs(float(circular_difference_deg(track.smoothed_deg, before))) / elapsed
                     track.turn_deg_s = (1 - TURN_SMOOTHING) * track.turn_deg_s + TURN_SMOOTHING * turning
             if not math.isnan(read[i]):
                 track.read_s, track.read_confidence = time_s, float(read[i])
