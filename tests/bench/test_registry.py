@@ -51,6 +51,7 @@ def test_a_full_run_measures_what_it_always_has() -> None:
         "heads",
         "heads_prior",
         "rereading",
+        "lighter",
     }
 
 

@@ -51,6 +51,11 @@ def parser(benchmarks: Sequence[Benchmark] | None = None) -> argparse.ArgumentPa
     made.add_argument(
         "--heavy-landmark-model", type=Path, help="BlazePose heavy as ONNX (scripts/convert_blazepose heavy PATH): adds question F"
     )
+    made.add_argument(
+        "--lite-landmark-model",
+        type=Path,
+        help="BlazePose lite as ONNX (scripts/convert_blazepose lite PATH): adds issue 39's L to --only lighter",
+    )
     made.add_argument("--face-model", type=Path, help="BlazeFace as ONNX (scripts/convert_blazeface PATH): adds question G")
     made.add_argument(
         "--openvino-python", help="a Python whose ONNX Runtime is the OpenVINO build (scripts/openvino-venv): adds its provider's rows"

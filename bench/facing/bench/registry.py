@@ -21,6 +21,7 @@ from facing.bench import (
     confidence,
     eyelevel,
     heads,
+    lighter,
     pace,
     precision,
     providers,
@@ -209,6 +210,13 @@ BENCHMARKS: tuple[Benchmark, ...] = (
         "issue 39's R0–R2: which people a stream's frame reads landmarks for, streamed in process on PETS (about five minutes)",
         lambda context: rereading.bench_rereading(),
         render.rereading_section,
+        full_run=False,
+    ),
+    Benchmark(
+        "lighter",
+        "issue 39's S and L: CenterNet at a smaller input where people are tall, BlazePose lite for small people (--lite-landmark-model)",
+        lambda context: lighter.bench_lighter(context.args.lite_landmark_model),
+        render.lighter_section,
         full_run=False,
     ),
     Benchmark(

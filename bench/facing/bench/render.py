@@ -601,6 +601,44 @@ stream order served is **{notes["chosen"]}**; the val columns were measured once
 """
 
 
+def lighter_section(report: Mapping[str, Any]) -> str:
+    notes = report.get("lighter_notes")
+    if not notes or not report.get("lighter_s_fit"):
+        return ""
+    share = "n/a" if notes["time share"] is None else f"{notes['time share']:.2f}×"
+    text = f"""## A cheaper detection and a lighter landmark model (issue 39's S and L)
+
+{made_by(report, "lighter")}**S**, CenterNet at a smaller input while the tracked people are tall: each eye-level training
+image stands for a stream whose tracks are its labelled people; recall (a box at IoU ≥ 0.5) and the
+detector's milliseconds an image (best of two runs) with every image at 512, at one smaller side,
+and under S1's rule for each H_S. Fitted H_S: **{notes["H_S"] or "none"}** (none: no H_S keeps recall within
+half a point of 512's); its time against 512's: {share}; S1 kept by the declared rule: **{"yes" if notes["kept"] else "no"}**.
+
+{table(report["lighter_s_fit"])}
+
+"""
+    if report.get("lighter_s_dev"):
+        text += "Measured once with the fitted H_S, the eye-level dev set:\n\n"
+        text += table([{"variant": name, **row} for name, row in report["lighter_s_dev"].items()]) + "\n\n"
+    fit = notes.get("L")
+    if not fit:
+        return text + "BlazePose lite was not given (`--lite-landmark-model`), so L was not measured.\n\n"
+    text += f"""**L**, BlazePose lite for people shorter than H_L: the fused top-1 of the training persons (the
+eye-level training set and the PETS train persons, labelled boxes) shorter than each H_L, read with
+full and with lite. Fitted H_L: **{fit["H_L"] or "none"}** (none: lite is more than half a point below
+full under every H_L); lite costs {fit["lite ms"]:.1f} against full's {fit["full ms"]:.1f} ms a person
+({fit["time share"]:.2f}×); L1 kept by the declared rule: **{"yes" if fit["kept"] else "no"}**.
+
+{table(report["lighter_l_fit"])}
+
+"""
+    measured = report.get("lighter_l_measured") or {}
+    if measured:
+        text += "Measured once with the fitted H_L:\n\n"
+        text += table([{"set": name, "variant": v, **row} for name, by in measured.items() for v, row in by.items()]) + "\n\n"
+    return text
+
+
 def stream_section(report: Mapping[str, Any]) -> str:
     if not report.get("stream"):
         return ""
@@ -1049,6 +1087,7 @@ SECTIONS: tuple[Section, ...] = (
     stream_section,
     pace_section,
     rereading_section,
+    lighter_section,
     ros2_section,
     bag_section,
     providers_section,

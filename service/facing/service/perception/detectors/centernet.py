@@ -53,9 +53,10 @@ FITTED_SCORE_THRESHOLD = 0.25
 FITTED_MIN_HEIGHT = 40.0
 
 
-def padded_input(image: NDArray[np.uint8]) -> tuple[NDArray[np.float32], float]:
-    """``image`` scaled so its long side is 512, padded right and bottom to multiples of 32; the scale."""
-    return scaled_and_padded(image, INPUT_SIDE, np.float32)
+def padded_input(image: NDArray[np.uint8], long_side: int = INPUT_SIDE) -> tuple[NDArray[np.float32], float]:
+    """``image`` scaled so its long side is ``long_side`` (512, as trained), padded right and bottom
+    to multiples of 32; the scale."""
+    return scaled_and_padded(image, long_side, np.float32)
 
 
 def person_boxes(
@@ -109,14 +110,15 @@ class CenterNetDetector:
         self.nms_iou = nms_iou
         self.calibration = calibration or BoxCalibration()
 
-    def raw_output(self, image: NDArray[np.uint8]) -> tuple[NDArray[np.float32], NDArray[np.float32], float]:
-        """The person heatmap and the box sides for ``image``, and the scale from frame to input pixels."""
-        tensor, scale = padded_input(image)
+    def raw_output(self, image: NDArray[np.uint8], long_side: int = INPUT_SIDE) -> tuple[NDArray[np.float32], NDArray[np.float32], float]:
+        """The person heatmap and the box sides for ``image`` at ``long_side``, and the scale from frame to input pixels."""
+        tensor, scale = padded_input(image, long_side)
         heatmaps, sides = self.session.run([HEATMAP_OUTPUT, SIDES_OUTPUT], {self.input_name: tensor})
         return np.asarray(heatmaps[0, :, :, PERSON_CLASS], dtype=np.float32), np.asarray(sides[0], dtype=np.float32), scale
 
-    def detect(self, image: NDArray[np.uint8]) -> Detections:
-        heatmap, sides, scale = self.raw_output(image)
+    def detect(self, image: NDArray[np.uint8], long_side: int = INPUT_SIDE) -> Detections:
+        """The people in ``image``, its long side scaled to ``long_side`` (smaller is cheaper, for tall people)."""
+        heatmap, sides, scale = self.raw_output(image, long_side)
         boxes, scores = person_boxes(heatmap, sides, scale, self.score_threshold, self.min_height, self.nms_iou)
         if len(boxes) == 0:
             return Detections(np.zeros((0, 4)), np.zeros(0))
