@@ -98,9 +98,10 @@ def write_robot_bag(
     drive: bool = True,
     corrupt_at: int | None = None,
     odometry: bool = False,
+    odom_topic: str = "/odom",
 ) -> list[int]:
     """A robot's bag of RGB ``frames``; the stamps (ns) of the frames written. ``drive``: the robot
-    drives, on ``/tf`` (map ← base_footprint), or with ``odometry`` on ``/odom`` (odom ← base_footprint)
+    drives, on ``/tf`` (map ← base_footprint), or with ``odometry`` on ``odom_topic`` (odom ← base_footprint)
     alone, as a robot that does not broadcast its odometry on tf."""
     image_topic = "/front_cam/image_raw/compressed" if compressed else "/front_cam/image_raw"
     image_type = "sensor_msgs/msg/CompressedImage" if compressed else "sensor_msgs/msg/Image"
@@ -109,7 +110,7 @@ def write_robot_bag(
         images = writer.add_connection(image_topic, image_type, typestore=STORE)
         infos = writer.add_connection("/front_cam/camera_info", "sensor_msgs/msg/CameraInfo", typestore=STORE)
         tf = writer.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=STORE)
-        odom = writer.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=STORE) if odometry else None
+        odom = writer.add_connection(odom_topic, "nav_msgs/msg/Odometry", typestore=STORE) if odometry else None
         if mount is not None:
             static = writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=STORE)
             mounted = transform(FIRST_STAMP_NS, "base_footprint", OPTICAL_FRAME, (mount.x, mount.y, mount.z), mount.rotation())

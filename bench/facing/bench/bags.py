@@ -28,22 +28,32 @@ def bench_bags(frames: int = FRAMES) -> list[dict[str, Any]]:
     networks = Networks.load(load_settings([]))
     networks.warm_up()
     with tempfile.TemporaryDirectory() as work:
-        for storage in ("mcap", "sqlite3"):
-            for compressed in (False, True):
-                source = Path(work) / f"in-{storage}-{compressed}"
+        # The last run is the first's bag one frame at a time (stream.pipeline false), side by side with the two stages.
+        runs = [(storage, compressed, True) for storage in ("mcap", "sqlite3") for compressed in (False, True)] + [("mcap", False, False)]
+        for storage, compressed, pipelined in runs:
+            source = Path(work) / f"in-{storage}-{compressed}"
+            if not source.exists():
                 write_camera_bag(source, video_frames(pets.default_video_path(), frames), compressed=compressed, storage=storage)
-                started = time.perf_counter()
-                done = run_bag(source, Path(work) / f"out-{storage}-{compressed}", progress=False, networks=networks)
-                seconds = time.perf_counter() - started
-                rows.append(
-                    {
-                        "run": f"bag: {frames} vtest.avi frames, 768×576, {'JPEG (CompressedImage)' if compressed else 'rgb8 (Image)'}, {storage}",
-                        "frames": done.frames,
-                        "persons": done.persons,
-                        "fps": round(done.frames / seconds, 2),
-                    }
-                )
-                print(rows[-1])
+            started = time.perf_counter()
+            done = run_bag(
+                source,
+                Path(work) / f"out-{storage}-{compressed}-{pipelined}",
+                progress=False,
+                networks=networks,
+                service_args=[] if pipelined else ["--stream.pipeline", "false"],
+            )
+            seconds = time.perf_counter() - started
+            kind = "JPEG (CompressedImage)" if compressed else "rgb8 (Image)"
+            rows.append(
+                {
+                    "run": f"bag: {frames} vtest.avi frames, 768×576, {kind}, {storage}"
+                    + ("" if pipelined else ", one frame at a time (--stream.pipeline false)"),
+                    "frames": done.frames,
+                    "persons": done.persons,
+                    "fps": round(done.frames / seconds, 2),
+                }
+            )
+            print(rows[-1])
     rows += bench_stream_beside(frames)
     return rows
 

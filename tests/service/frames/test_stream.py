@@ -83,3 +83,23 @@ def test_a_frame_planned_to_carry_tracks_that_a_clock_jump_forgot_is_detected_wh
     assert jumped.plan.detection is Detection.FULL and jumped.plan.detected  # planned to carry tracks; the answer says what ran
     assert len(jumped.persons) >= 3 and jumped.timings_ms["detect"] > 0
     assert all(p.seen.person.score is not None for p in jumped.persons)  # found by the detector, not carried
+
+
+def test_a_frame_s_own_camera_places_its_people_and_leaves_the_stream_s_as_it_was(video_path: Path) -> None:
+    """A robot's frames bring the camera tf gave at their stamps: with two frames in hand (the
+    second detected before the first finishes), each is placed with its own, and the stream's
+    configured camera (none) stays."""
+    from facing.core.geometry import CameraModel
+
+    high = CameraModel(fx=800.0, fy=800.0, cx=384.0, cy=288.0, height_m=7.0, pitch_rad=0.6)
+    low = high.model_copy(update={"height_m": 5.0})
+    frames = StreamFrames(Networks.load(load_settings([])), budget_ms=1000.0)
+    frames.scheduler.detect_every = 1
+    (t0, first), (t1, second) = list(video_frames(video_path, 2))
+    detected_first = frames.detect(first, t0, camera=high)
+    detected_second = frames.detect(second, t1, camera=low)
+    answer_first, answer_second = frames.finish(detected_first), frames.finish(detected_second)
+    assert answer_first.camera == high and answer_second.camera == low and frames.camera is None
+    ranges = [[p.seen.position.range_m for p in a.persons if p.seen.position] for a in (answer_first, answer_second)]
+    assert ranges[0] and ranges[1] and max(ranges[1]) < max(ranges[0])  # a lower camera puts the same people nearer
+    assert frames.finish(frames.detect(first, t1 + 0.2)).camera is None  # a frame without one: the stream's

@@ -186,6 +186,35 @@ def test_odometry_places_the_robot_where_tf_does_not(tmp_path: Path, frames: lis
     assert np.allclose(odom_goals, tf_goals, atol=1e-6) and math.dist(tf_goals[0], tf_goals[2]) > 0.2
 
 
+def test_odometry_is_read_from_the_topic_named(tmp_path: Path, frames: list[np.ndarray], networks: Networks) -> None:
+    """``--odom-topic``: a robot's odometry on a topic of its own places it; left at ``/odom`` it is not read."""
+    write_robot_bag(tmp_path / "in", [frames[0]] * 2, odometry=True, odom_topic="/wheel/odometry")
+    from facing.service.robots.answers import FrameNames
+
+    names = FrameNames(map="odom")
+    named = read_bag(
+        run_bag(tmp_path / "in", tmp_path / "a", progress=False, networks=networks, names=names, odom_topic="/wheel/odometry").out
+    )[0]
+    assert [m.header.frame_id for _, m, _ in named["/facing/goal"]] == ["odom"] * 2
+    unnamed = read_bag(run_bag(tmp_path / "in", tmp_path / "b", progress=False, networks=networks, names=names).out)[0]
+    assert not unnamed.get("/facing/goal")  # no robot pose at all: no goals
+
+
+def test_the_bag_detecting_the_next_frame_while_finishing_one_writes_what_one_at_a_time_does(
+    tmp_path: Path, frames: list[np.ndarray], networks: Networks
+) -> None:
+    """stream.pipeline (the default) against --stream.pipeline false on a driving robot's frames:
+    the same bytes on every topic, in the same order (the frames' own cameras and poses follow them)."""
+    write_robot_bag(tmp_path / "in", frames)
+    pipelined = read_bag(run_bag(tmp_path / "in", tmp_path / "a", progress=False, networks=networks).out)[0]
+    one_at_a_time = run_bag(tmp_path / "in", tmp_path / "b", progress=False, networks=networks, service_args=["--stream.pipeline", "false"])
+    expected = read_bag(one_at_a_time.out)[0]
+    assert len(pipelined["/facing/persons"]) == len(frames) and any(m.persons for _, m, _ in pipelined["/facing/persons"])
+    assert {topic: [(t, raw) for t, _, raw in got] for topic, got in pipelined.items()} == {
+        topic: [(t, raw) for t, _, raw in got] for topic, got in expected.items()
+    }
+
+
 def test_the_lens_distortion_moves_the_foot_points_as_opencv_undistorts_them(
     tmp_path: Path, frames: list[np.ndarray], networks: Networks
 ) -> None:

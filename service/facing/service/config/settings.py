@@ -275,7 +275,8 @@ class StreamSettings(BaseModel):
     pipeline: bool = Field(
         True,
         description="run a stream's frames in two stages at once: the next frame decoded and detected while the one before "
-        "reads its landmarks (two cores busy; answers still in frame order); false: one frame at a time",
+        "reads its landmarks (two cores busy; answers still in frame order), on the WebSocket, the ROS 2 node and the bag "
+        "command alike; false: one frame at a time",
     )
 
 

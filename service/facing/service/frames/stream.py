@@ -114,6 +114,7 @@ class DetectedFrame:
     image: NDArray[np.uint8]  # RGB
     when: float  # seconds, the stream's clock
     robot: Pose2D | None  # the frame's own pose, where it brought one
+    camera: CameraModel | None | Keep  # the frame's own camera (a robot's, from tf at its stamp); KEEP: the stream's
     started: float  # when its handling began (a ``perf_counter`` time)
     decode_ms: float
     plan: FramePlan
@@ -197,16 +198,29 @@ class StreamFrames:
         )
 
     def process(
-        self, image: NDArray[np.uint8], when: float, robot: Pose2D | None = None, started: float | None = None, decode_ms: float = 0.0
+        self,
+        image: NDArray[np.uint8],
+        when: float,
+        robot: Pose2D | None = None,
+        started: float | None = None,
+        decode_ms: float = 0.0,
+        camera: CameraModel | None | Keep = KEEP,
     ) -> FrameAnswer:
         """One RGB frame, taken at ``when`` (seconds), through the perception path as the scheduler
-        plans it, and its tracks; ``robot`` is this frame's pose where it brings its own, ``started``
-        when its handling began (a ``perf_counter`` time) and ``decode_ms`` what decoding it cost.
-        Both stages, one after the other (``detect`` then ``finish``)."""
-        return self.finish(self.detect(image, when, robot, started, decode_ms))
+        plans it, and its tracks; ``robot`` and ``camera`` are this frame's pose and camera where it
+        brings its own (a robot's, looked up at its stamp), ``started`` when its handling began (a
+        ``perf_counter`` time) and ``decode_ms`` what decoding it cost. Both stages, one after the
+        other (``detect`` then ``finish``)."""
+        return self.finish(self.detect(image, when, robot, started, decode_ms, camera))
 
     def detect(
-        self, image: NDArray[np.uint8], when: float, robot: Pose2D | None = None, started: float | None = None, decode_ms: float = 0.0
+        self,
+        image: NDArray[np.uint8],
+        when: float,
+        robot: Pose2D | None = None,
+        started: float | None = None,
+        decode_ms: float = 0.0,
+        camera: CameraModel | None | Keep = KEEP,
     ) -> DetectedFrame:
         """A frame's first stage: its plan, and the detection it plans (the whole frame, one strip,
         or none). It reads the stream's state only to plan, so it may run while the frame before
@@ -224,7 +238,7 @@ class StreamFrames:
         if plan.detection is not Detection.TRACKS:
             found = detect_people(detector, image, region)
         detect_ms = (time.perf_counter() - detect_started) * 1000 if found is not None else 0.0
-        return DetectedFrame(image, when, robot, started, decode_ms, plan, detector, found, region, detect_ms)
+        return DetectedFrame(image, when, robot, camera, started, decode_ms, plan, detector, found, region, detect_ms)
 
     def finish(self, frame: DetectedFrame) -> FrameAnswer:
         """A frame's second stage, after its ``detect``: the people (with the tracks the plan
@@ -235,8 +249,9 @@ class StreamFrames:
             forgotten = plan.detection is not Detection.FULL and not self.tracker.tracks
             predicted = self.tracker.predicted_boxes(when, image.shape[1], image.shape[0])
             robot = frame.robot or self.robot
+            camera = self.camera if isinstance(frame.camera, Keep) else frame.camera
             grid = None if self.map_id is None or self.maps is None else self.maps.get(self.map_id)
-            around = Surroundings(self.camera, robot, grid, self.view_evidence)
+            around = Surroundings(camera, robot, grid, self.view_evidence)
         if forgotten:  # the clock jumped after the plan meant to carry tracks: none are left, so the whole frame is searched
             detect_started = time.perf_counter()
             found = detect_people(frame.detector, image)

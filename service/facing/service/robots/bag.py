@@ -41,7 +41,8 @@ from facing.core.geometry import LEVEL_FROM_OPTICAL, CameraModel, camera_rotatio
 from facing.service.config.settings import FoxgloveSettings, load_settings
 from facing.service.foxglove.view import FoxgloveView
 from facing.service.frames.networks import Networks
-from facing.service.frames.stream import StreamChange, StreamFrames
+from facing.service.frames.stages import TwoStages
+from facing.service.frames.stream import DetectedFrame, StreamChange, StreamFrames
 from facing.service.planning.planner import Pose2D
 from facing.service.robots.answers import FrameNames, frame_messages, tf_message, transform
 from facing.service.robots.bag_frames import (
@@ -79,6 +80,17 @@ class Pace:
             self.first = (stamp_s, now)
             return
         time.sleep(max(0.0, self.first[1] + (stamp_s - self.first[0]) - now))
+
+
+@dataclass(frozen=True)
+class Placed:
+    """Where a frame's camera and robot were, looked up at its stamp in its first stage, and
+    whether tf said so (else the output bag carries what was assumed)."""
+
+    camera: CameraModel | None
+    robot: Pose2D | None
+    camera_from_tf: bool
+    robot_from_tf: bool
 
 
 @dataclass(frozen=True)
@@ -137,14 +149,27 @@ def run_bag(
         if camera_info_topic or camera_height_m is not None or robot is not None:
             raise BagError(f"{where}: floor positions and goals need the camera's intrinsics; name its topic with --camera-info-topic")
         log.warning("%s: no floor positions and no goals, orientations only", where)
-    loaded = networks or Networks.load(load_settings(service_args or []))
+    settings = load_settings(service_args or [])
+    loaded = networks or Networks.load(settings)
     # After the models: a port or a file is taken only once everything before it has loaded.
     view = None if foxglove is None else FoxgloveView.configured(foxglove)
     try:
         bag = OutputBag(out)
         try:
             return run_frames(
-                loaded, view, source, bag, chosen, intrinsics, fallbacks, names or FrameNames(), copy_images, progress, realtime
+                loaded,
+                view,
+                source,
+                bag,
+                chosen,
+                intrinsics,
+                fallbacks,
+                names or FrameNames(),
+                copy_images,
+                progress,
+                realtime,
+                odom_topic,
+                settings.stream.pipeline,
             )
         except FacingError as exc:
             raise PartialBag(str(exc), bag.abandon(), bag.frames) from exc
@@ -171,6 +196,7 @@ def run_frames(
     progress: bool,
     realtime: bool,
     odom_topic: str = "/odom",
+    pipelined: bool = True,
 ) -> BagRun:
     transforms = TransformBuffer(cache_s=BAG_CACHE_S)
     for record in read_transforms(source):
@@ -188,19 +214,28 @@ def run_frames(
     persons = 0
     assumed_mount = False
     pace = Pace() if realtime else None
-    for frame in tqdm(read_frames(source, chosen), desc=f"{source.name} {chosen}", unit="frame", disable=not progress):
+
+    def detect(frame: BagFrame) -> tuple[Placed, DetectedFrame]:
         if pace is not None:
             pace.wait_for(frame.stamp_s)
         camera = situation.camera(intrinsics, frame.frame_id, frame.stamp)  # type: ignore[arg-type]
         robot = situation.robot(frame.stamp)
-        frames.configure(StreamChange(camera=camera, robot=robot))
-        answer = frames.process(frame.image, frame.stamp_s)
+        placed = Placed(camera, robot, situation.camera_from_tf, situation.robot_from_tf)
+        return placed, frames.detect(frame.image, frame.stamp_s, robot, camera=camera)
+
+    def finish(frame: BagFrame, detected: tuple[Placed, DetectedFrame] | Exception) -> None:
+        nonlocal persons, assumed_mount
+        if isinstance(detected, Exception):
+            raise detected
+        placed, first_stage = detected
+        answer = frames.finish(first_stage)
         for made in frame_messages(frame.stamp, frame.frame_id, answer, names):
             bag.write(made.topic, made.msgtype, frame.log_time_ns, made.message)
-        if camera is not None and not situation.camera_from_tf and not assumed_mount:
-            bag.write("/tf_static", TF_MESSAGE, frame.log_time_ns, tf_message([mount_transform(frame, camera, names)]))
+        if placed.camera is not None and not placed.camera_from_tf and not assumed_mount:
+            bag.write("/tf_static", TF_MESSAGE, frame.log_time_ns, tf_message([mount_transform(frame, placed.camera, names)]))
             assumed_mount = True
-        if robot is not None and not situation.robot_from_tf:
+        if placed.robot is not None and not placed.robot_from_tf:
+            robot = placed.robot
             rotation = (0.0, 0.0, math.sin(robot.yaw / 2), math.cos(robot.yaw / 2))
             made_tf = transform(frame.stamp, names.map, names.base, (robot.x, robot.y, 0.0), rotation)
             bag.write("/tf", TF_MESSAGE, frame.log_time_ns, tf_message([made_tf]))
@@ -210,6 +245,10 @@ def run_frames(
         persons += len(answer.persons)
         if view is not None:
             view.publish(frame.stamp_s, answer)
+
+    # The next frame is detected while the one before is finished (stream.pipeline), as a stream's are.
+    stages = TwoStages(detect, finish, pipelined)
+    stages.run(tqdm(read_frames(source, chosen), desc=f"{source.name} {chosen}", unit="frame", disable=not progress))
     return BagRun(bag.frames, persons, chosen, bag.finish())
 
 

@@ -11,7 +11,8 @@ It subscribes to the camera (raw ``sensor_msgs/msg/Image`` or image_transport's 
 its ``CameraInfo`` where image_transport puts it, ``/tf`` and ``/tf_static`` (and ``/odom`` where tf
 lacks the robot's odometry); each frame goes
 through a stream's frame path (tracking, the stream's budget; the latest frame wins and the ones
-it replaced are counted), placed with the camera's mount and the robot's pose at the frame's own
+it replaced are counted; the next frame is detected while the one before is finished, as
+``stream.pipeline`` says), placed with the camera's mount and the robot's pose at the frame's own
 stamp (``situation.py``). Every answer (``answers.py``: ``/facing/persons``, ``/facing/positions``,
 ``/facing/markers``, ``/facing/goal``, ``/facing/second_look``, people's frames on ``/tf``) carries its
 image's stamp exactly. QoS as ROS 2's conventions (``qos.py``). SIGINT and SIGTERM stop it cleanly.
@@ -27,7 +28,7 @@ import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from types import FrameType
 from typing import Any
@@ -37,7 +38,8 @@ import numpy as np
 from facing.core.errors import FacingError
 from facing.service.config.settings import load_settings
 from facing.service.frames.networks import Networks
-from facing.service.frames.stream import FrameAnswer, StreamChange, StreamFrames
+from facing.service.frames.stages import TwoStages
+from facing.service.frames.stream import DetectedFrame, StreamFrames
 from facing.service.robots.answers import TOPICS, FrameNames, frame_messages
 from facing.service.robots.bag_frames import Intrinsics, camera_info_beside, decode_message, intrinsics_of
 from facing.service.robots.interfaces import CAMERA_INFO, COMPRESSED, IMAGE, ODOMETRY, TF_MESSAGE, Stamp, dds_type, to_dds
@@ -91,12 +93,15 @@ class Counts:
         return text
 
 
+Arrival = tuple[Any, int]  # a frame's sample as DDS gave it, and when it came (``time.time_ns``)
+
+
 class LatestFrame:
     """The newest frame not yet taken; a frame put over an untaken one replaces it (and is counted)."""
 
     def __init__(self, counts: Counts) -> None:
         self.counts = counts
-        self.waiting: tuple[Any, int] | None = None
+        self.waiting: Arrival | None = None
         self.ready = threading.Condition()
 
     def put(self, sample: Any, received_ns: int) -> None:
@@ -107,7 +112,7 @@ class LatestFrame:
             self.waiting = (sample, received_ns)
             self.ready.notify()
 
-    def take(self, timeout_s: float) -> tuple[Any, int] | None:
+    def take(self, timeout_s: float) -> Arrival | None:
         with self.ready:
             if self.waiting is None:
                 self.ready.wait(timeout_s)
@@ -118,10 +123,11 @@ class LatestFrame:
 class FacingNode:
     """The node's readers, writers and frame path; ``run`` answers frames until ``stop`` is set."""
 
-    def __init__(self, networks: Networks, budget_ms: float, options: NodeOptions) -> None:
+    def __init__(self, networks: Networks, budget_ms: float, options: NodeOptions, pipelined: bool = True) -> None:
         from cyclonedds.domain import DomainParticipant
 
         self.options = options
+        self.pipelined = pipelined  # stream.pipeline: the next frame detected while the one before is finished
         self.counts = Counts()
         self.latest = LatestFrame(self.counts)
         self.lock = threading.Lock()  # the tf buffer and the intrinsics: written by DDS's threads, read by the frame's
@@ -211,22 +217,20 @@ class FacingNode:
                     self.situation.once(f"bad-odometry-{exc}", f"{self.options.odom_topic}: {exc}")
 
     def run(self, stop: threading.Event) -> Counts:
-        """Answers the latest frame, one after another, until ``stop`` is set."""
-        while not stop.is_set():
-            taken = self.latest.take(timeout_s=0.2)
-            if taken is None:
-                continue
-            sample, received_ns = taken
-            try:
-                self.answer(sample)
-                self.counts.answered += 1
-                self.counts.ages_ms.append((time.time_ns() - received_ns) / 1e6)
-            except FacingError as exc:
-                self.counts.failed += 1
-                self.situation.once(f"frame-{type(exc).__name__}", f"a frame was not answered: {exc}")
+        """Answers the latest frame, one after another, until ``stop`` is set; with ``pipelined``
+        the next frame is detected while the one before is finished (both cores at work)."""
+        TwoStages(self.detect, self.finish, self.pipelined).run(self.arrivals(stop))
         return self.counts
 
-    def answer(self, sample: Any) -> FrameAnswer:
+    def arrivals(self, stop: threading.Event) -> Iterator[Arrival]:
+        """The latest frame each time one has come, until ``stop`` is set."""
+        while not stop.is_set():
+            if (taken := self.latest.take(timeout_s=0.2)) is not None:
+                yield taken
+
+    def detect(self, arrival: Arrival) -> tuple[Stamp, str, DetectedFrame]:
+        """A frame's first stage: decoded, placed by tf at its own stamp, and detected."""
+        sample, _ = arrival
         stamp = Stamp.of(sample.header.stamp)
         camera_frame = str(sample.header.frame_id)
         image = decode_message(sample, self.options.image_type, f"{self.options.image_topic} at {stamp.sec}.{stamp.nanosec:09d}")
@@ -235,11 +239,23 @@ class FacingNode:
                 self.situation.once("no-camera-info", f"no CameraInfo on {self.options.info_topic} yet: no floor positions, no goals")
             camera = self.situation.camera(self.intrinsics, camera_frame, stamp)
             robot = self.situation.robot(stamp)
-        self.frames.configure(StreamChange(camera=camera, robot=robot))
-        answer = self.frames.process(image, stamp.seconds)
+        return stamp, camera_frame, self.frames.detect(image, stamp.seconds, robot, camera=camera)
+
+    def finish(self, arrival: Arrival, detected: tuple[Stamp, str, DetectedFrame] | Exception) -> None:
+        """A frame's second stage: its people read and tracked, its answers written, in the frames' order."""
+        try:
+            if isinstance(detected, Exception):
+                raise detected
+            stamp, camera_frame, frame = detected
+            answer = self.frames.finish(frame)
+        except FacingError as exc:
+            self.counts.failed += 1
+            self.situation.once(f"frame-{type(exc).__name__}", f"a frame was not answered: {exc}")
+            return
         for made in frame_messages(stamp, camera_frame, answer, self.options.names):
             self.writers[made.topic].write(to_dds(made.message, made.msgtype))
-        return answer
+        self.counts.answered += 1
+        self.counts.ages_ms.append((time.time_ns() - arrival[1]) / 1e6)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -270,7 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, stopping)
     try:
         settings = load_settings([])
-        node = FacingNode(Networks.load(settings), settings.stream.budget_ms, options)
+        node = FacingNode(Networks.load(settings), settings.stream.budget_ms, options, settings.stream.pipeline)
     except REFUSED as exc:
         return refuse("ros2", exc)
     log.info("ready")
