@@ -7,7 +7,7 @@ from __future__ import annotations
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import cv2
 
@@ -29,7 +29,8 @@ def bench_bags(frames: int = FRAMES) -> list[dict[str, Any]]:
     networks.warm_up()
     with tempfile.TemporaryDirectory() as work:
         # The last run is the first's bag one frame at a time (stream.pipeline false), side by side with the two stages.
-        runs = [(storage, compressed, True) for storage in ("mcap", "sqlite3") for compressed in (False, True)] + [("mcap", False, False)]
+        storages: tuple[Literal["mcap", "sqlite3"], ...] = ("mcap", "sqlite3")
+        runs = [(storage, compressed, True) for storage in storages for compressed in (False, True)] + [("mcap", False, False)]
         for storage, compressed, pipelined in runs:
             source = Path(work) / f"in-{storage}-{compressed}"
             if not source.exists():

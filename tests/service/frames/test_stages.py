@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import threading
+import time
+from collections.abc import Iterator
 
 import pytest
 
@@ -69,3 +71,23 @@ def test_a_second_stage_failure_stops_the_run_and_is_raised_in_the_caller(pipeli
         TwoStages(lambda item: item, finish, pipelined).run(items())  # type: ignore[arg-type]
     assert finished == [1]
     assert len(detected) <= 4  # the run stopped at once, not after every item
+
+
+def test_the_next_item_is_taken_only_once_the_one_before_is_handed_on() -> None:
+    """A slow second stage: the first takes item n only after item n − 2 is finished, so at most
+    two are in hand and a live robot's next frame is its latest, not one detected early to wait."""
+    finished: list[int] = []
+    finished_when_taken: list[int] = []
+
+    def items() -> Iterator[int]:
+        for n in range(6):
+            finished_when_taken.append(len(finished))
+            yield n
+
+    def finish(item: int, got: int | Exception) -> None:
+        time.sleep(0.05)
+        finished.append(item)
+
+    TwoStages(lambda item: item, finish).run(items())
+    assert finished == list(range(6))
+    assert all(done >= n - 1 for n, done in enumerate(finished_when_taken)), finished_when_taken

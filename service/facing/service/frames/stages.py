@@ -3,9 +3,11 @@ frame while the frame before is finished (its landmarks, fusion and tracks), as 
 stream does with its tasks (``serving.stream.FrameStages``).
 
 The first stage runs in the caller's thread, the second in one worker thread, so frames finish
-in the order they were detected; the hand-off holds one frame, so at most two are in hand. A
-failure of the first stage is handed on and answered in its turn; a failure of the second stops
-the run and is raised in the caller's thread once the frame in hand is done.
+in the order they were detected. The first stage takes its next frame only once the second has
+taken the one before, so at most two are in hand (one finishing, one detected), and a live
+robot's latest frame is taken as late as it can be, not detected early to wait stale. A failure
+of the first stage is handed on and answered in its turn; a failure of the second stops the run
+and is raised in the caller's thread once the frame in hand is done.
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ class TwoStages(Generic[Item, Detected]):
 
         def finishing() -> None:
             while not isinstance(taken := handoff.get(), _Done):
+                handoff.task_done()  # taken: the first stage may take its next frame
                 if not failures:  # after a failure the rest are only drained, so the caller is never blocked
                     try:
                         self.finish(*taken)
@@ -66,6 +69,7 @@ class TwoStages(Generic[Item, Detected]):
                 if failures:
                     break
                 handoff.put((item, attempted(self.detect, item)))
+                handoff.join()  # until the second stage has taken it
         finally:
             handoff.put(_Done())
             worker.join()

@@ -198,20 +198,12 @@ class StreamFrames:
         )
 
     def process(
-        self,
-        image: NDArray[np.uint8],
-        when: float,
-        robot: Pose2D | None = None,
-        started: float | None = None,
-        decode_ms: float = 0.0,
-        camera: CameraModel | None | Keep = KEEP,
+        self, image: NDArray[np.uint8], when: float, robot: Pose2D | None = None, started: float | None = None, decode_ms: float = 0.0
     ) -> FrameAnswer:
-        """One RGB frame, taken at ``when`` (seconds), through the perception path as the scheduler
-        plans it, and its tracks; ``robot`` and ``camera`` are this frame's pose and camera where it
-        brings its own (a robot's, looked up at its stamp), ``started`` when its handling began (a
-        ``perf_counter`` time) and ``decode_ms`` what decoding it cost. Both stages, one after the
-        other (``detect`` then ``finish``)."""
-        return self.finish(self.detect(image, when, robot, started, decode_ms, camera))
+        """One RGB frame, taken at ``when`` (seconds), through both stages one after the other
+        (``detect`` then ``finish``, which say what the arguments are): the perception path as the
+        scheduler plans it, and its tracks."""
+        return self.finish(self.detect(image, when, robot, started, decode_ms))
 
     def detect(
         self,
@@ -224,7 +216,10 @@ class StreamFrames:
     ) -> DetectedFrame:
         """A frame's first stage: its plan, and the detection it plans (the whole frame, one strip,
         or none). It reads the stream's state only to plan, so it may run while the frame before
-        is in ``finish`` (the two-stage pipeline: the two stages on two cores)."""
+        is in ``finish`` (the two-stage pipeline: the two stages on two cores). ``robot`` and
+        ``camera`` are this frame's pose and camera where it brings its own (a robot's, looked up
+        at its stamp), ``started`` when its handling began (a ``perf_counter`` time) and
+        ``decode_ms`` what decoding it cost."""
         started = time.perf_counter() if started is None else started
         with self.state:
             plan = self.scheduler.plan(has_tracks=bool(self.tracker.tracks))

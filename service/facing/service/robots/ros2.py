@@ -250,7 +250,8 @@ class FacingNode:
             answer = self.frames.finish(frame)
         except FacingError as exc:
             self.counts.failed += 1
-            self.situation.once(f"frame-{type(exc).__name__}", f"a frame was not answered: {exc}")
+            with self.lock:  # the situation's log-once set is the DDS threads' too
+                self.situation.once(f"frame-{type(exc).__name__}", f"a frame was not answered: {exc}")
             return
         for made in frame_messages(stamp, camera_frame, answer, self.options.names):
             self.writers[made.topic].write(to_dds(made.message, made.msgtype))

@@ -386,7 +386,7 @@ class FrameWork:
         return answer
 
     def process(self, frame: PendingFrame, image: NDArray[np.uint8], started: float, decode_ms: float) -> FrameAnswer:
-        """A decoded frame's both stages, one after the other, in this thread (as a bag's frames are run)."""
+        """A decoded frame's both stages, one after the other, in this thread."""
         robot = None if frame.robot is None else frame.robot.pose()
         answer = self.frames.process(image, frame.when, robot, started, decode_ms)
         if self.view is not None:
