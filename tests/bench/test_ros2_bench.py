@@ -27,6 +27,8 @@ ROWS: list[dict[str, Any]] = [
 def test_the_ratios_are_the_nodes_figures_over_the_streams_at_each_rate() -> None:
     assert ros2.ratios(ROWS) == [{"fps": 7.0, "latency_p50 ROS 2 / WebSocket": 1.2, "answered_share ROS 2 / WebSocket": 0.9}]
     assert ros2.ratios(ROWS[:1]) == []
+    one_at_a_time = {**ROWS[0], "transport": ros2.ROS2_ONE_AT_A_TIME, "latency_p50_ms": 100.0}
+    assert ros2.ratios([one_at_a_time, *ROWS]) == ros2.ratios(ROWS)  # the ratios are the default node's
 
 
 def test_the_section_says_how_it_was_made_what_each_latency_is_and_what_the_ratios_say() -> None:
@@ -52,8 +54,9 @@ def test_the_section_says_how_it_was_made_what_each_latency_is_and_what_the_rati
 def test_a_tiny_run_answers_frames_on_both_transports_and_records_the_nodes_counts() -> None:
     jpegs = stream_jpegs(pets.read_frames(pets.default_video_path(), {1, 2, 3}), (640, 480))
     measured = ros2.bench_ros2(jpegs, rates=(4.0,), seconds=1.5)
-    node, stream = measured["ros2"]
-    assert node["transport"].startswith("ROS 2") and stream["transport"].startswith("WebSocket")
+    node, one_at_a_time, stream = measured["ros2"]
+    assert node["transport"] == ros2.ROS2_TRANSPORT and stream["transport"].startswith("WebSocket")
+    assert one_at_a_time["transport"] == ros2.ROS2_ONE_AT_A_TIME and 0 < one_at_a_time["answered"] <= 6
     assert node["frames_sent"] == stream["frames_sent"] == 6
     assert 0 < node["answered"] <= node["node_received"] <= 6 and node["node_answered"] == node["answered"]
     assert node["node_failed"] == 0 and node["node_log"].startswith("stopped: ")

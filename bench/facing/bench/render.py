@@ -700,6 +700,8 @@ replaced before their turn (the latest frame wins, as the stream's `dropped`), a
 way (images are best effort) is never received. A latency ratio below 1 means the node answered sooner
 than the stream; an answered-share ratio below 1 means it skipped more frames (each answers the latest
 frame when it is free, so at a rate above what it answers the rest are replaced, or dropped).
+The node detects the next frame while it reads the one before, as the stream does; the row
+`one frame at a time` is the same node with `FACING_STREAM__PIPELINE=false`, in the same run.
 {ros2_note(report.get("ros2_ratios", []))}
 
 {table(rows, [c for c in ROS2_COLUMNS if any(c in r for r in rows)])}

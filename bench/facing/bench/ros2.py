@@ -186,6 +186,11 @@ class Camera:
         return sent
 
 
+ROS2_TRANSPORT = "ROS 2 (CompressedImage → /facing/persons)"
+ROS2_ONE_AT_A_TIME = "ROS 2, one frame at a time (FACING_STREAM__PIPELINE=false)"
+WEBSOCKET_TRANSPORT = "WebSocket (WS /v1/stream)"
+
+
 @contextmanager
 def node_running(env: dict[str, str], domain: int) -> Iterator[dict[str, Any]]:
     """``python -m facing.service.robots.ros2`` with the default settings, once it logs "ready"; at
@@ -225,9 +230,13 @@ def node_running(env: dict[str, str], domain: int) -> Iterator[dict[str, Any]]:
             process.wait(timeout=30)
 
 
-def ros2_rate(camera: Camera, env: dict[str, str], domain: int, jpegs: list[bytes], fps: float, seconds: float) -> dict[str, Any]:
+def ros2_rate(
+    camera: Camera, env: dict[str, str], domain: int, jpegs: list[bytes], fps: float, seconds: float, pipelined: bool = True
+) -> dict[str, Any]:
     """One rate through a node of its own: its warm-up frames one at a time, then ``fps × seconds``
-    frames on the clock; per frame its milliseconds from ``write`` to its answer's arrival."""
+    frames on the clock; per frame its milliseconds from ``write`` to its answer's arrival. Not
+    ``pipelined``: the node runs its frames one at a time (``FACING_STREAM__PIPELINE=false``)."""
+    env = env if pipelined else {**env, "FACING_STREAM__PIPELINE": "false"}
     with node_running(env, domain) as counts:
         before = len(camera.answers.received_ns)
         camera.warm_up(jpegs[:WARM_UP])
@@ -245,7 +254,7 @@ def ros2_rate(camera: Camera, env: dict[str, str], domain: int, jpegs: list[byte
         counted = [camera.answers.persons[s] for s in sent if s in camera.answers.persons]
     persons, placed = sum(n for n, _ in counted), sum(k for _, k in counted)
     return {
-        "transport": "ROS 2 (CompressedImage → /facing/persons)",
+        "transport": ROS2_TRANSPORT if pipelined else ROS2_ONE_AT_A_TIME,
         "fps": fps,
         "frames_sent": count,
         "answered": len(latencies),
@@ -270,7 +279,7 @@ def websocket_rate(url: str, jpegs: list[bytes], fps: float, seconds: float) -> 
     latencies = run.latencies_ms()
     ages = [a["age_ms"] for a in run.answers]
     return {
-        "transport": "WebSocket (WS /v1/stream)",
+        "transport": WEBSOCKET_TRANSPORT,
         "fps": fps,
         "frames_sent": run.frames_sent,
         "answered": len(run.answers),
@@ -292,10 +301,10 @@ def placed_share(persons: Sequence[dict[str, Any]]) -> float | None:
 
 def ratios(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per rate, the node's figures over the stream's."""
-    by = {(r["transport"].split(" ")[0], r["fps"]): r for r in rows}
+    by = {(r["transport"], r["fps"]): r for r in rows}
     made = []
     for fps in dict.fromkeys(r["fps"] for r in rows):
-        ros, ws = by.get(("ROS", fps)), by.get(("WebSocket", fps))
+        ros, ws = by.get((ROS2_TRANSPORT, fps)), by.get((WEBSOCKET_TRANSPORT, fps))
         if ros is None or ws is None:
             continue
         made.append(
@@ -321,6 +330,8 @@ def bench_ros2(jpegs: list[bytes], rates: Sequence[float] = RATES, seconds: floa
             stream_lockstep(url, jpegs[:WARM_UP])  # the server's first-call costs, as each node's warm-up
             for fps in rates:
                 rows.append(ros2_rate(camera, env, domain, jpegs, fps, seconds))
+                print(rows[-1])
+                rows.append(ros2_rate(camera, env, domain, jpegs, fps, seconds, pipelined=False))
                 print(rows[-1])
                 rows.append(websocket_rate(url, jpegs, fps, seconds))
                 print(rows[-1])
