@@ -2,10 +2,11 @@
 
     python -m facing.bench --only pace        # about four minutes
 
-Three real servers on this machine, measured alike in one run: the default (CenterNet, landmarks,
+Four real servers on this machine, measured alike in one run: the default (CenterNet, landmarks,
 fusion; the stream's two stages at once), the default with one frame at a time
-(``--stream.pipeline false``: what the stream did before issue 39) and ``--preset paper`` (HOG and
-the net alone). One client's ``POST /v1/frames`` of PETS frames interleaved server by server, then
+(``--stream.pipeline false``: what the stream did before issue 39), the default whose first stage
+takes its next frame late (``--stream.handoff late``, P2 in docs/variants.md) and ``--preset paper``
+(HOG and the net alone). One client's ``POST /v1/frames`` of PETS frames interleaved server by server, then
 on each server in turn a stream of consecutive vtest.avi frames (768 × 576, six people a frame) at
 7, 10 and 15 fps, each for ``STREAM_SECONDS``. The issue's targets are read from these rows.
 """
@@ -21,6 +22,7 @@ from facing.bench.serving import bench_stream, percentile, rest_interleaved, ser
 SERVERS: dict[str, list[str]] = {
     "default": [],
     "default, one frame at a time": ["--stream.pipeline", "false"],
+    "default, taking late (P2)": ["--stream.handoff", "late"],
     "paper": ["--preset", "paper"],
 }
 REFERENCE = "paper"

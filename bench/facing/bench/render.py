@@ -568,9 +568,10 @@ def pace_section(report: Mapping[str, Any]) -> str:
         return ""
     return f"""## Keeping up with a camera: the default stream beside the paper's route (issue 39)
 
-{made_by(report, "pace")}Three real servers side by side in one run: the default (its stream's two stages at once: the
+{made_by(report, "pace")}Real servers side by side in one run: the default (its stream's two stages at once: the
 next frame decoded and detected while the one before reads its landmarks), the default one frame at
-a time (`--stream.pipeline false`, the stream before issue 39) and `--preset paper`. One client's
+a time (`--stream.pipeline false`, the stream before issue 39), where the run has it the default
+taking its next frame late (`--stream.handoff late`, P2 in `docs/variants.md`), and `--preset paper`. One client's
 `POST /v1/frames` of PETS frames, interleaved server by server; then on each server in turn a stream
 of 150 consecutive vtest.avi frames at 768 × 576 (six people a frame) at each rate.
 

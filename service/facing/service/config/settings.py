@@ -278,6 +278,12 @@ class StreamSettings(BaseModel):
         "reads its landmarks (two cores busy; answers still in frame order), on the WebSocket, the ROS 2 node and the bag "
         "command alike; false: one frame at a time",
     )
+    handoff: Literal["ahead", "late"] = Field(
+        "ahead",
+        description="with stream.pipeline, when a WebSocket stream's first stage takes its next frame: 'ahead', as soon as it has "
+        "handed one on; 'late', once the second stage has taken it, so the frame detected is the newest (P2 in docs/variants.md; "
+        "the ROS 2 node and the bag command take late)",
+    )
 
 
 class FoxgloveSettings(BaseModel):

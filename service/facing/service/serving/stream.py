@@ -171,7 +171,8 @@ class StreamSession:
         self.guard = MessageGuard.of(runtime.settings.limits, runtime.settings.stream)
         self.wake = asyncio.Event()
         self.send_lock = asyncio.Lock()
-        self.stages = FrameStages(self.work, self.slot, self.wake, runtime.settings.stream.pipeline, self.answer)
+        stream = runtime.settings.stream
+        self.stages = FrameStages(self.work, self.slot, self.wake, stream.pipeline, self.answer, stream.handoff == "late")
 
     async def run(self) -> None:
         """Serve until the client goes (the module's docstring says how a stream ends)."""
@@ -282,7 +283,10 @@ class FrameStages:
     in the frames' order: the first stage takes the latest waiting frame and detects it, the second
     finishes it while the first detects the next (``pipelined``; else one frame at a time, both
     stages in the first task). The hand-off holds one frame, so that at most four are held
-    (waiting, detecting, handed off, finishing); a failure is handed on too, answered in its turn."""
+    (waiting, detecting, handed off, finishing); with ``take_late`` the first stage takes its next
+    frame only once the second has taken the one before, so at most three are, and the frame
+    detected is the newest there is (``stream.handoff``, P2 in docs/variants.md). A failure is
+    handed on too, answered in its turn."""
 
     def __init__(
         self,
@@ -291,8 +295,10 @@ class FrameStages:
         wake: asyncio.Event,
         pipelined: bool,
         deliver: Callable[[PendingFrame, FrameAnswer | Exception], Awaitable[None]],
+        take_late: bool = False,
     ) -> None:
         self.work, self.slot, self.wake, self.pipelined, self.deliver = work, slot, wake, pipelined, deliver
+        self.take_late = take_late
         self.detected: asyncio.Queue[tuple[PendingFrame, DetectedFrame | Exception]] = asyncio.Queue(maxsize=1)
 
     async def detect_frames(self) -> None:
@@ -310,10 +316,14 @@ class FrameStages:
             except Exception as exc:
                 detected = exc
             await self.detected.put((frame, detected))
+            if self.take_late:
+                await self.detected.join()  # until the second stage has taken it
 
     async def finish_frames(self) -> None:
         while True:
-            await self.finish(*await self.detected.get())
+            taken = await self.detected.get()
+            self.detected.task_done()  # taken: a first stage that takes late may take its next frame
+            await self.finish(*taken)
 
     async def finish(self, frame: PendingFrame, detected: DetectedFrame | Exception) -> None:
         if isinstance(detected, Exception):
