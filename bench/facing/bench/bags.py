@@ -28,9 +28,11 @@ def bench_bags(frames: int = FRAMES) -> list[dict[str, Any]]:
     networks = Networks.load(load_settings([]))
     networks.warm_up()
     with tempfile.TemporaryDirectory() as work:
-        # The last run is the first's bag one frame at a time (stream.pipeline false), side by side with the two stages.
+        # Then the first bag one frame at a time (stream.pipeline false) and in two stages again, twice in turn, so that
+        # the shared machine's drifts fall on both alike.
         storages: tuple[Literal["mcap", "sqlite3"], ...] = ("mcap", "sqlite3")
-        runs = [(storage, compressed, True) for storage in storages for compressed in (False, True)] + [("mcap", False, False)]
+        runs = [(storage, compressed, True) for storage in storages for compressed in (False, True)]
+        runs += [("mcap", False, False), ("mcap", False, True), ("mcap", False, False)]
         for storage, compressed, pipelined in runs:
             source = Path(work) / f"in-{storage}-{compressed}"
             if not source.exists():
@@ -38,7 +40,7 @@ def bench_bags(frames: int = FRAMES) -> list[dict[str, Any]]:
             started = time.perf_counter()
             done = run_bag(
                 source,
-                Path(work) / f"out-{storage}-{compressed}-{pipelined}",
+                Path(work) / f"out-{storage}-{compressed}-{pipelined}-{len(rows)}",
                 progress=False,
                 networks=networks,
                 service_args=[] if pipelined else ["--stream.pipeline", "false"],

@@ -73,9 +73,10 @@ def test_a_second_stage_failure_stops_the_run_and_is_raised_in_the_caller(pipeli
     assert len(detected) <= 4  # the run stopped at once, not after every item
 
 
-def test_the_next_item_is_taken_only_once_the_one_before_is_handed_on() -> None:
-    """A slow second stage: the first takes item n only after item n − 2 is finished, so at most
-    two are in hand and a live robot's next frame is its latest, not one detected early to wait."""
+@pytest.mark.parametrize("take_late", [True, False])
+def test_taking_late_takes_the_next_item_only_once_the_one_before_is_handed_on(take_late: bool) -> None:
+    """A slow second stage: taking late, the first takes item n only after item n − 2 is finished,
+    so at most two are in hand; taking ahead (the default), it runs one further ahead."""
     finished: list[int] = []
     finished_when_taken: list[int] = []
 
@@ -88,6 +89,7 @@ def test_the_next_item_is_taken_only_once_the_one_before_is_handed_on() -> None:
         time.sleep(0.05)
         finished.append(item)
 
-    TwoStages(lambda item: item, finish).run(items())
+    TwoStages(lambda item: item, finish, take_late=take_late).run(items())
     assert finished == list(range(6))
-    assert all(done >= n - 1 for n, done in enumerate(finished_when_taken)), finished_when_taken
+    late = all(done >= n - 1 for n, done in enumerate(finished_when_taken))
+    assert late == take_late, finished_when_taken

@@ -280,9 +280,9 @@ class StreamSettings(BaseModel):
     )
     handoff: Literal["ahead", "late"] = Field(
         "ahead",
-        description="with stream.pipeline, when a WebSocket stream's first stage takes its next frame: 'ahead', as soon as it has "
-        "handed one on; 'late', once the second stage has taken it, so the frame detected is the newest (P2 in docs/variants.md; "
-        "the ROS 2 node and the bag command take late)",
+        description="with stream.pipeline, when a stream's first stage takes its next frame (WebSocket, ROS 2 node, bag): 'ahead', "
+        "as soon as it has handed one on; 'late', once the second stage has taken it, so the frame detected is the newest "
+        "(P2 in docs/variants.md: at 15 fps it answered fewer frames, older, than 'ahead')",
     )
 
 

@@ -3,11 +3,12 @@ frame while the frame before is finished (its landmarks, fusion and tracks), as 
 stream does with its tasks (``serving.stream.FrameStages``).
 
 The first stage runs in the caller's thread, the second in one worker thread, so frames finish
-in the order they were detected. The first stage takes its next frame only once the second has
-taken the one before, so at most two are in hand (one finishing, one detected), and a live
-robot's latest frame is taken as late as it can be, not detected early to wait stale. A failure
-of the first stage is handed on and answered in its turn; a failure of the second stops the run
-and is raised in the caller's thread once the frame in hand is done.
+in the order they were detected. The hand-off holds one frame, so at most three are in hand
+(finishing, handed off, detecting); with ``take_late`` the first stage takes its next frame only
+once the second has taken the one before, so at most two are (``stream.handoff``: P and P2 in
+docs/variants.md, where P, taking ahead, was chosen). A failure of the first stage is handed on and
+answered in its turn; a failure of the second stops the run and is raised in the caller's thread
+once the frame in hand is done.
 """
 
 from __future__ import annotations
@@ -35,15 +36,17 @@ def attempted(detect: Callable[[Item], Detected], item: Item) -> Detected | Exce
 
 class TwoStages(Generic[Item, Detected]):
     """``detect`` each item, then ``finish`` it with what ``detect`` gave (or the exception it
-    raised); ``pipelined``: the next item's ``detect`` runs while the item before is in ``finish``."""
+    raised); ``pipelined``: the next item's ``detect`` runs while the item before is in ``finish``;
+    ``take_late``: the next item is taken only once ``finish`` has taken the one before."""
 
     def __init__(
         self,
         detect: Callable[[Item], Detected],
         finish: Callable[[Item, Detected | Exception], None],
         pipelined: bool = True,
+        take_late: bool = False,
     ) -> None:
-        self.detect, self.finish, self.pipelined = detect, finish, pipelined
+        self.detect, self.finish, self.pipelined, self.take_late = detect, finish, pipelined, take_late
 
     def run(self, items: Iterable[Item]) -> None:
         if not self.pipelined:
@@ -55,7 +58,7 @@ class TwoStages(Generic[Item, Detected]):
 
         def finishing() -> None:
             while not isinstance(taken := handoff.get(), _Done):
-                handoff.task_done()  # taken: the first stage may take its next frame
+                handoff.task_done()  # taken: a first stage that takes late may take its next frame
                 if not failures:  # after a failure the rest are only drained, so the caller is never blocked
                     try:
                         self.finish(*taken)
@@ -69,7 +72,8 @@ class TwoStages(Generic[Item, Detected]):
                 if failures:
                     break
                 handoff.put((item, attempted(self.detect, item)))
-                handoff.join()  # until the second stage has taken it
+                if self.take_late:
+                    handoff.join()  # until the second stage has taken it
         finally:
             handoff.put(_Done())
             worker.join()

@@ -170,6 +170,7 @@ def run_bag(
                 realtime,
                 odom_topic,
                 settings.stream.pipeline,
+                settings.stream.handoff == "late",
             )
         except FacingError as exc:
             raise PartialBag(str(exc), bag.abandon(), bag.frames) from exc
@@ -197,6 +198,7 @@ def run_frames(
     realtime: bool,
     odom_topic: str = "/odom",
     pipelined: bool = True,
+    take_late: bool = False,
 ) -> BagRun:
     transforms = TransformBuffer(cache_s=BAG_CACHE_S)
     for record in read_transforms(source):
@@ -247,7 +249,7 @@ def run_frames(
             view.publish(frame.stamp_s, answer)
 
     # The next frame is detected while the one before is finished (stream.pipeline), as a stream's are.
-    stages = TwoStages(detect, finish, pipelined)
+    stages = TwoStages(detect, finish, pipelined, take_late)
     stages.run(tqdm(read_frames(source, chosen), desc=f"{source.name} {chosen}", unit="frame", disable=not progress))
     return BagRun(bag.frames, persons, chosen, bag.finish())
 

@@ -123,11 +123,12 @@ class LatestFrame:
 class FacingNode:
     """The node's readers, writers and frame path; ``run`` answers frames until ``stop`` is set."""
 
-    def __init__(self, networks: Networks, budget_ms: float, options: NodeOptions, pipelined: bool = True) -> None:
+    def __init__(self, networks: Networks, budget_ms: float, options: NodeOptions, pipelined: bool = True, take_late: bool = False) -> None:
         from cyclonedds.domain import DomainParticipant
 
         self.options = options
         self.pipelined = pipelined  # stream.pipeline: the next frame detected while the one before is finished
+        self.take_late = take_late  # stream.handoff 'late'
         self.counts = Counts()
         self.latest = LatestFrame(self.counts)
         self.lock = threading.Lock()  # the tf buffer and the intrinsics: written by DDS's threads, read by the frame's
@@ -219,7 +220,7 @@ class FacingNode:
     def run(self, stop: threading.Event) -> Counts:
         """Answers the latest frame, one after another, until ``stop`` is set; with ``pipelined``
         the next frame is detected while the one before is finished (both cores at work)."""
-        TwoStages(self.detect, self.finish, self.pipelined).run(self.arrivals(stop))
+        TwoStages(self.detect, self.finish, self.pipelined, self.take_late).run(self.arrivals(stop))
         return self.counts
 
     def arrivals(self, stop: threading.Event) -> Iterator[Arrival]:
@@ -287,7 +288,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, stopping)
     try:
         settings = load_settings([])
-        node = FacingNode(Networks.load(settings), settings.stream.budget_ms, options, settings.stream.pipeline)
+        stream = settings.stream
+        node = FacingNode(Networks.load(settings), stream.budget_ms, options, stream.pipeline, stream.handoff == "late")
     except REFUSED as exc:
         return refuse("ros2", exc)
     log.info("ready")
