@@ -24,7 +24,7 @@ FRAMES = 60
 def bench_bags(frames: int = FRAMES) -> list[dict[str, Any]]:
     """Each bag through one set of networks, loaded and warmed up once, so that the frames are timed and not
     the models' loading (the stream beside it is a warm server's too)."""
-    rows = []
+    rows: list[dict[str, Any]] = []
     networks = Networks.load(load_settings([]))
     networks.warm_up()
     with tempfile.TemporaryDirectory() as work:
