@@ -74,6 +74,11 @@ def detections_by_side(
     return found, ms
 
 
+def all_at(persons: Persons, side: int) -> dict[str, int]:
+    """Every image at one side."""
+    return dict.fromkeys(dict.fromkeys(persons.image), side)
+
+
 def sides_under_rule(persons: Persons, images: dict[str, NDArray[np.uint8]], tall_px: float) -> dict[str, int]:
     """Each image's side under S1 with its labelled people as the tracks."""
     names = np.array(persons.image)
@@ -99,12 +104,9 @@ def under_rule(
 def fit_s(persons: Persons, images: dict[str, NDArray[np.uint8]], detector: CenterNetDetector) -> dict[str, Any]:
     """S's fit on the training images, by the declared rule."""
     found, ms = detections_by_side(persons, images, detector)
-    at_512 = under_rule(persons, found, ms, dict.fromkeys(dict.fromkeys(persons.image), INPUT_SIDE))
+    at_512 = under_rule(persons, found, ms, all_at(persons, INPUT_SIDE))
     rows = [{"H_S": "S0 (512)", **at_512}]
-    rows += [
-        {"H_S": f"all at {side}", **under_rule(persons, found, ms, dict.fromkeys(dict.fromkeys(persons.image), side))}
-        for side in (448, 384, 320, 256)
-    ]
+    rows += [{"H_S": f"all at {side}", **under_rule(persons, found, ms, all_at(persons, side))} for side in (448, 384, 320, 256)]
     candidates = {h: under_rule(persons, found, ms, sides_under_rule(persons, images, h)) for h in H_S_CANDIDATES}
     rows += [{"H_S": h, **row} for h, row in candidates.items()]
     fitted = next((h for h, row in candidates.items() if row["recall"] >= at_512["recall"] - RECALL_SLACK), None)
@@ -120,7 +122,7 @@ def fit_s(persons: Persons, images: dict[str, NDArray[np.uint8]], detector: Cent
 def measure_s(persons: Persons, images: dict[str, NDArray[np.uint8]], detector: CenterNetDetector, tall_px: float) -> dict[str, Any]:
     """S1 against S0 on a measure-only set: recall and the detector's time."""
     found, ms = detections_by_side(persons, images, detector)
-    at_512 = under_rule(persons, found, ms, dict.fromkeys(dict.fromkeys(persons.image), INPUT_SIDE))
+    at_512 = under_rule(persons, found, ms, all_at(persons, INPUT_SIDE))
     return {"S0": at_512, "S1": under_rule(persons, found, ms, sides_under_rule(persons, images, tall_px))}
 
 
@@ -142,13 +144,10 @@ def pets_persons(split: pets.Split) -> tuple[Persons, dict[str, NDArray[np.uint8
     return persons, {str(n): frame for n, frame in frames.items()}
 
 
-def fused_classes(
-    persons: Persons, images: dict[str, NDArray[np.uint8]], models: Models, estimate_view: bool
-) -> tuple[NDArray[np.int64], float]:
-    """Each person's class as the service answers it (net, landmarks and fusion, labelled boxes),
-    and the milliseconds a person of those calls."""
-    answers, ms = served_orientations(persons, images, models, estimate_view=estimate_view)
-    return np.array([a.class_ for a in answers], dtype=np.int64), ms
+def fused_classes(persons: Persons, images: dict[str, NDArray[np.uint8]], models: Models, estimate_view: bool) -> NDArray[np.int64]:
+    """Each person's class as the service answers it (net, landmarks and fusion, labelled boxes)."""
+    answers, _ = served_orientations(persons, images, models, estimate_view=estimate_view)
+    return np.array([a.class_ for a in answers], dtype=np.int64)
 
 
 def landmark_ms(persons: Persons, images: dict[str, NDArray[np.uint8]], landmarker: BodyLandmarker, limit: int = 300) -> float:
@@ -216,8 +215,8 @@ def bench_lighter(lite_model: Path | None) -> dict[str, Any]:
         pets_train, pets_train_images = pets_persons("train")
         sets = []
         for persons, images, view in ((train, train_images, False), (pets_train, pets_train_images, True)):
-            full_classes, _ = fused_classes(persons, images, models, view)
-            lite_classes, _ = fused_classes(persons, images, lite_models, view)
+            full_classes = fused_classes(persons, images, models, view)
+            lite_classes = fused_classes(persons, images, lite_models, view)
             sets.append((persons, full_classes, lite_classes))
         full_ms = landmark_ms(pets_train, pets_train_images, models.landmarker)
         lite_ms = landmark_ms(pets_train, pets_train_images, lite_models.landmarker)
@@ -230,8 +229,8 @@ def bench_lighter(lite_model: Path | None) -> dict[str, Any]:
                 "dev": (dev, dev_images, False),
                 "PETS val": (*pets_persons("val"), True),
             }.items():
-                full_classes, _ = fused_classes(persons, images, models, view)
-                lite_classes, _ = fused_classes(persons, images, lite_models, view)
+                full_classes = fused_classes(persons, images, models, view)
+                lite_classes = fused_classes(persons, images, lite_models, view)
                 measured[name] = {
                     "L0": scored(persons, full_classes),
                     "L1": scored(persons, mixed(full_classes, lite_classes, persons.box[:, 3], fit["H_L"])),
